@@ -1,0 +1,56 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Copyright (C) 2026 The pymeshlab_ext authors
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <stdexcept>
+
+/// Point-cloud outlier removal after Ning et al., PLOS ONE 2018 (doi 10.1371/journal.pone.0201280).
+/// The core knows nothing of MeshLab or Qt: points in, numbers out.
+namespace pco {
+
+/// Read-only view of n points stored as n×3 row-major doubles (x0 y0 z0 x1 y1 z1 …).
+struct PointsView {
+    const double* data = nullptr;
+    std::size_t size = 0;
+
+    const double* point(std::size_t i) const { return data + 3 * i; }
+};
+
+/// Called on the calling thread with a percentage in [0, 100], at most about 100 times per pass.
+/// Returning false cancels the computation, which then throws Cancelled.
+using ProgressFn = std::function<bool(int percent)>;
+
+/// Thrown when a ProgressFn asked to stop.
+struct Cancelled : std::runtime_error {
+    Cancelled() : std::runtime_error("cancelled by the user") {}
+};
+
+/// The scale d̄ that divides the neighbour distances in Eq 2 of the paper.
+enum class DensityScale : int {
+    /// Mean kNN distance of the points' own neighbours (d̄ of each q_j, averaged): a point is
+    /// compared with how tightly its neighbours are packed, so uneven density does not read as
+    /// outliers. The default (see README "Reading the paper").
+    Neighborhood = 0,
+    /// Mean kNN distance over the whole cloud: the same d̄ for every point.
+    Global = 1,
+    /// The point's own d̄_i (Eq 1), the literal reading: scale-free, pro stays in [0, 1 − 1/e].
+    Point = 2,
+};
+
+/// Parameters of stage 1 (local density, Eq 1–4).
+struct DensityParams {
+    int k_neighbors = 50;                             ///< k, the point itself excluded
+    DensityScale density_scale = DensityScale::Neighborhood;
+    int num_threads = 0;                              ///< 0: OpenMP's default
+};
+
+/// Parameters of stage 2 (local plane projection, Eq 5–7).
+struct PlaneParams {
+    int k_neighbors = 10;  ///< k, the point itself excluded
+    int num_threads = 0;   ///< 0: OpenMP's default
+};
+
+}  // namespace pco

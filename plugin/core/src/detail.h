@@ -1,0 +1,62 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Copyright (C) 2026 The pymeshlab_ext authors
+// Argument checks and the progress/cancel plumbing shared by both stages (private).
+#pragma once
+
+#include <atomic>
+#include <cmath>
+#include <string>
+
+#include <omp.h>
+
+#include "pco/types.h"
+
+namespace pco {
+namespace detail {
+
+inline void requireK(const char* function, int k, int min_k, std::size_t n) {
+    if (k < min_k || static_cast<std::size_t>(k) > n - 1) {
+        throw std::invalid_argument(std::string(function) + ": k_neighbors must be in [" +
+                                    std::to_string(min_k) + ", " + std::to_string(n - 1) +
+                                    "] for " + std::to_string(n) + " points, got " +
+                                    std::to_string(k));
+    }
+}
+
+inline int threadCount(int requested) { return requested > 0 ? requested : omp_get_max_threads(); }
+
+/// Counts finished items from any thread; only the thread that constructed it (the caller's,
+/// which is OpenMP's thread 0 in the parallel regions below) calls the user's ProgressFn.
+class Progress {
+public:
+    Progress(const ProgressFn& fn, std::size_t total, int first_percent, int last_percent)
+        : fn_(fn), total_(total ? total : 1), first_(first_percent), span_(last_percent - first_percent) {}
+
+    /// Call after each item; returns false once the work should stop.
+    bool advance() {
+        const std::size_t done = ++done_;
+        if (fn_ && omp_get_thread_num() == 0) {
+            const int percent = first_ + static_cast<int>(span_ * done / total_);
+            if (percent != last_reported_) {
+                last_reported_ = percent;
+                if (!fn_(percent)) cancelled_ = true;
+            }
+        }
+        return !cancelled_.load(std::memory_order_relaxed);
+    }
+
+    void throwIfCancelled() const {
+        if (cancelled_) throw Cancelled();
+    }
+
+private:
+    const ProgressFn& fn_;
+    std::size_t total_;
+    int first_, span_;
+    int last_reported_ = -1;
+    std::atomic<std::size_t> done_{0};
+    std::atomic<bool> cancelled_{false};
+};
+
+}  // namespace detail
+}  // namespace pco

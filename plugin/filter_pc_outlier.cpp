@@ -1,0 +1,314 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Copyright (C) 2026 The pymeshlab_ext authors
+#include "filter_pc_outlier.h"
+
+#include <chrono>
+#include <exception>
+
+#include <pco/density_outliers.h>
+#include <pco/plane_projection.h>
+
+#include "mesh_bridge.h"
+
+namespace {
+
+const char* const kCitation =
+    "<br><br>After <i>Ning X., Li F., Tian G., Wang Y.</i>, <b>An efficient outlier removal method for "
+    "scattered point cloud data</b>, PLOS ONE 13(8): e0201280, 2018.";
+
+QStringList densityScaleNames() {
+    // Order matches pco::DensityScale.
+    return {"Neighborhood (adapts to density)", "Global mean spacing", "Point's own spacing (paper, literal)"};
+}
+
+pco::ProgressFn progressFor(vcg::CallBackPos* cb, const char* text) {
+    if (!cb) return {};
+    return [cb, text](int percent) { return cb(percent, text); };
+}
+
+pco::DensityParams densityParams(const RichParameterList& parameters, const QString& k_name) {
+    pco::DensityParams params;
+    params.k_neighbors = parameters.getInt(k_name);
+    const int scale = parameters.getEnum("density_scale");
+    if (scale < 0 || scale >= densityScaleNames().size())
+        throw MLException(QString("density_scale must be in [0, %1], got %2").arg(densityScaleNames().size() - 1).arg(scale));
+    params.density_scale = static_cast<pco::DensityScale>(scale);
+    return params;
+}
+
+double requestedThreshold(const RichParameterList& parameters) {
+    const double threshold = parameters.getDynamicFloat("prob_threshold");
+    if (!(threshold >= 0.0 && threshold <= 1.0))
+        throw MLException(QString("prob_threshold must be in [0, 1] (0 = automatic), got %1").arg(threshold));
+    return threshold;
+}
+
+struct Stage1 {
+    std::vector<double> probability;
+    std::vector<std::uint8_t> outliers;
+    double threshold = 0.0;
+    int outlier_number = 0;
+};
+
+Stage1 runStage1(const std::vector<double>& xyz, const pco::DensityParams& params, double requested,
+                 vcg::CallBackPos* cb) {
+    Stage1 result;
+    result.probability = pco::outlierProbability({xyz.data(), xyz.size() / 3}, params,
+                                                 progressFor(cb, "Local density (stage 1)"));
+    result.threshold = requested > 0.0 ? requested : pco::automaticThreshold(result.probability);
+    result.outliers = pco::thresholdMask(result.probability, result.threshold);
+    for (std::uint8_t flag : result.outliers) result.outlier_number += flag;
+    return result;
+}
+
+/// Runs \p body, turning any core error into the MLException that MeshLab's GUI and pymeshlab report.
+template <class Body>
+auto guarded(const QString& filter, Body body) -> decltype(body()) {
+    try {
+        return body();
+    } catch (const MLException&) {
+        throw;
+    } catch (const pco::Cancelled&) {
+        throw MLException(filter + ": cancelled");
+    } catch (const std::bad_alloc&) {
+        throw MLException(filter + ": not enough memory for this cloud");
+    } catch (const std::exception& e) {
+        throw MLException(filter + ": " + e.what());
+    }
+}
+
+void requireVertices(const MeshModel& model, int at_least, const QString& why) {
+    if (model.cm.vn < at_least)
+        throw MLException(QString("The mesh has %1 vertices; %2").arg(model.cm.vn).arg(why));
+}
+
+double secondsSince(std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace
+
+FilterPcOutlierPlugin::FilterPcOutlierPlugin() {
+    typeList = {FP_PC_DENSITY_SELECT, FP_PC_PLANE_PROJECT, FP_PC_TWO_STAGE};
+    for (ActionIDType id : types()) actionList.push_back(new QAction(filterName(id), this));
+}
+
+QString FilterPcOutlierPlugin::pluginName() const { return "FilterPcOutlier"; }
+
+QString FilterPcOutlierPlugin::filterName(ActionIDType filter) const {
+    switch (filter) {
+    case FP_PC_DENSITY_SELECT: return "Select Outliers by Local Density";
+    case FP_PC_PLANE_PROJECT: return "Project Points onto Local Fitting Planes";
+    case FP_PC_TWO_STAGE: return "Remove Outliers: Density then Plane Projection";
+    default: assert(0); return QString();
+    }
+}
+
+QString FilterPcOutlierPlugin::pythonFilterName(ActionIDType filter) const {
+    switch (filter) {
+    case FP_PC_DENSITY_SELECT: return "compute_selection_point_cloud_outliers_by_density";
+    case FP_PC_PLANE_PROJECT: return "apply_coord_point_cloud_plane_projection";
+    case FP_PC_TWO_STAGE: return "meshing_remove_point_cloud_outliers_two_stage";
+    default: assert(0); return QString();
+    }
+}
+
+QString FilterPcOutlierPlugin::filterInfo(ActionIDType filter) const {
+    switch (filter) {
+    case FP_PC_DENSITY_SELECT:
+        return QString(
+                   "Selects the vertices that lie in a sparse region compared with their neighbours: sparse "
+                   "outliers and small detached clusters. For each vertex p with k nearest neighbours q, "
+                   "LD(p) = 1/k &Sigma; exp(&minus;|p&minus;q| / d&#772;) and the outlier probability is "
+                   "pro(p) = 1 &minus; LD(p); vertices with pro &ge; &delta; are selected. pro is stored as "
+                   "vertex quality, so <i>Colorize by vertex quality</i> and the quality histogram show it. "
+                   "Delete the selection with <i>Delete Selected Vertices</i>.") +
+               kCitation;
+    case FP_PC_PLANE_PROJECT:
+        return QString(
+                   "Moves every vertex onto the least-squares plane (PCA) of its k nearest neighbours: points "
+                   "attached to the surface but off it (non-isolated outliers, scanner noise) are pulled back. "
+                   "Nothing is deleted. Vertices whose neighbourhood is a line or a single point stay put. "
+                   "Face normals are recomputed; point-cloud normals are left as they were.") +
+               kCitation;
+    case FP_PC_TWO_STAGE:
+        return QString(
+                   "The whole method: <i>Select Outliers by Local Density</i>, deletion of the selected vertices "
+                   "(and of the faces using them), then <i>Project Points onto Local Fitting Planes</i> on what "
+                   "is left. The log and the result report the paper's Table 1 figures: points before, after "
+                   "each stage, the share removed and the time.") +
+               kCitation;
+    default: assert(0); return QString();
+    }
+}
+
+FilterPcOutlierPlugin::FilterClass FilterPcOutlierPlugin::getClass(const QAction* action) const {
+    switch (ID(action)) {
+    case FP_PC_DENSITY_SELECT: return FilterClass(Selection + PointSet);
+    case FP_PC_PLANE_PROJECT: return FilterClass(Smoothing + PointSet);
+    case FP_PC_TWO_STAGE: return FilterClass(Cleaning + PointSet);
+    default: assert(0); return Other;
+    }
+}
+
+FilterPlugin::FilterArity FilterPcOutlierPlugin::filterArity(const QAction*) const { return SINGLE_MESH; }
+
+int FilterPcOutlierPlugin::getPreConditions(const QAction*) const { return MeshModel::MM_NONE; }
+
+int FilterPcOutlierPlugin::getRequirements(const QAction* action) {
+    return ID(action) == FP_PC_DENSITY_SELECT ? int(MeshModel::MM_VERTQUALITY) : int(MeshModel::MM_NONE);
+}
+
+int FilterPcOutlierPlugin::postCondition(const QAction* action) const {
+    switch (ID(action)) {
+    case FP_PC_DENSITY_SELECT: return MeshModel::MM_VERTFLAGSELECT | MeshModel::MM_VERTQUALITY;
+    case FP_PC_PLANE_PROJECT: return MeshModel::MM_VERTCOORD | MeshModel::MM_FACENORMAL | MeshModel::MM_VERTNORMAL;
+    case FP_PC_TWO_STAGE: return MeshModel::MM_GEOMETRY_AND_TOPOLOGY_CHANGE;
+    default: assert(0); return MeshModel::MM_NONE;
+    }
+}
+
+RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action, const MeshModel&) {
+    RichParameterList parameters;
+    auto addStage1 = [&parameters](const QString& k_name) {
+        parameters.addParam(RichInt(k_name, 50, "Neighbours (k)",
+                                    "Number of nearest neighbours used to estimate the local density (the vertex "
+                                    "itself not counted). The paper uses 50-80. Detached clusters of more than "
+                                    "about k/2 points look dense and are not caught."));
+        parameters.addParam(RichDynamicFloat(
+            "prob_threshold", 0.0, 0.0, 1.0, "Outlier probability threshold (0 = automatic)",
+            "A vertex is an outlier when pro = 1 - LD >= this threshold. pro is scale-free (no length unit): "
+            "surface points sit near 0.6, isolated points near 1. 0 picks the threshold from the cloud: "
+            "median(pro) + 3 robust standard deviations; the value used is logged."));
+        parameters.addParam(RichEnum(
+            "density_scale", 0, densityScaleNames(), "Distance scale in LD",
+            "The length that divides neighbour distances in LD. Neighborhood: the mean spacing of the "
+            "vertex's neighbours (robust to uneven density, the default). Global: the mean spacing of the "
+            "whole cloud. Point's own: the vertex's own mean neighbour distance, the paper read literally; it "
+            "makes pro almost constant (at most 1 - 1/e) and cannot separate outliers."));
+    };
+    switch (ID(action)) {
+    case FP_PC_DENSITY_SELECT: addStage1("k_neighbors"); break;
+    case FP_PC_PLANE_PROJECT:
+        parameters.addParam(RichInt("k_neighbors", 10, "Neighbours (k)",
+                                    "Number of nearest neighbours whose least-squares plane the vertex is "
+                                    "projected onto (the vertex itself not counted; at least 3). The paper uses 10."));
+        break;
+    case FP_PC_TWO_STAGE:
+        addStage1("k_neighbors");
+        parameters.addParam(RichInt("plane_k_neighbors", 10, "Plane neighbours (stage 2 k)",
+                                    "Neighbours of the plane fit of stage 2 (at least 3; the paper uses 10)."));
+        parameters.addParam(RichBool("project", true, "Run stage 2 (projection)",
+                                     "Project the remaining points onto their local planes after deleting "
+                                     "the outliers. Off: stage 1 only."));
+        break;
+    default: assert(0);
+    }
+    return parameters;
+}
+
+std::map<std::string, QVariant> FilterPcOutlierPlugin::applyFilter(const QAction* action,
+                                                                   const RichParameterList& parameters,
+                                                                   MeshDocument& md, unsigned int&,
+                                                                   vcg::CallBackPos* cb) {
+    MeshModel* model = md.mm();
+    if (model == nullptr) throw MLException("No mesh is open");
+    switch (ID(action)) {
+    case FP_PC_DENSITY_SELECT: return selectByDensity(parameters, *model, cb);
+    case FP_PC_PLANE_PROJECT: return projectOntoPlanes(parameters, *model, cb);
+    case FP_PC_TWO_STAGE: return removeTwoStage(parameters, *model, cb);
+    default: wrongActionCalled(action);
+    }
+    return {};
+}
+
+std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const RichParameterList& parameters,
+                                                                       MeshModel& model, vcg::CallBackPos* cb) {
+    const QString name = filterName(FP_PC_DENSITY_SELECT);
+    requireVertices(model, 2, "outlier selection needs at least 2");
+    const pco::DensityParams params = densityParams(parameters, "k_neighbors");
+    const double requested = requestedThreshold(parameters);
+    std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
+    const Stage1 stage1 = guarded(name, [&] { return runStage1(xyz, params, requested, cb); });
+
+    mesh_bridge::writeVertexQuality(model, stage1.probability);
+    const int selected = mesh_bridge::selectVertices(model.cm, stage1.outliers);
+    log("Selected %d of %d vertices as outliers (pro >= %.4f%s, k = %d)", selected, model.cm.vn, stage1.threshold,
+        requested > 0.0 ? "" : ", automatic", params.k_neighbors);
+    return {{"outlier_number", selected}, {"prob_threshold", stage1.threshold}};
+}
+
+std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const RichParameterList& parameters,
+                                                                         MeshModel& model, vcg::CallBackPos* cb) {
+    const QString name = filterName(FP_PC_PLANE_PROJECT);
+    requireVertices(model, 4, "plane projection needs at least 4");
+    pco::PlaneParams params;
+    params.k_neighbors = parameters.getInt("k_neighbors");
+    std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
+    const std::vector<double> projected = guarded(name, [&] {
+        return pco::projectToLocalPlanes({xyz.data(), xyz.size() / 3}, params, progressFor(cb, "Plane projection"));
+    });
+    int moved = 0;
+    for (std::size_t i = 0; i < xyz.size(); i += 3)
+        if (xyz[i] != projected[i] || xyz[i + 1] != projected[i + 1] || xyz[i + 2] != projected[i + 2]) ++moved;
+    mesh_bridge::setVertexCoordinates(model, projected);
+    log("Projected %d of %d vertices onto their local planes (k = %d)", moved, model.cm.vn, params.k_neighbors);
+    return {{"moved_number", moved}};
+}
+
+std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const RichParameterList& parameters,
+                                                                      MeshModel& model, vcg::CallBackPos* cb) {
+    const QString name = filterName(FP_PC_TWO_STAGE);
+    const auto start = std::chrono::steady_clock::now();
+    requireVertices(model, 2, "outlier removal needs at least 2");
+    const pco::DensityParams params = densityParams(parameters, "k_neighbors");
+    const double requested = requestedThreshold(parameters);
+    const bool project = parameters.getBool("project");
+    pco::PlaneParams plane;
+    plane.k_neighbors = parameters.getInt("plane_k_neighbors");
+
+    std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
+    const int input_number = model.cm.vn;
+    const Stage1 stage1 = guarded(name, [&] { return runStage1(xyz, params, requested, cb); });
+    const double stage1_seconds = secondsSince(start);
+
+    // Stage 2 runs on the survivors before the mesh is touched, so a failure leaves it as it was.
+    std::vector<double> kept;
+    kept.reserve(xyz.size());
+    for (std::size_t i = 0; i < stage1.outliers.size(); ++i)
+        if (!stage1.outliers[i]) kept.insert(kept.end(), xyz.begin() + 3 * i, xyz.begin() + 3 * i + 3);
+    std::vector<double> projected;
+    if (project) {
+        if (kept.size() / 3 < static_cast<std::size_t>(plane.k_neighbors) + 1)
+            throw MLException(QString("%1: only %2 vertices remain after stage 1, fewer than plane_k_neighbors + 1 = %3")
+                                  .arg(name).arg(kept.size() / 3).arg(plane.k_neighbors + 1));
+        projected = guarded(name, [&] {
+            return pco::projectToLocalPlanes({kept.data(), kept.size() / 3}, plane,
+                                             progressFor(cb, "Plane projection (stage 2)"));
+        });
+    }
+
+    mesh_bridge::writeVertexQuality(model, stage1.probability);
+    mesh_bridge::selectVertices(model.cm, stage1.outliers);
+    const mesh_bridge::Deleted deleted = mesh_bridge::deleteSelectedVertices(model);
+    if (project) mesh_bridge::setVertexCoordinates(model, projected);
+    const double seconds = secondsSince(start);
+    const int stage1_number = model.cm.vn;
+    const double removed_percentage = 100.0 * (input_number - stage1_number) / input_number;
+
+    log("Stage 1 (local density, k = %d, pro >= %.4f%s): %d -> %d vertices, %d faces deleted",
+        params.k_neighbors, stage1.threshold, requested > 0.0 ? "" : " automatic", input_number, stage1_number,
+        deleted.faces);
+    if (project) log("Stage 2 (plane projection, k = %d): %d vertices projected", plane.k_neighbors, stage1_number);
+    log("Removed %.2f%% of the points in %.3f s", removed_percentage, seconds);
+    return {{"input_vertex_number", input_number},
+            {"stage1_vertex_number", stage1_number},
+            {"stage2_vertex_number", stage1_number},
+            {"deleted_face_number", deleted.faces},
+            {"removed_percentage", removed_percentage},
+            {"prob_threshold", stage1.threshold},
+            {"stage1_seconds", stage1_seconds},
+            {"time_seconds", seconds}};
+}
+
+MESHLAB_PLUGIN_NAME_EXPORTER(FilterPcOutlierPlugin)

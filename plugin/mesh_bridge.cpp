@@ -1,0 +1,59 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Copyright (C) 2026 The pymeshlab_ext authors
+#include "mesh_bridge.h"
+
+#include <vcg/complex/algorithms/update/selection.h>
+
+namespace mesh_bridge {
+
+std::vector<double> vertexCoordinates(CMeshO& mesh) {
+    vcg::tri::Allocator<CMeshO>::CompactEveryVector(mesh);
+    std::vector<double> xyz(3 * mesh.vert.size());
+    for (std::size_t i = 0; i < mesh.vert.size(); ++i)
+        for (int c = 0; c < 3; ++c) xyz[3 * i + c] = static_cast<double>(mesh.vert[i].P()[c]);
+    return xyz;
+}
+
+void writeVertexQuality(MeshModel& model, const std::vector<double>& values) {
+    model.updateDataMask(MeshModel::MM_VERTQUALITY);
+    for (std::size_t i = 0; i < values.size(); ++i) model.cm.vert[i].Q() = static_cast<Scalarm>(values[i]);
+}
+
+int selectVertices(CMeshO& mesh, const std::vector<std::uint8_t>& mask) {
+    int selected = 0;
+    for (std::size_t i = 0; i < mask.size(); ++i) {
+        if (mask[i]) {
+            mesh.vert[i].SetS();
+            ++selected;
+        } else {
+            mesh.vert[i].ClearS();
+        }
+    }
+    return selected;
+}
+
+Deleted deleteSelectedVertices(MeshModel& model) {
+    CMeshO& mesh = model.cm;
+    const int vertices_before = mesh.vn;
+    const int faces_before = mesh.fn;
+    vcg::tri::UpdateSelection<CMeshO>::FaceClear(mesh);
+    vcg::tri::UpdateSelection<CMeshO>::FaceFromVertexLoose(mesh);
+    for (auto& face : mesh.face)
+        if (!face.IsD() && face.IsS()) vcg::tri::Allocator<CMeshO>::DeleteFace(mesh, face);
+    for (auto& vertex : mesh.vert)
+        if (!vertex.IsD() && vertex.IsS()) vcg::tri::Allocator<CMeshO>::DeleteVertex(mesh, vertex);
+    vcg::tri::Allocator<CMeshO>::CompactEveryVector(mesh);
+    model.clearDataMask(MeshModel::MM_FACEFACETOPO);
+    model.clearDataMask(MeshModel::MM_VERTFACETOPO);
+    model.updateBoxAndNormals();
+    return {vertices_before - mesh.vn, faces_before - mesh.fn};
+}
+
+void setVertexCoordinates(MeshModel& model, const std::vector<double>& xyz) {
+    for (std::size_t i = 0; i < model.cm.vert.size(); ++i)
+        model.cm.vert[i].P() = Point3m(static_cast<Scalarm>(xyz[3 * i]), static_cast<Scalarm>(xyz[3 * i + 1]),
+                                       static_cast<Scalarm>(xyz[3 * i + 2]));
+    model.updateBoxAndNormals();
+}
+
+}  // namespace mesh_bridge

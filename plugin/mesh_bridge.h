@@ -1,0 +1,32 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Copyright (C) 2026 The pymeshlab_ext authors
+// Moves data between MeshLab's CMeshO and the core's plain arrays.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <common/ml_document/mesh_model.h>
+
+namespace mesh_bridge {
+
+/// Compacts the vertex vector and returns n×3 coordinates in double.
+std::vector<double> vertexCoordinates(CMeshO& mesh);
+
+void writeVertexQuality(MeshModel& model, const std::vector<double>& values);
+
+/// Selects exactly the vertices whose mask entry is 1; returns how many.
+int selectVertices(CMeshO& mesh, const std::vector<std::uint8_t>& mask);
+
+struct Deleted {
+    int vertices = 0;
+    int faces = 0;
+};
+
+/// Deletes the selected vertices and every face that uses one, then compacts the mesh.
+Deleted deleteSelectedVertices(MeshModel& model);
+
+/// Overwrites the coordinates of the (compact) vertex vector, then updates box and face normals.
+void setVertexCoordinates(MeshModel& model, const std::vector<double>& xyz);
+
+}  // namespace mesh_bridge

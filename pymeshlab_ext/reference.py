@@ -1,0 +1,107 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+"""NumPy/SciPy twin of the C++ core: the same equations, parameter names and edge-case policies.
+
+It is the tests' oracle and works where no compiler is at hand. Points are ``(n, 3)`` float arrays;
+``k_neighbors`` never counts the point itself.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+DENSITY_SCALES = ("neighborhood", "global", "point")
+"""Choices for the scale d̄ of Eq 2, in the order of the plugin's ``density_scale`` enum."""
+
+_MIN_PLANARITY = 1e-12
+
+
+def _as_points(points) -> np.ndarray:
+    pts = np.ascontiguousarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"points must have shape (n, 3), got {pts.shape}")
+    bad = np.count_nonzero(~np.isfinite(pts))
+    if bad:
+        raise ValueError(f"{bad} coordinates are NaN or infinite; remove those points first")
+    return pts
+
+
+def _check_k(name: str, k: int, min_k: int, n: int) -> None:
+    if not isinstance(k, (int, np.integer)) or isinstance(k, bool):
+        raise TypeError(f"{name}: k_neighbors must be an int, got {type(k).__name__}")
+    if k < min_k or k > n - 1:
+        raise ValueError(f"{name}: k_neighbors must be in [{min_k}, {n - 1}] for {n} points, got {k}")
+
+
+def neighbors(points, k_neighbors: int) -> tuple[np.ndarray, np.ndarray]:
+    """Distances and indices of the k nearest neighbours of every point, the point itself excluded.
+
+    The point is dropped by index; when more than k duplicates hide it, the farthest entry goes.
+    """
+    pts = _as_points(points)
+    dist, idx = cKDTree(pts).query(pts, k=k_neighbors + 1)
+    is_self = idx == np.arange(len(pts))[:, None]
+    has_self = is_self.any(axis=1)
+    is_self[~has_self, -1] = True
+    keep = ~is_self
+    return dist[keep].reshape(len(pts), k_neighbors), idx[keep].reshape(len(pts), k_neighbors)
+
+
+def outlier_probability(points, k_neighbors: int = 50, density_scale: str = "neighborhood") -> np.ndarray:
+    """pro(p_i) = 1 − LD(p_i) of Eq 1–3, with d̄ chosen by ``density_scale``.
+
+    ``"neighborhood"``: the mean of the neighbours' own d̄_j; ``"global"``: the mean d̄ of the cloud;
+    ``"point"``: the point's own d̄_i (the paper read literally). A zero d̄ counts coincident
+    neighbours as exp(0) = 1 and all others as 0.
+    """
+    pts = _as_points(points)
+    if len(pts) == 0:
+        return np.empty(0)
+    if density_scale not in DENSITY_SCALES:
+        raise ValueError(f"density_scale must be one of {DENSITY_SCALES}, got {density_scale!r}")
+    _check_k("outlier_probability", k_neighbors, 1, len(pts))
+    dist, idx = neighbors(pts, k_neighbors)
+    mean_dist = dist.mean(axis=1)
+    if density_scale == "point":
+        scale = mean_dist
+    elif density_scale == "global":
+        scale = np.full(len(pts), mean_dist.sum() / len(pts))
+    else:
+        scale = mean_dist[idx].mean(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = dist / scale[:, None]
+    ratio[scale == 0] = np.where(dist[scale == 0] == 0, 0.0, np.inf)
+    return 1.0 - np.exp(-ratio).mean(axis=1)
+
+
+def automatic_threshold(probabilities) -> float:
+    """The δ chosen when the user asks for an automatic one (see the C++ ``automaticThreshold``)."""
+    pro = np.asarray(probabilities, dtype=np.float64)
+    if pro.size == 0:
+        return 1.0
+    center = np.median(pro)
+    return float(min(1.0, center + 3.0 * 1.4826 * np.median(np.abs(pro - center))))
+
+
+def project_to_local_planes(points, k_neighbors: int = 10) -> np.ndarray:
+    """Each point moved onto the PCA plane of its k nearest neighbours (Eq 5–7).
+
+    Planes are fitted to the input positions; a point whose neighbourhood is coincident or collinear
+    keeps its position.
+    """
+    pts = _as_points(points)
+    if len(pts) == 0:
+        return np.empty((0, 3))
+    _check_k("project_to_local_planes", k_neighbors, 3, len(pts))
+    _, idx = neighbors(pts, k_neighbors)
+    offsets = pts[idx] - pts[:, None, :]
+    mean = offsets.mean(axis=1)
+    centred = offsets - mean[:, None, :]
+    covariance = np.einsum("nki,nkj->nij", centred, centred) / k_neighbors
+    eigenvalues, eigenvectors = np.linalg.eigh(covariance)
+    normal = eigenvectors[:, :, 0]
+    deviation = np.einsum("ni,ni->n", -mean, normal)
+    projected = pts - deviation[:, None] * normal
+    degenerate = ~(eigenvalues[:, 1] > _MIN_PLANARITY * eigenvalues[:, 2])
+    projected[degenerate] = pts[degenerate]
+    return projected

@@ -1,0 +1,8 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+find_package(GTest REQUIRED)
+add_executable(pco_core_tests
+  test_knn_index.cpp test_density_outliers.cpp test_plane_projection.cpp)
+target_link_libraries(pco_core_tests PRIVATE pco_core GTest::gtest_main)
+include(GoogleTest)
+gtest_discover_tests(pco_core_tests)

@@ -1,0 +1,35 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Copyright (C) 2026 The pymeshlab_ext authors
+// Seeded clouds shared by the core tests.
+#pragma once
+
+#include <random>
+#include <vector>
+
+#include "pco/types.h"
+
+namespace pco_test {
+
+/// n points uniform on the unit square z = 0, plus Gaussian noise of \p sigma along z.
+inline std::vector<double> noisyPlane(std::size_t n, double sigma, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::normal_distribution<double> g(0.0, sigma > 0 ? sigma : 1.0);
+    std::vector<double> xyz;
+    for (std::size_t i = 0; i < n; ++i) {
+        xyz.push_back(u(rng));
+        xyz.push_back(u(rng));
+        xyz.push_back(sigma > 0 ? g(rng) : 0.0);
+    }
+    return xyz;
+}
+
+inline void append(std::vector<double>& xyz, double x, double y, double z) {
+    xyz.push_back(x);
+    xyz.push_back(y);
+    xyz.push_back(z);
+}
+
+inline pco::PointsView view(const std::vector<double>& xyz) { return {xyz.data(), xyz.size() / 3}; }
+
+}  // namespace pco_test

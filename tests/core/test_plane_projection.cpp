@@ -1,0 +1,89 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Copyright (C) 2026 The pymeshlab_ext authors
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "pco/plane_projection.h"
+#include "test_clouds.h"
+
+using namespace pco;
+using pco_test::view;
+
+namespace {
+
+double rmsZ(const std::vector<double>& xyz) {
+    double s = 0;
+    for (std::size_t i = 2; i < xyz.size(); i += 3) s += xyz[i] * xyz[i];
+    return std::sqrt(s / (xyz.size() / 3));
+}
+
+}  // namespace
+
+TEST(PlaneProjection, PlanarInputComesBackUnchanged) {
+    const auto xyz = pco_test::noisyPlane(1000, 0.0, 7);
+    const auto out = projectToLocalPlanes(view(xyz), PlaneParams{});
+    ASSERT_EQ(out.size(), xyz.size());
+    for (std::size_t i = 0; i < xyz.size(); ++i) EXPECT_NEAR(out[i], xyz[i], 1e-12);
+}
+
+TEST(PlaneProjection, NoiseShrinks) {
+    const auto xyz = pco_test::noisyPlane(5000, 0.01, 8);
+    const auto out = projectToLocalPlanes(view(xyz), PlaneParams{});
+    EXPECT_LT(rmsZ(out), 0.5 * rmsZ(xyz));
+}
+
+TEST(PlaneProjection, PointAboveATiltedPlaneLandsOnIt) {
+    // Neighbours on the plane x + y + z = 0; the query point sits 1 unit off it along the normal.
+    std::vector<double> xyz;
+    const double s = 1.0 / std::sqrt(3.0);
+    pco_test::append(xyz, s, s, s);
+    for (int i = -2; i <= 2; ++i)
+        for (int j = -2; j <= 2; ++j) pco_test::append(xyz, 0.1 * i, 0.1 * j, -0.1 * (i + j));
+    PlaneParams params;
+    params.k_neighbors = 25;
+    const auto out = projectToLocalPlanes(view(xyz), params);
+    EXPECT_NEAR(out[0], 0.0, 1e-12);
+    EXPECT_NEAR(out[1], 0.0, 1e-12);
+    EXPECT_NEAR(out[2], 0.0, 1e-12);
+}
+
+TEST(PlaneProjection, CollinearAndCoincidentNeighbourhoodsKeepTheirPoints) {
+    std::vector<double> line, stack;
+    for (int i = 0; i < 30; ++i) pco_test::append(line, 0.1 * i, 0.2 * i, 0.3 * i);
+    pco_test::append(line, 0, 1, 0);
+    for (int i = 0; i < 30; ++i) pco_test::append(stack, 2, 2, 2);
+    pco_test::append(stack, 2, 2, 3);
+    for (const auto* cloud : {&line, &stack}) {
+        const auto out = projectToLocalPlanes(view(*cloud), PlaneParams{});
+        for (std::size_t i = 0; i < cloud->size(); ++i) EXPECT_EQ(out[i], (*cloud)[i]);
+    }
+}
+
+TEST(PlaneProjection, GeoreferencedOffsetDoesNotChangeTheResult) {
+    const auto xyz = pco_test::noisyPlane(2000, 0.001, 9);
+    std::vector<double> shifted(xyz);
+    const double offset[3] = {4.5e5, 5.2e6, 1.2e3};
+    for (std::size_t i = 0; i < shifted.size(); ++i) shifted[i] += offset[i % 3];
+    const auto out = projectToLocalPlanes(view(xyz), PlaneParams{});
+    const auto out_shifted = projectToLocalPlanes(view(shifted), PlaneParams{});
+    for (std::size_t i = 0; i < out.size(); ++i) EXPECT_NEAR(out_shifted[i] - offset[i % 3], out[i], 1e-8);
+}
+
+TEST(PlaneProjection, ResultDoesNotDependOnThreadCount) {
+    const auto xyz = pco_test::noisyPlane(3000, 0.01, 10);
+    PlaneParams one, many;
+    one.num_threads = 1;
+    many.num_threads = 3;
+    EXPECT_EQ(projectToLocalPlanes(view(xyz), one), projectToLocalPlanes(view(xyz), many));
+}
+
+TEST(PlaneProjection, RejectsBadK) {
+    const auto xyz = pco_test::noisyPlane(10, 0.01, 11);
+    for (int k : {0, 2, 10}) {
+        PlaneParams params;
+        params.k_neighbors = k;
+        EXPECT_THROW(projectToLocalPlanes(view(xyz), params), std::invalid_argument) << k;
+    }
+    EXPECT_TRUE(projectToLocalPlanes(PointsView{}, PlaneParams{}).empty());
+}
