@@ -18,7 +18,7 @@ const char* const kCitation =
 
 QStringList densityScaleNames() {
     // Order matches pco::DensityScale.
-    return {"Neighborhood (adapts to density)", "Global mean spacing", "Point's own spacing (paper, literal)"};
+    return {"Neighborhood", "Global", "Point"};
 }
 
 pco::ProgressFn progressFor(vcg::CallBackPos* cb, const char* text) {
@@ -33,6 +33,9 @@ pco::DensityParams densityParams(const RichParameterList& parameters, const QStr
     if (scale < 0 || scale >= densityScaleNames().size())
         throw MLException(QString("density_scale must be in [0, %1], got %2").arg(densityScaleNames().size() - 1).arg(scale));
     params.density_scale = static_cast<pco::DensityScale>(scale);
+    params.min_component_size = parameters.getInt("min_component_size");
+    if (params.min_component_size < 0)
+        throw MLException(QString("min_component_size must be >= 0, got %1").arg(params.min_component_size));
     return params;
 }
 
@@ -48,16 +51,19 @@ struct Stage1 {
     std::vector<std::uint8_t> outliers;
     double threshold = 0.0;
     int outlier_number = 0;
+    int detached_number = 0;
 };
 
 Stage1 runStage1(const std::vector<double>& xyz, const pco::DensityParams& params, double requested,
                  vcg::CallBackPos* cb) {
     Stage1 result;
-    result.probability = pco::outlierProbability({xyz.data(), xyz.size() / 3}, params,
-                                                 progressFor(cb, "Local density (stage 1)"));
-    result.threshold = requested > 0.0 ? requested : pco::automaticThreshold(result.probability);
-    result.outliers = pco::thresholdMask(result.probability, result.threshold);
+    pco::DensityResult density = pco::localDensity({xyz.data(), xyz.size() / 3}, params,
+                                                   progressFor(cb, "Local density (stage 1)"));
+    result.threshold = requested > 0.0 ? requested : pco::automaticThreshold(density.probability);
+    result.outliers = pco::outlierMask(density, result.threshold);
     for (std::uint8_t flag : result.outliers) result.outlier_number += flag;
+    for (std::uint8_t flag : density.detached) result.detached_number += flag;
+    result.probability = std::move(density.probability);
     return result;
 }
 
@@ -118,10 +124,12 @@ QString FilterPcOutlierPlugin::filterInfo(ActionIDType filter) const {
     case FP_PC_DENSITY_SELECT:
         return QString(
                    "Selects the vertices that lie in a sparse region compared with their neighbours: sparse "
-                   "outliers and small detached clusters. For each vertex p with k nearest neighbours q, "
+                   "outliers and detached clusters. For each vertex p with k nearest neighbours q, "
                    "LD(p) = 1/k &Sigma; exp(&minus;|p&minus;q| / d&#772;) and the outlier probability is "
                    "pro(p) = 1 &minus; LD(p); vertices with pro &ge; &delta; are selected. pro is stored as "
                    "vertex quality, so <i>Colorize by vertex quality</i> and the quality histogram show it. "
+                   "Groups of vertices detached from the main surface (see <i>Smallest kept group</i>) are "
+                   "selected too. "
                    "Delete the selection with <i>Delete Selected Vertices</i>.") +
                kCitation;
     case FP_PC_PLANE_PROJECT:
@@ -184,8 +192,14 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "density_scale", 0, densityScaleNames(), "Distance scale in LD",
             "The length that divides neighbour distances in LD. Neighborhood: the mean spacing of the "
             "vertex's neighbours (robust to uneven density, the default). Global: the mean spacing of the "
-            "whole cloud. Point's own: the vertex's own mean neighbour distance, the paper read literally; it "
+            "whole cloud. Point: the vertex's own mean neighbour distance, the paper read literally; it "
             "makes pro almost constant (at most 1 - 1/e) and cannot separate outliers."));
+        parameters.addParam(RichInt(
+            "min_component_size", 100, "Smallest kept group (points)",
+            "Vertices are linked to those of their 8 nearest neighbours that are mutual neighbours and "
+            "closer than twice the local spacing. Every linked group except the largest is removed when it "
+            "has fewer vertices than this, or is more than 3 times sparser than the largest: detached "
+            "clusters of any size below k that the density alone misses. 0 turns this off."));
     };
     switch (ID(action)) {
     case FP_PC_DENSITY_SELECT: addStage1("k_neighbors"); break;
@@ -233,9 +247,12 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const Ric
 
     mesh_bridge::writeVertexQuality(model, stage1.probability);
     const int selected = mesh_bridge::selectVertices(model.cm, stage1.outliers);
-    log("Selected %d of %d vertices as outliers (pro >= %.4f%s, k = %d)", selected, model.cm.vn, stage1.threshold,
-        requested > 0.0 ? "" : ", automatic", params.k_neighbors);
-    return {{"outlier_number", selected}, {"prob_threshold", stage1.threshold}};
+    log("Selected %d of %d vertices as outliers (pro >= %.4f%s, k = %d; %d in detached groups)", selected,
+        model.cm.vn, stage1.threshold, requested > 0.0 ? "" : " automatic", params.k_neighbors,
+        stage1.detached_number);
+    return {{"outlier_number", selected},
+            {"detached_number", stage1.detached_number},
+            {"prob_threshold", stage1.threshold}};
 }
 
 std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const RichParameterList& parameters,
@@ -296,15 +313,17 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     const int stage1_number = model.cm.vn;
     const double removed_percentage = 100.0 * (input_number - stage1_number) / input_number;
 
-    log("Stage 1 (local density, k = %d, pro >= %.4f%s): %d -> %d vertices, %d faces deleted",
-        params.k_neighbors, stage1.threshold, requested > 0.0 ? "" : " automatic", input_number, stage1_number,
-        deleted.faces);
+    log("Stage 1 (local density, k = %d, pro >= %.4f%s; %d in detached groups): %d -> %d vertices, %d faces "
+        "deleted",
+        params.k_neighbors, stage1.threshold, requested > 0.0 ? "" : " automatic", stage1.detached_number,
+        input_number, stage1_number, deleted.faces);
     if (project) log("Stage 2 (plane projection, k = %d): %d vertices projected", plane.k_neighbors, stage1_number);
     log("Removed %.2f%% of the points in %.3f s", removed_percentage, seconds);
     return {{"input_vertex_number", input_number},
             {"stage1_vertex_number", stage1_number},
             {"stage2_vertex_number", stage1_number},
             {"deleted_face_number", deleted.faces},
+            {"detached_number", stage1.detached_number},
             {"removed_percentage", removed_percentage},
             {"prob_threshold", stage1.threshold},
             {"stage1_seconds", stage1_seconds},

@@ -8,11 +8,17 @@ It is the tests' oracle and works where no compiler is at hand. Points are ``(n,
 from __future__ import annotations
 
 import numpy as np
+from scipy.sparse import coo_matrix, csr_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 DENSITY_SCALES = ("neighborhood", "global", "point")
 """Choices for the scale d̄ of Eq 2, in the order of the plugin's ``density_scale`` enum."""
 
+GRAPH_NEIGHBORS = 8
+GRAPH_LINK_FACTOR = 2.0
+SPARSE_COMPONENT_FACTOR = 3.0
+_MIN_THRESHOLD_GAP = 0.01
 _MIN_PLANARITY = 1e-12
 
 
@@ -47,19 +53,30 @@ def neighbors(points, k_neighbors: int) -> tuple[np.ndarray, np.ndarray]:
     return dist[keep].reshape(len(pts), k_neighbors), idx[keep].reshape(len(pts), k_neighbors)
 
 
-def outlier_probability(points, k_neighbors: int = 50, density_scale: str = "neighborhood") -> np.ndarray:
-    """pro(p_i) = 1 − LD(p_i) of Eq 1–3, with d̄ chosen by ``density_scale``.
+def local_density(points, k_neighbors: int = 50, density_scale: str = "neighborhood",
+                  min_component_size: int = 100) -> tuple[np.ndarray, np.ndarray]:
+    """Stage 1: ``(pro, detached)`` per point.
 
-    ``"neighborhood"``: the mean of the neighbours' own d̄_j; ``"global"``: the mean d̄ of the cloud;
-    ``"point"``: the point's own d̄_i (the paper read literally). A zero d̄ counts coincident
-    neighbours as exp(0) = 1 and all others as 0.
+    ``pro`` = 1 − LD (Eq 1–3) with d̄ chosen by ``density_scale``: ``"neighborhood"``, the mean of the
+    neighbours' own d̄_j; ``"global"``, the mean d̄ of the cloud; ``"point"``, the point's own d̄_i (the
+    paper read literally). A zero d̄ counts coincident neighbours as exp(0) = 1 and all others as 0.
+
+    ``detached`` is True for the points of every connected component of the neighbour graph other
+    than the largest that has fewer than ``min_component_size`` points or a median spacing above
+    ``SPARSE_COMPONENT_FACTOR`` times the largest's. The graph links two points that are each among
+    the other's first ``GRAPH_NEIGHBORS`` neighbours and lie within ``GRAPH_LINK_FACTOR`` times the
+    smaller of their spacings (distance to the ``GRAPH_NEIGHBORS``-th neighbour, or d̄ where that is 0);
+    coincident points are always linked.
+    ``min_component_size=0`` turns the test off.
     """
     pts = _as_points(points)
     if len(pts) == 0:
-        return np.empty(0)
+        return np.empty(0), np.empty(0, dtype=bool)
     if density_scale not in DENSITY_SCALES:
         raise ValueError(f"density_scale must be one of {DENSITY_SCALES}, got {density_scale!r}")
-    _check_k("outlier_probability", k_neighbors, 1, len(pts))
+    _check_k("local_density", k_neighbors, 1, len(pts))
+    if min_component_size < 0:
+        raise ValueError(f"local_density: min_component_size must be >= 0, got {min_component_size}")
     dist, idx = neighbors(pts, k_neighbors)
     mean_dist = dist.mean(axis=1)
     if density_scale == "point":
@@ -71,16 +88,47 @@ def outlier_probability(points, k_neighbors: int = 50, density_scale: str = "nei
     with np.errstate(divide="ignore", invalid="ignore"):
         ratio = dist / scale[:, None]
     ratio[scale == 0] = np.where(dist[scale == 0] == 0, 0.0, np.inf)
-    return 1.0 - np.exp(-ratio).mean(axis=1)
+    pro = 1.0 - np.exp(-ratio).mean(axis=1)
+    if min_component_size == 0:
+        return pro, np.zeros(len(pts), dtype=bool)
+    return pro, _detached_components(dist, idx, mean_dist, min_component_size)
+
+
+def _detached_components(dist, idx, mean_dist, min_component_size) -> np.ndarray:
+    n, k = idx.shape
+    m = min(k, GRAPH_NEIGHBORS)
+    spacing = np.where(dist[:, m - 1] > 0, dist[:, m - 1], mean_dist)
+    rows = np.repeat(np.arange(n), m)
+    cols = idx[:, :m].ravel()
+    close = dist[:, :m].ravel() <= GRAPH_LINK_FACTOR * np.minimum(spacing[rows], spacing[cols])
+    listed = csr_matrix((np.ones(n * m), (rows, cols)), shape=(n, n))
+    mutual = np.asarray(listed[cols, rows]).ravel() > 0
+    keep = (close & mutual) | (dist[:, :m].ravel() == 0)
+    graph = coo_matrix((np.ones(keep.sum()), (rows[keep], cols[keep])), shape=(n, n))
+    _, component = connected_components(graph, directed=True, connection="weak")
+    count = np.bincount(component)
+    order = np.argsort(component, kind="stable")
+    bounds = np.r_[0, np.cumsum(count)]
+    median_spacing = np.array([np.median(spacing[order[bounds[c]:bounds[c + 1]]]) for c in range(len(count))])
+    largest = int(np.argmax(count))
+    detached = (count < min_component_size) | (median_spacing > SPARSE_COMPONENT_FACTOR * median_spacing[largest])
+    detached[largest] = False
+    return detached[component]
 
 
 def automatic_threshold(probabilities) -> float:
-    """The δ chosen when the user asks for an automatic one (see the C++ ``automaticThreshold``)."""
+    """The δ chosen when the user asks for an automatic one: median + max(3 robust σ, 0.01), at most 1."""
     pro = np.asarray(probabilities, dtype=np.float64)
     if pro.size == 0:
         return 1.0
     center = np.median(pro)
-    return float(min(1.0, center + 3.0 * 1.4826 * np.median(np.abs(pro - center))))
+    spread = max(3.0 * 1.4826 * np.median(np.abs(pro - center)), _MIN_THRESHOLD_GAP)
+    return float(min(1.0, center + spread))
+
+
+def outlier_mask(pro, detached, prob_threshold: float) -> np.ndarray:
+    """True where pro ≥ δ (Eq 4 negated) or the point is detached."""
+    return (np.asarray(pro) >= prob_threshold) | np.asarray(detached, dtype=bool)
 
 
 def project_to_local_planes(points, k_neighbors: int = 10) -> np.ndarray:

@@ -3,6 +3,7 @@
 // Seeded clouds shared by the core tests.
 #pragma once
 
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -20,6 +21,21 @@ inline std::vector<double> noisyPlane(std::size_t n, double sigma, unsigned seed
         xyz.push_back(u(rng));
         xyz.push_back(u(rng));
         xyz.push_back(sigma > 0 ? g(rng) : 0.0);
+    }
+    return xyz;
+}
+
+/// n points uniform on the unit sphere, with Gaussian radial noise of \p sigma: a closed surface
+/// with no boundary, whose every point sees the same density.
+inline std::vector<double> noisySphere(std::size_t n, double sigma, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> g(0.0, 1.0);
+    std::vector<double> xyz;
+    for (std::size_t i = 0; i < n; ++i) {
+        double v[3] = {g(rng), g(rng), g(rng)};
+        const double r = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        const double radius = 1.0 + sigma * g(rng);
+        for (double c : v) xyz.push_back(c / r * radius);
     }
     return xyz;
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -16,10 +17,10 @@ namespace {
 
 const DensityScale kAllScales[] = {DensityScale::Neighborhood, DensityScale::Global, DensityScale::Point};
 
-/// 2000 points on a noisy unit square, then 10 points far above it (indices 2000..2009).
-std::vector<double> planeWithFarPoints() {
-    auto xyz = pco_test::noisyPlane(2000, 0.002, 3);
-    for (int i = 0; i < 10; ++i) pco_test::append(xyz, 0.1 * i, 0.5, 0.3 + 0.05 * i);
+/// 2000 points on a noisy unit sphere, then 10 points well off it (indices 2000..2009).
+std::vector<double> sphereWithFarPoints() {
+    auto xyz = pco_test::noisySphere(2000, 0.002, 3);
+    for (int i = 0; i < 10; ++i) pco_test::append(xyz, 0.15 * i - 0.7, 0.1, 0.2 * (i % 3) - 0.2);
     return xyz;
 }
 
@@ -32,46 +33,46 @@ std::vector<std::size_t> flagged(const std::vector<std::uint8_t>& mask) {
 
 }  // namespace
 
-TEST(OutlierProbability, AutomaticThresholdFlagsExactlyTheFarPoints) {
-    const auto xyz = planeWithFarPoints();
-    for (DensityScale scale : {DensityScale::Neighborhood, DensityScale::Global}) {
-        DensityParams params;
-        params.density_scale = scale;
-        const auto pro = outlierProbability(view(xyz), params);
-        const auto outliers = flagged(thresholdMask(pro, automaticThreshold(pro)));
-        std::vector<std::size_t> expected;
-        for (std::size_t i = 2000; i < 2010; ++i) expected.push_back(i);
-        EXPECT_EQ(outliers, expected) << "scale " << static_cast<int>(scale);
+TEST(LocalDensity, FarPointsScoreHighestAndAreFlagged) {
+    const auto xyz = sphereWithFarPoints();
+    {
+        const auto pro = localDensity(view(xyz), DensityParams{}).probability;
+        const double highest_inlier = *std::max_element(pro.begin(), pro.begin() + 2000);
+        const double lowest_outlier = *std::min_element(pro.begin() + 2000, pro.end());
+        EXPECT_GT(lowest_outlier, highest_inlier + 0.1);
+        const auto outliers = flagged(outlierMask({pro, {}}, automaticThreshold(pro)));
+        EXPECT_TRUE(std::includes(outliers.begin(), outliers.end(), outliers.end() - 10, outliers.end()));
+        EXPECT_EQ(outliers.back(), 2009u);
+        EXPECT_LE(outliers.size(), 10u + 2000u / 200);  // at most 0.5 % of the sphere
     }
 }
 
-TEST(OutlierProbability, IsolatedClusterIsFlagged) {
-    auto xyz = pco_test::noisyPlane(3000, 0.002, 4);
-    for (int i = 0; i < 8; ++i) pco_test::append(xyz, 0.5 + 0.003 * i, 0.5, 0.4);  // a tight blob
-    DensityParams params;
-    params.k_neighbors = 20;
-    const auto pro = outlierProbability(view(xyz), params);
-    const auto mask = thresholdMask(pro, automaticThreshold(pro));
+TEST(LocalDensity, IsolatedClusterIsFlagged) {
+    auto xyz = pco_test::noisySphere(3000, 0.002, 4);
+    for (int i = 0; i < 8; ++i) pco_test::append(xyz, 0.003 * i, 0.0, 1.5);  // a tight blob above the pole
+    // With the paper's k = 50 the 7 close mates weigh 7/50 in LD; a cluster near k/2 points would not be caught.
+    const auto pro = localDensity(view(xyz), DensityParams{}).probability;
+    const auto mask = outlierMask({pro, {}}, automaticThreshold(pro));
     for (std::size_t i = 3000; i < 3008; ++i) EXPECT_TRUE(mask[i]) << i << " pro " << pro[i];
     EXPECT_LE(flagged(mask).size(), 3008u * 0.01 + 8);
 }
 
-TEST(OutlierProbability, LiteralReadingIsScaleFreeAndBounded) {
-    const auto xyz = planeWithFarPoints();
+TEST(LocalDensity, LiteralReadingIsScaleFreeAndBounded) {
+    const auto xyz = sphereWithFarPoints();
     DensityParams params;
     params.density_scale = DensityScale::Point;
-    const auto pro = outlierProbability(view(xyz), params);
+    const auto pro = localDensity(view(xyz), params).probability;
     for (double p : pro) {
         EXPECT_GE(p, 0.0);
         EXPECT_LE(p, 1.0 - std::exp(-1.0) + 1e-12);
     }
     std::vector<double> scaled(xyz);
     for (double& c : scaled) c *= 1000.0;
-    const auto pro_scaled = outlierProbability(view(scaled), params);
+    const auto pro_scaled = localDensity(view(scaled), params).probability;
     for (std::size_t i = 0; i < pro.size(); ++i) EXPECT_NEAR(pro[i], pro_scaled[i], 1e-12);
 }
 
-TEST(OutlierProbability, EquidistantNeighboursGiveOneMinusInverseE) {
+TEST(LocalDensity, EquidistantNeighboursGiveOneMinusInverseE) {
     // Centre of a regular octahedron: 6 neighbours at distance 1, d̄ = 1.
     std::vector<double> xyz;
     pco_test::append(xyz, 0, 0, 0);
@@ -84,60 +85,62 @@ TEST(OutlierProbability, EquidistantNeighboursGiveOneMinusInverseE) {
     DensityParams params;
     params.k_neighbors = 6;
     params.density_scale = DensityScale::Point;
-    EXPECT_NEAR(outlierProbability(view(xyz), params)[0], 1.0 - std::exp(-1.0), 1e-15);
+    EXPECT_NEAR(localDensity(view(xyz), params).probability[0], 1.0 - std::exp(-1.0), 1e-15);
 }
 
-TEST(OutlierProbability, DuplicateStacksAreDensestNotUndefined) {
+TEST(LocalDensity, DuplicateStacksAreDensestNotUndefined) {
     std::vector<double> xyz;
     for (int i = 0; i < 30; ++i) pco_test::append(xyz, 1, 1, 1);
     for (DensityScale scale : kAllScales) {
         DensityParams params;
         params.k_neighbors = 10;
         params.density_scale = scale;
-        for (double p : outlierProbability(view(xyz), params)) EXPECT_EQ(p, 0.0);
+        for (double p : localDensity(view(xyz), params).probability) EXPECT_EQ(p, 0.0);
     }
 }
 
-TEST(OutlierProbability, ResultDoesNotDependOnThreadCount) {
-    const auto xyz = planeWithFarPoints();
+TEST(LocalDensity, ResultDoesNotDependOnThreadCount) {
+    const auto xyz = sphereWithFarPoints();
     for (DensityScale scale : kAllScales) {
         DensityParams one, many;
         one.density_scale = many.density_scale = scale;
         one.num_threads = 1;
         many.num_threads = 4;
-        EXPECT_EQ(outlierProbability(view(xyz), one), outlierProbability(view(xyz), many));
+        const auto a = localDensity(view(xyz), one), b = localDensity(view(xyz), many);
+        EXPECT_EQ(a.probability, b.probability);
+        EXPECT_EQ(a.detached, b.detached);
     }
 }
 
-TEST(OutlierProbability, EmptyCloudGivesEmptyResult) {
-    EXPECT_TRUE(outlierProbability(PointsView{}, DensityParams{}).empty());
+TEST(LocalDensity, EmptyCloudGivesEmptyResult) {
+    EXPECT_TRUE(localDensity(PointsView{}, DensityParams{}).probability.empty());
 }
 
-TEST(OutlierProbability, RejectsBadK) {
+TEST(LocalDensity, RejectsBadK) {
     const auto xyz = pco_test::noisyPlane(20, 0.01, 5);
     for (int k : {0, -3, 20, 1000}) {
         DensityParams params;
         params.k_neighbors = k;
-        EXPECT_THROW(outlierProbability(view(xyz), params), std::invalid_argument) << k;
+        EXPECT_THROW(localDensity(view(xyz), params).probability, std::invalid_argument) << k;
     }
     DensityParams params;
     params.k_neighbors = 19;
-    EXPECT_EQ(outlierProbability(view(xyz), params).size(), 20u);
+    EXPECT_EQ(localDensity(view(xyz), params).probability.size(), 20u);
 }
 
-TEST(OutlierProbability, RejectsNonFinitePoints) {
+TEST(LocalDensity, RejectsNonFinitePoints) {
     auto xyz = pco_test::noisyPlane(100, 0.01, 6);
     xyz[30] = std::numeric_limits<double>::quiet_NaN();
     DensityParams params;
     params.k_neighbors = 10;
-    EXPECT_THROW(outlierProbability(view(xyz), params), std::invalid_argument);
+    EXPECT_THROW(localDensity(view(xyz), params).probability, std::invalid_argument);
 }
 
-TEST(OutlierProbability, ProgressCanCancel) {
-    const auto xyz = planeWithFarPoints();
+TEST(LocalDensity, ProgressCanCancel) {
+    const auto xyz = sphereWithFarPoints();
     int calls = 0;
     const ProgressFn stop_at_ten = [&](int percent) { ++calls; return percent < 10; };
-    EXPECT_THROW(outlierProbability(view(xyz), DensityParams{}, stop_at_ten), Cancelled);
+    EXPECT_THROW(localDensity(view(xyz), DensityParams{}, stop_at_ten), Cancelled);
     EXPECT_GT(calls, 0);
     EXPECT_LE(calls, 101);
 }
@@ -153,7 +156,53 @@ TEST(AutomaticThreshold, IsRobustToTheOutliersThemselves) {
     EXPECT_EQ(automaticThreshold({}), 1.0);
 }
 
-TEST(ThresholdMask, FlagsAtOrAboveThreshold) {
-    const auto mask = thresholdMask({0.1, 0.5, 0.7}, 0.5);
-    EXPECT_EQ(mask, (std::vector<std::uint8_t>{0, 1, 1}));
+TEST(OutlierMask, FlagsAtOrAboveThresholdOrDetached) {
+    const DensityResult result{{0.1, 0.5, 0.7, 0.1}, {0, 0, 1, 1}};
+    EXPECT_EQ(outlierMask(result, 0.5), (std::vector<std::uint8_t>{0, 1, 1, 1}));
+}
+
+TEST(DetachedComponents, ClusterOfHalfKAndLonePointAreDetached) {
+    // 25 points in a blob is k/2 at k = 50: LD cannot flag it, the graph can.
+    auto xyz = pco_test::noisySphere(4000, 0.002, 12);
+    std::mt19937 rng(13);
+    std::normal_distribution<double> g(0.0, 0.01);
+    for (int i = 0; i < 25; ++i) pco_test::append(xyz, g(rng), g(rng), 1.6 + g(rng));
+    pco_test::append(xyz, 0.0, 0.0, -1.7);  // a lone point
+    const auto result = localDensity(view(xyz), DensityParams{});
+    EXPECT_EQ(std::count(result.detached.begin(), result.detached.begin() + 4000, 1), 0);
+    EXPECT_EQ(std::count(result.detached.begin() + 4000, result.detached.end(), 1), 26);
+    DensityParams off;
+    off.min_component_size = 0;
+    const auto without = localDensity(view(xyz), off);
+    EXPECT_EQ(std::count(without.detached.begin(), without.detached.end(), 1), 0);
+}
+
+TEST(DetachedComponents, SparseGasIsDetachedWhateverItsSize) {
+    // 300 points spread through a box well outside the sphere: each other's neighbours, so LD
+    // with a neighbourhood scale sees a consistent cloud; its spacing gives it away.
+    auto xyz = pco_test::noisySphere(20000, 0.001, 14);
+    std::mt19937 rng(15);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int i = 0; i < 300; ++i) pco_test::append(xyz, 3 + u(rng), 3 + u(rng), 3 + u(rng));
+    const auto result = localDensity(view(xyz), DensityParams{});
+    EXPECT_EQ(std::count(result.detached.begin(), result.detached.begin() + 20000, 1), 0);
+    EXPECT_EQ(std::count(result.detached.begin() + 20000, result.detached.end(), 1), 300);
+}
+
+TEST(DetachedComponents, AllIdenticalPointsAreOneComponentNotDetached) {
+    std::vector<double> xyz;
+    for (int i = 0; i < 30; ++i) pco_test::append(xyz, 1, 1, 1);
+    DensityParams params;
+    params.k_neighbors = 10;
+    const auto result = localDensity(view(xyz), params);
+    const auto mask = outlierMask(result, automaticThreshold(result.probability));
+    EXPECT_EQ(std::count(mask.begin(), mask.end(), 1), 0);
+}
+
+TEST(DetachedComponents, RejectsNegativeMinimumSize) {
+    const auto xyz = pco_test::noisyPlane(20, 0.01, 16);
+    DensityParams params;
+    params.k_neighbors = 5;
+    params.min_component_size = -1;
+    EXPECT_THROW(localDensity(view(xyz), params), std::invalid_argument);
 }

@@ -54,10 +54,15 @@ TEST(PlaneProjection, CollinearAndCoincidentNeighbourhoodsKeepTheirPoints) {
     pco_test::append(line, 0, 1, 0);
     for (int i = 0; i < 30; ++i) pco_test::append(stack, 2, 2, 2);
     pco_test::append(stack, 2, 2, 3);
+    // The off-line point and every stacked point see a line or a single position: exactly unchanged.
+    // Line points whose neighbourhood holds the off-line point see a plane that contains them.
     for (const auto* cloud : {&line, &stack}) {
         const auto out = projectToLocalPlanes(view(*cloud), PlaneParams{});
-        for (std::size_t i = 0; i < cloud->size(); ++i) EXPECT_EQ(out[i], (*cloud)[i]);
+        for (std::size_t i = 0; i < cloud->size(); ++i) EXPECT_NEAR(out[i], (*cloud)[i], 1e-12);
+        for (std::size_t i = cloud->size() - 3; i < cloud->size(); ++i) EXPECT_EQ(out[i], (*cloud)[i]);
     }
+    const auto stacked = projectToLocalPlanes(view(stack), PlaneParams{});
+    EXPECT_EQ(stacked, stack);
 }
 
 TEST(PlaneProjection, GeoreferencedOffsetDoesNotChangeTheResult) {

@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <string>
 
 #include "detail.h"
 #include "pco/knn_index.h"
@@ -11,6 +13,8 @@
 namespace pco {
 
 namespace {
+
+constexpr double kMinThresholdGap = 0.01;
 
 /// Thread-local kNN buffers, allocated once per thread rather than per point.
 struct NeighborBuffers {
@@ -50,24 +54,114 @@ double probabilityFromDistances(const double* dist, int count, double scale) {
     return 1.0 - density / count;
 }
 
+/// Union-find with path halving; serial, so its result cannot depend on the thread count.
+class DisjointSets {
+public:
+    explicit DisjointSets(std::size_t n) : parent_(n) {
+        for (std::size_t i = 0; i < n; ++i) parent_[i] = static_cast<std::uint32_t>(i);
+    }
+    std::uint32_t find(std::uint32_t i) {
+        while (parent_[i] != i) i = parent_[i] = parent_[parent_[i]];
+        return i;
+    }
+    void unite(std::uint32_t a, std::uint32_t b) {
+        a = find(a);
+        b = find(b);
+        if (a != b) parent_[std::max(a, b)] = std::min(a, b);
+    }
+
+private:
+    std::vector<std::uint32_t> parent_;
+};
+
+double distance(PointsView points, std::size_t a, std::size_t b) {
+    const double* p = points.point(a);
+    const double* q = points.point(b);
+    return std::sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]));
+}
+
+double medianOf(std::vector<double>& values) {
+    const std::size_t mid = values.size() / 2;
+    std::nth_element(values.begin(), values.begin() + mid, values.end());
+    if (values.size() % 2) return values[mid];
+    return 0.5 * (values[mid] + *std::max_element(values.begin(), values.begin() + mid));
+}
+
+/// Marks the points of the components that are detached from the largest one (see DensityResult).
+/// \p graph holds each point's first m neighbours, \p spacing its distance to the m-th.
+std::vector<std::uint8_t> detachedComponents(PointsView points, const std::vector<std::uint32_t>& graph, int m,
+                                             const std::vector<double>& spacing, int min_component_size) {
+    const std::size_t n = points.size;
+    DisjointSets sets(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::uint32_t* mine = &graph[i * m];
+        for (int j = 0; j < m; ++j) {
+            const std::uint32_t other = mine[j];
+            const double d = distance(points, i, other);
+            const std::uint32_t* theirs = &graph[static_cast<std::size_t>(other) * m];
+            const bool mutual = std::find(theirs, theirs + m, static_cast<std::uint32_t>(i)) != theirs + m;
+            if (d == 0.0 || (mutual && d <= kGraphLinkFactor * std::min(spacing[i], spacing[other])))
+                sets.unite(static_cast<std::uint32_t>(i), other);
+        }
+    }
+    // Group the points by component (roots are component minima, so this order is deterministic).
+    std::vector<std::uint32_t> root(n), order(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        root[i] = sets.find(static_cast<std::uint32_t>(i));
+        order[i] = static_cast<std::uint32_t>(i);
+    }
+    std::stable_sort(order.begin(), order.end(), [&root](std::uint32_t a, std::uint32_t b) { return root[a] < root[b]; });
+    struct Component {
+        std::size_t begin, end;
+        double median_spacing;
+    };
+    std::vector<Component> components;
+    std::vector<double> values;
+    for (std::size_t begin = 0; begin < n;) {
+        std::size_t end = begin;
+        values.clear();
+        while (end < n && root[order[end]] == root[order[begin]]) values.push_back(spacing[order[end++]]);
+        components.push_back({begin, end, medianOf(values)});
+        begin = end;
+    }
+    const auto largest = std::max_element(components.begin(), components.end(), [](const Component& a, const Component& b) {
+        return a.end - a.begin < b.end - b.begin;
+    });
+    std::vector<std::uint8_t> detached(n, 0);
+    for (auto c = components.begin(); c != components.end(); ++c) {
+        const bool small = c->end - c->begin < static_cast<std::size_t>(min_component_size);
+        const bool sparse = c->median_spacing > kSparseComponentFactor * largest->median_spacing;
+        if (c != largest && (small || sparse))
+            for (std::size_t p = c->begin; p < c->end; ++p) detached[order[p]] = 1;
+    }
+    return detached;
+}
+
 }  // namespace
 
-std::vector<double> outlierProbability(PointsView points, const DensityParams& params,
-                                       const ProgressFn& progress) {
+DensityResult localDensity(PointsView points, const DensityParams& params, const ProgressFn& progress) {
     const std::size_t n = points.size;
-    if (n == 0) return {};
-    detail::requireK("outlierProbability", params.k_neighbors, 1, n);
+    DensityResult result;
+    if (n == 0) return result;
+    detail::requireK("localDensity", params.k_neighbors, 1, n);
+    if (params.min_component_size < 0)
+        throw std::invalid_argument("localDensity: min_component_size must be >= 0, got " +
+                                    std::to_string(params.min_component_size));
     const int k = params.k_neighbors;
+    const int m = std::min(k, kGraphNeighbors);
     const int threads = detail::threadCount(params.num_threads);
     const long long count = static_cast<long long>(n);  // OpenMP 2 (MSVC) wants a signed index
 
     KnnIndex index(points);
-    std::vector<double> probability(n);
-    std::vector<double> mean_dist(n);  // d̄_i of Eq 1
+    std::vector<double>& probability = result.probability;
+    probability.resize(n);
+    std::vector<double> mean_dist(n);          // d̄_i of Eq 1
+    std::vector<double> spacing(n);            // distance to the m-th neighbour (d̄_i if that is 0)
+    std::vector<std::uint32_t> graph(n * m);   // first m neighbours: the component graph's edges
     const bool literal = params.density_scale == DensityScale::Point;
     const int passes = literal ? 1 : 2;
 
-    detail::Progress pass1(progress, n, 0, 100 / passes);
+    detail::Progress pass1(progress, n, 0, 90 / passes);
 #pragma omp parallel num_threads(threads)
     {
         NeighborBuffers buffers(k);
@@ -76,57 +170,61 @@ std::vector<double> outlierProbability(PointsView points, const DensityParams& p
             if (!pass1.advance()) continue;
             const int found = buffers.find(index, i, k);
             mean_dist[i] = meanOf(buffers.dist.data(), found);
+            spacing[i] = buffers.dist[m - 1] > 0.0 ? buffers.dist[m - 1] : mean_dist[i];
+            std::copy(buffers.indices.begin(), buffers.indices.begin() + m, graph.begin() + i * m);
             if (literal) probability[i] = probabilityFromDistances(buffers.dist.data(), found, mean_dist[i]);
         }
     }
     pass1.throwIfCancelled();
-    if (literal) return probability;
 
-    // Serial, so that the global scale does not depend on the thread count.
-    double sum = 0.0;
-    for (double d : mean_dist) sum += d;
-    const double mean_over_cloud = sum / static_cast<double>(n);
-    const bool neighborhood = params.density_scale == DensityScale::Neighborhood;
-
-    detail::Progress pass2(progress, n, 100 / passes, 100);
+    if (!literal) {
+        // Serial, so that the global scale does not depend on the thread count.
+        double sum = 0.0;
+        for (double d : mean_dist) sum += d;
+        const double mean_over_cloud = sum / static_cast<double>(n);
+        const bool neighborhood = params.density_scale == DensityScale::Neighborhood;
+        detail::Progress pass2(progress, n, 45, 90);
 #pragma omp parallel num_threads(threads)
-    {
-        NeighborBuffers buffers(k);
+        {
+            NeighborBuffers buffers(k);
 #pragma omp for schedule(dynamic, 256)
-        for (long long i = 0; i < count; ++i) {
-            if (!pass2.advance()) continue;
-            const int found = buffers.find(index, i, k);
-            double scale = mean_over_cloud;
-            if (neighborhood) {
-                double s = 0.0;
-                for (int j = 0; j < found; ++j) s += mean_dist[buffers.indices[j]];
-                scale = s / found;
+            for (long long i = 0; i < count; ++i) {
+                if (!pass2.advance()) continue;
+                const int found = buffers.find(index, i, k);
+                double scale = mean_over_cloud;
+                if (neighborhood) {
+                    double s = 0.0;
+                    for (int j = 0; j < found; ++j) s += mean_dist[buffers.indices[j]];
+                    scale = s / found;
+                }
+                probability[i] = probabilityFromDistances(buffers.dist.data(), found, scale);
             }
-            probability[i] = probabilityFromDistances(buffers.dist.data(), found, scale);
         }
+        pass2.throwIfCancelled();
     }
-    pass2.throwIfCancelled();
-    return probability;
+    result.detached = params.min_component_size > 0
+                          ? detachedComponents(points, graph, m, spacing, params.min_component_size)
+                          : std::vector<std::uint8_t>(n, 0);
+    if (progress && !progress(100)) throw Cancelled();
+    return result;
 }
 
 double automaticThreshold(const std::vector<double>& probabilities) {
     if (probabilities.empty()) return 1.0;
-    auto median = [](std::vector<double> v) {
-        const std::size_t mid = v.size() / 2;
-        std::nth_element(v.begin(), v.begin() + mid, v.end());
-        if (v.size() % 2) return v[mid];
-        const double upper = v[mid];
-        return 0.5 * (upper + *std::max_element(v.begin(), v.begin() + mid));
-    };
-    const double center = median(probabilities);
+    std::vector<double> values(probabilities);
+    const double center = medianOf(values);
     std::vector<double> deviation(probabilities.size());
     for (std::size_t i = 0; i < probabilities.size(); ++i) deviation[i] = std::abs(probabilities[i] - center);
-    return std::min(1.0, center + 3.0 * 1.4826 * median(std::move(deviation)));
+    // The floor keeps degenerate clouds (all pro equal, MAD 0) from flagging every point.
+    const double spread = std::max(3.0 * 1.4826 * medianOf(deviation), kMinThresholdGap);
+    return std::min(1.0, center + spread);
 }
 
-std::vector<std::uint8_t> thresholdMask(const std::vector<double>& probabilities, double threshold) {
-    std::vector<std::uint8_t> mask(probabilities.size());
-    for (std::size_t i = 0; i < probabilities.size(); ++i) mask[i] = probabilities[i] >= threshold ? 1 : 0;
+std::vector<std::uint8_t> outlierMask(const DensityResult& result, double threshold) {
+    const std::size_t n = result.probability.size();
+    std::vector<std::uint8_t> mask(n);
+    for (std::size_t i = 0; i < n; ++i)
+        mask[i] = result.probability[i] >= threshold || (i < result.detached.size() && result.detached[i]) ? 1 : 0;
     return mask;
 }
 

@@ -9,21 +9,30 @@
 
 namespace pco {
 
-/// Stage 1: the outlier probability pro(p_i) = 1 − LD(p_i) of every point (Eq 1–3), with
-/// LD(p_i) = 1/k Σ_j exp(−‖p_i − q_j‖ / d̄) over the k nearest neighbours q_j of p_i and d̄
-/// chosen by \p params.density_scale. Points whose d̄ is 0 (stacks of duplicates) count each
-/// coincident neighbour as exp(0) = 1 and every other one as 0.
+/// Per-point results of stage 1.
+struct DensityResult {
+    /// pro(p_i) = 1 − LD(p_i) (Eq 1–3), in [0, 1].
+    std::vector<double> probability;
+    /// 1 where the point's connected component of the neighbour graph (see kGraphNeighbors) is not the
+    /// largest and has fewer than min_component_size points or is kSparseComponentFactor times
+    /// sparser than the largest; all 0 when min_component_size is 0.
+    std::vector<std::uint8_t> detached;
+};
+
+/// Stage 1. LD(p_i) = 1/k Σ_j exp(−‖p_i − q_j‖ / d̄) over the k nearest neighbours q_j of p_i, with
+/// d̄ chosen by \p params.density_scale. Where d̄ is 0 (stacks of duplicates), coincident neighbours
+/// count exp(0) = 1 and all others 0.
 /// \param points the cloud; all coordinates finite, else std::invalid_argument.
-/// \param params k in [1, n − 1], else std::invalid_argument.
-/// \return n probabilities in [0, 1]; empty for an empty cloud. Independent of the thread count.
-std::vector<double> outlierProbability(PointsView points, const DensityParams& params,
-                                       const ProgressFn& progress = {});
+/// \param params k in [1, n − 1] and min_component_size ≥ 0, else std::invalid_argument.
+/// \return empty vectors for an empty cloud. Independent of the thread count.
+DensityResult localDensity(PointsView points, const DensityParams& params, const ProgressFn& progress = {});
 
 /// The δ used when the user asks for an automatic threshold: median(pro) + 3 · 1.4826 · MAD(pro),
-/// i.e. three robust standard deviations above the typical point. Empty input gives 1.
+/// three robust standard deviations above the typical point (at least 0.01 above the median), at
+/// most 1. Empty input gives 1.
 double automaticThreshold(const std::vector<double>& probabilities);
 
-/// 1 where probability ≥ \p threshold (an outlier, Eq 4 negated), else 0.
-std::vector<std::uint8_t> thresholdMask(const std::vector<double>& probabilities, double threshold);
+/// 1 where probability ≥ \p threshold (Eq 4 negated) or the point is detached, else 0.
+std::vector<std::uint8_t> outlierMask(const DensityResult& result, double threshold);
 
 }  // namespace pco

@@ -40,12 +40,25 @@ enum class DensityScale : int {
     Point = 2,
 };
 
-/// Parameters of stage 1 (local density, Eq 1–4).
+/// Parameters of stage 1 (local density, Eq 1–4, and the detached-component graph).
 struct DensityParams {
-    int k_neighbors = 50;                             ///< k, the point itself excluded
+    int k_neighbors = 50;  ///< k, the point itself excluded
     DensityScale density_scale = DensityScale::Neighborhood;
-    int num_threads = 0;                              ///< 0: OpenMP's default
+    /// A connected component of the neighbour graph other than the largest is detached (all its
+    /// points outliers) when it has fewer points than this or is much sparser than the largest;
+    /// 0 turns the component test off.
+    int min_component_size = 100;
+    int num_threads = 0;  ///< 0: OpenMP's default
 };
+
+/// The neighbour graph links two points when each is among the other's kGraphNeighbors nearest
+/// (or k, if smaller) and their distance is at most kGraphLinkFactor times the smaller of their
+/// spacings (distance to the kGraphNeighbors-th neighbour); coincident points are always linked.
+constexpr int kGraphNeighbors = 8;
+constexpr double kGraphLinkFactor = 2.0;
+/// A component whose median spacing exceeds this multiple of the largest component's is detached
+/// whatever its size: sparse outliers numerous enough to be each other's neighbours.
+constexpr double kSparseComponentFactor = 3.0;
 
 /// Parameters of stage 2 (local plane projection, Eq 5–7).
 struct PlaneParams {

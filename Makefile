@@ -1,0 +1,56 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+#
+#   make demo   set everything up, then clean a sample scan and print what each stage did
+#   make test   set everything up, then run every test (C++ core with ctest, Python with pytest)
+# Everything lands in .venv/ and build/; MeshLab's sources are cached in ~/.cache/pymeshlab_ext.
+
+PYTHON_SYSTEM ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+BUILD := build
+PLUGIN_SO := pymeshlab_ext/lib/libfilter_pc_outlier.so
+DEMO_INPUT := sample_meshes/bunny_noisy.ply
+
+.PHONY: all setup system-packages venv build demo test test-core test-python clean
+
+all: build
+
+system-packages:
+	bash plugin/install_system_packages.sh
+
+$(VENV)/.installed: pyproject.toml requirements.lock | system-packages
+	$(PYTHON_SYSTEM) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -r requirements.lock
+	$(PY) -m pip install -q --no-deps -e .
+	touch $@
+
+venv: $(VENV)/.installed
+
+build: venv
+	@set -e; \
+	mkdir -p $(BUILD); src="$$(bash plugin/fetch_meshlab_sources.sh)"; \
+	libdir="$$($(PY) -c 'import pymeshlab, os; print(os.path.join(os.path.dirname(pymeshlab.__file__), "lib"))')"; \
+	cmake -S plugin -B $(BUILD)/plugin -G Ninja -DCMAKE_BUILD_TYPE=Release \
+	      -DMESHLAB_SRC="$$src" -DPYMESHLAB_LIB_DIR="$$libdir" > $(BUILD)/cmake.log 2>&1 || { cat $(BUILD)/cmake.log; exit 1; }; \
+	cmake --build $(BUILD)/plugin; \
+	mkdir -p pymeshlab_ext/lib; \
+	cp $(BUILD)/plugin/libfilter_pc_outlier.so $(PLUGIN_SO).tmp && mv $(PLUGIN_SO).tmp $(PLUGIN_SO)
+
+setup: build
+
+demo: build
+	rm -rf $(BUILD)/demo
+	$(PY) -m pymeshlab_ext clean $(DEMO_INPUT) -o $(BUILD)/demo
+
+test-core: build
+	cd $(BUILD)/plugin && ctest --output-on-failure
+
+test-python: build
+	$(PY) -m pytest -q
+
+test: test-core test-python
+
+clean:
+	rm -rf $(BUILD) pymeshlab_ext/lib
