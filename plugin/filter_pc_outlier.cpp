@@ -40,7 +40,7 @@ pco::DensityParams densityParams(const RichParameterList& parameters, const QStr
 }
 
 double requestedThreshold(const RichParameterList& parameters) {
-    const double threshold = parameters.getDynamicFloat("prob_threshold");
+    const double threshold = parameters.getFloat("prob_threshold");
     if (!(threshold >= 0.0 && threshold <= 1.0))
         throw MLException(QString("prob_threshold must be in [0, 1] (0 = automatic), got %1").arg(threshold));
     return threshold;
@@ -183,8 +183,9 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
                                     "Number of nearest neighbours used to estimate the local density (the vertex "
                                     "itself not counted). The paper uses 50-80. Detached clusters of more than "
                                     "about k/2 points look dense and are not caught."));
-        parameters.addParam(RichDynamicFloat(
-            "prob_threshold", 0.0, 0.0, 1.0, "Outlier probability threshold (0 = automatic)",
+        // A plain float, not a slider: pymeshlab silently clamps slider values into their range.
+        parameters.addParam(RichFloat(
+            "prob_threshold", 0.0, "Outlier probability threshold (0 = automatic)",
             "A vertex is an outlier when pro = 1 - LD >= this threshold. pro is scale-free (no length unit): "
             "surface points sit near 0.6, isolated points near 1. 0 picks the threshold from the cloud: "
             "median(pro) + 3 robust standard deviations; the value used is logged."));

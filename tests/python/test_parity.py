@@ -1,0 +1,101 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+"""The plugin, run through PyMeshLab, agrees with the NumPy reference.
+
+Both compute in double: probabilities agree to 1e-9 and projected coordinates to 1e-9 of the
+cloud's size; the selected sets are identical.
+"""
+import numpy as np
+import pytest
+
+from pymeshlab_ext import reference as ref
+from pymeshlab_ext.pipelines import DENSITY_SCALE_NAMES
+
+from conftest import SAMPLE_NAMES, load_sample, mesh_set
+
+
+def random_clouds():
+    rng = np.random.default_rng(20)
+    cube = rng.random((3000, 3))
+    sphere = rng.normal(size=(2500, 3))
+    sphere /= np.linalg.norm(sphere, axis=1, keepdims=True)
+    doubled = np.vstack([sphere, sphere[:800]])  # exact duplicates: zero distances in Eq 2
+    g = np.arange(40) / 40.0
+    grid = np.array(np.meshgrid(g, g, [0.0])).reshape(3, -1).T  # equal distances everywhere: ties
+    grid = np.vstack([grid, [[0.5, 0.5, 0.3], [0.1, 0.9, -0.4]]])
+    return {"cube": cube, "sphere_with_duplicates": doubled, "grid_with_ties": grid}
+
+
+CLOUDS = random_clouds()
+
+
+def cloud(name):
+    if name in CLOUDS:
+        return CLOUDS[name]
+    return load_sample(name)[1]
+
+
+def plugin_stage1(points, **params):
+    ms = mesh_set(points)
+    result = ms.compute_selection_point_cloud_outliers_by_density(**params)
+    mesh = ms.current_mesh()
+    return mesh.vertex_scalar_array(), mesh.vertex_selection_array(), result
+
+
+# On a grid, many neighbours tie at the k-th distance and which of them a kd-tree returns is
+# implementation-defined. The Global and Point scales depend only on the distances, so they agree
+# anyway; the Neighborhood scale averages the chosen neighbours' own d̄ and may not (README).
+CASES = [(name, scale) for name in [*SAMPLE_NAMES, *CLOUDS] for scale in range(3)
+         if not (name == "grid_with_ties" and scale == 0)]
+
+
+@pytest.mark.parametrize("name, scale", CASES)
+def test_stage1_probabilities_and_selection(plugin, name, scale):
+    points = cloud(name)
+    k = 30 if name == "grid_with_ties" else 50
+    pro, selected, result = plugin_stage1(points, k_neighbors=k, density_scale=scale)
+    expected_pro, detached = ref.local_density(points, k, ref.DENSITY_SCALES[scale])
+    np.testing.assert_allclose(pro, expected_pro, rtol=1e-9, atol=1e-12)
+    threshold = ref.automatic_threshold(expected_pro)
+    assert result["prob_threshold"] == pytest.approx(threshold, rel=1e-9)
+    np.testing.assert_array_equal(selected, ref.outlier_mask(expected_pro, detached, threshold))
+    assert result["outlier_number"] == selected.sum()
+    assert result["detached_number"] == detached.sum()
+
+
+@pytest.mark.parametrize("name", ["bunny_noisy", "cube"])
+def test_explicit_threshold_selects_pro_at_or_above_it(plugin, name):
+    points = cloud(name)
+    pro, selected, result = plugin_stage1(points, prob_threshold=0.7, min_component_size=0)
+    # δ travels as float32 through pymeshlab; the plugin applies the value it received.
+    assert result["prob_threshold"] == pytest.approx(0.7, abs=1e-7)
+    np.testing.assert_array_equal(selected, pro >= result["prob_threshold"])
+
+
+@pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "sphere_with_duplicates", "grid_with_ties"])
+def test_plane_projection(plugin, name):
+    points = cloud(name)
+    ms = mesh_set(points)
+    ms.apply_coord_point_cloud_plane_projection(k_neighbors=10)
+    size = np.ptp(points, axis=0).max()
+    np.testing.assert_allclose(ms.current_mesh().vertex_matrix(), ref.project_to_local_planes(points, 10),
+                               rtol=0, atol=1e-9 * size)
+
+
+def test_two_stage_equals_stage1_then_projection_of_the_survivors(plugin):
+    _, points, _ = load_sample("bunny_noisy")
+    pro, detached = ref.local_density(points, 50)
+    keep = ~ref.outlier_mask(pro, detached, ref.automatic_threshold(pro))
+    expected = ref.project_to_local_planes(points[keep], 10)
+    ms = mesh_set(points)
+    result = ms.meshing_remove_point_cloud_outliers_two_stage()
+    assert result["input_vertex_number"] == len(points)
+    assert result["stage1_vertex_number"] == keep.sum()
+    np.testing.assert_allclose(ms.current_mesh().vertex_matrix(), expected, rtol=0, atol=1e-9)
+
+
+def test_density_scale_accepts_names(plugin):
+    points = cloud("cube")
+    by_index = plugin_stage1(points, density_scale=1)[0]
+    by_name = plugin_stage1(points, density_scale=DENSITY_SCALE_NAMES[1])[0]
+    np.testing.assert_array_equal(by_index, by_name)

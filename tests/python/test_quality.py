@@ -1,0 +1,57 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+"""With default parameters the labelled sample clouds lose their detached outliers, not their surface."""
+import numpy as np
+import pytest
+
+from conftest import SAMPLE_NAMES, load_sample
+
+INLIER, SPARSE, CLUSTER, NON_ISOLATED = 0, 1, 2, 3
+
+
+@pytest.mark.parametrize("name", SAMPLE_NAMES)
+def test_defaults_remove_sparse_outliers_and_keep_the_surface(plugin, name):
+    ms, _, labels = load_sample(name)
+    ms.compute_selection_point_cloud_outliers_by_density()
+    selected = ms.current_mesh().vertex_selection_array()
+    assert selected[labels == SPARSE].mean() >= 0.90
+    assert selected[labels == INLIER].mean() <= 0.01
+
+
+@pytest.mark.parametrize("name", SAMPLE_NAMES)
+def test_defaults_remove_isolated_clusters(plugin, name):
+    ms, _, labels = load_sample(name)
+    ms.compute_selection_point_cloud_outliers_by_density()
+    assert ms.current_mesh().vertex_selection_array()[labels == CLUSTER].mean() >= 0.90
+
+
+def test_the_literal_reading_cannot_tell_outliers_apart(plugin):
+    """Why Point is not the default: pro is squeezed below 1 − 1/e, so the paper's δ (0.0015–0.1)
+    selects every point, and sparse outliers sit within a few hundredths of the surface."""
+    ms, _, labels = load_sample("bunny_noisy")
+    ms.compute_selection_point_cloud_outliers_by_density(density_scale="Point", min_component_size=0,
+                                                        prob_threshold=0.1)
+    mesh = ms.current_mesh()
+    pro = mesh.vertex_scalar_array()
+    assert pro.max() <= 1 - np.exp(-1) + 1e-9
+    assert mesh.vertex_selection_array().all()
+    literal_gap = np.median(pro[labels == SPARSE]) - np.median(pro[labels == INLIER])
+    ms.compute_selection_point_cloud_outliers_by_density(min_component_size=0)
+    pro = ms.current_mesh().vertex_scalar_array()
+    neighborhood_gap = np.median(pro[labels == SPARSE]) - np.median(pro[labels == INLIER])
+    assert literal_gap < 0.03 < 0.2 < neighborhood_gap
+
+
+def test_projection_brings_non_isolated_outliers_back(plugin):
+    ms, points, labels = load_sample("box_noisy")
+    ms.apply_coord_point_cloud_plane_projection()
+    moved = ms.current_mesh().vertex_matrix()
+
+    def distance_to_box(p):  # the box spans [0,1]x[0,0.6]x[0,0.4]
+        size = np.array([1.0, 0.6, 0.4])
+        inside = np.minimum(p, size - p).min(axis=1)
+        outside = np.linalg.norm(np.maximum(np.maximum(-p, p - size), 0), axis=1)
+        return np.where(outside > 0, outside, inside)
+
+    pushed = labels == NON_ISOLATED
+    assert np.median(distance_to_box(moved[pushed])) < 0.3 * np.median(distance_to_box(points[pushed]))

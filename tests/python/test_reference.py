@@ -1,0 +1,73 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+"""The NumPy reference on its own: the equations and edge-case policies it promises."""
+import numpy as np
+import pytest
+
+from pymeshlab_ext import reference as ref
+
+
+def noisy_sphere(n, sigma, seed):
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=(n, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True) * (1 + sigma * rng.normal(size=(n, 1)))
+
+
+def test_neighbors_match_brute_force_and_exclude_self():
+    pts = np.random.default_rng(0).random((300, 3))
+    dist, idx = ref.neighbors(pts, 7)
+    full = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    np.fill_diagonal(full, np.inf)
+    np.testing.assert_allclose(dist, np.sort(full, axis=1)[:, :7], rtol=1e-12)
+    assert not (idx == np.arange(300)[:, None]).any()
+
+
+def test_literal_reading_is_bounded_by_one_minus_inverse_e_and_scale_free():
+    pts = noisy_sphere(2000, 0.01, 1)
+    pts = np.vstack([pts, [[3.0, 0, 0], [0, 4.0, 0]]])
+    pro, _ = ref.local_density(pts, 30, "point")
+    assert pro.max() <= 1 - np.exp(-1) + 1e-12
+    # The far points are not told apart: that is why the literal reading is not the default.
+    assert pro[-2:].max() < np.percentile(pro[:-2], 99.9) + 0.05
+    np.testing.assert_allclose(ref.local_density(pts * 1e3, 30, "point")[0], pro, atol=1e-12)
+
+
+def test_neighborhood_scale_separates_far_points():
+    pts = np.vstack([noisy_sphere(2000, 0.01, 2), [[3.0, 0, 0], [0, 4.0, 0]]])
+    pro, detached = ref.local_density(pts, 30)
+    assert pro[-2:].min() > 0.95 > pro[:-2].max()
+    assert detached[-2:].all() and not detached[:-2].any()
+
+
+def test_duplicate_stacks_have_probability_zero():
+    pts = np.tile([[1.0, 2.0, 3.0]], (20, 1))
+    for scale in ref.DENSITY_SCALES:
+        pro, detached = ref.local_density(pts, 5, scale)
+        assert (pro == 0).all() and not detached.any()
+
+
+def test_automatic_threshold_floor_and_empty():
+    assert ref.automatic_threshold([]) == 1.0
+    assert ref.automatic_threshold(np.zeros(50)) == pytest.approx(0.01)
+
+
+def test_projection_flattens_noise_and_keeps_planes():
+    rng = np.random.default_rng(3)
+    plane = np.c_[rng.random((2000, 2)), np.zeros(2000)]
+    np.testing.assert_allclose(ref.project_to_local_planes(plane, 10), plane, atol=1e-12)
+    noisy = plane + np.c_[np.zeros((2000, 2)), 0.01 * rng.normal(size=2000)]
+    assert np.abs(ref.project_to_local_planes(noisy, 10)[:, 2]).mean() < 0.5 * np.abs(noisy[:, 2]).mean()
+
+
+@pytest.mark.parametrize("k", [0, -1, 10])
+def test_bad_k_is_rejected(k):
+    with pytest.raises(ValueError, match="k_neighbors"):
+        ref.local_density(np.random.default_rng(4).random((10, 3)), k)
+
+
+def test_non_finite_points_are_rejected_with_their_count():
+    pts = np.random.default_rng(5).random((20, 3))
+    pts[3, 1] = np.nan
+    pts[7, 0] = np.inf
+    with pytest.raises(ValueError, match="2 coordinates"):
+        ref.local_density(pts, 5)
