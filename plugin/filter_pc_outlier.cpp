@@ -188,7 +188,7 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "prob_threshold", 0.0, "Outlier probability threshold (0 = automatic)",
             "A vertex is an outlier when pro = 1 - LD >= this threshold. pro is scale-free (no length unit): "
             "surface points sit near 0.6, isolated points near 1. 0 picks the threshold from the cloud: "
-            "median(pro) + 3 robust standard deviations; the value used is logged."));
+            "median(pro) + 4 robust standard deviations; the value used is logged."));
         parameters.addParam(RichEnum(
             "density_scale", 0, densityScaleNames(), "Distance scale in LD",
             "The length that divides neighbour distances in LD. Neighborhood: the mean spacing of the "
@@ -202,17 +202,26 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "has fewer vertices than this, or is more than 3 times sparser than the largest: detached "
             "clusters of any size below k that the density alone misses. 0 turns this off."));
     };
+    auto addEdgeGuard = [&parameters] {
+        parameters.addParam(RichFloat(
+            "max_surface_variation", 0.02, "Edge guard (max surface variation)",
+            "A vertex is left where it is when its neighbourhood is not flat: surface variation "
+            "l0 / (l0 + l1 + l2) of the neighbours' covariance above this value (0 for a plane, 1/3 for a "
+            "ball). Keeps edges and corners sharp. 1 projects every vertex, as in the paper."));
+    };
     switch (ID(action)) {
     case FP_PC_DENSITY_SELECT: addStage1("k_neighbors"); break;
     case FP_PC_PLANE_PROJECT:
         parameters.addParam(RichInt("k_neighbors", 10, "Neighbours (k)",
                                     "Number of nearest neighbours whose least-squares plane the vertex is "
                                     "projected onto (the vertex itself not counted; at least 3). The paper uses 10."));
+        addEdgeGuard();
         break;
     case FP_PC_TWO_STAGE:
         addStage1("k_neighbors");
         parameters.addParam(RichInt("plane_k_neighbors", 10, "Plane neighbours (stage 2 k)",
                                     "Neighbours of the plane fit of stage 2 (at least 3; the paper uses 10)."));
+        addEdgeGuard();
         parameters.addParam(RichBool("project", true, "Run stage 2 (projection)",
                                      "Project the remaining points onto their local planes after deleting "
                                      "the outliers. Off: stage 1 only."));
@@ -262,6 +271,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const R
     requireVertices(model, 4, "plane projection needs at least 4");
     pco::PlaneParams params;
     params.k_neighbors = parameters.getInt("k_neighbors");
+    params.max_surface_variation = parameters.getFloat("max_surface_variation");
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
     const std::vector<double> projected = guarded(name, [&] {
         return pco::projectToLocalPlanes({xyz.data(), xyz.size() / 3}, params, progressFor(cb, "Plane projection"));
@@ -284,6 +294,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     const bool project = parameters.getBool("project");
     pco::PlaneParams plane;
     plane.k_neighbors = parameters.getInt("plane_k_neighbors");
+    plane.max_surface_variation = parameters.getFloat("max_surface_variation");
 
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
     const int input_number = model.cm.vn;

@@ -18,6 +18,7 @@ DENSITY_SCALES = ("neighborhood", "global", "point")
 GRAPH_NEIGHBORS = 8
 GRAPH_LINK_FACTOR = 2.0
 SPARSE_COMPONENT_FACTOR = 3.0
+AUTOMATIC_THRESHOLD_SIGMAS = 4.0
 _MIN_THRESHOLD_GAP = 0.01
 _MIN_PLANARITY = 1e-12
 
@@ -117,12 +118,12 @@ def _detached_components(dist, idx, mean_dist, min_component_size) -> np.ndarray
 
 
 def automatic_threshold(probabilities) -> float:
-    """The δ chosen when the user asks for an automatic one: median + max(3 robust σ, 0.01), at most 1."""
+    """The δ chosen when the user asks for an automatic one: median + max(4 robust σ, 0.01), at most 1."""
     pro = np.asarray(probabilities, dtype=np.float64)
     if pro.size == 0:
         return 1.0
     center = np.median(pro)
-    spread = max(3.0 * 1.4826 * np.median(np.abs(pro - center)), _MIN_THRESHOLD_GAP)
+    spread = max(AUTOMATIC_THRESHOLD_SIGMAS * 1.4826 * np.median(np.abs(pro - center)), _MIN_THRESHOLD_GAP)
     return float(min(1.0, center + spread))
 
 
@@ -131,16 +132,19 @@ def outlier_mask(pro, detached, prob_threshold: float) -> np.ndarray:
     return (np.asarray(pro) >= prob_threshold) | np.asarray(detached, dtype=bool)
 
 
-def project_to_local_planes(points, k_neighbors: int = 10) -> np.ndarray:
+def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation: float = 0.02) -> np.ndarray:
     """Each point moved onto the PCA plane of its k nearest neighbours (Eq 5–7).
 
-    Planes are fitted to the input positions; a point whose neighbourhood is coincident or collinear
-    keeps its position.
+    Planes are fitted to the input positions; a point keeps its position when its neighbourhood is
+    coincident or collinear, or its surface variation λ0 / (λ0 + λ1 + λ2) exceeds
+    ``max_surface_variation`` (edges and corners).
     """
     pts = _as_points(points)
     if len(pts) == 0:
         return np.empty((0, 3))
     _check_k("project_to_local_planes", k_neighbors, 3, len(pts))
+    if not 0 < max_surface_variation <= 1:
+        raise ValueError(f"max_surface_variation must be in (0, 1], got {max_surface_variation}")
     _, idx = neighbors(pts, k_neighbors)
     offsets = pts[idx] - pts[:, None, :]
     mean = offsets.mean(axis=1)
@@ -151,5 +155,6 @@ def project_to_local_planes(points, k_neighbors: int = 10) -> np.ndarray:
     deviation = np.einsum("ni,ni->n", -mean, normal)
     projected = pts - deviation[:, None] * normal
     degenerate = ~(eigenvalues[:, 1] > _MIN_PLANARITY * eigenvalues[:, 2])
+    degenerate |= eigenvalues[:, 0] > max_surface_variation * eigenvalues.sum(axis=1)
     projected[degenerate] = pts[degenerate]
     return projected

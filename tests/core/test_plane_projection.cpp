@@ -28,9 +28,39 @@ TEST(PlaneProjection, PlanarInputComesBackUnchanged) {
 }
 
 TEST(PlaneProjection, NoiseShrinks) {
-    const auto xyz = pco_test::noisyPlane(5000, 0.01, 8);
+    // Noise a seventh of the spacing (0.014), as for a scanner: the neighbourhoods stay flat.
+    const auto xyz = pco_test::noisyPlane(5000, 0.002, 8);
     const auto out = projectToLocalPlanes(view(xyz), PlaneParams{});
     EXPECT_LT(rmsZ(out), 0.5 * rmsZ(xyz));
+}
+
+TEST(PlaneProjection, EdgeGuardKeepsAFoldSharp) {
+    // Two half-planes meeting at a right angle along the y axis: z = 0 for x > 0, x = 0 for z > 0.
+    std::vector<double> xyz;
+    for (int i = 1; i <= 20; ++i)
+        for (int j = 0; j < 20; ++j) {
+            pco_test::append(xyz, 0.05 * i, 0.05 * j, 0.0);
+            pco_test::append(xyz, 0.0, 0.05 * j + 0.025, 0.05 * i);
+        }
+    auto distanceToFold = [](const std::vector<double>& p) {  // of the points nearest the edge
+        double worst = 0;
+        for (std::size_t i = 0; i < p.size(); i += 3)
+            if (std::min(std::abs(p[i]), std::abs(p[i + 2])) < 1e-12 && std::max(p[i], p[i + 2]) < 0.06)
+                worst = std::max(worst, std::min(std::abs(p[i]), std::abs(p[i + 2])));
+        return worst;
+    };
+    PlaneParams unguarded;
+    unguarded.max_surface_variation = 1.0;
+    const auto rounded = projectToLocalPlanes(view(xyz), unguarded);
+    const auto kept = projectToLocalPlanes(view(xyz), PlaneParams{});
+    std::size_t moved_unguarded = 0, moved_guarded = 0;
+    for (std::size_t i = 0; i < xyz.size(); ++i) {
+        moved_unguarded += std::abs(rounded[i] - xyz[i]) > 1e-9;
+        moved_guarded += std::abs(kept[i] - xyz[i]) > 1e-9;
+    }
+    EXPECT_GT(moved_unguarded, 20u);  // without the guard the fold is rounded off
+    EXPECT_EQ(moved_guarded, 0u);
+    EXPECT_EQ(distanceToFold(kept), 0.0);
 }
 
 TEST(PlaneProjection, PointAboveATiltedPlaneLandsOnIt) {
@@ -76,7 +106,7 @@ TEST(PlaneProjection, GeoreferencedOffsetDoesNotChangeTheResult) {
 }
 
 TEST(PlaneProjection, ResultDoesNotDependOnThreadCount) {
-    const auto xyz = pco_test::noisyPlane(3000, 0.01, 10);
+    const auto xyz = pco_test::noisyPlane(3000, 0.002, 10);
     PlaneParams one, many;
     one.num_threads = 1;
     many.num_threads = 3;
@@ -89,6 +119,12 @@ TEST(PlaneProjection, RejectsBadK) {
         PlaneParams params;
         params.k_neighbors = k;
         EXPECT_THROW(projectToLocalPlanes(view(xyz), params), std::invalid_argument) << k;
+    }
+    for (double variation : {0.0, -0.1, 1.5}) {
+        PlaneParams params;
+        params.k_neighbors = 5;
+        params.max_surface_variation = variation;
+        EXPECT_THROW(projectToLocalPlanes(view(xyz), params), std::invalid_argument) << variation;
     }
     EXPECT_TRUE(projectToLocalPlanes(PointsView{}, PlaneParams{}).empty());
 }

@@ -25,6 +25,8 @@ def small_cloud(n=60):
     (DENSITY, {"k_neighbors": 10, "min_component_size": -1}, "min_component_size must be >= 0"),
     (PROJECT, {"k_neighbors": 2}, r"k_neighbors must be in \[3, 59\]"),
     (PROJECT, {"k_neighbors": 100}, "k_neighbors must be in"),
+    (PROJECT, {"max_surface_variation": 0.0}, r"max_surface_variation must be in \(0, 1\]"),
+    (TWO_STAGE, {"k_neighbors": 10, "max_surface_variation": 2.0}, "max_surface_variation must be in"),
     (TWO_STAGE, {"k_neighbors": 10, "plane_k_neighbors": 1000}, "plane_k_neighbors"),
 ])
 def test_bad_parameters(plugin, name, params, message):

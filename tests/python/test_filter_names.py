@@ -8,10 +8,10 @@ import pytest
 EXPECTED_PARAMETERS = {
     "compute_selection_point_cloud_outliers_by_density": {
         "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 0, "min_component_size": 100},
-    "apply_coord_point_cloud_plane_projection": {"k_neighbors": 10},
+    "apply_coord_point_cloud_plane_projection": {"k_neighbors": 10, "max_surface_variation": 0.02},
     "meshing_remove_point_cloud_outliers_two_stage": {
         "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 0, "min_component_size": 100,
-        "plane_k_neighbors": 10, "project": True},
+        "plane_k_neighbors": 10, "max_surface_variation": 0.02, "project": True},
 }
 
 
@@ -28,7 +28,7 @@ def test_parameters_and_defaults(plugin, name):
     ms = pymeshlab.MeshSet()
     ms.create_sphere_points()
     values = ms.filter_parameter_values(name)
-    assert {key: values[key] for key in EXPECTED_PARAMETERS[name]} == EXPECTED_PARAMETERS[name]
+    assert {key: values[key] for key in EXPECTED_PARAMETERS[name]} == pytest.approx(EXPECTED_PARAMETERS[name])
     assert set(values) == set(EXPECTED_PARAMETERS[name])
 
 

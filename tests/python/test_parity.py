@@ -73,13 +73,19 @@ def test_explicit_threshold_selects_pro_at_or_above_it(plugin, name):
 
 
 @pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "sphere_with_duplicates", "grid_with_ties"])
-def test_plane_projection(plugin, name):
+@pytest.mark.parametrize("variation", [None, 0.05, 1.0])
+def test_plane_projection(plugin, name, variation):
     points = cloud(name)
     ms = mesh_set(points)
-    ms.apply_coord_point_cloud_plane_projection(k_neighbors=10)
+    if variation is None:
+        ms.apply_coord_point_cloud_plane_projection()
+        expected = ref.project_to_local_planes(points)
+    else:
+        ms.apply_coord_point_cloud_plane_projection(k_neighbors=12, max_surface_variation=variation)
+        # Float parameters reach the plugin as float32.
+        expected = ref.project_to_local_planes(points, 12, float(np.float32(variation)))
     size = np.ptp(points, axis=0).max()
-    np.testing.assert_allclose(ms.current_mesh().vertex_matrix(), ref.project_to_local_planes(points, 10),
-                               rtol=0, atol=1e-9 * size)
+    np.testing.assert_allclose(ms.current_mesh().vertex_matrix(), expected, rtol=0, atol=1e-9 * size)
 
 
 def test_two_stage_equals_stage1_then_projection_of_the_survivors(plugin):

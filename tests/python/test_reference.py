@@ -55,7 +55,7 @@ def test_projection_flattens_noise_and_keeps_planes():
     rng = np.random.default_rng(3)
     plane = np.c_[rng.random((2000, 2)), np.zeros(2000)]
     np.testing.assert_allclose(ref.project_to_local_planes(plane, 10), plane, atol=1e-12)
-    noisy = plane + np.c_[np.zeros((2000, 2)), 0.01 * rng.normal(size=2000)]
+    noisy = plane + np.c_[np.zeros((2000, 2)), 0.003 * rng.normal(size=2000)]  # a seventh of the spacing
     assert np.abs(ref.project_to_local_planes(noisy, 10)[:, 2]).mean() < 0.5 * np.abs(noisy[:, 2]).mean()
 
 

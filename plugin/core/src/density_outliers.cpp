@@ -14,6 +14,8 @@ namespace pco {
 
 namespace {
 
+// 4 robust sigmas: measured best on the labelled benchmark (benchmarks/RESULTS.md).
+constexpr double kAutomaticThresholdSigmas = 4.0;
 constexpr double kMinThresholdGap = 0.01;
 
 /// Thread-local kNN buffers, allocated once per thread rather than per point.
@@ -216,7 +218,7 @@ double automaticThreshold(const std::vector<double>& probabilities) {
     std::vector<double> deviation(probabilities.size());
     for (std::size_t i = 0; i < probabilities.size(); ++i) deviation[i] = std::abs(probabilities[i] - center);
     // The floor keeps degenerate clouds (all pro equal, MAD 0) from flagging every point.
-    const double spread = std::max(3.0 * 1.4826 * medianOf(deviation), kMinThresholdGap);
+    const double spread = std::max(kAutomaticThresholdSigmas * 1.4826 * medianOf(deviation), kMinThresholdGap);
     return std::min(1.0, center + spread);
 }
 

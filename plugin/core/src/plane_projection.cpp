@@ -2,6 +2,8 @@
 // Copyright (C) 2026 The pymeshlab_ext authors
 #include "pco/plane_projection.h"
 
+#include <string>
+
 #include <Eigen/Eigenvalues>
 
 #include "detail.h"
@@ -22,6 +24,9 @@ std::vector<double> projectToLocalPlanes(PointsView points, const PlaneParams& p
     const std::size_t n = points.size;
     if (n == 0) return {};
     detail::requireK("projectToLocalPlanes", params.k_neighbors, 3, n);
+    if (!(params.max_surface_variation > 0.0 && params.max_surface_variation <= 1.0))
+        throw std::invalid_argument("projectToLocalPlanes: max_surface_variation must be in (0, 1], got " +
+                                    std::to_string(params.max_surface_variation));
     const int k = params.k_neighbors;
     const long long count = static_cast<long long>(n);
 
@@ -52,6 +57,7 @@ std::vector<double> projectToLocalPlanes(PointsView points, const PlaneParams& p
             solver.compute(covariance);
             const Eigen::Vector3d eigenvalues = solver.eigenvalues();  // ascending
             if (!(eigenvalues(1) > kMinPlanarity * eigenvalues(2))) continue;
+            if (eigenvalues(0) > params.max_surface_variation * eigenvalues.sum()) continue;
             const Eigen::Vector3d normal = solver.eigenvectors().col(0);
             const double deviation = (-mean).dot(normal);  // (p − p̄)·n, Eq 6
             Eigen::Map<Eigen::Vector3d> moved(&projected[3 * i]);

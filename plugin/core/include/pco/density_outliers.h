@@ -27,8 +27,8 @@ struct DensityResult {
 /// \return empty vectors for an empty cloud. Independent of the thread count.
 DensityResult localDensity(PointsView points, const DensityParams& params, const ProgressFn& progress = {});
 
-/// The δ used when the user asks for an automatic threshold: median(pro) + 3 · 1.4826 · MAD(pro),
-/// three robust standard deviations above the typical point (at least 0.01 above the median), at
+/// The δ used when the user asks for an automatic threshold: median(pro) + 4 · 1.4826 · MAD(pro),
+/// four robust standard deviations above the typical point (at least 0.01 above the median), at
 /// most 1. Empty input gives 1.
 double automaticThreshold(const std::vector<double>& probabilities);
 

@@ -63,7 +63,11 @@ constexpr double kSparseComponentFactor = 3.0;
 /// Parameters of stage 2 (local plane projection, Eq 5–7).
 struct PlaneParams {
     int k_neighbors = 10;  ///< k, the point itself excluded
-    int num_threads = 0;   ///< 0: OpenMP's default
+    /// A point keeps its position when its neighbourhood's surface variation λ0 / (λ0 + λ1 + λ2)
+    /// exceeds this: near edges and corners the fitted plane would round the shape off.
+    /// In (0, 1]; 1/3 or more never guards.
+    double max_surface_variation = 0.02;
+    int num_threads = 0;  ///< 0: OpenMP's default
 };
 
 }  // namespace pco
