@@ -3,9 +3,11 @@
 """Labelled noisy point clouds sampled from meshes, for tests and benchmarks.
 
 Every point carries a label: ``INLIER`` (surface sample plus Gaussian scanner noise), ``SPARSE``
-(uniform in the enlarged bounding box, more than 5 h from the surface), ``CLUSTER`` (dense blobs of 5–30
+(uniform in the enlarged bounding box, more than 5 local spacings from the surface), ``CLUSTER`` (dense blobs of 5–30
 points detached from the surface) or ``NON_ISOLATED`` (surface samples pushed off along the normal
-by several noise sigmas). Lengths are in units of the mean sample spacing h = sqrt(area / n).
+by several noise sigmas). Lengths are in units of the mean sample spacing h = sqrt(area / n);
+"away from the surface" is measured in local spacings (at least h), so that where the density ratio
+thins the sample out, outliers are still farther from the surface than its own points are apart.
 """
 from __future__ import annotations
 
@@ -87,11 +89,15 @@ def labelled_cloud(vertices, faces, spec: CloudSpec = CloudSpec()) -> tuple[np.n
     labels[pushed] = NON_ISOLATED
 
     surface_tree = cKDTree(surface)
+    # Local spacing of the surface sample, in the units of h: the 8th-neighbour distance of a
+    # uniform planar sample is sqrt(8 / π) h.
+    local_h = surface_tree.query(surface, k=9)[0][:, 8] / np.sqrt(8 / np.pi)
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
     margin = 0.1 * (hi - lo)
 
     def far_from_surface(candidates, min_spacings):
-        return surface_tree.query(candidates)[0] > min_spacings * spacing
+        distance, nearest = surface_tree.query(candidates)
+        return distance > min_spacings * np.maximum(local_h[nearest], spacing)
 
     sparse = np.empty((0, 3))
     n_sparse = int(spec.sparse_share * spec.n_surface)
