@@ -74,13 +74,19 @@ def _pcl(points, args, need_mask=True):
         source, target, ascii_out = Path(tmp, "in.pcd"), Path(tmp, "out.pcd"), Path(tmp, "out_ascii.pcd")
         write_pcd(source, points)
         run = subprocess.run(["pcl_outlier_removal", str(source), str(target), *map(str, args)],
-                             capture_output=True, text=True, check=True)
-        match = re.search(r"Computing filtered cloud.*?\[done, ([0-9.]+) ms", run.stdout + run.stderr, re.S)
+                             capture_output=True, text=True)
+        printed = run.stdout + run.stderr
+        if run.returncode != 0 and "has no data" in printed:
+            # PCL aborts writing an empty cloud (losing its buffered timing): everything was removed.
+            return np.ones(len(points), dtype=bool), float("nan")
+        match = re.search(r"Computing filtered cloud.*?\[done, ([0-9.]+) ms : (\d+) points", printed, re.S)
         if not match:
-            raise RuntimeError(f"pcl_outlier_removal printed no time:\n{run.stdout}{run.stderr}")
+            raise RuntimeError(f"pcl_outlier_removal failed:\n{printed}")
         seconds = float(match.group(1)) / 1000.0
         if not need_mask:
             return None, seconds
+        if run.returncode != 0:
+            raise RuntimeError(f"pcl_outlier_removal failed:\n{printed}")
         subprocess.run(["pcl_convert_pcd_ascii_binary", str(target), str(ascii_out), "0", "12"],
                        capture_output=True, check=True)
         lines = ascii_out.read_text().splitlines()

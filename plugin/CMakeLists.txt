@@ -10,6 +10,7 @@ project(pymeshlab_ext_plugin LANGUAGES CXX)
 
 option(PCO_BUILD_PLUGIN "Build the MeshLab filter plugin (needs MESHLAB_SRC and PYMESHLAB_LIB_DIR)" ON)
 option(PCO_BUILD_TESTS "Build the core's unit tests" ON)
+option(PCO_BUILD_BENCHMARKS "Build the core's speed benchmark (benchmarks/core)" ON)
 set(MESHLAB_SRC "" CACHE PATH "MeshLab 2025.07 source tree (from fetch_meshlab_sources.sh)")
 set(PYMESHLAB_LIB_DIR "" CACHE PATH "pymeshlab's lib/ folder, holding libmeshlab-common.so")
 set(MESHLAB_SCALAR "double" CACHE STRING "Scalar type of the MeshLab to serve: double (pymeshlab, official releases) or float")
@@ -39,6 +40,10 @@ if(PCO_BUILD_TESTS)
   add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../tests/core ${CMAKE_BINARY_DIR}/tests/core)
 endif()
 
+if(PCO_BUILD_BENCHMARKS)
+  add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../benchmarks/core ${CMAKE_BINARY_DIR}/benchmarks/core)
+endif()
+
 if(PCO_BUILD_PLUGIN)
   if(NOT EXISTS "${MESHLAB_SRC}/src/common/plugins/interfaces/filter_plugin.h")
     message(FATAL_ERROR "MESHLAB_SRC='${MESHLAB_SRC}' is not a MeshLab source tree; run fetch_meshlab_sources.sh")
@@ -58,7 +63,8 @@ if(PCO_BUILD_PLUGIN)
   set_target_properties(meshlab_common PROPERTIES IMPORTED_LOCATION "${PYMESHLAB_LIB_DIR}/libmeshlab-common.so")
 
   add_library(filter_pc_outlier MODULE filter_pc_outlier.cpp filter_pc_outlier.h mesh_bridge.cpp mesh_bridge.h)
-  set_target_properties(filter_pc_outlier PROPERTIES AUTOMOC ON)
+  # No RPATH: the plugin resolves Qt and libgomp by SONAME to the copies its host already loaded.
+  set_target_properties(filter_pc_outlier PROPERTIES AUTOMOC ON SKIP_BUILD_RPATH ON)
   target_include_directories(filter_pc_outlier PRIVATE "${MESHLAB_SRC}/src" "${MESHLAB_SRC}/src/vcglib")
   target_compile_definitions(filter_pc_outlier PRIVATE
     MESHLAB_SCALAR=${MESHLAB_SCALAR} MESHLAB_VERSION=${MESHLAB_VERSION})

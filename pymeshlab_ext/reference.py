@@ -19,7 +19,7 @@ GRAPH_NEIGHBORS = 8
 GRAPH_LINK_FACTOR = 2.0
 SPARSE_COMPONENT_FACTOR = 3.0
 AUTOMATIC_THRESHOLD_SIGMAS = 4.0
-_MIN_THRESHOLD_GAP = 0.01
+_MIN_THRESHOLD_GAP = 0.05
 _MIN_PLANARITY = 1e-12
 
 
@@ -118,7 +118,7 @@ def _detached_components(dist, idx, mean_dist, min_component_size) -> np.ndarray
 
 
 def automatic_threshold(probabilities) -> float:
-    """The δ chosen when the user asks for an automatic one: median + max(4 robust σ, 0.01), at most 1."""
+    """The δ chosen when the user asks for an automatic one: median + max(4 robust σ, 0.05), at most 1."""
     pro = np.asarray(probabilities, dtype=np.float64)
     if pro.size == 0:
         return 1.0

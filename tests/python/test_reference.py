@@ -48,7 +48,7 @@ def test_duplicate_stacks_have_probability_zero():
 
 def test_automatic_threshold_floor_and_empty():
     assert ref.automatic_threshold([]) == 1.0
-    assert ref.automatic_threshold(np.zeros(50)) == pytest.approx(0.01)
+    assert ref.automatic_threshold(np.zeros(50)) == pytest.approx(0.05)
 
 
 def test_projection_flattens_noise_and_keeps_planes():

@@ -16,7 +16,9 @@ namespace {
 
 // 4 robust sigmas: measured best on the labelled benchmark (benchmarks/RESULTS.md).
 constexpr double kAutomaticThresholdSigmas = 4.0;
-constexpr double kMinThresholdGap = 0.01;
+// On noisy scans the surface's 99th percentile of pro lies 0.05 above its median
+// (benchmarks/reading_the_paper.md); regular meshes have almost no spread and need the floor.
+constexpr double kMinThresholdGap = 0.05;
 
 /// Thread-local kNN buffers, allocated once per thread rather than per point.
 struct NeighborBuffers {
@@ -217,7 +219,7 @@ double automaticThreshold(const std::vector<double>& probabilities) {
     const double center = medianOf(values);
     std::vector<double> deviation(probabilities.size());
     for (std::size_t i = 0; i < probabilities.size(); ++i) deviation[i] = std::abs(probabilities[i] - center);
-    // The floor keeps degenerate clouds (all pro equal, MAD 0) from flagging every point.
+    // The floor keeps clouds with little spread (regular meshes, MAD 0) from losing their tail.
     const double spread = std::max(kAutomaticThresholdSigmas * 1.4826 * medianOf(deviation), kMinThresholdGap);
     return std::min(1.0, center + spread);
 }

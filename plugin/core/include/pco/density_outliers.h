@@ -28,7 +28,7 @@ struct DensityResult {
 DensityResult localDensity(PointsView points, const DensityParams& params, const ProgressFn& progress = {});
 
 /// The δ used when the user asks for an automatic threshold: median(pro) + 4 · 1.4826 · MAD(pro),
-/// four robust standard deviations above the typical point (at least 0.01 above the median), at
+/// four robust standard deviations above the typical point (at least 0.05 above the median), at
 /// most 1. Empty input gives 1.
 double automaticThreshold(const std::vector<double>& probabilities);
 

@@ -1,0 +1,95 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Copyright (C) 2026 The pymeshlab_ext authors
+// Times the core against the floor (one bare nanoflann kNN pass over all points, OpenMP).
+//   pco_core_bench POINTS.f64 K THREADS  ->  one JSON line
+// POINTS.f64 is n×3 raw little-endian doubles.
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <vector>
+
+#include <nanoflann.hpp>
+#include <sys/resource.h>
+
+#include "pco/density_outliers.h"
+#include "pco/plane_projection.h"
+
+namespace {
+
+struct Cloud {
+    std::vector<double> xyz;
+    std::size_t kdtree_get_point_count() const { return xyz.size() / 3; }
+    double kdtree_get_pt(std::size_t i, std::size_t d) const { return xyz[3 * i + d]; }
+    template <class B>
+    bool kdtree_get_bbox(B&) const { return false; }
+};
+
+double secondsSince(std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+long peakRssKb() {
+    rusage usage{};
+    getrusage(RUSAGE_SELF, &usage);
+    return usage.ru_maxrss;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc != 5) {
+        std::fprintf(stderr, "usage: %s POINTS.f64 K THREADS floor|core\n", argv[0]);
+        return 2;
+    }
+    Cloud cloud;
+    std::ifstream in(argv[1], std::ios::binary | std::ios::ate);
+    cloud.xyz.resize(static_cast<std::size_t>(in.tellg()) / sizeof(double));
+    in.seekg(0);
+    in.read(reinterpret_cast<char*>(cloud.xyz.data()), cloud.xyz.size() * sizeof(double));
+    const int k = std::atoi(argv[2]);
+    const int threads = std::atoi(argv[3]);
+    const std::string what = argv[4];
+    const long n = static_cast<long>(cloud.kdtree_get_point_count());
+    const long rss_before = peakRssKb();
+
+    if (what == "floor") {
+        const auto start = std::chrono::steady_clock::now();
+        using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3,
+                                                         std::uint32_t>;
+        Tree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(20));
+        double checksum = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : checksum)
+        {
+            std::vector<std::uint32_t> idx(k + 1);
+            std::vector<double> dist(k + 1);
+#pragma omp for schedule(dynamic, 256)
+            for (long i = 0; i < n; ++i) {
+                tree.knnSearch(&cloud.xyz[3 * i], k + 1, idx.data(), dist.data());
+                checksum += dist[k];
+            }
+        }
+        std::printf("{\"what\": \"floor\", \"n\": %ld, \"seconds\": %.4f, \"checksum\": %.6g, \"peak_rss_kb\": %ld, "
+                    "\"rss_before_kb\": %ld}\n", n, secondsSince(start), checksum, peakRssKb(), rss_before);
+        return 0;
+    }
+    const pco::PointsView view{cloud.xyz.data(), static_cast<std::size_t>(n)};
+    pco::DensityParams density;
+    density.k_neighbors = k;
+    density.num_threads = threads;
+    auto start = std::chrono::steady_clock::now();
+    const pco::DensityResult result = pco::localDensity(view, density);
+    const auto mask = pco::outlierMask(result, pco::automaticThreshold(result.probability));
+    const double stage1 = secondsSince(start);
+    std::vector<double> kept;
+    for (long i = 0; i < n; ++i)
+        if (!mask[i]) kept.insert(kept.end(), &cloud.xyz[3 * i], &cloud.xyz[3 * i] + 3);
+    start = std::chrono::steady_clock::now();
+    pco::PlaneParams plane;
+    plane.num_threads = threads;
+    const auto projected = pco::projectToLocalPlanes({kept.data(), kept.size() / 3}, plane);
+    const double stage2 = secondsSince(start);
+    std::printf("{\"what\": \"core\", \"n\": %ld, \"seconds\": %.4f, \"stage1_seconds\": %.4f, \"stage2_seconds\": %.4f, "
+                "\"kept\": %zu, \"peak_rss_kb\": %ld, \"rss_before_kb\": %ld}\n",
+                n, stage1 + stage2, stage1, stage2, kept.size() / 3, peakRssKb(), rss_before);
+    return 0;
+}
