@@ -30,7 +30,8 @@ find_package(nanoflann 1.4 REQUIRED)
 add_library(pco_core STATIC
   core/src/knn_index.cpp
   core/src/density_outliers.cpp
-  core/src/plane_projection.cpp)
+  core/src/plane_projection.cpp
+  core/src/two_stage.cpp)
 target_include_directories(pco_core PUBLIC core/include)
 target_link_libraries(pco_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX PRIVATE nanoflann::nanoflann)
 target_compile_options(pco_core PRIVATE -Wall -Wextra)

@@ -7,6 +7,7 @@
 
 #include <pco/density_outliers.h>
 #include <pco/plane_projection.h>
+#include <pco/two_stage.h>
 
 #include "mesh_bridge.h"
 
@@ -298,47 +299,35 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
 
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
     const int input_number = model.cm.vn;
-    const Stage1 stage1 = guarded(name, [&] { return runStage1(xyz, params, requested, cb); });
-    const double stage1_seconds = secondsSince(start);
+    // The core runs both stages before the mesh is touched, so a failure leaves it as it was.
+    const pco::TwoStageResult result = guarded(name, [&] {
+        return pco::removeOutliersTwoStage({xyz.data(), xyz.size() / 3}, params, requested, plane, project,
+                                           progressFor(cb, "Outlier removal"));
+    });
+    int detached_number = 0;
+    for (std::uint8_t flag : result.density.detached) detached_number += flag;
 
-    // Stage 2 runs on the survivors before the mesh is touched, so a failure leaves it as it was.
-    std::vector<double> kept;
-    kept.reserve(xyz.size());
-    for (std::size_t i = 0; i < stage1.outliers.size(); ++i)
-        if (!stage1.outliers[i]) kept.insert(kept.end(), xyz.begin() + 3 * i, xyz.begin() + 3 * i + 3);
-    std::vector<double> projected;
-    if (project) {
-        if (kept.size() / 3 < static_cast<std::size_t>(plane.k_neighbors) + 1)
-            throw MLException(QString("%1: only %2 vertices remain after stage 1, fewer than plane_k_neighbors + 1 = %3")
-                                  .arg(name).arg(kept.size() / 3).arg(plane.k_neighbors + 1));
-        projected = guarded(name, [&] {
-            return pco::projectToLocalPlanes({kept.data(), kept.size() / 3}, plane,
-                                             progressFor(cb, "Plane projection (stage 2)"));
-        });
-    }
-
-    mesh_bridge::writeVertexQuality(model, stage1.probability);
-    mesh_bridge::selectVertices(model.cm, stage1.outliers);
+    mesh_bridge::writeVertexQuality(model, result.density.probability);
+    mesh_bridge::selectVertices(model.cm, result.outliers);
     const mesh_bridge::Deleted deleted = mesh_bridge::deleteSelectedVertices(model);
-    if (project) mesh_bridge::setVertexCoordinates(model, projected);
+    if (project) mesh_bridge::setVertexCoordinates(model, result.kept_xyz);
     const double seconds = secondsSince(start);
     const int stage1_number = model.cm.vn;
     const double removed_percentage = 100.0 * (input_number - stage1_number) / input_number;
 
     log("Stage 1 (local density, k = %d, pro >= %.4f%s; %d in detached groups): %d -> %d vertices, %d faces "
         "deleted",
-        params.k_neighbors, stage1.threshold, requested > 0.0 ? "" : " automatic", stage1.detached_number,
-        input_number, stage1_number, deleted.faces);
+        params.k_neighbors, result.threshold, requested > 0.0 ? "" : " automatic", detached_number, input_number,
+        stage1_number, deleted.faces);
     if (project) log("Stage 2 (plane projection, k = %d): %d vertices projected", plane.k_neighbors, stage1_number);
     log("Removed %.2f%% of the points in %.3f s", removed_percentage, seconds);
     return {{"input_vertex_number", input_number},
             {"stage1_vertex_number", stage1_number},
             {"stage2_vertex_number", stage1_number},
             {"deleted_face_number", deleted.faces},
-            {"detached_number", stage1.detached_number},
+            {"detached_number", detached_number},
             {"removed_percentage", removed_percentage},
-            {"prob_threshold", stage1.threshold},
-            {"stage1_seconds", stage1_seconds},
+            {"prob_threshold", result.threshold},
             {"time_seconds", seconds}};
 }
 

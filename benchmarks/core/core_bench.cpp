@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // Copyright (C) 2026 The pymeshlab_ext authors
 // Times the core against the floor (one bare nanoflann kNN pass over all points, OpenMP).
-//   pco_core_bench POINTS.f64 K THREADS  ->  one JSON line
+//   pco_core_bench POINTS.f64 K THREADS floor|core [neighborhood|global|point] [min_component_size]
+//   -> one JSON line
 // POINTS.f64 is n×3 raw little-endian doubles.
 #include <chrono>
 #include <cstdio>
@@ -11,8 +12,7 @@
 #include <nanoflann.hpp>
 #include <sys/resource.h>
 
-#include "pco/density_outliers.h"
-#include "pco/plane_projection.h"
+#include "pco/two_stage.h"
 
 namespace {
 
@@ -37,8 +37,8 @@ long peakRssKb() {
 }  // namespace
 
 int main(int argc, char** argv) {
-    if (argc != 5) {
-        std::fprintf(stderr, "usage: %s POINTS.f64 K THREADS floor|core\n", argv[0]);
+    if (argc < 5) {
+        std::fprintf(stderr, "usage: %s POINTS.f64 K THREADS floor|core [SCALE] [MIN_COMPONENT_SIZE]\n", argv[0]);
         return 2;
     }
     Cloud cloud;
@@ -76,20 +76,20 @@ int main(int argc, char** argv) {
     pco::DensityParams density;
     density.k_neighbors = k;
     density.num_threads = threads;
-    auto start = std::chrono::steady_clock::now();
-    const pco::DensityResult result = pco::localDensity(view, density);
-    const auto mask = pco::outlierMask(result, pco::automaticThreshold(result.probability));
-    const double stage1 = secondsSince(start);
-    std::vector<double> kept;
-    for (long i = 0; i < n; ++i)
-        if (!mask[i]) kept.insert(kept.end(), &cloud.xyz[3 * i], &cloud.xyz[3 * i] + 3);
-    start = std::chrono::steady_clock::now();
+    if (argc > 5) {
+        const std::string scale = argv[5];
+        density.density_scale = scale == "point"    ? pco::DensityScale::Point
+                                : scale == "global" ? pco::DensityScale::Global
+                                                    : pco::DensityScale::Neighborhood;
+    }
+    if (argc > 6) density.min_component_size = std::atoi(argv[6]);
     pco::PlaneParams plane;
     plane.num_threads = threads;
-    const auto projected = pco::projectToLocalPlanes({kept.data(), kept.size() / 3}, plane);
-    const double stage2 = secondsSince(start);
-    std::printf("{\"what\": \"core\", \"n\": %ld, \"seconds\": %.4f, \"stage1_seconds\": %.4f, \"stage2_seconds\": %.4f, "
-                "\"kept\": %zu, \"peak_rss_kb\": %ld, \"rss_before_kb\": %ld}\n",
-                n, stage1 + stage2, stage1, stage2, kept.size() / 3, peakRssKb(), rss_before);
+    const auto start = std::chrono::steady_clock::now();
+    const pco::TwoStageResult result = pco::removeOutliersTwoStage(view, density, 0.0, plane, true);
+    const double seconds = secondsSince(start);
+    std::printf("{\"what\": \"core\", \"n\": %ld, \"seconds\": %.4f, \"kept\": %zu, \"peak_rss_kb\": %ld, "
+                "\"rss_before_kb\": %ld}\n",
+                n, seconds, result.kept_xyz.size() / 3, peakRssKb(), rss_before);
     return 0;
 }

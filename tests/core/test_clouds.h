@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cmath>
+#include <cmath>
 #include <random>
 #include <vector>
 

@@ -8,7 +8,7 @@
 #include <string>
 
 #include "detail.h"
-#include "pco/knn_index.h"
+#include "stage1.h"
 
 namespace pco {
 
@@ -23,14 +23,10 @@ constexpr double kMinThresholdGap = 0.05;
 /// Thread-local kNN buffers, allocated once per thread rather than per point.
 struct NeighborBuffers {
     explicit NeighborBuffers(int k)
-        : indices(k), dist_sq(k), scratch_indices(k + 1), scratch_dist_sq(k + 1), dist(k) {}
+        : indices(k + 1), dist_sq(k + 1), scratch_indices(k + 1), scratch_dist_sq(k + 1), dist(k + 1) {}
 
-    /// Fills indices/dist with the k neighbours of point i; returns how many were found.
-    int find(const KnnIndex& index, std::size_t i, int k) {
-        const int found = index.neighborsOf(i, k, indices.data(), dist_sq.data(),
-                                            scratch_indices.data(), scratch_dist_sq.data());
+    void takeRoots(int found) {
         for (int j = 0; j < found; ++j) dist[j] = std::sqrt(dist_sq[j]);
-        return found;
     }
 
     std::vector<std::uint32_t> indices;
@@ -92,90 +88,105 @@ double medianOf(std::vector<double>& values) {
 }
 
 /// Marks the points of the components that are detached from the largest one (see DensityResult).
-/// \p graph holds each point's first m neighbours, \p spacing its distance to the m-th.
-std::vector<std::uint8_t> detachedComponents(PointsView points, const std::vector<std::uint32_t>& graph, int m,
-                                             const std::vector<double>& spacing, int min_component_size) {
+/// Row i of \p neighbors (stride \p stored) starts with point i's first m neighbours; \p spacing
+/// is its distance to the m-th.
+std::vector<std::uint8_t> detachedComponents(PointsView points, const std::vector<std::uint32_t>& neighbors,
+                                             int stored, int m, const std::vector<double>& spacing,
+                                             int min_component_size, int threads) {
+    static_assert(kGraphNeighbors <= 8, "one bit per graph neighbour in a byte");
     const std::size_t n = points.size;
-    DisjointSets sets(n);
-    for (std::size_t i = 0; i < n; ++i) {
-        const std::uint32_t* mine = &graph[i * m];
+    const long long count = static_cast<long long>(n);
+    // Which of its first m neighbours each point links to: in parallel, as it dominates.
+    std::vector<std::uint8_t> links(n, 0);
+#pragma omp parallel for num_threads(threads) schedule(static)
+    for (long long i = 0; i < count; ++i) {
+        const std::uint32_t* mine = &neighbors[static_cast<std::size_t>(i) * stored];
+        std::uint8_t bits = 0;
         for (int j = 0; j < m; ++j) {
             const std::uint32_t other = mine[j];
             const double d = distance(points, i, other);
-            const std::uint32_t* theirs = &graph[static_cast<std::size_t>(other) * m];
+            const std::uint32_t* theirs = &neighbors[static_cast<std::size_t>(other) * stored];
             const bool mutual = std::find(theirs, theirs + m, static_cast<std::uint32_t>(i)) != theirs + m;
             if (d == 0.0 || (mutual && d <= kGraphLinkFactor * std::min(spacing[i], spacing[other])))
-                sets.unite(static_cast<std::uint32_t>(i), other);
+                bits |= static_cast<std::uint8_t>(1u << j);
         }
+        links[i] = bits;
     }
-    // Group the points by component (roots are component minima, so this order is deterministic).
-    std::vector<std::uint32_t> root(n), order(n);
-    for (std::size_t i = 0; i < n; ++i) {
-        root[i] = sets.find(static_cast<std::uint32_t>(i));
-        order[i] = static_cast<std::uint32_t>(i);
+    DisjointSets sets(n);
+    for (std::size_t i = 0; i < n; ++i)
+        for (int j = 0; j < m; ++j)
+            if (links[i] >> j & 1u) sets.unite(static_cast<std::uint32_t>(i), neighbors[i * stored + j]);
+
+    // Group the points by component root with a counting sort (roots are component minima).
+    std::vector<std::uint32_t> root(n), start(n + 1, 0), members(n);
+    for (std::size_t i = 0; i < n; ++i) ++start[(root[i] = sets.find(static_cast<std::uint32_t>(i))) + 1];
+    for (std::size_t r = 0; r < n; ++r) start[r + 1] += start[r];
+    {
+        std::vector<std::uint32_t> next(start.begin(), start.end() - 1);
+        for (std::size_t i = 0; i < n; ++i) members[next[root[i]]++] = static_cast<std::uint32_t>(i);
     }
-    std::stable_sort(order.begin(), order.end(), [&root](std::uint32_t a, std::uint32_t b) { return root[a] < root[b]; });
-    struct Component {
-        std::size_t begin, end;
-        double median_spacing;
-    };
-    std::vector<Component> components;
+    std::size_t largest = 0;
+    for (std::size_t r = 0; r < n; ++r)
+        if (start[r + 1] - start[r] > start[largest + 1] - start[largest]) largest = r;
     std::vector<double> values;
-    for (std::size_t begin = 0; begin < n;) {
-        std::size_t end = begin;
+    auto medianSpacing = [&](std::size_t r) {
         values.clear();
-        while (end < n && root[order[end]] == root[order[begin]]) values.push_back(spacing[order[end++]]);
-        components.push_back({begin, end, medianOf(values)});
-        begin = end;
-    }
-    const auto largest = std::max_element(components.begin(), components.end(), [](const Component& a, const Component& b) {
-        return a.end - a.begin < b.end - b.begin;
-    });
+        for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) values.push_back(spacing[members[p]]);
+        return medianOf(values);
+    };
+    const double largest_spacing = medianSpacing(largest);
     std::vector<std::uint8_t> detached(n, 0);
-    for (auto c = components.begin(); c != components.end(); ++c) {
-        const bool small = c->end - c->begin < static_cast<std::size_t>(min_component_size);
-        const bool sparse = c->median_spacing > kSparseComponentFactor * largest->median_spacing;
-        if (c != largest && (small || sparse))
-            for (std::size_t p = c->begin; p < c->end; ++p) detached[order[p]] = 1;
+    for (std::size_t r = 0; r < n; ++r) {
+        const std::size_t size = start[r + 1] - start[r];
+        if (size == 0 || r == largest) continue;
+        const bool small = size < static_cast<std::size_t>(min_component_size);
+        if (small || medianSpacing(r) > kSparseComponentFactor * largest_spacing)
+            for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) detached[members[p]] = 1;
     }
     return detached;
 }
 
 }  // namespace
 
-DensityResult localDensity(PointsView points, const DensityParams& params, const ProgressFn& progress) {
+namespace detail {
+
+Stage1Output runStage1(PointsView points, const DensityParams& params, const KnnIndex& index, int stored,
+                       const ProgressFn& progress, int progress_end) {
     const std::size_t n = points.size;
-    DensityResult result;
-    if (n == 0) return result;
-    detail::requireK("localDensity", params.k_neighbors, 1, n);
-    if (params.min_component_size < 0)
-        throw std::invalid_argument("localDensity: min_component_size must be >= 0, got " +
-                                    std::to_string(params.min_component_size));
     const int k = params.k_neighbors;
     const int m = std::min(k, kGraphNeighbors);
+    stored = std::min(k, std::max(stored, m));
     const int threads = detail::threadCount(params.num_threads);
     const long long count = static_cast<long long>(n);  // OpenMP 2 (MSVC) wants a signed index
+    const std::vector<std::uint32_t>& order = index.spatialOrder();  // queries in spatial order: cache-friendly
 
-    KnnIndex index(points);
-    std::vector<double>& probability = result.probability;
+    Stage1Output out;
+    out.stored = stored;
+    out.neighbors.resize(n * stored);
+    std::vector<double>& probability = out.density.probability;
     probability.resize(n);
-    std::vector<double> mean_dist(n);          // d̄_i of Eq 1
-    std::vector<double> spacing(n);            // distance to the m-th neighbour (d̄_i if that is 0)
-    std::vector<std::uint32_t> graph(n * m);   // first m neighbours: the component graph's edges
+    std::vector<double> mean_dist(n);    // d̄_i of Eq 1
+    std::vector<double> spacing(n);      // distance to the m-th neighbour (d̄_i if that is 0)
+    std::vector<double> kth_dist_sq(n);  // squared distance to the k-th neighbour: pass 2's ball
     const bool literal = params.density_scale == DensityScale::Point;
-    const int passes = literal ? 1 : 2;
+    const int pass1_end = literal ? progress_end * 9 / 10 : progress_end / 2;
 
-    detail::Progress pass1(progress, n, 0, 90 / passes);
+    Progress pass1(progress, n, 0, pass1_end);
 #pragma omp parallel num_threads(threads)
     {
         NeighborBuffers buffers(k);
 #pragma omp for schedule(dynamic, 256)
-        for (long long i = 0; i < count; ++i) {
+        for (long long t = 0; t < count; ++t) {
+            const std::size_t i = order[t];
             if (!pass1.advance()) continue;
-            const int found = buffers.find(index, i, k);
+            const int found = index.neighborsOf(i, k, buffers.indices.data(), buffers.dist_sq.data(),
+                                                buffers.scratch_indices.data(), buffers.scratch_dist_sq.data());
+            buffers.takeRoots(found);
             mean_dist[i] = meanOf(buffers.dist.data(), found);
             spacing[i] = buffers.dist[m - 1] > 0.0 ? buffers.dist[m - 1] : mean_dist[i];
-            std::copy(buffers.indices.begin(), buffers.indices.begin() + m, graph.begin() + i * m);
+            kth_dist_sq[i] = buffers.dist_sq[found - 1];
+            std::uint32_t* row = &out.neighbors[i * stored];
+            for (int j = 0; j < stored; ++j) row[j] = buffers.indices[std::min(j, found - 1)];
             if (literal) probability[i] = probabilityFromDistances(buffers.dist.data(), found, mean_dist[i]);
         }
     }
@@ -187,14 +198,21 @@ DensityResult localDensity(PointsView points, const DensityParams& params, const
         for (double d : mean_dist) sum += d;
         const double mean_over_cloud = sum / static_cast<double>(n);
         const bool neighborhood = params.density_scale == DensityScale::Neighborhood;
-        detail::Progress pass2(progress, n, 45, 90);
+        Progress pass2(progress, n, pass1_end, progress_end * 9 / 10);
 #pragma omp parallel num_threads(threads)
         {
             NeighborBuffers buffers(k);
 #pragma omp for schedule(dynamic, 256)
-            for (long long i = 0; i < count; ++i) {
+            for (long long t = 0; t < count; ++t) {
+                const std::size_t i = order[t];
                 if (!pass2.advance()) continue;
-                const int found = buffers.find(index, i, k);
+                // The ball of pass 1's k-th neighbour holds exactly the same neighbours, and is
+                // cheaper to search than a k-nearest query; only ties at its surface need the latter.
+                int found = index.neighborsWithin(i, k, kth_dist_sq[i], buffers.indices.data(), buffers.dist_sq.data());
+                if (found < 0)
+                    found = index.neighborsOf(i, k, buffers.indices.data(), buffers.dist_sq.data(),
+                                              buffers.scratch_indices.data(), buffers.scratch_dist_sq.data());
+                buffers.takeRoots(found);
                 double scale = mean_over_cloud;
                 if (neighborhood) {
                     double s = 0.0;
@@ -206,11 +224,25 @@ DensityResult localDensity(PointsView points, const DensityParams& params, const
         }
         pass2.throwIfCancelled();
     }
-    result.detached = params.min_component_size > 0
-                          ? detachedComponents(points, graph, m, spacing, params.min_component_size)
-                          : std::vector<std::uint8_t>(n, 0);
-    if (progress && !progress(100)) throw Cancelled();
-    return result;
+    out.density.detached = params.min_component_size > 0
+                               ? detachedComponents(points, out.neighbors, stored, m, spacing,
+                                                    params.min_component_size, threads)
+                               : std::vector<std::uint8_t>(n, 0);
+    if (progress && !progress(progress_end)) throw Cancelled();
+    return out;
+}
+
+}  // namespace detail
+
+DensityResult localDensity(PointsView points, const DensityParams& params, const ProgressFn& progress) {
+    const std::size_t n = points.size;
+    if (n == 0) return {};
+    detail::requireK("localDensity", params.k_neighbors, 1, n);
+    if (params.min_component_size < 0)
+        throw std::invalid_argument("localDensity: min_component_size must be >= 0, got " +
+                                    std::to_string(params.min_component_size));
+    const KnnIndex index(points);
+    return detail::runStage1(points, params, index, kGraphNeighbors, progress, 100).density;
 }
 
 double automaticThreshold(const std::vector<double>& probabilities) {

@@ -14,9 +14,9 @@
 namespace pco {
 namespace detail {
 
-inline void requireK(const char* function, int k, int min_k, std::size_t n) {
+inline void requireK(const char* function, int k, int min_k, std::size_t n, const char* name = "k_neighbors") {
     if (k < min_k || static_cast<std::size_t>(k) > n - 1) {
-        throw std::invalid_argument(std::string(function) + ": k_neighbors must be in [" +
+        throw std::invalid_argument(std::string(function) + ": " + name + " must be in [" +
                                     std::to_string(min_k) + ", " + std::to_string(n - 1) +
                                     "] for " + std::to_string(n) + " points, got " +
                                     std::to_string(k));

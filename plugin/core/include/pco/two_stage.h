@@ -1,0 +1,32 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Copyright (C) 2026 The pymeshlab_ext authors
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "pco/density_outliers.h"
+#include "pco/types.h"
+
+namespace pco {
+
+/// The whole method's result.
+struct TwoStageResult {
+    DensityResult density;               ///< stage 1, for every input point
+    double threshold = 1.0;              ///< the δ applied (the automatic one when asked for)
+    std::vector<std::uint8_t> outliers;  ///< 1 for the points stage 1 removes
+    /// The kept points in input order (n_kept × 3), projected by stage 2 when it ran.
+    std::vector<double> kept_xyz;
+};
+
+/// Stage 1 (localDensity, outlierMask), removal, then stage 2 on the kept points, on one kd-tree:
+/// each kept point is projected onto the plane of its plane.k_neighbors nearest *kept* points,
+/// exactly as projectToLocalPlanes on the kept cloud would, but found in stage 1's neighbour lists.
+/// \param threshold δ in [0, 1]; 0 asks for automaticThreshold.
+/// \param project false stops after the removal.
+/// Throws std::invalid_argument for bad parameters, including plane.k_neighbors ≥ the number of
+/// points stage 1 keeps; empty input gives an empty result.
+TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& density, double threshold,
+                                      const PlaneParams& plane, bool project, const ProgressFn& progress = {});
+
+}  // namespace pco

@@ -1,0 +1,100 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Copyright (C) 2026 The pymeshlab_ext authors
+#include "pco/two_stage.h"
+
+#include <algorithm>
+#include <string>
+
+#include "detail.h"
+#include "plane_fit.h"
+#include "stage1.h"
+
+namespace pco {
+
+namespace {
+
+// Stage 1 keeps this many neighbours beyond stage 2's k, so that a few removed neighbours
+// rarely force a new search.
+constexpr int kPlaneSpare = 6;
+
+}  // namespace
+
+TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& density, double threshold,
+                                      const PlaneParams& plane, bool project, const ProgressFn& progress) {
+    const std::size_t n = points.size;
+    TwoStageResult result;
+    if (n == 0) return result;
+    const char* const name = "removeOutliersTwoStage";
+    detail::requireK(name, density.k_neighbors, 1, n);
+    if (density.min_component_size < 0)
+        throw std::invalid_argument(std::string(name) + ": min_component_size must be >= 0, got " +
+                                    std::to_string(density.min_component_size));
+    if (!(threshold >= 0.0 && threshold <= 1.0))
+        throw std::invalid_argument(std::string(name) + ": prob_threshold must be in [0, 1] (0 = automatic), got " +
+                                    std::to_string(threshold));
+    if (project) {
+        detail::requireK(name, plane.k_neighbors, 3, n, "plane_k_neighbors");
+        detail::requireSurfaceVariation(name, plane.max_surface_variation);
+    }
+
+    const KnnIndex index(points);
+    const int stored = project ? plane.k_neighbors + kPlaneSpare : kGraphNeighbors;
+    detail::Stage1Output stage1 = detail::runStage1(points, density, index, stored, progress, project ? 70 : 100);
+    result.threshold = threshold > 0.0 ? threshold : automaticThreshold(stage1.density.probability);
+    result.outliers = outlierMask(stage1.density, result.threshold);
+
+    std::vector<std::uint32_t> kept_slot(n);  // input index -> row in kept_xyz
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        if (result.outliers[i]) continue;
+        kept_slot[i] = static_cast<std::uint32_t>(kept++);
+        result.kept_xyz.insert(result.kept_xyz.end(), points.point(i), points.point(i) + 3);
+    }
+    if (project) {
+        if (static_cast<std::size_t>(plane.k_neighbors) + 1 > kept)
+            throw std::invalid_argument(std::string(name) + ": only " + std::to_string(kept) +
+                                        " points remain after stage 1, fewer than plane_k_neighbors + 1 = " +
+                                        std::to_string(plane.k_neighbors + 1));
+        const int k = plane.k_neighbors;
+        const std::vector<std::uint32_t>& order = index.spatialOrder();
+        const long long count = static_cast<long long>(n);
+        detail::Progress pass(progress, n, 70, 100);
+#pragma omp parallel num_threads(detail::threadCount(plane.num_threads))
+        {
+            std::vector<std::uint32_t> chosen(k), wide, scratch;
+            std::vector<double> wide_dist_sq, scratch_dist_sq;
+            Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+#pragma omp for schedule(dynamic, 256)
+            for (long long t = 0; t < count; ++t) {
+                const std::size_t i = order[t];
+                if (!pass.advance() || result.outliers[i]) continue;
+                // The k nearest kept points: the kept ones among stage 1's sorted neighbours, or, when
+                // too many of those were removed, among ever wider searches of the full cloud.
+                const std::uint32_t* row = &stage1.neighbors[i * stage1.stored];
+                const int row_size = static_cast<int>(std::min<std::size_t>(stage1.stored, n - 1));
+                int found = 0;
+                for (int j = 0; j < row_size && found < k; ++j)
+                    if (!result.outliers[row[j]]) chosen[found++] = row[j];
+                for (std::size_t wanted = 2 * stage1.stored; found < k; wanted *= 2) {
+                    const int width = static_cast<int>(std::min(wanted, n - 1));
+                    wide.resize(width + 1);
+                    wide_dist_sq.resize(width + 1);
+                    scratch.resize(width + 1);
+                    scratch_dist_sq.resize(width + 1);
+                    const int got = index.neighborsOf(i, width, wide.data(), wide_dist_sq.data(), scratch.data(),
+                                                      scratch_dist_sq.data());
+                    found = 0;
+                    for (int j = 0; j < got && found < k; ++j)
+                        if (!result.outliers[wide[j]]) chosen[found++] = wide[j];
+                }
+                detail::projectOntoNeighbourPlane(points, i, chosen.data(), k, plane.max_surface_variation, solver,
+                                                  &result.kept_xyz[3 * static_cast<std::size_t>(kept_slot[i])]);
+            }
+        }
+        pass.throwIfCancelled();
+    }
+    result.density = std::move(stage1.density);
+    return result;
+}
+
+}  // namespace pco
