@@ -2,7 +2,9 @@
 # Copyright (C) 2026 The pymeshlab_ext authors
 #
 #   make demo   set everything up, then clean a sample scan and print what each stage did
-#   make test   set everything up, then run every test (C++ core with ctest, Python with pytest)
+#   make test   set everything up, then run every test (C++ core with ctest, Python and the
+#               MeshLab GUI under Xvfb with pytest)
+#   make gui    build the MeshLab 2025.07 GUI here, install the plugin in it, open a sample scan
 # Everything lands in .venv/ and build/; MeshLab's sources are cached in ~/.cache/pymeshlab_ext.
 
 PYTHON_SYSTEM ?= python3
@@ -12,12 +14,19 @@ BUILD := build
 PLUGIN_SO := pymeshlab_ext/lib/libfilter_pc_outlier.so
 DEMO_INPUT := sample_meshes/bunny_noisy.ply
 
-.PHONY: all setup system-packages venv build demo test test-core test-python clean
+GUI_PACKAGES := xvfb xauth xdotool imagemagick x11-utils x11-xkb-utils xkb-data libgl1-mesa-dri \
+                fonts-dejavu-core libxkbcommon-x11-0 libxcb-xinerama0
+MESHLAB_GUI := build/meshlab-gui/install/bin/meshlab
+
+.PHONY: all setup system-packages gui-packages venv build gui-build gui demo test test-core test-python test-gui clean
 
 all: build
 
 system-packages:
 	bash plugin/install_system_packages.sh
+
+gui-packages:
+	bash plugin/install_system_packages.sh $(GUI_PACKAGES)
 
 $(VENV)/.installed: pyproject.toml requirements.lock | system-packages
 	$(PYTHON_SYSTEM) -m venv $(VENV)
@@ -48,9 +57,19 @@ test-core: build
 	cd $(BUILD)/plugin && ctest --output-on-failure
 
 test-python: build
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q tests/python
 
-test: test-core test-python
+gui-build: build gui-packages
+	bash plugin/build_meshlab_gui.sh
+	cp $(PLUGIN_SO) build/meshlab-gui/install/lib/meshlab/plugins/
+
+gui: gui-build
+	$(MESHLAB_GUI) $(DEMO_INPUT)
+
+test-gui: gui-build
+	$(PY) -m pytest -q tests/gui
+
+test: test-core test-python test-gui
 
 clean:
 	rm -rf $(BUILD) pymeshlab_ext/lib

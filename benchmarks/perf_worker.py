@@ -27,7 +27,7 @@ def peak_rss_kb(who=resource.RUSAGE_SELF) -> int:
 def main() -> None:
     method, path, k = sys.argv[1], sys.argv[2], int(sys.argv[3])
     threads = len(__import__("os").sched_getaffinity(0))
-    if method in ("floor", "core"):
+    if method in ("floor", "floor_sorted", "core"):
         run = subprocess.run([str(CORE_BENCH), path, str(k), str(threads), method], capture_output=True, text=True,
                              check=True)
         print(run.stdout.strip())

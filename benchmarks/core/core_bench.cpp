@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // Copyright (C) 2026 The pymeshlab_ext authors
-// Times the core against the floor (one bare nanoflann kNN pass over all points, OpenMP).
-//   pco_core_bench POINTS.f64 K THREADS floor|core [neighborhood|global|point] [min_component_size]
+// Times the core against the floor: one bare nanoflann kNN pass over all points (OpenMP), on the
+// points as given (floor) or through pco::KnnIndex, which orders them along a Morton curve first
+// (floor_sorted).
+//   pco_core_bench POINTS.f64 K THREADS floor|floor_sorted|core [neighborhood|global|point] [min_component_size]
 //   -> one JSON line
 // POINTS.f64 is n×3 raw little-endian doubles.
 #include <chrono>
@@ -12,6 +14,7 @@
 #include <nanoflann.hpp>
 #include <sys/resource.h>
 
+#include "pco/knn_index.h"
 #include "pco/two_stage.h"
 
 namespace {
@@ -73,6 +76,26 @@ int main(int argc, char** argv) {
         return 0;
     }
     const pco::PointsView view{cloud.xyz.data(), static_cast<std::size_t>(n)};
+    if (what == "floor_sorted") {
+        const auto start = std::chrono::steady_clock::now();
+        const pco::KnnIndex index(view);
+        const std::vector<std::uint32_t>& order = index.spatialOrder();
+        double checksum = 0;
+#pragma omp parallel num_threads(threads) reduction(+ : checksum)
+        {
+            std::vector<std::uint32_t> idx(k), scratch(k + 1);
+            std::vector<double> dist(k), scratch_dist(k + 1);
+#pragma omp for schedule(dynamic, 256)
+            for (long t = 0; t < n; ++t) {
+                index.neighborsOf(order[t], k, idx.data(), dist.data(), scratch.data(), scratch_dist.data());
+                checksum += dist[k - 1];
+            }
+        }
+        std::printf("{\"what\": \"floor_sorted\", \"n\": %ld, \"seconds\": %.4f, \"checksum\": %.6g, "
+                    "\"peak_rss_kb\": %ld, \"rss_before_kb\": %ld}\n",
+                    n, secondsSince(start), checksum, peakRssKb(), rss_before);
+        return 0;
+    }
     pco::DensityParams density;
     density.k_neighbors = k;
     density.num_threads = threads;

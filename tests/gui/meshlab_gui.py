@@ -1,0 +1,168 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+"""Drives a real MeshLab 2025.07 under Xvfb with xdotool, as a user would with a keyboard."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+MESHLAB_PREFIX = REPO / "build" / "meshlab-gui" / "install"
+MESHLAB = MESHLAB_PREFIX / "bin" / "meshlab"
+PLUGIN_DIR = MESHLAB_PREFIX / "lib" / "meshlab" / "plugins"
+OUR_PLUGIN = REPO / "pymeshlab_ext" / "lib" / "libfilter_pc_outlier.so"
+
+
+def _wait(condition, timeout, what):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        value = condition()
+        if value:
+            return value
+        time.sleep(0.25)
+    raise TimeoutError(f"timed out after {timeout} s waiting for {what}")
+
+
+class MeshLabGui:
+    """One MeshLab process on its own X display, HOME and settings."""
+
+    def __init__(self, workdir: Path):
+        self.workdir = Path(workdir)
+        self.display = f":{_free_display()}"
+        self.home = self.workdir / "home"
+        self.runtime = self.workdir / "runtime"
+        self.env = {**os.environ, "DISPLAY": self.display, "HOME": str(self.home),
+                    "XDG_RUNTIME_DIR": str(self.runtime), "XDG_CONFIG_HOME": str(self.home / ".config"),
+                    "XDG_DATA_HOME": str(self.home / ".local" / "share"), "LIBGL_ALWAYS_SOFTWARE": "1"}
+        self.xvfb = self.meshlab = None
+        self.log_file = self.workdir / "meshlab.log"
+
+    def start(self, mesh: Path) -> None:
+        self.runtime.mkdir(parents=True, exist_ok=True)
+        self.runtime.chmod(0o700)
+        config = self.home / ".config" / "VCG"
+        config.mkdir(parents=True, exist_ok=True)
+        # Without this the first-run statistics dialog blocks the main window.
+        (config / "MeshLab_64bit_dp.conf").write_text("[General]\ninformativeShown=true\n")
+        self.xvfb = subprocess.Popen(["Xvfb", self.display, "-screen", "0", "1600x1000x24", "-nolisten", "tcp"],
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        _wait(lambda: subprocess.run(["xdpyinfo"], env=self.env, capture_output=True).returncode == 0, 20,
+              "the X server")
+        self.meshlab = subprocess.Popen([str(MESHLAB), str(mesh)], env=self.env, stdout=open(self.log_file, "w"),
+                                        stderr=subprocess.STDOUT)
+        self.main_window = _wait(lambda: self.find_window("MeshLab 2025"), 60, "MeshLab's main window")
+        self.xdo("windowsize", self.main_window, "1600", "1000")
+        self.xdo("windowmove", self.main_window, "0", "0")
+        time.sleep(2)
+
+    def stop(self) -> None:
+        for process in (self.meshlab, self.xvfb):
+            if process and process.poll() is None:
+                process.terminate()
+                try:
+                    process.wait(timeout=10)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+
+    def alive(self) -> bool:
+        return self.meshlab is not None and self.meshlab.poll() is None
+
+    def xdo(self, *args) -> str:
+        run = subprocess.run(["xdotool", *map(str, args)], env=self.env, capture_output=True, text=True)
+        return run.stdout.strip()
+
+    def windows(self) -> dict[str, str]:
+        """Visible top-level windows: id -> title."""
+        ids = self.xdo("search", "--onlyvisible", "--name", ".").split()
+        return {w: self.xdo("getwindowname", w) for w in ids}
+
+    def find_window(self, title_part: str) -> str | None:
+        for window, title in self.windows().items():
+            if title_part in title:
+                return window
+        return None
+
+    def focus(self, window: str) -> None:
+        self.xdo("windowfocus", "--sync", window)
+        time.sleep(0.3)
+
+    def keys(self, *keys: str) -> None:
+        self.xdo("key", "--clearmodifiers", *keys)
+        time.sleep(0.3)
+
+    def type(self, text: str) -> None:
+        self.xdo("type", "--delay", "40", text)
+        time.sleep(0.3)
+
+    def screenshot(self, path: Path, window: str = "root") -> None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        subprocess.run(["import", "-window", window, str(path)], env=self.env, check=True, capture_output=True)
+
+    def open_filter(self, name: str) -> str:
+        """Opens a filter's dialog through MeshLab's filter search (Ctrl+F); returns the dialog window."""
+        self.focus(self.main_window)
+        self.keys("ctrl+f")
+        self.type(name)
+        time.sleep(1)
+        self.keys("Down")
+        self.keys("Return")
+        dialog = _wait(lambda: self.dialog(name), 20, f"the dialog of {name!r}")
+        self.xdo("windowmove", dialog, "560", "180")
+        time.sleep(0.5)
+        return dialog
+
+    def park(self, dialog: str) -> None:
+        """Moves a dialog off the screen, so that a screenshot shows the view behind it."""
+        self.xdo("windowmove", dialog, "1700", "0")
+        time.sleep(1)
+
+    def dialog(self, name: str) -> str | None:
+        for window, title in self.windows().items():
+            if title.strip() == name and window != self.main_window:
+                return window
+        return None
+
+    def apply(self, dialog: str, filter_name: str, timeout: float = 120) -> None:
+        """Presses Apply (the dialog's default button) and waits for MeshLab to log the filter's end."""
+        done = f"Applied filter: {filter_name}"
+        before = self.log().count(done)
+        self.focus(dialog)
+        self.keys("Return")
+        _wait(lambda: self.log().count(done) > before or not self.alive(), timeout, f"{filter_name} to finish")
+        time.sleep(1.5)  # let the view redraw before a screenshot
+
+    def log(self) -> str:
+        """What MeshLab has written to its log so far (it echoes the log panel on stdout)."""
+        return self.log_file.read_text(errors="replace")
+
+    def export_mesh(self, path: Path) -> None:
+        """File › Export Mesh As (Ctrl+Shift+E) to ``path``, accepting the default save options."""
+        self.focus(self.main_window)
+        self.keys("ctrl+shift+e")
+        file_dialog = _wait(lambda: self.find_window("Save"), 20, "the export dialog")
+        self.focus(file_dialog)
+        self.keys("ctrl+a")
+        self.type(str(path))
+        self.keys("Return")
+        options = _wait(lambda: self.find_window("Choose Saving Options"), 20, "the saving options")
+        self.focus(options)
+        self.keys("Return")
+        _wait(lambda: path.exists() and path.stat().st_size > 0, 30, f"{path} to be written")
+        time.sleep(1)
+
+
+def _free_display() -> int:
+    for number in range(90, 200):
+        if not Path(f"/tmp/.X{number}-lock").exists() and not Path(f"/tmp/.X11-unix/X{number}").exists():
+            return number
+    raise RuntimeError("no free X display number in 90..199")
+
+
+def install_plugin() -> Path:
+    """Puts our plugin where the MeshLab built here loads plugins from."""
+    target = PLUGIN_DIR / OUR_PLUGIN.name
+    shutil.copy2(OUR_PLUGIN, target)
+    return target
