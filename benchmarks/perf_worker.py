@@ -24,6 +24,27 @@ def peak_rss_kb(who=resource.RUSAGE_SELF) -> int:
     return resource.getrusage(who).ru_maxrss
 
 
+def _status_kb(field: str) -> int:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(field + ":"):
+            return int(line.split()[1])
+    raise RuntimeError(f"no {field} in /proc/self/status")
+
+
+def reset_peak() -> int:
+    """Resets the process's peak RSS (Linux: VmHWM) to its current RSS and returns that, so that the
+    filter's own peak is measured, not that of loading the cloud."""
+    import gc
+
+    gc.collect()
+    Path("/proc/self/clear_refs").write_text("5")
+    return _status_kb("VmRSS")
+
+
+def filter_peak_kb() -> int:
+    return _status_kb("VmHWM")
+
+
 def main() -> None:
     method, path, k = sys.argv[1], sys.argv[2], int(sys.argv[3])
     threads = len(__import__("os").sched_getaffinity(0))
@@ -43,12 +64,12 @@ def main() -> None:
                           "peak_rss_kb": peak_rss_kb(resource.RUSAGE_CHILDREN)}))
         return
     points = np.fromfile(path).reshape(-1, 3)
-    base_rss = peak_rss_kb()
     if method == "open3d_sor":
         import open3d as o3d
 
         cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points))
         del points
+        base_rss = reset_peak()
         start = time.perf_counter()
         cloud.remove_statistical_outlier(nb_neighbors=k, std_ratio=1.0)
         seconds = time.perf_counter() - start
@@ -63,6 +84,7 @@ def main() -> None:
         ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
         n = len(points)
         del points
+        base_rss = reset_peak()
         start = time.perf_counter()
         if method == "ours":
             ms.meshing_remove_point_cloud_outliers_two_stage(k_neighbors=k)
@@ -71,7 +93,7 @@ def main() -> None:
         else:
             raise SystemExit(f"unknown method {method}")
         seconds = time.perf_counter() - start
-    print(json.dumps({"what": method, "n": n, "seconds": seconds, "peak_rss_kb": peak_rss_kb(),
+    print(json.dumps({"what": method, "n": n, "seconds": seconds, "peak_rss_kb": filter_peak_kb(),
                       "rss_before_kb": base_rss}))
 
 

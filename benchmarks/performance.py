@@ -110,23 +110,21 @@ def write_report(results, sizes, k) -> None:
                  ("ours", "open3d_sor"), ("ours", "meshlab_loop")):
         lines.append(f"| {a} ÷ {b} | " + " | ".join(ratio(a, b, n) for n in sizes) + " |")
 
-    lines += ["", "### Peak resident memory, bytes per point", "",
+    lines += ["", "### Memory of the filtering itself, bytes per point", "",
+              "Peak resident memory during the filter minus the resident memory just before it (the process's",
+              "peak is reset after loading, through /proc/self/clear_refs). For PCL, which is a separate",
+              "process, the whole process's peak, loading included.", "",
               "| method | " + " | ".join(f"{n:,}" for n in sizes) + " |", "|---" * (len(sizes) + 1) + "|"]
     for method in METHODS:
         row = []
         for n in sizes:
             r = results.get((method, n))
-            row.append("–" if not r or r.get("timeout") else f"{r['peak_rss_kb'] * 1024 / n:.0f}")
+            if not r or r.get("timeout"):
+                row.append("–")
+            else:
+                extra = r["peak_rss_kb"] - r.get("rss_before_kb", 0)
+                row.append(f"{extra * 1024 / n:.0f}")
         lines.append(f"| {method} | " + " | ".join(row) + " |")
-    core_rows = []
-    for n in sizes:
-        r = results.get(("core", n))
-        if r and not r.get("timeout"):
-            own = (r["peak_rss_kb"] - r["rss_before_kb"]) * 1024 / n - 24  # minus the input's 24 B/pt
-            core_rows.append(f"{own:.0f}")
-        else:
-            core_rows.append("–")
-    lines += [f"| core's own working memory (peak − start − input) | " + " | ".join(core_rows) + " |"]
     lines += ["", "![time against N](performance.png)"]
     figure(results, sizes)
     replace_section(HERE / "RESULTS.md", "performance", "\n".join(lines),

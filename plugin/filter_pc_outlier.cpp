@@ -183,7 +183,7 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
         parameters.addParam(RichInt(k_name, 50, "Neighbours (k)",
                                     "Number of nearest neighbours used to estimate the local density (the vertex "
                                     "itself not counted). The paper uses 50-80. Detached clusters of more than "
-                                    "about k/2 points look dense and are not caught."));
+                                    "about k/2 points look dense to LD; the group test below catches them."));
         // A plain float, not a slider: pymeshlab silently clamps slider values into their range.
         parameters.addParam(RichFloat(
             "prob_threshold", 0.0, "Outlier probability threshold (0 = automatic)",

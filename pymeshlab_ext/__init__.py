@@ -15,7 +15,7 @@ Without a built plugin the import warns instead of failing, so that :mod:`pymesh
 import warnings
 
 from ._plugin import FILTER_NAMES, PLANE_PROJECTION, SELECT_BY_DENSITY, TWO_STAGE, load, plugin_path
-from .pipelines import clean_point_cloud, save_atomically
+from .pipelines import Pipeline, Step, clean_pipeline, clean_point_cloud, reconstruct_pipeline, save_atomically
 
 __version__ = "0.1.0"
 
@@ -24,5 +24,6 @@ try:
 except FileNotFoundError as missing:
     warnings.warn(str(missing), RuntimeWarning, stacklevel=2)
 
-__all__ = ["FILTER_NAMES", "PLANE_PROJECTION", "SELECT_BY_DENSITY", "TWO_STAGE", "clean_point_cloud",
+__all__ = ["FILTER_NAMES", "PLANE_PROJECTION", "SELECT_BY_DENSITY", "TWO_STAGE", "Pipeline", "Step",
+           "clean_pipeline", "clean_point_cloud", "reconstruct_pipeline",
            "load", "plugin_path", "save_atomically", "__version__"]

@@ -1,78 +1,170 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # Copyright (C) 2026 The pymeshlab_ext authors
-"""Command line: ``pymeshlab-ext clean SCAN... -o OUT_DIR`` (also ``python -m pymeshlab_ext``).
+"""Command line (``pymeshlab-ext``, or ``python -m pymeshlab_ext``).
 
-Exit codes: 0 done, 1 a file could not be processed, 2 bad usage (as argparse).
+    pymeshlab-ext clean scans/*.ply -o cleaned/ [--jobs 2]
+    pymeshlab-ext reconstruct scan.ply -o mesh.ply [--method ball_pivoting]
+
+Inputs: anything pymeshlab reads (PLY, OBJ, XYZ, PTS, E57, …) and LAS/LAZ through laspy; LAS/LAZ
+clean to LAS/LAZ with their scales, offsets and attributes kept. Inputs are never overwritten,
+outputs only with --overwrite, and always through a temporary file. Each output gets a report
+(NAME.json, NAME.md and pictures) unless --no-report. Exit codes: 0 done, 1 a file failed,
+2 bad usage.
 """
 from __future__ import annotations
 
 import argparse
 import sys
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 
-from . import pipelines
+from . import las_io, pipelines
+
+MESH_SUFFIXES = {".ply", ".obj", ".off", ".stl", ".xyz", ".pts", ".ptx", ".e57", ".txt", ".vmi", ".wrl", ".dae",
+                 ".gltf", ".glb", ".3ds", ".x3d", ".las", ".laz", ".asc", ".csv"}
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="pymeshlab-ext", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="pymeshlab-ext", description="Point-cloud outlier removal "
+                                     "(Ning et al. 2018) and reconstruction with MeshLab's filters.")
     commands = parser.add_subparsers(dest="command", required=True)
-    clean = commands.add_parser("clean", help="remove outliers: duplicates, local density, plane projection")
-    clean.add_argument("inputs", nargs="+", type=Path, help="scans in any format pymeshlab reads")
-    clean.add_argument("-o", "--output-dir", type=Path, required=True, help="folder for the cleaned files")
-    clean.add_argument("--suffix", default="_clean", help="added to each output's name (default: _clean)")
-    clean.add_argument("--overwrite", action="store_true", help="replace existing outputs (never an input)")
-    clean.add_argument("--k-neighbors", type=int, default=50, help="stage 1 neighbours (default 50)")
-    clean.add_argument("--prob-threshold", type=float, default=0.0, help="δ in [0, 1]; 0 = automatic")
-    clean.add_argument("--density-scale", choices=pipelines.DENSITY_SCALE_NAMES, default="Neighborhood")
-    clean.add_argument("--min-component-size", type=int, default=100,
-                       help="detached groups smaller than this are removed; 0 = off")
-    clean.add_argument("--plane-k-neighbors", type=int, default=10, help="stage 2 neighbours (default 10)")
-    clean.add_argument("--no-project", dest="project", action="store_false", help="skip stage 2")
+    for name, help_text in (("clean", "remove outliers: duplicates, local density, plane projection"),
+                            ("reconstruct", "clean, then normals and Screened Poisson (or ball pivoting)")):
+        sub = commands.add_parser(name, help=help_text)
+        sub.add_argument("inputs", nargs="+", type=Path, help="scans")
+        sub.add_argument("-o", "--output", type=Path, required=True,
+                         help="output folder, or output file when there is one input")
+        sub.add_argument("--suffix", default=f"_{name}" if name == "clean" else "_mesh",
+                         help="added to each output's name when writing to a folder")
+        sub.add_argument("--overwrite", action="store_true", help="replace existing outputs (never an input)")
+        sub.add_argument("--jobs", type=int, default=1, help="files processed in parallel (processes)")
+        sub.add_argument("--no-report", dest="report", action="store_false", help="skip the per-file report")
+        sub.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+        sub.add_argument("--k-neighbors", type=int, default=50, help="stage 1 neighbours (default 50)")
+        sub.add_argument("--prob-threshold", type=float, default=0.0, help="δ in [0, 1]; 0 = automatic")
+        sub.add_argument("--density-scale", choices=pipelines.DENSITY_SCALE_NAMES, default="Neighborhood")
+        sub.add_argument("--min-component-size", type=int, default=100,
+                         help="detached groups smaller than this are removed; 0 = off")
+        sub.add_argument("--plane-k-neighbors", type=int, default=10, help="stage 2 neighbours (default 10)")
+        sub.add_argument("--max-surface-variation", type=float, default=0.02,
+                         help="stage 2 edge guard; 1 projects every point")
+        sub.add_argument("--no-project", dest="project", action="store_false", help="skip stage 2")
+        if name == "reconstruct":
+            sub.add_argument("--method", choices=("poisson", "ball_pivoting"), default="poisson")
+            sub.add_argument("--normal-k", type=int, default=10, help="neighbours for the normals (default 10)")
+            sub.add_argument("--density-quantile", type=float, default=0.05,
+                             help="share of lowest-density Poisson vertices removed (default 0.05)")
     return parser
 
 
-def _clean_one(source: Path, args: argparse.Namespace) -> str:
-    import pymeshlab  # deferred: argparse errors should not wait for pymeshlab to load
+def _pipeline(args) -> pipelines.Pipeline:
+    clean = dict(k_neighbors=args.k_neighbors, prob_threshold=args.prob_threshold, density_scale=args.density_scale,
+                 min_component_size=args.min_component_size, plane_k_neighbors=args.plane_k_neighbors,
+                 max_surface_variation=args.max_surface_variation, project=args.project)
+    if args.command == "clean":
+        return pipelines.clean_pipeline(**clean)
+    return pipelines.reconstruct_pipeline(args.method, args.normal_k, args.density_quantile, **clean)
 
-    target = args.output_dir / f"{source.stem}{args.suffix}{source.suffix}"
+
+def _targets(args) -> list[Path]:
+    single_file = len(args.inputs) == 1 and args.output.suffix and not args.output.is_dir()
+    if single_file:
+        return [args.output]
+    targets = []
+    for source in args.inputs:
+        suffix = source.suffix
+        if args.command == "reconstruct" and las_io.is_las(source):
+            suffix = ".ply"  # a mesh has no LAS form
+        targets.append(args.output / f"{source.stem}{args.suffix}{suffix}")
+    return targets
+
+
+def process(source: Path, target: Path, args) -> str:
+    """Cleans or reconstructs one file; returns the lines to print. Raises on any failure."""
+    import pymeshlab
+
     if target.resolve() == source.resolve():
         raise FileExistsError(f"output {target} would overwrite its input")
     if target.exists() and not args.overwrite:
         raise FileExistsError(f"{target} exists; pass --overwrite to replace it")
     if not source.is_file():
         raise FileNotFoundError(f"{source}: no such file")
+    if args.command == "clean" and las_io.is_las(source) != las_io.is_las(target):
+        raise ValueError(f"{target}: a cleaned LAS/LAZ cloud is written as LAS/LAZ, and other clouds as other formats")
+
     ms = pymeshlab.MeshSet()
-    ms.load_new_mesh(str(source))
-    report = pipelines.clean_point_cloud(
-        ms, k_neighbors=args.k_neighbors, prob_threshold=args.prob_threshold, density_scale=args.density_scale,
-        min_component_size=args.min_component_size, plane_k_neighbors=args.plane_k_neighbors, project=args.project)
-    pipelines.save_atomically(ms, target, overwrite=args.overwrite)
-    stage = report.two_stage
-    lines = [f"{source} -> {target}",
-             f"  input points            {report.input_vertex_number}",
-             f"  duplicates removed      {report.duplicates_removed}",
-             f"  stage 1 (local density) {stage['input_vertex_number']} -> {stage['stage1_vertex_number']}"
-             f"  (delta {stage['prob_threshold']:.4f}, {stage['detached_number']} in detached groups)"]
-    if args.project:
-        lines.append(f"  stage 2 (projection)    {stage['stage2_vertex_number']} points projected, none removed")
-    lines.append(f"  removed {stage['removed_percentage']:.2f} % in {stage['time_seconds']:.3f} s")
-    return "\n".join(lines)
+    las = None
+    if las_io.is_las(source):
+        las, xyz = las_io.read_las(source)
+        ms.add_mesh(pymeshlab.Mesh(vertex_matrix=xyz))
+    else:
+        ms.load_new_mesh(str(source))
+    before = ms.current_mesh().vertex_matrix().copy()
+    pipelines.tag_original_indices(ms)
+    observed = {}
+
+    def after_step(step, mesh_set):
+        if step.filter == pipelines.SELECT_BY_DENSITY:
+            observed["pro"] = mesh_set.current_mesh().vertex_scalar_array().copy()
+
+    def progress(done, total, label):
+        if not args.quiet:
+            print(f"  {source.name}: [{done}/{total}] {label}", file=sys.stderr, flush=True)
+
+    steps = _pipeline(args).run(ms, progress=progress, after_step=after_step)
+    if las is not None and args.command == "clean":
+        kept = pipelines.original_indices(ms)
+        xyz_out = ms.current_mesh().vertex_matrix()
+        pipelines.write_atomically(target, lambda path: las_io.write_las(path, las, kept, xyz_out), args.overwrite)
+    else:
+        pipelines.save_atomically(ms, target, overwrite=args.overwrite)
+    delta = next((s.result.get("prob_threshold") for s in steps if s.filter == pipelines.SELECT_BY_DENSITY), None)
+    lines = [f"{source} -> {target}"]
+    lines += [f"  {s.label:<45} {s.vertices_before:>9} -> {s.vertices_after:<9} vertices"
+              + (f" {s.faces_after} faces" if s.faces_after else "") + (" (skipped)" if s.skipped else "")
+              for s in steps]
+    lines.append(f"  delta {delta:.4f}, {sum(s.seconds for s in steps):.2f} s" if delta is not None else "")
+    if args.report:
+        from .report import write_report
+
+        base = target.parent / f"{target.stem}.report"
+        write_report(base, source, target, steps, observed.get("pro"), delta, before,
+                     ms.current_mesh().vertex_matrix())
+        lines.append(f"  report {base}.md")
+    return "\n".join(line for line in lines if line)
+
+
+def _process_safely(source: Path, target: Path, args) -> tuple[bool, str]:
+    try:
+        return True, process(source, target, args)
+    except Exception as error:  # one bad file must not stop the batch
+        message = " ".join(str(error).split())
+        return False, f"pymeshlab-ext: {source}: {message}"
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
-    if not args.output_dir.is_dir():
-        try:
-            args.output_dir.mkdir(parents=True, exist_ok=True)
-        except OSError as error:
-            print(f"pymeshlab-ext: cannot create output folder {args.output_dir}: {error}", file=sys.stderr)
-            return 1
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.jobs < 1:
+        parser.error("--jobs must be at least 1")
+    targets = _targets(args)
+    folder = targets[0].parent
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        print(f"pymeshlab-ext: cannot create output folder {folder}: {error}", file=sys.stderr)
+        return 1
+    jobs = list(zip(args.inputs, targets))
     failures = 0
-    for source in args.inputs:
-        try:
-            print(_clean_one(source, args), flush=True)
-        except Exception as error:  # one bad file must not stop the batch
-            failures += 1
-            message = str(error).strip().replace("\n", " ")
-            print(f"pymeshlab-ext: {source}: {message}", file=sys.stderr)
+    if args.jobs == 1 or len(jobs) == 1:
+        outcomes = (_process_safely(source, target, args) for source, target in jobs)
+    else:
+        pool = ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn"))
+        outcomes = pool.map(_process_safely, *zip(*jobs), [args] * len(jobs))
+    for number, (ok, text) in enumerate(outcomes, start=1):
+        if not args.quiet:
+            print(f"[{number}/{len(jobs)} files]", file=sys.stderr, flush=True)
+        print(text, file=sys.stdout if ok else sys.stderr, flush=True)
+        failures += not ok
     return 1 if failures else 0

@@ -1,56 +1,195 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # Copyright (C) 2026 The pymeshlab_ext authors
-"""Chains of pymeshlab filter calls around the two-stage outlier removal. No maths here."""
+"""Chains of plain pymeshlab filter calls around the outlier removal. No maths here.
+
+A :class:`Pipeline` is a list of :class:`Step` s, each one pymeshlab filter with its parameters in
+view; any parameter can be overridden by filter name (:meth:`Pipeline.with_params`). Values that
+depend on the cloud (Poisson depth, the density cut) are functions of the MeshSet, resolved when
+the step runs. After :meth:`Pipeline.run`, ``ms.save_filter_script(path)`` writes the same chain as
+a MeshLab ``.mlx`` script (see :func:`save_filter_script`).
+"""
 from __future__ import annotations
 
+import math
 import os
 import tempfile
-from dataclasses import dataclass, field
+import time
+from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Any, Callable
 
+import numpy as np
 import pymeshlab
 
-from ._plugin import TWO_STAGE, load
+from ._plugin import PLANE_PROJECTION, SELECT_BY_DENSITY, load
 
 DENSITY_SCALE_NAMES = ("Neighborhood", "Global", "Point")
 """The plugin's ``density_scale`` choices, in the order of :data:`reference.DENSITY_SCALES`."""
 
+ORIGINAL_INDEX = "original_index"
+"""Custom vertex attribute the pipelines add, so that kept points can be traced to the input."""
+
+
+@dataclass(frozen=True)
+class Step:
+    """One pymeshlab filter call. ``params`` values may be callables ``f(ms) -> value``; ``when``
+    (if given) decides at run time whether the step applies."""
+
+    filter: str
+    params: dict[str, Any] = field(default_factory=dict)
+    label: str = ""
+    when: Callable[[pymeshlab.MeshSet], bool] | None = None
+
+    def resolved(self, ms: pymeshlab.MeshSet) -> dict[str, Any]:
+        return {k: (v(ms) if callable(v) else v) for k, v in self.params.items()}
+
 
 @dataclass
-class CleanReport:
-    """What each step of :func:`clean_point_cloud` did; ``two_stage`` is the filter's own result."""
+class StepReport:
+    """What one step did."""
 
-    input_vertex_number: int
-    duplicates_removed: int
-    two_stage: dict = field(default_factory=dict)
-    output_vertex_number: int = 0
+    label: str
+    filter: str
+    params: dict[str, Any]
+    seconds: float
+    vertices_before: int
+    vertices_after: int
+    faces_before: int
+    faces_after: int
+    result: dict[str, Any] = field(default_factory=dict)
+    skipped: bool = False
 
 
-def clean_point_cloud(ms: pymeshlab.MeshSet, k_neighbors: int = 50, prob_threshold: float = 0.0,
-                      density_scale: str = "Neighborhood", min_component_size: int = 100,
-                      plane_k_neighbors: int = 10, project: bool = True) -> CleanReport:
-    """Cleans the current mesh of ``ms`` in place: duplicate vertices, then the two-stage removal.
+@dataclass
+class Pipeline:
+    name: str
+    steps: list[Step]
 
-    Parameters are those of the MeshLab filter ``meshing_remove_point_cloud_outliers_two_stage``.
-    """
-    load()
+    def with_params(self, filter_name: str, **overrides) -> "Pipeline":
+        """A copy whose steps calling ``filter_name`` get ``overrides``; unknown filters raise."""
+        if not any(step.filter == filter_name for step in self.steps):
+            raise ValueError(f"pipeline {self.name!r} has no step {filter_name!r}")
+        steps = [replace(s, params={**s.params, **overrides}) if s.filter == filter_name else s for s in self.steps]
+        return Pipeline(self.name, steps)
+
+    def run(self, ms: pymeshlab.MeshSet, progress: Callable[[int, int, str], None] | None = None,
+            after_step: Callable[[Step, pymeshlab.MeshSet], None] | None = None) -> list[StepReport]:
+        """Applies every step to the current mesh of ``ms``. ``progress(done, total, label)`` is
+        called before each step, ``after_step(step, ms)`` after each applied one."""
+        load()
+        if ms.mesh_number() == 0 or ms.current_mesh().vertex_number() == 0:
+            raise ValueError("the mesh has no vertices")
+        reports = []
+        for done, step in enumerate(self.steps):
+            label = step.label or step.filter
+            if progress:
+                progress(done, len(self.steps), label)
+            mesh = ms.current_mesh()
+            before = (mesh.vertex_number(), mesh.face_number())
+            if step.when is not None and not step.when(ms):
+                reports.append(StepReport(label, step.filter, {}, 0.0, before[0], before[0], before[1], before[1],
+                                          skipped=True))
+                continue
+            params = step.resolved(ms)
+            start = time.perf_counter()
+            result = ms.apply_filter(step.filter, **params)
+            seconds = time.perf_counter() - start
+            mesh = ms.current_mesh()
+            reports.append(StepReport(label, step.filter, params, seconds, before[0], mesh.vertex_number(),
+                                      before[1], mesh.face_number(), dict(result or {})))
+            if after_step:
+                after_step(step, ms)
+        if progress:
+            progress(len(self.steps), len(self.steps), "done")
+        return reports
+
+
+def has_faces(ms: pymeshlab.MeshSet) -> bool:
+    return ms.current_mesh().face_number() > 0
+
+
+def poisson_depth(ms: pymeshlab.MeshSet) -> int:
+    """An octree depth that fits the cloud: about one cell per point spacing, in [6, 11]."""
+    return int(min(11, max(6, math.ceil(math.log2(math.sqrt(ms.current_mesh().vertex_number()))))))
+
+
+def density_cut(quantile: float) -> Callable[[pymeshlab.MeshSet], float]:
+    """The vertex quality (Screened Poisson's sample density) below which ``quantile`` of the
+    vertices lie."""
+    def cut(ms: pymeshlab.MeshSet) -> float:
+        return float(np.quantile(ms.current_mesh().vertex_scalar_array(), quantile))
+    return cut
+
+
+def lowest_quality(ms: pymeshlab.MeshSet) -> float:
+    return float(ms.current_mesh().vertex_scalar_array().min())
+
+
+def clean_pipeline(k_neighbors: int = 50, prob_threshold: float = 0.0, density_scale: str = "Neighborhood",
+                   min_component_size: int = 100, plane_k_neighbors: int = 10, max_surface_variation: float = 0.02,
+                   project: bool = True) -> Pipeline:
+    """Duplicates, stage 1 (selection, with pro kept as quality), deletion, stage 2, then (on meshes)
+    unreferenced vertices. Parameters are those of the two-stage MeshLab filter."""
     if density_scale not in DENSITY_SCALE_NAMES:
         raise ValueError(f"density_scale must be one of {DENSITY_SCALE_NAMES}, got {density_scale!r}")
-    if ms.mesh_number() == 0 or ms.current_mesh().vertex_number() == 0:
-        raise ValueError("the mesh has no vertices")
-    before = ms.current_mesh().vertex_number()
-    ms.meshing_remove_duplicate_vertices()
-    after_duplicates = ms.current_mesh().vertex_number()
-    result = ms.apply_filter(TWO_STAGE, k_neighbors=k_neighbors, prob_threshold=prob_threshold,
-                             density_scale=density_scale, min_component_size=min_component_size,
-                             plane_k_neighbors=plane_k_neighbors, project=project)
-    return CleanReport(input_vertex_number=before, duplicates_removed=before - after_duplicates,
-                       two_stage=dict(result or {}), output_vertex_number=ms.current_mesh().vertex_number())
+    steps = [
+        Step("meshing_remove_duplicate_vertices", label="remove duplicate vertices"),
+        Step(SELECT_BY_DENSITY, {"k_neighbors": k_neighbors, "prob_threshold": prob_threshold,
+                                 "density_scale": density_scale, "min_component_size": min_component_size},
+             label="stage 1: select outliers by local density"),
+        Step("meshing_remove_selected_vertices", label="stage 1: delete the outliers"),
+    ]
+    if project:
+        steps.append(Step(PLANE_PROJECTION, {"k_neighbors": plane_k_neighbors,
+                                             "max_surface_variation": max_surface_variation},
+                          label="stage 2: project onto local planes"))
+    steps.append(Step("meshing_remove_unreferenced_vertices", label="remove unreferenced vertices", when=has_faces))
+    return Pipeline("clean", steps)
 
 
-def save_atomically(ms: pymeshlab.MeshSet, path: str | os.PathLike, overwrite: bool = False) -> Path:
-    """Saves the current mesh to ``path`` through a temporary file in the same folder, so that a
-    failure never leaves a half-written file; refuses to replace an existing file unless asked."""
+def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, density_quantile: float = 0.05,
+                         **clean_params) -> Pipeline:
+    """clean, normals for point sets (orientation propagated over the neighbour graph), then
+    Screened Poisson (depth fitted to the cloud) with its lowest-density vertices removed, or ball
+    pivoting."""
+    if method not in ("poisson", "ball_pivoting"):
+        raise ValueError(f"method must be 'poisson' or 'ball_pivoting', got {method!r}")
+    if not 0.0 <= density_quantile < 1.0:
+        raise ValueError(f"density_quantile must be in [0, 1), got {density_quantile}")
+    steps = list(clean_pipeline(**clean_params).steps)
+    steps.append(Step("compute_normal_for_point_clouds", {"k": normal_k, "smoothiter": 0},
+                      label="normals for point sets"))
+    if method == "poisson":
+        steps += [
+            Step("generate_surface_reconstruction_screened_poisson", {"depth": poisson_depth, "preclean": True},
+                 label="Screened Poisson"),
+            Step("compute_selection_by_scalar_per_vertex",
+                 {"minq": lowest_quality, "maxq": density_cut(density_quantile), "inclusive": False},
+                 label="select low-density Poisson vertices", when=lambda ms: density_quantile > 0),
+            Step("meshing_remove_selected_vertices", label="remove low-density Poisson vertices",
+                 when=lambda ms: density_quantile > 0),
+        ]
+    else:
+        steps.append(Step("generate_surface_reconstruction_ball_pivoting", {}, label="ball pivoting"))
+    return Pipeline(f"reconstruct ({method})", steps)
+
+
+def clean_point_cloud(ms: pymeshlab.MeshSet, **params) -> list[StepReport]:
+    """Runs :func:`clean_pipeline` (with ``params``) on the current mesh of ``ms``."""
+    return clean_pipeline(**params).run(ms)
+
+
+def tag_original_indices(ms: pymeshlab.MeshSet) -> None:
+    """Adds the :data:`ORIGINAL_INDEX` vertex attribute, which the filters carry along."""
+    mesh = ms.current_mesh()
+    mesh.add_vertex_custom_scalar_attribute(np.arange(mesh.vertex_number(), dtype=np.float64), ORIGINAL_INDEX)
+
+
+def original_indices(ms: pymeshlab.MeshSet) -> np.ndarray:
+    return ms.current_mesh().vertex_custom_scalar_attribute_array(ORIGINAL_INDEX).astype(np.int64)
+
+
+def _atomic_target(path: str | os.PathLike, overwrite: bool) -> tuple[Path, str]:
     target = Path(path)
     if target.exists() and not overwrite:
         raise FileExistsError(f"{target} exists; refusing to overwrite it")
@@ -58,10 +197,35 @@ def save_atomically(ms: pymeshlab.MeshSet, path: str | os.PathLike, overwrite: b
         raise FileNotFoundError(f"output folder {target.parent} does not exist")
     handle, temporary = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=target.parent)
     os.close(handle)
+    return target, temporary
+
+
+def write_atomically(path: str | os.PathLike, write: Callable[[str], None], overwrite: bool = False) -> Path:
+    """Calls ``write(temporary_path)`` and renames the result onto ``path``: a failure never leaves
+    a half-written file, and an existing file is only replaced when ``overwrite`` is set."""
+    target, temporary = _atomic_target(path, overwrite)
     try:
-        ms.save_current_mesh(temporary)
+        write(temporary)
         os.replace(temporary, target)
     finally:
         if os.path.exists(temporary):
             os.remove(temporary)
     return target
+
+
+def save_atomically(ms: pymeshlab.MeshSet, path: str | os.PathLike, overwrite: bool = False) -> Path:
+    """Saves the current mesh of ``ms`` to ``path`` through :func:`write_atomically`."""
+    return write_atomically(path, ms.save_current_mesh, overwrite)
+
+
+def save_filter_script(ms: pymeshlab.MeshSet, path: str | os.PathLike, overwrite: bool = False) -> Path:
+    """Writes the filters applied to ``ms`` as a MeshLab ``.mlx`` script (Filters › Show current
+    filter script › Open in the GUI, or :func:`apply_filter_script`)."""
+    return write_atomically(path, ms.save_filter_script, overwrite)
+
+
+def apply_filter_script(ms: pymeshlab.MeshSet, path: str | os.PathLike) -> None:
+    """Loads a ``.mlx`` script and applies it to ``ms``."""
+    load()
+    ms.load_filter_script(str(path))
+    ms.apply_filter_script()

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include <nanoflann.hpp>
-#include <sys/resource.h>
+#include <string>
 
 #include "pco/knn_index.h"
 #include "pco/two_stage.h"
@@ -31,11 +31,22 @@ double secondsSince(std::chrono::steady_clock::time_point t) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
 }
 
-long peakRssKb() {
-    rusage usage{};
-    getrusage(RUSAGE_SELF, &usage);
-    return usage.ru_maxrss;
+long statusKb(const char* field) {
+    std::ifstream status("/proc/self/status");
+    std::string line;
+    const std::string prefix = std::string(field) + ":";
+    while (std::getline(status, line))
+        if (line.compare(0, prefix.size(), prefix) == 0) return std::atol(line.c_str() + prefix.size());
+    return -1;
 }
+
+/// Resets the peak RSS (VmHWM) to the current RSS, which it returns: the run's own peak follows.
+long resetPeakKb() {
+    std::ofstream("/proc/self/clear_refs") << "5";
+    return statusKb("VmRSS");
+}
+
+long peakRssKb() { return statusKb("VmHWM"); }
 
 }  // namespace
 
@@ -53,7 +64,7 @@ int main(int argc, char** argv) {
     const int threads = std::atoi(argv[3]);
     const std::string what = argv[4];
     const long n = static_cast<long>(cloud.kdtree_get_point_count());
-    const long rss_before = peakRssKb();
+    const long rss_before = resetPeakKb();
 
     if (what == "floor") {
         const auto start = std::chrono::steady_clock::now();

@@ -1,33 +1,58 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # Copyright (C) 2026 The pymeshlab_ext authors
+import json
 import shutil
 import subprocess
 import sys
 
+import numpy as np
 import pymeshlab
+import pytest
 
 from conftest import REPO, SAMPLES
 
 
 def run(*args, cwd=REPO):
     return subprocess.run([sys.executable, "-m", "pymeshlab_ext", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=600)
 
 
-def test_clean_writes_output_and_reports_stages(tmp_path):
+def vertex_count(path):
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(path))
+    return ms.current_mesh().vertex_number()
+
+
+def test_clean_writes_output_report_and_progress(tmp_path):
     result = run("clean", SAMPLES / "box_noisy.ply", "-o", tmp_path)
     assert result.returncode == 0, result.stderr
-    assert "stage 1 (local density) 21000 ->" in result.stdout
-    output = tmp_path / "box_noisy_clean.ply"
+    assert "stage 1: delete the outliers" in result.stdout and "[2/5] stage 1: delete the outliers" in result.stderr
+    assert 19000 < vertex_count(tmp_path / "box_noisy_clean.ply") < 21000
+    report = json.loads((tmp_path / "box_noisy_clean.report.json").read_text())
+    assert report["points_in"] == 21000 and 0.6 < report["prob_threshold"] < 0.8
+    assert (tmp_path / "box_noisy_clean.report_pro.png").stat().st_size > 1000
+    assert "box_noisy_clean.report_views.png" in (tmp_path / "box_noisy_clean.report.md").read_text()
+
+
+def test_several_files_in_parallel(tmp_path):
+    result = run("clean", SAMPLES / "box_noisy.ply", SAMPLES / "bunny_noisy.ply", "-o", tmp_path, "--jobs", "2",
+                 "--no-report")
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["box_noisy_clean.ply", "bunny_noisy_clean.ply"]
+
+
+def test_reconstruct_to_a_named_file(tmp_path):
+    result = run("reconstruct", SAMPLES / "box_noisy.ply", "-o", tmp_path / "box.ply", "--no-report")
+    assert result.returncode == 0, result.stderr
     ms = pymeshlab.MeshSet()
-    ms.load_new_mesh(str(output))
-    assert 19000 < ms.current_mesh().vertex_number() < 21000
+    ms.load_new_mesh(str(tmp_path / "box.ply"))
+    assert ms.current_mesh().face_number() > 1000
 
 
 def test_refuses_to_overwrite_outputs_and_inputs(tmp_path):
     source = tmp_path / "scan.ply"
     shutil.copy(SAMPLES / "box_noisy.ply", source)
-    assert run("clean", source, "-o", tmp_path).returncode == 0
+    assert run("clean", source, "-o", tmp_path, "--no-report").returncode == 0
     again = run("clean", source, "-o", tmp_path)
     assert again.returncode == 1 and "exists" in again.stderr
     same = run("clean", source, "-o", tmp_path, "--suffix", "")
@@ -35,16 +60,65 @@ def test_refuses_to_overwrite_outputs_and_inputs(tmp_path):
     assert source.read_bytes() == (SAMPLES / "box_noisy.ply").read_bytes()
 
 
-def test_bad_input_file_is_a_clear_error_and_the_batch_goes_on(tmp_path):
-    broken = tmp_path / "broken.ply"
-    broken.write_bytes((SAMPLES / "box_noisy.ply").read_bytes()[:700])
-    result = run("clean", broken, tmp_path / "missing.ply", SAMPLES / "box_noisy.ply", "-o", tmp_path / "out")
+@pytest.mark.parametrize("suffix", [".ply", ".las"])
+def test_truncated_inputs_are_clear_errors_and_the_batch_goes_on(tmp_path, suffix):
+    broken = tmp_path / f"broken{suffix}"
+    if suffix == ".ply":
+        broken.write_bytes((SAMPLES / "box_noisy.ply").read_bytes()[:700])
+    else:
+        broken.write_bytes(b"LASF" + b"\0" * 50)
+    result = run("clean", broken, tmp_path / "missing.ply", SAMPLES / "box_noisy.ply", "-o", tmp_path / "out",
+                 "--no-report")
     assert result.returncode == 1
-    assert "broken.ply" in result.stderr and "missing.ply" in result.stderr
-    assert (tmp_path / "out" / "box_noisy_clean.ply").is_file()
+    assert f"broken{suffix}" in result.stderr and "missing.ply" in result.stderr
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["box_noisy_clean.ply"]
+
+
+def test_unwritable_output_folder(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    result = run("clean", SAMPLES / "box_noisy.ply", "-o", blocker / "out")
+    assert result.returncode == 1 and "cannot create output folder" in result.stderr
 
 
 def test_usage_errors_exit_2():
     assert run("clean").returncode == 2
     assert run("clean", "x.ply", "-o", "out", "--k-neighbors", "many").returncode == 2
+    assert run("clean", "x.ply", "-o", "out", "--jobs", "0").returncode == 2
+
+
+@pytest.mark.parametrize("suffix", [".las", ".laz"])
+def test_las_round_trip_keeps_scales_offsets_and_attributes(tmp_path, suffix):
+    import laspy
+
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(SAMPLES / "box_noisy.ply"))
+    local = ms.current_mesh().vertex_matrix() * 100.0  # a 100 m box
+    offset = np.array([456000.0, 5234000.0, 120.0])
+    header = laspy.LasHeader(point_format=3, version="1.2")
+    header.offsets = offset
+    header.scales = np.array([0.001, 0.001, 0.001])
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = (local + offset).T
+    las.intensity = np.arange(len(local), dtype=np.uint16)
+    source = tmp_path / f"tile{suffix}"
+    las.write(str(source))
+
+    result = run("clean", source, "-o", tmp_path / "out", "--no-report")
+    assert result.returncode == 0, result.stderr
+    cleaned = laspy.read(str(tmp_path / "out" / f"tile_clean{suffix}"))
+    np.testing.assert_allclose(cleaned.header.offsets, offset)
+    np.testing.assert_allclose(cleaned.header.scales, [0.001] * 3)
+    assert 19000 < len(cleaned.points) < 21000
+    original = laspy.read(str(source))
+    kept = np.asarray(cleaned.intensity, dtype=np.int64)  # intensity carried each point's index
+    # The same pipeline on the same float64 coordinates, in Python: equal up to LAS's 1 mm quantum.
+    from pymeshlab_ext import pipelines
+
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.c_[original.x, original.y, original.z]))
+    pipelines.tag_original_indices(ms)
+    pipelines.clean_pipeline().run(ms)
+    np.testing.assert_array_equal(kept, pipelines.original_indices(ms))
+    np.testing.assert_allclose(np.c_[cleaned.x, cleaned.y, cleaned.z], ms.current_mesh().vertex_matrix(),
+                               rtol=0, atol=0.0005 + 1e-9)

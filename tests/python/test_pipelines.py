@@ -9,28 +9,83 @@ from pymeshlab_ext import pipelines
 from conftest import load_sample, mesh_set
 
 
-def test_clean_point_cloud_reports_each_step(plugin):
-    ms, points, _ = load_sample("box_noisy")
+def test_clean_pipeline_reports_each_step_and_equals_the_two_stage_filter(plugin):
+    _, points, _ = load_sample("box_noisy")
     doubled = np.vstack([points, points[:500]])
     ms = mesh_set(doubled)
-    report = pipelines.clean_point_cloud(ms)
-    assert report.input_vertex_number == len(doubled)
-    assert report.duplicates_removed == 500
-    assert report.two_stage["input_vertex_number"] == len(points)
-    assert report.output_vertex_number == report.two_stage["stage1_vertex_number"] < len(points)
+    steps = pipelines.clean_point_cloud(ms)
+    assert [s.filter for s in steps] == ["meshing_remove_duplicate_vertices", plugin.SELECT_BY_DENSITY,
+                                         "meshing_remove_selected_vertices", plugin.PLANE_PROJECTION,
+                                         "meshing_remove_unreferenced_vertices"]
+    assert steps[0].vertices_before - steps[0].vertices_after == 500
+    assert steps[-1].skipped  # a point cloud has no faces: unreferenced-vertex removal would empty it
+    one_filter = mesh_set(points)
+    one_filter.meshing_remove_point_cloud_outliers_two_stage()
+    np.testing.assert_allclose(ms.current_mesh().vertex_matrix(), one_filter.current_mesh().vertex_matrix(),
+                               atol=1e-12)
 
 
-def test_clean_point_cloud_rejects_bad_arguments_before_pymeshlab(plugin):
+def test_parameters_are_overridable_by_filter_name(plugin):
+    pipeline = pipelines.clean_pipeline().with_params(plugin.SELECT_BY_DENSITY, k_neighbors=30)
+    assert pipeline.steps[1].params["k_neighbors"] == 30
+    assert pipelines.clean_pipeline().steps[1].params["k_neighbors"] == 50
+    with pytest.raises(ValueError, match="no step"):
+        pipeline.with_params("generate_surface_reconstruction_ball_pivoting", ballradius=1)
+
+
+def test_user_defined_pipeline(plugin):
+    custom = pipelines.Pipeline("mine", [
+        pipelines.Step(plugin.SELECT_BY_DENSITY, {"k_neighbors": 20}),
+        pipelines.Step("meshing_remove_selected_vertices"),
+    ])
+    _, points, labels = load_sample("bunny_noisy")
+    ms = mesh_set(points)
+    pipelines.tag_original_indices(ms)
+    custom.run(ms)
+    kept = pipelines.original_indices(ms)
+    assert (labels[kept] == 1).mean() < 0.01  # almost no sparse outlier survives
+
+
+@pytest.mark.parametrize("method", ["poisson", "ball_pivoting"])
+def test_reconstruct_makes_a_mesh(plugin, method):
+    _, points, _ = load_sample("box_noisy")
+    ms = mesh_set(points)
+    steps = pipelines.reconstruct_pipeline(method).run(ms)
+    mesh = ms.current_mesh()
+    assert mesh.face_number() > 1000
+    if method == "poisson":
+        assert steps[-2].params["maxq"] > steps[-2].params["minq"]
+        assert steps[-1].vertices_after < steps[-1].vertices_before  # low-density vertices went
+    box = mesh.bounding_box()
+    assert np.allclose(box.min(), [0, 0, 0], atol=0.05) and np.allclose(box.max(), [1, 0.6, 0.4], atol=0.05)
+
+
+def test_filter_script_round_trip(plugin, tmp_path):
+    _, points, _ = load_sample("box_noisy")
+    ms = mesh_set(points)
+    pipelines.clean_pipeline(k_neighbors=40).run(ms)
+    script = pipelines.save_filter_script(ms, tmp_path / "clean.mlx")
+    text = script.read_text()
+    assert "Select Outliers by Local Density" in text and "Project Points onto Local Fitting Planes" in text
+    replay = mesh_set(points)
+    pipelines.apply_filter_script(replay, script)
+    np.testing.assert_allclose(replay.current_mesh().vertex_matrix(), ms.current_mesh().vertex_matrix(), atol=1e-12)
+    with pytest.raises(FileExistsError):
+        pipelines.save_filter_script(ms, script)
+
+
+def test_bad_arguments_are_rejected_before_pymeshlab(plugin):
     with pytest.raises(ValueError, match="density_scale"):
-        pipelines.clean_point_cloud(mesh_set(np.random.rand(100, 3)), density_scale="Nope")
+        pipelines.clean_pipeline(density_scale="Nope")
+    with pytest.raises(ValueError, match="method"):
+        pipelines.reconstruct_pipeline("marching")
     with pytest.raises(ValueError, match="no vertices"):
-        pipelines.clean_point_cloud(pymeshlab.MeshSet())
+        pipelines.clean_pipeline().run(pymeshlab.MeshSet())
 
 
 def test_save_atomically_refuses_to_overwrite(plugin, tmp_path):
     ms = mesh_set(np.random.rand(50, 3))
     target = pipelines.save_atomically(ms, tmp_path / "out.ply")
-    assert target.is_file()
     before = target.read_bytes()
     with pytest.raises(FileExistsError):
         pipelines.save_atomically(ms, target)
