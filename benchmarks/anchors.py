@@ -103,28 +103,24 @@ def pcl_ror(points, radius, min_pts=2):
     return _pcl(points, ["-method", "radius", "-radius", radius, "-min_pts", min_pts])
 
 
-def open3d_sor(points, nb_neighbors=20, std_ratio=2.0):
+def _open3d(points, remove):
     import open3d as o3d
 
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=np.float64)))
     start = time.perf_counter()
-    _, kept = cloud.remove_statistical_outlier(nb_neighbors=nb_neighbors, std_ratio=std_ratio)
+    _, kept = remove(cloud)
     seconds = time.perf_counter() - start
     removed = np.ones(len(points), dtype=bool)
     removed[np.asarray(kept, dtype=np.int64)] = False
     return removed, seconds
+
+
+def open3d_sor(points, nb_neighbors=20, std_ratio=2.0):
+    return _open3d(points, lambda c: c.remove_statistical_outlier(nb_neighbors=nb_neighbors, std_ratio=std_ratio))
 
 
 def open3d_ror(points, radius, nb_points=16):
-    import open3d as o3d
-
-    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(np.asarray(points, dtype=np.float64)))
-    start = time.perf_counter()
-    _, kept = cloud.remove_radius_outlier(nb_points=nb_points, radius=radius)
-    seconds = time.perf_counter() - start
-    removed = np.ones(len(points), dtype=bool)
-    removed[np.asarray(kept, dtype=np.int64)] = False
-    return removed, seconds
+    return _open3d(points, lambda c: c.remove_radius_outlier(nb_points=nb_points, radius=radius))
 
 
 METHODS = {"ours": ours, "meshlab_loop": meshlab_loop, "pcl_sor": pcl_sor, "pcl_ror": pcl_ror,

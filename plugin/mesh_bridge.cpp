@@ -2,9 +2,31 @@
 // Copyright (C) 2026 The pymeshlab_ext authors
 #include "mesh_bridge.h"
 
+#include <cstdlib>
+#include <fstream>
+#include <string>
+
 #include <vcg/complex/algorithms/update/selection.h>
 
 namespace mesh_bridge {
+
+std::size_t availableMemoryBytes() {
+    std::size_t available = 0;
+    std::ifstream meminfo("/proc/meminfo");
+    std::string key;
+    std::size_t value_kb = 0;
+    std::string unit;
+    while (meminfo >> key >> value_kb >> unit)
+        if (key == "MemAvailable:") {
+            available = value_kb * 1024;
+            break;
+        }
+    if (const char* limit = std::getenv("PCO_MEMORY_LIMIT_BYTES")) {
+        const std::size_t cap = std::strtoull(limit, nullptr, 10);
+        if (cap > 0 && (available == 0 || cap < available)) available = cap;
+    }
+    return available;
+}
 
 std::vector<double> vertexCoordinates(CMeshO& mesh) {
     vcg::tri::Allocator<CMeshO>::CompactEveryVector(mesh);

@@ -10,6 +10,10 @@
 
 namespace mesh_bridge {
 
+/// Memory the filters may use: MemAvailable of /proc/meminfo, or PCO_MEMORY_LIMIT_BYTES if that is
+/// set and smaller (to keep a shared machine's filters within bounds, and for tests). 0 if unknown.
+std::size_t availableMemoryBytes();
+
 /// Compacts the vertex vector and returns n×3 coordinates in double.
 std::vector<double> vertexCoordinates(CMeshO& mesh);
 

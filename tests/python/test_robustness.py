@@ -142,3 +142,15 @@ def test_property_plugin_equals_reference(plugin, points, k, scale):
     # Exact ties are implementation-defined for the Neighborhood scale (README); random points have none.
     np.testing.assert_allclose(pro, expected, rtol=1e-9, atol=1e-12)
     np.testing.assert_array_equal(selected, ref.outlier_mask(expected, detached, ref.automatic_threshold(expected)))
+
+
+def test_a_cloud_too_large_for_memory_is_refused_before_anything_changes(plugin, monkeypatch):
+    _, points, _ = load_sample("box_noisy")
+    ms = mesh_set(points)
+    monkeypatch.setenv("PCO_MEMORY_LIMIT_BYTES", str(2 << 20))  # 2 MB for 21 000 points: too little
+    for name in (DENSITY, PROJECT, TWO_STAGE):
+        with pytest.raises(pymeshlab.PyMeshLabException, match=r"21000 vertices need about \d+ MB of memory"):
+            ms.apply_filter(name)
+    np.testing.assert_array_equal(ms.current_mesh().vertex_matrix(), points)
+    monkeypatch.setenv("PCO_MEMORY_LIMIT_BYTES", str(64 << 20))
+    ms.apply_filter(TWO_STAGE)

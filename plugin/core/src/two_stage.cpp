@@ -19,6 +19,17 @@ constexpr int kPlaneSpare = 6;
 
 }  // namespace
 
+std::size_t estimatedWorkingBytes(std::size_t n, const DensityParams& density, const PlaneParams& plane,
+                                  bool project) {
+    const int stored = std::min(density.k_neighbors, project ? plane.k_neighbors + kPlaneSpare : kGraphNeighbors);
+    // Index: coordinates, Morton order both ways, nanoflann's permutation and nodes (~64 B per
+    // leaf of up to 20 points). Stage 1: d̄, spacing, k-th distance, pro, flags, union-find and
+    // grouping, neighbour rows. Output: the kept coordinates. Measured 148–192 B per point at
+    // k = 50 (benchmarks/RESULTS.md).
+    const std::size_t per_point = 24 + 8 + 4 + 8 + 3 * 8 + 8 + 3 + 3 * 4 + 4 * static_cast<std::size_t>(std::max(stored, 1)) + 24;
+    return n * per_point + (1u << 20);
+}
+
 TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& density, double threshold,
                                       const PlaneParams& plane, bool project, const ProgressFn& progress) {
     const std::size_t n = points.size;
