@@ -22,6 +22,7 @@ from scores import removal_scores, source_meshes  # noqa: E402
 
 DENSITY_RATIOS = (1, 10, 30)
 PAPER_DELTAS = (0.0015, 0.1)
+SIGMAS = (3, 4, 5)
 
 
 def clouds():
@@ -65,6 +66,37 @@ def main() -> None:
                 s = removal_scores(ref.outlier_mask(pro, detached, delta), labels)
                 print(f"| {name} | {scale} | {'on' if min_size else 'off'} | {delta:.3f} | {s['f1']:.3f} | "
                       f"{s['recall_sparse']:.3f} | {s['recall_cluster']:.3f} | {s['inlier_loss']:.2%} |")
+    threshold_choices(data)
+
+
+def threshold_choices(data) -> None:
+    """The automatic δ's multiplier c in median + c · 1.4826 · MAD, and its floor, measured."""
+    import pymeshlab
+
+    print("\n### Automatic δ = median + c robust σ (Neighborhood scale, components on, no floor)\n")
+    print("| cloud | " + " | ".join(f"c = {c}: F1 / inlier loss" for c in SIGMAS) + " |")
+    print("|---|" + "---|" * len(SIGMAS))
+    for name, points, labels in data:
+        pro, detached = ref.local_density(points, 50)
+        center = np.median(pro)
+        sigma = 1.4826 * np.median(np.abs(pro - center))
+        cells = []
+        for c in SIGMAS:
+            s = removal_scores(ref.outlier_mask(pro, detached, center + c * sigma), labels)
+            cells.append(f"{s['f1']:.3f} / {s['inlier_loss']:.2%}")
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    print("\n### The floor: a clean icosphere (MeshLab's, 4 subdivisions, 2562 vertices), no outliers\n")
+    print("| k | pro 1st / 50th / 99th percentile | removed at 4 σ without floor | with the 0.05 floor |")
+    print("|---|---|---|---|")
+    ms = pymeshlab.MeshSet()
+    ms.create_sphere(subdiv=4)
+    sphere = ms.current_mesh().vertex_matrix()
+    for k in (20, 50):
+        pro, detached = ref.local_density(sphere, k)
+        center = np.median(pro)
+        unfloored = center + 4 * 1.4826 * np.median(np.abs(pro - center))
+        print(f"| {k} | {percentiles(pro)} | {ref.outlier_mask(pro, detached, unfloored).mean():.1%} | "
+              f"{ref.outlier_mask(pro, detached, ref.automatic_threshold(pro)).mean():.1%} |")
 
 
 if __name__ == "__main__":

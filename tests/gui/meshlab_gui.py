@@ -16,7 +16,7 @@ PLUGIN_DIR = MESHLAB_PREFIX / "lib" / "meshlab" / "plugins"
 OUR_PLUGIN = REPO / "pymeshlab_ext" / "lib" / "libfilter_pc_outlier.so"
 
 
-def _wait(condition, timeout, what):
+def wait_for(condition, timeout, what):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         value = condition()
@@ -49,11 +49,11 @@ class MeshLabGui:
         (config / "MeshLab_64bit_dp.conf").write_text("[General]\ninformativeShown=true\n")
         self.xvfb = subprocess.Popen(["Xvfb", self.display, "-screen", "0", "1600x1000x24", "-nolisten", "tcp"],
                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        _wait(lambda: subprocess.run(["xdpyinfo"], env=self.env, capture_output=True).returncode == 0, 20,
+        wait_for(lambda: subprocess.run(["xdpyinfo"], env=self.env, capture_output=True).returncode == 0, 20,
               "the X server")
         self.meshlab = subprocess.Popen([str(MESHLAB), str(mesh)], env=self.env, stdout=open(self.log_file, "w"),
                                         stderr=subprocess.STDOUT)
-        self.main_window = _wait(lambda: self.find_window("MeshLab 2025"), 60, "MeshLab's main window")
+        self.main_window = wait_for(lambda: self.find_window("MeshLab 2025"), 60, "MeshLab's main window")
         self.xdo("windowsize", self.main_window, "1600", "1000")
         self.xdo("windowmove", self.main_window, "0", "0")
         time.sleep(2)
@@ -109,7 +109,7 @@ class MeshLabGui:
         time.sleep(1)
         self.keys("Down")
         self.keys("Return")
-        dialog = _wait(lambda: self.dialog(name), 20, f"the dialog of {name!r}")
+        dialog = wait_for(lambda: self.dialog(name), 20, f"the dialog of {name!r}")
         self.xdo("windowmove", dialog, "560", "180")
         time.sleep(0.5)
         return dialog
@@ -131,7 +131,7 @@ class MeshLabGui:
         before = self.log().count(done)
         self.focus(dialog)
         self.keys("Return")
-        _wait(lambda: self.log().count(done) > before or not self.alive(), timeout, f"{filter_name} to finish")
+        wait_for(lambda: self.log().count(done) > before or not self.alive(), timeout, f"{filter_name} to finish")
         time.sleep(1.5)  # let the view redraw before a screenshot
 
     def log(self) -> str:
@@ -142,15 +142,15 @@ class MeshLabGui:
         """File › Export Mesh As (Ctrl+Shift+E) to ``path``, accepting the default save options."""
         self.focus(self.main_window)
         self.keys("ctrl+shift+e")
-        file_dialog = _wait(lambda: self.find_window("Save"), 20, "the export dialog")
+        file_dialog = wait_for(lambda: self.find_window("Save"), 20, "the export dialog")
         self.focus(file_dialog)
         self.keys("ctrl+a")
         self.type(str(path))
         self.keys("Return")
-        options = _wait(lambda: self.find_window("Choose Saving Options"), 20, "the saving options")
+        options = wait_for(lambda: self.find_window("Choose Saving Options"), 20, "the saving options")
         self.focus(options)
         self.keys("Return")
-        _wait(lambda: path.exists() and path.stat().st_size > 0, 30, f"{path} to be written")
+        wait_for(lambda: path.exists() and path.stat().st_size > 0, 30, f"{path} to be written")
         time.sleep(1)
 
 
