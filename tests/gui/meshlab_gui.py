@@ -31,10 +31,10 @@ class MeshLabGui:
 
     def __init__(self, workdir: Path):
         self.workdir = Path(workdir)
-        self.display = f":{_free_display()}"
+        self.display = None
         self.home = self.workdir / "home"
         self.runtime = self.workdir / "runtime"
-        self.env = {**os.environ, "DISPLAY": self.display, "HOME": str(self.home),
+        self.env = {**os.environ, "HOME": str(self.home), "QT_QPA_PLATFORM": "xcb",
                     "XDG_RUNTIME_DIR": str(self.runtime), "XDG_CONFIG_HOME": str(self.home / ".config"),
                     "XDG_DATA_HOME": str(self.home / ".local" / "share"), "LIBGL_ALWAYS_SOFTWARE": "1"}
         self.xvfb = self.meshlab = None
@@ -47,16 +47,39 @@ class MeshLabGui:
         config.mkdir(parents=True, exist_ok=True)
         # Without this the first-run statistics dialog blocks the main window.
         (config / "MeshLab_64bit_dp.conf").write_text("[General]\ninformativeShown=true\n")
-        self.xvfb = subprocess.Popen(["Xvfb", self.display, "-screen", "0", "1600x1000x24", "-nolisten", "tcp"],
-                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        wait_for(lambda: subprocess.run(["xdpyinfo"], env=self.env, capture_output=True).returncode == 0, 20,
-              "the X server")
-        self.meshlab = subprocess.Popen([str(MESHLAB), str(mesh)], env=self.env, stdout=open(self.log_file, "w"),
-                                        stderr=subprocess.STDOUT)
-        self.main_window = wait_for(lambda: self.find_window("MeshLab 2025"), 60, "MeshLab's main window")
+        for attempt in range(3):  # a busy machine occasionally loses the first X connection
+            self._start_x()
+            self.meshlab = subprocess.Popen([str(MESHLAB), str(mesh)], env=self.env,
+                                            stdout=open(self.log_file, "w"), stderr=subprocess.STDOUT)
+            try:
+                self.main_window = wait_for(lambda: self.find_window("MeshLab 2025") or not self.alive(), 60,
+                                            "MeshLab's main window")
+            except TimeoutError:
+                self.main_window = None
+            if self.alive() and self.main_window not in (None, True):
+                break
+            self.stop()
+        else:
+            raise RuntimeError("MeshLab did not start:\n" + self.log())
         self.xdo("windowsize", self.main_window, "1600", "1000")
         self.xdo("windowmove", self.main_window, "0", "0")
         time.sleep(2)
+
+    def _start_x(self) -> None:
+        """Xvfb on a display it picks itself (-displayfd), so that parallel runs cannot collide."""
+        read_end, write_end = os.pipe()
+        self.xvfb = subprocess.Popen(["Xvfb", "-displayfd", str(write_end), "-screen", "0", "1600x1000x24",
+                                      "-nolisten", "tcp"], pass_fds=(write_end,),
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        os.close(write_end)
+        with os.fdopen(read_end) as announced:
+            number = announced.readline().strip()
+        if not number:
+            raise RuntimeError("Xvfb did not start")
+        self.display = f":{number}"
+        self.env["DISPLAY"] = self.display
+        wait_for(lambda: subprocess.run(["xdpyinfo"], env=self.env, capture_output=True).returncode == 0, 20,
+                 "the X server")
 
     def stop(self) -> None:
         for process in (self.meshlab, self.xvfb):
@@ -152,13 +175,6 @@ class MeshLabGui:
         self.keys("Return")
         wait_for(lambda: path.exists() and path.stat().st_size > 0, 30, f"{path} to be written")
         time.sleep(1)
-
-
-def _free_display() -> int:
-    for number in range(90, 200):
-        if not Path(f"/tmp/.X{number}-lock").exists() and not Path(f"/tmp/.X11-unix/X{number}").exists():
-            return number
-    raise RuntimeError("no free X display number in 90..199")
 
 
 def install_plugin() -> Path:
