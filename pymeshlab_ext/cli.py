@@ -21,9 +21,6 @@ from pathlib import Path
 
 from . import las_io, pipelines
 
-MESH_SUFFIXES = {".ply", ".obj", ".off", ".stl", ".xyz", ".pts", ".ptx", ".e57", ".txt", ".vmi", ".wrl", ".dae",
-                 ".gltf", ".glb", ".3ds", ".x3d", ".las", ".laz", ".asc", ".csv"}
-
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pymeshlab-ext", description="Point-cloud outlier removal "
