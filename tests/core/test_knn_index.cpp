@@ -79,3 +79,23 @@ TEST(KnnIndex, EmptyIndexFindsNothing) {
     EXPECT_EQ(index.size(), 0u);
     EXPECT_EQ(index.query(q, 1, idx, d), 0);
 }
+
+TEST(KnnIndex, TriangleBoundLeavesNeighboursUnchanged) {
+    auto xyz = pco_test::noisyPlane(2000, 0.05, 5);
+    for (int i = 0; i < 4; ++i) pco_test::append(xyz, 0.5, 0.5, 0.0);  // a stack of duplicates: zero radii
+    KnnIndex index(view(xyz));
+    const pco::PointsView points = index.orderedPoints();
+    const int k = 3;
+    std::vector<std::uint32_t> plain(k), bounded(k), scratch(k + 1);
+    std::vector<double> plain_d(k), bounded_d(k), scratch_d(k + 1);
+    for (std::size_t s = 1; s < points.size; ++s) {
+        index.neighborsOfPosition(s - 1, k, plain.data(), plain_d.data(), scratch.data(), scratch_d.data());
+        const double bound_sq = pco::kNearestBoundSq(points.point(s), points.point(s - 1), plain_d[k - 1]);
+        index.neighborsOfPosition(s, k, plain.data(), plain_d.data(), scratch.data(), scratch_d.data());
+        ASSERT_EQ(index.neighborsOfPosition(s, k, bounded.data(), bounded_d.data(), scratch.data(), scratch_d.data(),
+                                            bound_sq),
+                  k);
+        EXPECT_EQ(bounded_d, plain_d) << "position " << s;
+        EXPECT_EQ(bounded, plain) << "position " << s;
+    }
+}

@@ -20,20 +20,19 @@ constexpr double kAutomaticThresholdSigmas = 4.0;
 // (benchmarks/reading_the_paper.md); regular meshes have almost no spread and need the floor.
 constexpr double kMinThresholdGap = 0.05;
 
-/// Thread-local kNN buffers, allocated once per thread rather than per point.
-struct NeighborBuffers {
-    explicit NeighborBuffers(int k)
-        : indices(k + 1), dist_sq(k + 1), scratch_indices(k + 1), scratch_dist_sq(k + 1), dist(k + 1) {}
+/// Thread-local buffers for one kNN query, allocated once per thread rather than per point.
+struct QueryBuffers {
+    explicit QueryBuffers(int k)
+        : positions(k), dist_sq(k), dist(k), scratch_positions(k + 1), scratch_dist_sq(k + 1) {}
 
-    void takeRoots(int found) {
-        for (int j = 0; j < found; ++j) dist[j] = std::sqrt(dist_sq[j]);
-    }
-
-    std::vector<std::uint32_t> indices;
+    std::vector<std::uint32_t> positions;
     std::vector<double> dist_sq;
-    std::vector<std::uint32_t> scratch_indices;
-    std::vector<double> scratch_dist_sq;
     std::vector<double> dist;
+    std::vector<std::uint32_t> scratch_positions;
+    std::vector<double> scratch_dist_sq;
+    std::vector<std::uint32_t> ahead;  // neighbours of this block whose d̄ is not known yet
+    long long last = -1;               // the position this thread searched last
+    double last_kth_dist_sq = 0.0;     // and its squared distance to its k-th neighbour
 };
 
 double meanOf(const double* values, int count) {
@@ -74,9 +73,7 @@ private:
     std::vector<std::uint32_t> parent_;
 };
 
-double distance(PointsView points, std::size_t a, std::size_t b) {
-    const double* p = points.point(a);
-    const double* q = points.point(b);
+double distance(const double* p, const double* q) {
     return std::sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]));
 }
 
@@ -104,7 +101,7 @@ std::vector<std::uint8_t> detachedComponents(PointsView points, const std::vecto
         std::uint8_t bits = 0;
         for (int j = 0; j < m; ++j) {
             const std::uint32_t other = mine[j];
-            const double d = distance(points, i, other);
+            const double d = distance(points.point(i), points.point(other));
             const std::uint32_t* theirs = &neighbors[static_cast<std::size_t>(other) * stored];
             const bool mutual = std::find(theirs, theirs + m, static_cast<std::uint32_t>(i)) != theirs + m;
             if (d == 0.0 || (mutual && d <= kGraphLinkFactor * std::min(spacing[i], spacing[other])))
@@ -150,79 +147,107 @@ std::vector<std::uint8_t> detachedComponents(PointsView points, const std::vecto
 
 namespace detail {
 
-Stage1Output runStage1(PointsView points, const DensityParams& params, const KnnIndex& index, int stored,
-                       const ProgressFn& progress, int progress_end) {
+Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, const ProgressFn& progress,
+                       int progress_end, std::size_t block_points) {
+    const PointsView points = index.orderedPoints();
     const std::size_t n = points.size;
     const int k = params.k_neighbors;
     const int m = std::min(k, kGraphNeighbors);
     stored = std::min(k, std::max(stored, m));
     const int threads = detail::threadCount(params.num_threads);
-    const long long count = static_cast<long long>(n);  // OpenMP 2 (MSVC) wants a signed index
-    const std::vector<std::uint32_t>& order = index.spatialOrder();  // queries in spatial order: cache-friendly
+    const std::size_t block_size = block_points ? block_points : blockPoints(k);
+    const DensityScale scale_kind = params.density_scale;
 
     Stage1Output out;
     out.stored = stored;
     out.neighbors.resize(n * stored);
     std::vector<double>& probability = out.density.probability;
     probability.resize(n);
-    std::vector<double> mean_dist(n);    // d̄_i of Eq 1
-    std::vector<double> spacing(n);      // distance to the m-th neighbour (d̄_i if that is 0)
-    std::vector<double> kth_dist_sq(n);  // squared distance to the k-th neighbour: pass 2's ball
-    const bool literal = params.density_scale == DensityScale::Point;
-    const int pass1_end = literal ? progress_end * 9 / 10 : progress_end / 2;
+    std::vector<double> mean_dist(n, -1.0);  // d̄_i of Eq 1; −1 until known
+    std::vector<double> spacing(n);          // distance to the m-th neighbour (d̄_i if that is 0)
+    std::vector<std::uint32_t> block_positions(block_size * k);
+    std::vector<std::uint32_t> ahead;
+    double mean_over_cloud = 0.0;
 
-    Progress pass1(progress, n, 0, pass1_end);
-#pragma omp parallel num_threads(threads)
-    {
-        NeighborBuffers buffers(k);
-#pragma omp for schedule(dynamic, 256)
-        for (long long t = 0; t < count; ++t) {
-            const std::size_t i = order[t];
-            if (!pass1.advance()) continue;
-            const int found = index.neighborsOf(i, k, buffers.indices.data(), buffers.dist_sq.data(),
-                                                buffers.scratch_indices.data(), buffers.scratch_dist_sq.data());
-            buffers.takeRoots(found);
-            mean_dist[i] = meanOf(buffers.dist.data(), found);
-            spacing[i] = buffers.dist[m - 1] > 0.0 ? buffers.dist[m - 1] : mean_dist[i];
-            kth_dist_sq[i] = buffers.dist_sq[found - 1];
-            std::uint32_t* row = &out.neighbors[i * stored];
-            for (int j = 0; j < stored; ++j) row[j] = buffers.indices[std::min(j, found - 1)];
-            if (literal) probability[i] = probabilityFromDistances(buffers.dist.data(), found, mean_dist[i]);
-        }
-    }
-    pass1.throwIfCancelled();
-
-    if (!literal) {
-        // Serial, so that the global scale does not depend on the thread count.
-        double sum = 0.0;
-        for (double d : mean_dist) sum += d;
-        const double mean_over_cloud = sum / static_cast<double>(n);
-        const bool neighborhood = params.density_scale == DensityScale::Neighborhood;
-        Progress pass2(progress, n, pass1_end, progress_end * 9 / 10);
+    // The Global scale needs every d̄ before the first LD: a first sweep finds them, a second one
+    // searches again. The other scales finish each block as soon as its neighbours' d̄ are known.
+    const int sweeps = scale_kind == DensityScale::Global ? 2 : 1;
+    for (int sweep = 0; sweep < sweeps; ++sweep) {
+        const bool finish = sweep == sweeps - 1;
+        Progress pass(progress, n, progress_end * 9 / 10 * sweep / sweeps, progress_end * 9 / 10 * (sweep + 1) / sweeps);
 #pragma omp parallel num_threads(threads)
         {
-            NeighborBuffers buffers(k);
+            QueryBuffers buffers(k);
+            for (std::size_t begin = 0; begin < n; begin += block_size) {
+                const long long end = static_cast<long long>(std::min(n, begin + block_size));
+                buffers.ahead.clear();
 #pragma omp for schedule(dynamic, 256)
-            for (long long t = 0; t < count; ++t) {
-                const std::size_t i = order[t];
-                if (!pass2.advance()) continue;
-                // The ball of pass 1's k-th neighbour holds exactly the same neighbours, and is
-                // cheaper to search than a k-nearest query; only ties at its surface need the latter.
-                int found = index.neighborsWithin(i, k, kth_dist_sq[i], buffers.indices.data(), buffers.dist_sq.data());
-                if (found < 0)
-                    found = index.neighborsOf(i, k, buffers.indices.data(), buffers.dist_sq.data(),
-                                              buffers.scratch_indices.data(), buffers.scratch_dist_sq.data());
-                buffers.takeRoots(found);
-                double scale = mean_over_cloud;
-                if (neighborhood) {
-                    double s = 0.0;
-                    for (int j = 0; j < found; ++j) s += mean_dist[buffers.indices[j]];
-                    scale = s / found;
+                for (long long s = static_cast<long long>(begin); s < end; ++s) {
+                    if (!pass.advance()) continue;
+                    std::uint32_t* row_positions = &block_positions[(s - begin) * k];
+                    double* row_dist = buffers.dist.data();  // the block keeps positions only
+                    // Successive positions of a thread are mostly neighbours: the last one bounds the search.
+                    const double bound_sq =
+                        buffers.last >= 0 ? kNearestBoundSq(points.point(s), points.point(buffers.last),
+                                                            buffers.last_kth_dist_sq)
+                                          : std::numeric_limits<double>::infinity();
+                    index.neighborsOfPosition(s, k, row_positions, buffers.dist_sq.data(),
+                                              buffers.scratch_positions.data(), buffers.scratch_dist_sq.data(), bound_sq);
+                    buffers.last = s;
+                    buffers.last_kth_dist_sq = buffers.dist_sq[k - 1];
+                    for (int j = 0; j < k; ++j) row_dist[j] = std::sqrt(buffers.dist_sq[j]);
+                    mean_dist[s] = meanOf(row_dist, k);
+                    spacing[s] = row_dist[m - 1] > 0.0 ? row_dist[m - 1] : mean_dist[s];
+                    std::copy(row_positions, row_positions + stored, &out.neighbors[s * stored]);
+                    if (finish && scale_kind != DensityScale::Neighborhood)
+                        probability[s] = probabilityFromDistances(
+                            row_dist, k, scale_kind == DensityScale::Point ? mean_dist[s] : mean_over_cloud);
+                    if (scale_kind == DensityScale::Neighborhood)
+                        for (int j = 0; j < k; ++j)
+                            if (row_positions[j] >= end && mean_dist[row_positions[j]] < 0.0)
+                                buffers.ahead.push_back(row_positions[j]);
                 }
-                probability[i] = probabilityFromDistances(buffers.dist.data(), found, scale);
+                if (scale_kind != DensityScale::Neighborhood) continue;
+                // d̄ of the neighbours in blocks still to come (a few percent of the points, along
+                // the block's border), each found once; their own block searches them again.
+#pragma omp critical
+                ahead.insert(ahead.end(), buffers.ahead.begin(), buffers.ahead.end());
+#pragma omp barrier
+#pragma omp single
+                {
+                    std::sort(ahead.begin(), ahead.end());
+                    ahead.erase(std::unique(ahead.begin(), ahead.end()), ahead.end());
+                }
+#pragma omp for schedule(dynamic, 64)
+                for (long long a = 0; a < static_cast<long long>(ahead.size()); ++a) {
+                    const std::uint32_t position = ahead[a];
+                    index.neighborsOfPosition(position, k, buffers.positions.data(), buffers.dist_sq.data(),
+                                              buffers.scratch_positions.data(), buffers.scratch_dist_sq.data());
+                    double sum = 0.0;
+                    for (int j = 0; j < k; ++j) sum += std::sqrt(buffers.dist_sq[j]);
+                    mean_dist[position] = sum / k;
+                }
+#pragma omp for schedule(dynamic, 256)
+                for (long long s = static_cast<long long>(begin); s < end; ++s) {
+                    const std::uint32_t* row_positions = &block_positions[(s - begin) * k];
+                    double sum = 0.0;
+                    for (int j = 0; j < k; ++j) {
+                        sum += mean_dist[row_positions[j]];
+                        buffers.dist[j] = distance(points.point(s), points.point(row_positions[j]));
+                    }
+                    probability[s] = probabilityFromDistances(buffers.dist.data(), k, sum / k);
+                }
+#pragma omp single
+                ahead.clear();
             }
         }
-        pass2.throwIfCancelled();
+        pass.throwIfCancelled();
+        if (scale_kind == DensityScale::Global && !finish) {
+            // Serial, so that the global scale does not depend on the thread count.
+            double sum = 0.0;
+            for (double d : mean_dist) sum += d;
+            mean_over_cloud = sum / static_cast<double>(n);
+        }
     }
     out.density.detached = params.min_component_size > 0
                                ? detachedComponents(points, out.neighbors, stored, m, spacing,
@@ -242,7 +267,8 @@ DensityResult localDensity(PointsView points, const DensityParams& params, const
         throw std::invalid_argument("localDensity: min_component_size must be >= 0, got " +
                                     std::to_string(params.min_component_size));
     const KnnIndex index(points);
-    return detail::runStage1(points, params, index, kGraphNeighbors, progress, 100).density;
+    const DensityResult by_position = detail::runStage1(params, index, kGraphNeighbors, progress, 100).density;
+    return {detail::toCallerOrder(by_position.probability, index), detail::toCallerOrder(by_position.detached, index)};
 }
 
 double automaticThreshold(const std::vector<double>& probabilities) {

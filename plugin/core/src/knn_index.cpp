@@ -66,39 +66,19 @@ std::vector<std::uint32_t> mortonOrder(PointsView points) {
     return order;
 }
 
-/// nanoflann result set that keeps every point of a closed ball, up to a capacity, and stops the
-/// search once the capacity is exceeded.
-class BallCollector {
+/// nanoflann's k-nearest result set, told in advance a squared radius that holds the k nearest: the
+/// search then prunes from its first leaf on, rather than once k candidates are in.
+class BoundedKnnResult : public nanoflann::KNNResultSet<double, std::uint32_t> {
 public:
-    BallCollector(double radius_sq, int capacity, std::uint32_t* indices, double* dist_sq)
-        : radius_sq_(radius_sq),
-          // nanoflann admits candidates strictly inside worstDist(): widen by one ulp to close the ball.
-          search_radius_sq_(std::nextafter(radius_sq, std::numeric_limits<double>::infinity())),
-          capacity_(capacity), indices_(indices), dist_sq_(dist_sq) {}
-
-    std::size_t size() const { return static_cast<std::size_t>(count_); }
-    bool full() const { return true; }
-    double worstDist() const { return search_radius_sq_; }
-    bool addPoint(double dist_sq, std::uint32_t index) {
-        if (dist_sq > radius_sq_) return true;
-        if (count_ == capacity_) {
-            overflow_ = true;
-            return false;
-        }
-        indices_[count_] = index;
-        dist_sq_[count_] = dist_sq;
-        ++count_;
-        return true;
+    BoundedKnnResult(std::size_t capacity, double bound_sq, std::uint32_t* indices, double* dist_sq)
+        : KNNResultSet(capacity), bound_sq_(bound_sq) {
+        init(indices, dist_sq);
     }
-    bool overflow() const { return overflow_; }
+    // Hides the base's: nanoflann's search is a template on the result set's type.
+    double worstDist() const { return full() ? KNNResultSet::worstDist() : bound_sq_; }
 
 private:
-    double radius_sq_, search_radius_sq_;
-    int capacity_;
-    std::uint32_t* indices_;
-    double* dist_sq_;
-    int count_ = 0;
-    bool overflow_ = false;
+    double bound_sq_;
 };
 
 }  // namespace
@@ -142,43 +122,46 @@ int KnnIndex::query(const double* xyz, int k, std::uint32_t* indices, double* di
     return found;
 }
 
-int KnnIndex::neighborsWithin(std::size_t i, int k, double radius_sq, std::uint32_t* indices,
-                              double* dist_sq) const {
-    const std::uint32_t self = tree_->slot[i];
-    // Room for k neighbours and i itself; one more point means a tie at the ball's surface.
-    BallCollector ball(radius_sq, k + 1, indices, dist_sq);
-    tree_->index->radiusSearchCustomCallback(&tree_->store.xyz[3 * static_cast<std::size_t>(self)], ball);
-    if (ball.overflow() || ball.size() != static_cast<std::size_t>(k) + 1) return -1;
-    int out = 0;
-    for (int j = 0; j <= k; ++j) {
-        if (indices[j] == self) continue;
-        indices[out] = tree_->order[indices[j]];
-        dist_sq[out] = dist_sq[j];
-        ++out;
-    }
-    return out == k ? k : -1;
-}
+PointsView KnnIndex::orderedPoints() const { return {tree_->store.xyz.data(), size()}; }
 
 int KnnIndex::neighborsOf(std::size_t i, int k, std::uint32_t* indices, double* dist_sq,
                           std::uint32_t* scratch_indices, double* scratch_dist_sq) const {
-    const int found = query(&tree_->store.xyz[3 * static_cast<std::size_t>(tree_->slot[i])], k + 1,
-                            scratch_indices, scratch_dist_sq);
-    // Drop i itself by index, not by position: with duplicates, i need not come first. If i is not
-    // among the results (more than k duplicates of it), the farthest entry goes instead.
+    const int found = neighborsOfPosition(tree_->slot[i], k, indices, dist_sq, scratch_indices, scratch_dist_sq);
+    for (int j = 0; j < found; ++j) indices[j] = tree_->order[indices[j]];
+    return found;
+}
+
+int KnnIndex::neighborsOfPosition(std::size_t position, int k, std::uint32_t* positions, double* dist_sq,
+                                  std::uint32_t* scratch_positions, double* scratch_dist_sq, double bound_sq) const {
+    if (k <= 0 || size() == 0) return 0;
+    BoundedKnnResult result(static_cast<std::size_t>(k) + 1, bound_sq, scratch_positions, scratch_dist_sq);
+    tree_->index->findNeighbors(result, &tree_->store.xyz[3 * position], nanoflann::SearchParams());
+    const int found = static_cast<int>(result.size());
+    // Drop the point itself by position, not by rank: with duplicates, it need not come first. If
+    // it is not among the results (more than k duplicates of it), the farthest entry goes instead.
     int skip = found - 1;
     for (int j = 0; j < found; ++j)
-        if (scratch_indices[j] == i) {
+        if (scratch_positions[j] == position) {
             skip = j;
             break;
         }
     int out = 0;
     for (int j = 0; j < found && out < k; ++j) {
         if (j == skip) continue;
-        indices[out] = scratch_indices[j];
+        positions[out] = scratch_positions[j];
         dist_sq[out] = scratch_dist_sq[j];
         ++out;
     }
     return out;
+}
+
+double kNearestBoundSq(const double* p, const double* q, double q_kth_dist_sq) {
+    double d_sq = 0.0;
+    for (int c = 0; c < 3; ++c) d_sq += (p[c] - q[c]) * (p[c] - q[c]);
+    const double radius = std::sqrt(d_sq) + std::sqrt(q_kth_dist_sq);
+    // Relative slack for the rounding of both distances; the smallest normal double keeps a zero
+    // radius (a stack of duplicates) open to the points at distance 0.
+    return radius * radius * (1.0 + 1e-9) + std::numeric_limits<double>::min();
 }
 
 }  // namespace pco

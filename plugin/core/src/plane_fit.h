@@ -38,7 +38,7 @@ inline bool projectOntoNeighbourPlane(PointsView points, std::size_t i, const st
         covariance.noalias() += d * d.transpose();
     }
     covariance /= count;
-    solver.compute(covariance);
+    solver.computeDirect(covariance);
     const Eigen::Vector3d eigenvalues = solver.eigenvalues();  // ascending
     if (!(eigenvalues(1) > kMinPlanarity * eigenvalues(2))) return false;
     if (eigenvalues(0) > max_surface_variation * eigenvalues.sum()) return false;

@@ -17,23 +17,23 @@ std::vector<double> projectToLocalPlanes(PointsView points, const PlaneParams& p
     const int k = params.k_neighbors;
     const long long count = static_cast<long long>(n);
 
-    KnnIndex index(points);
-    const std::vector<std::uint32_t>& order = index.spatialOrder();  // queries in spatial order: cache-friendly
+    const KnnIndex index(points);
+    const PointsView ordered = index.orderedPoints();  // queries in spatial order: cache-friendly
+    const std::vector<std::uint32_t>& order = index.spatialOrder();
     std::vector<double> projected(points.data, points.data + 3 * n);
     detail::Progress pass(progress, n, 0, 100);
 #pragma omp parallel num_threads(detail::threadCount(params.num_threads))
     {
-        std::vector<std::uint32_t> indices(k), scratch_indices(k + 1);
+        std::vector<std::uint32_t> positions(k), scratch_positions(k + 1);
         std::vector<double> dist_sq(k), scratch_dist_sq(k + 1);
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
 #pragma omp for schedule(dynamic, 256)
-        for (long long t = 0; t < count; ++t) {
-            const std::size_t i = order[t];
+        for (long long s = 0; s < count; ++s) {
             if (!pass.advance()) continue;
-            const int found = index.neighborsOf(i, k, indices.data(), dist_sq.data(),
-                                                scratch_indices.data(), scratch_dist_sq.data());
-            detail::projectOntoNeighbourPlane(points, i, indices.data(), found, params.max_surface_variation, solver,
-                                              &projected[3 * i]);
+            const int found = index.neighborsOfPosition(s, k, positions.data(), dist_sq.data(),
+                                                        scratch_positions.data(), scratch_dist_sq.data());
+            detail::projectOntoNeighbourPlane(ordered, s, positions.data(), found, params.max_surface_variation,
+                                              solver, &projected[3 * static_cast<std::size_t>(order[s])]);
         }
     }
     pass.throwIfCancelled();

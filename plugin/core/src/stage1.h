@@ -3,6 +3,7 @@
 // Stage 1 on a prebuilt index, keeping each point's nearest neighbours for later stages (private).
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -12,19 +13,38 @@
 namespace pco {
 namespace detail {
 
+// Stage 1 walks the points in blocks of consecutive positions and keeps a block's neighbour lists
+// until its points' LD is known, so one kNN search per point serves both Eq 1 and Eq 2; the few
+// neighbours in later blocks are searched once more, early. A block holds about this many list
+// entries (16 MB): at 1 M points and k = 50, 2^20 entries searched 12 % of the points twice,
+// 2^22 entries 6.7 %.
+constexpr std::size_t kBlockEntries = std::size_t(1) << 22;
+
+/// Points per block for \p k neighbours each.
+inline std::size_t blockPoints(int k) { return std::max<std::size_t>(1024, kBlockEntries / static_cast<std::size_t>(k)); }
+
+/// Everything here is by position in the index (KnnIndex::spatialOrder()), not by caller index.
 struct Stage1Output {
     DensityResult density;
-    /// The first `stored` neighbours of each point (n × stored, sorted by distance); a point with
-    /// fewer neighbours than that (n − 1 < stored) has its row padded with its last neighbour.
+    /// The first `stored` neighbours of each point (n × stored, sorted by distance).
     std::vector<std::uint32_t> neighbors;
     int stored = 0;
 };
 
-/// Validates \p params, then runs stage 1 over \p index (built on \p points), reporting progress
-/// from 0 to \p progress_end percent. \p stored ≥ kGraphNeighbors neighbours are kept per point
-/// (fewer if k is smaller).
-Stage1Output runStage1(PointsView points, const DensityParams& params, const KnnIndex& index, int stored,
-                       const ProgressFn& progress, int progress_end);
+/// Runs stage 1 (parameters already validated) over \p index, reporting progress from 0 to
+/// \p progress_end percent. \p stored ≥ kGraphNeighbors neighbours are kept per point (fewer if
+/// k is smaller). \p block_points overrides blockPoints(k) (the tests' way to cross blocks).
+Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, const ProgressFn& progress,
+                       int progress_end, std::size_t block_points = 0);
+
+/// \p by_position reordered to the caller's indices.
+template <class T>
+std::vector<T> toCallerOrder(const std::vector<T>& by_position, const KnnIndex& index) {
+    const std::vector<std::uint32_t>& order = index.spatialOrder();
+    std::vector<T> out(by_position.size());
+    for (std::size_t s = 0; s < by_position.size(); ++s) out[order[s]] = by_position[s];
+    return out;
+}
 
 }  // namespace detail
 }  // namespace pco

@@ -23,11 +23,12 @@ std::size_t estimatedWorkingBytes(std::size_t n, const DensityParams& density, c
                                   bool project) {
     const int stored = std::min(density.k_neighbors, project ? plane.k_neighbors + kPlaneSpare : kGraphNeighbors);
     // Index: coordinates, Morton order both ways, nanoflann's permutation and nodes (~64 B per
-    // leaf of up to 20 points). Stage 1: d̄, spacing, k-th distance, pro, flags, union-find and
-    // grouping, neighbour rows. Output: the kept coordinates. Measured 148–192 B per point at
-    // k = 50 (benchmarks/RESULTS.md).
-    const std::size_t per_point = 24 + 8 + 4 + 8 + 3 * 8 + 8 + 3 + 3 * 4 + 4 * static_cast<std::size_t>(std::max(stored, 1)) + 24;
-    return n * per_point + (1u << 20);
+    // leaf of up to 20 points). Stage 1: d̄, spacing, pro, flags, union-find and grouping, neighbour
+    // rows, and one block of neighbour lists. Output: the kept coordinates. Measured 148–192 B per
+    // point at k = 50 (benchmarks/RESULTS.md).
+    const std::size_t per_point = 24 + 8 + 4 + 8 + 2 * 8 + 8 + 3 + 3 * 4 + 4 * static_cast<std::size_t>(std::max(stored, 1)) + 24;
+    const std::size_t block = detail::blockPoints(std::max(density.k_neighbors, 1)) * 4 * std::max(density.k_neighbors, 1);
+    return n * per_point + block + (1u << 20);
 }
 
 TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& density, double threshold,
@@ -49,17 +50,21 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     }
 
     const KnnIndex index(points);
+    const PointsView ordered = index.orderedPoints();
+    const std::vector<std::uint32_t>& order = index.spatialOrder();
     const int stored = project ? plane.k_neighbors + kPlaneSpare : kGraphNeighbors;
-    detail::Stage1Output stage1 = detail::runStage1(points, density, index, stored, progress, project ? 70 : 100);
+    detail::Stage1Output stage1 = detail::runStage1(density, index, stored, progress, project ? 70 : 100);
     result.threshold = threshold > 0.0 ? threshold : automaticThreshold(stage1.density.probability);
-    result.outliers = outlierMask(stage1.density, result.threshold);
+    const std::vector<std::uint8_t> removed = outlierMask(stage1.density, result.threshold);  // by position
+    result.outliers = detail::toCallerOrder(removed, index);
 
-    std::vector<std::uint32_t> kept_slot(n);  // input index -> row in kept_xyz
-    std::size_t kept = 0;
-    for (std::size_t i = 0; i < n; ++i) {
+    std::vector<std::uint32_t> kept_row(n);  // input index -> row in kept_xyz
+    const std::size_t kept = n - static_cast<std::size_t>(std::count(removed.begin(), removed.end(), 1));
+    result.kept_xyz.resize(3 * kept);
+    for (std::size_t i = 0, row = 0; i < n; ++i) {
         if (result.outliers[i]) continue;
-        kept_slot[i] = static_cast<std::uint32_t>(kept++);
-        result.kept_xyz.insert(result.kept_xyz.end(), points.point(i), points.point(i) + 3);
+        kept_row[i] = static_cast<std::uint32_t>(row);
+        std::copy(points.point(i), points.point(i) + 3, &result.kept_xyz[3 * row++]);
     }
     if (project) {
         if (static_cast<std::size_t>(plane.k_neighbors) + 1 > kept)
@@ -67,7 +72,6 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                                         " points remain after stage 1, fewer than plane_k_neighbors + 1 = " +
                                         std::to_string(plane.k_neighbors + 1));
         const int k = plane.k_neighbors;
-        const std::vector<std::uint32_t>& order = index.spatialOrder();
         const long long count = static_cast<long long>(n);
         detail::Progress pass(progress, n, 70, 100);
 #pragma omp parallel num_threads(detail::threadCount(plane.num_threads))
@@ -76,35 +80,34 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             std::vector<double> wide_dist_sq, scratch_dist_sq;
             Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
 #pragma omp for schedule(dynamic, 256)
-            for (long long t = 0; t < count; ++t) {
-                const std::size_t i = order[t];
-                if (!pass.advance() || result.outliers[i]) continue;
+            for (long long s = 0; s < count; ++s) {
+                if (!pass.advance() || removed[s]) continue;
                 // The k nearest kept points: the kept ones among stage 1's sorted neighbours, or, when
                 // too many of those were removed, among ever wider searches of the full cloud.
-                const std::uint32_t* row = &stage1.neighbors[i * stage1.stored];
-                const int row_size = static_cast<int>(std::min<std::size_t>(stage1.stored, n - 1));
+                const std::uint32_t* row = &stage1.neighbors[s * stage1.stored];
                 int found = 0;
-                for (int j = 0; j < row_size && found < k; ++j)
-                    if (!result.outliers[row[j]]) chosen[found++] = row[j];
+                for (int j = 0; j < stage1.stored && found < k; ++j)
+                    if (!removed[row[j]]) chosen[found++] = row[j];
                 for (std::size_t wanted = 2 * stage1.stored; found < k; wanted *= 2) {
                     const int width = static_cast<int>(std::min(wanted, n - 1));
-                    wide.resize(width + 1);
-                    wide_dist_sq.resize(width + 1);
+                    wide.resize(width);
+                    wide_dist_sq.resize(width);
                     scratch.resize(width + 1);
                     scratch_dist_sq.resize(width + 1);
-                    const int got = index.neighborsOf(i, width, wide.data(), wide_dist_sq.data(), scratch.data(),
-                                                      scratch_dist_sq.data());
+                    const int got = index.neighborsOfPosition(s, width, wide.data(), wide_dist_sq.data(),
+                                                              scratch.data(), scratch_dist_sq.data());
                     found = 0;
                     for (int j = 0; j < got && found < k; ++j)
-                        if (!result.outliers[wide[j]]) chosen[found++] = wide[j];
+                        if (!removed[wide[j]]) chosen[found++] = wide[j];
                 }
-                detail::projectOntoNeighbourPlane(points, i, chosen.data(), k, plane.max_surface_variation, solver,
-                                                  &result.kept_xyz[3 * static_cast<std::size_t>(kept_slot[i])]);
+                detail::projectOntoNeighbourPlane(ordered, s, chosen.data(), k, plane.max_surface_variation, solver,
+                                                  &result.kept_xyz[3 * static_cast<std::size_t>(kept_row[order[s]])]);
             }
         }
         pass.throwIfCancelled();
     }
-    result.density = std::move(stage1.density);
+    result.density = {detail::toCallerOrder(stage1.density.probability, index),
+                      detail::toCallerOrder(stage1.density.detached, index)};
     return result;
 }
 

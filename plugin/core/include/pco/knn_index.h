@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -25,9 +26,13 @@ public:
 
     std::size_t size() const;
 
-    /// The caller's point indices in Morton order. Visiting points in this order keeps successive
-    /// queries close in space: all-points passes run several times faster than in input order.
+    /// The caller's point indices in Morton order: position s of the index holds the caller's point
+    /// spatialOrder()[s]. Visiting points in this order keeps successive queries close in space:
+    /// all-points passes run several times faster than in input order.
     const std::vector<std::uint32_t>& spatialOrder() const;
+
+    /// The index's copy of the points, by position (see spatialOrder()).
+    PointsView orderedPoints() const;
 
     /// The \p k nearest neighbours of dataset point \p i, \p i itself excluded (a duplicate of
     /// \p i at distance 0 is a neighbour). Writes min(k, size−1) entries sorted by distance to
@@ -36,12 +41,14 @@ public:
     int neighborsOf(std::size_t i, int k, std::uint32_t* indices, double* dist_sq,
                     std::uint32_t* scratch_indices, double* scratch_dist_sq) const;
 
-    /// neighborsOf for a point whose k-th neighbour distance is already known: searches only the
-    /// ball of squared radius \p radius_sq (that distance squared, as neighborsOf returned it).
-    /// Writes the k neighbours unsorted and returns k, or returns −1 when more than k points other
-    /// than \p i lie in the ball (ties at its surface), which neighborsOf must then settle.
-    /// \p indices / \p dist_sq must hold k + 1 entries.
-    int neighborsWithin(std::size_t i, int k, double radius_sq, std::uint32_t* indices, double* dist_sq) const;
+    /// neighborsOf in positions rather than the caller's indices, both in and out: passes that keep
+    /// their per-point data by position read their neighbours' data from nearby memory.
+    /// \p bound_sq, when known, is a squared radius around the point that holds at least k other
+    /// points (see kNearestBoundSq); it prunes the search and leaves its result unchanged, up to
+    /// which of several points tied at the k-th distance is returned.
+    int neighborsOfPosition(std::size_t position, int k, std::uint32_t* positions, double* dist_sq,
+                            std::uint32_t* scratch_positions, double* scratch_dist_sq,
+                            double bound_sq = std::numeric_limits<double>::infinity()) const;
 
     /// The \p k nearest dataset points to an arbitrary query \p xyz; returns the count written.
     int query(const double* xyz, int k, std::uint32_t* indices, double* dist_sq) const;
@@ -50,5 +57,10 @@ private:
     struct Tree;
     std::unique_ptr<Tree> tree_;
 };
+
+/// A squared radius around a point \p p that holds at least k points other than \p p, from a point
+/// \p q whose k-th nearest neighbour lies at squared distance \p q_kth_dist_sq (the triangle
+/// inequality: q and its k neighbours lie within ‖p − q‖ + that distance), widened against rounding.
+double kNearestBoundSq(const double* p, const double* q, double q_kth_dist_sq);
 
 }  // namespace pco

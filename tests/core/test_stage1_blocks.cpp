@@ -1,0 +1,72 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Copyright (C) 2026 The pymeshlab_ext authors
+// White-box: stage 1 walks the cloud in blocks of positions; the answer must not depend on them.
+#include <algorithm>
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "stage1.h"
+#include "test_clouds.h"
+
+using namespace pco;
+using pco_test::view;
+
+namespace {
+
+/// Eq 1–3 evaluated directly from all pairwise distances, for each scale.
+std::vector<double> directProbability(const std::vector<double>& xyz, int k, DensityScale scale) {
+    const std::size_t n = xyz.size() / 3;
+    std::vector<std::vector<std::pair<double, std::size_t>>> knn(n);
+    std::vector<double> mean_dist(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        std::vector<std::pair<double, std::size_t>> all;
+        for (std::size_t j = 0; j < n; ++j) {
+            if (j == i) continue;
+            double s = 0;
+            for (int c = 0; c < 3; ++c) s += (xyz[3 * i + c] - xyz[3 * j + c]) * (xyz[3 * i + c] - xyz[3 * j + c]);
+            all.push_back({std::sqrt(s), j});
+        }
+        std::partial_sort(all.begin(), all.begin() + k, all.end());
+        knn[i].assign(all.begin(), all.begin() + k);
+        double sum = 0;
+        for (const auto& q : knn[i]) sum += q.first;
+        mean_dist[i] = sum / k;
+    }
+    double cloud_mean = 0;
+    for (double d : mean_dist) cloud_mean += d / n;
+    std::vector<double> pro(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        double d_bar = scale == DensityScale::Point ? mean_dist[i] : cloud_mean;
+        if (scale == DensityScale::Neighborhood) {
+            d_bar = 0;
+            for (const auto& q : knn[i]) d_bar += mean_dist[q.second] / k;
+        }
+        double density = 0;
+        for (const auto& q : knn[i]) density += std::exp(-q.first / d_bar);
+        pro[i] = 1.0 - density / k;
+    }
+    return pro;
+}
+
+}  // namespace
+
+TEST(Stage1Blocks, ManySmallBlocksGiveTheDirectDefinition) {
+    auto xyz = pco_test::noisySphere(3000, 0.01, 11);
+    for (int i = 0; i < 40; ++i) pco_test::append(xyz, 0.05 * i - 1.0, 1.3, 0.1 * (i % 5));
+    const KnnIndex index(view(xyz));
+    for (DensityScale scale : {DensityScale::Neighborhood, DensityScale::Global, DensityScale::Point}) {
+        DensityParams params;
+        params.k_neighbors = 30;
+        params.density_scale = scale;
+        params.num_threads = 2;
+        const auto expected = directProbability(xyz, params.k_neighbors, scale);
+        for (std::size_t block : {std::size_t(97), std::size_t(1000), std::size_t(5000)}) {
+            const auto by_position = detail::runStage1(params, index, kGraphNeighbors, {}, 100, block);
+            const auto pro = detail::toCallerOrder(by_position.density.probability, index);
+            for (std::size_t i = 0; i < expected.size(); ++i)
+                ASSERT_NEAR(pro[i], expected[i], 1e-12) << "point " << i << ", blocks of " << block << ", scale "
+                                                        << static_cast<int>(scale);
+        }
+    }
+}
