@@ -199,6 +199,24 @@ TEST(DetachedComponents, AllIdenticalPointsAreOneComponentNotDetached) {
     EXPECT_EQ(std::count(mask.begin(), mask.end(), 1), 0);
 }
 
+TEST(DetachedComponents, AmongEquallyLargeComponentsTheFirstInInputOrderIsTheLargest) {
+    // Two patches of 300 points, one 4x sparser: whichever counts as the largest decides whether the
+    // other is detached, and that must follow the caller's order, not the index's.
+    auto dense = pco_test::noisyPlane(300, 0.0, 17);
+    auto sparse = pco_test::noisyPlane(300, 0.0, 18);
+    for (std::size_t c = 0; c < sparse.size(); ++c) sparse[c] = c % 3 == 2 ? sparse[c] : 4.0 * sparse[c] + 10.0;
+    DensityParams params;
+    params.k_neighbors = 10;
+    for (bool dense_first : {true, false}) {
+        std::vector<double> xyz = dense_first ? dense : sparse;
+        const std::vector<double>& second = dense_first ? sparse : dense;
+        xyz.insert(xyz.end(), second.begin(), second.end());
+        const auto detached = localDensity(view(xyz), params).detached;
+        EXPECT_EQ(std::count(detached.begin(), detached.begin() + 300, 1), 0);
+        EXPECT_EQ(std::count(detached.begin() + 300, detached.end(), 1), dense_first ? 300 : 0);
+    }
+}
+
 TEST(DetachedComponents, RejectsNegativeMinimumSize) {
     const auto xyz = pco_test::noisyPlane(20, 0.01, 16);
     DensityParams params;

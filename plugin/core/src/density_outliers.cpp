@@ -86,10 +86,11 @@ double medianOf(std::vector<double>& values) {
 
 /// Marks the points of the components that are detached from the largest one (see DensityResult).
 /// Row i of \p neighbors (stride \p stored) starts with point i's first m neighbours; \p spacing
-/// is its distance to the m-th.
+/// is its distance to the m-th; \p input_index is its index in the caller's cloud.
 std::vector<std::uint8_t> detachedComponents(PointsView points, const std::vector<std::uint32_t>& neighbors,
                                              int stored, int m, const std::vector<double>& spacing,
-                                             int min_component_size, int threads) {
+                                             const std::vector<std::uint32_t>& input_index, int min_component_size,
+                                             int threads) {
     static_assert(kGraphNeighbors <= 8, "one bit per graph neighbour in a byte");
     const std::size_t n = points.size;
     const long long count = static_cast<long long>(n);
@@ -122,9 +123,24 @@ std::vector<std::uint8_t> detachedComponents(PointsView points, const std::vecto
         std::vector<std::uint32_t> next(start.begin(), start.end() - 1);
         for (std::size_t i = 0; i < n; ++i) members[next[root[i]]++] = static_cast<std::uint32_t>(i);
     }
+    // Among equally large components the one holding the lowest input index counts as the largest,
+    // so that the answer does not depend on the points' order in the index.
+    auto lowestInputIndex = [&](std::size_t r) {
+        std::uint32_t lowest = std::numeric_limits<std::uint32_t>::max();
+        for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) lowest = std::min(lowest, input_index[members[p]]);
+        return lowest;
+    };
     std::size_t largest = 0;
-    for (std::size_t r = 0; r < n; ++r)
-        if (start[r + 1] - start[r] > start[largest + 1] - start[largest]) largest = r;
+    std::uint32_t largest_lowest = lowestInputIndex(0);
+    for (std::size_t r = 1; r < n; ++r) {
+        const std::size_t size = start[r + 1] - start[r], largest_size = start[largest + 1] - start[largest];
+        if (size < largest_size || size == 0) continue;
+        const std::uint32_t lowest = lowestInputIndex(r);
+        if (size > largest_size || lowest < largest_lowest) {
+            largest = r;
+            largest_lowest = lowest;
+        }
+    }
     std::vector<double> values;
     auto medianSpacing = [&](std::size_t r) {
         values.clear();
@@ -250,7 +266,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
         }
     }
     out.density.detached = params.min_component_size > 0
-                               ? detachedComponents(points, out.neighbors, stored, m, spacing,
+                               ? detachedComponents(points, out.neighbors, stored, m, spacing, index.spatialOrder(),
                                                     params.min_component_size, threads)
                                : std::vector<std::uint8_t>(n, 0);
     if (progress && !progress(progress_end)) throw Cancelled();
