@@ -171,7 +171,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
     const int m = std::min(k, kGraphNeighbors);
     stored = std::min(k, std::max(stored, m));
     const int threads = detail::threadCount(params.num_threads);
-    const std::size_t block_size = block_points ? block_points : blockPoints(k);
+    const std::size_t block_size = block_points ? block_points : blockPoints(n, k);
     const DensityScale scale_kind = params.density_scale;
 
     Stage1Output out;

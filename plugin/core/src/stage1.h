@@ -20,8 +20,11 @@ namespace detail {
 // 2^22 entries 6.7 %.
 constexpr std::size_t kBlockEntries = std::size_t(1) << 22;
 
-/// Points per block for \p k neighbours each.
-inline std::size_t blockPoints(int k) { return std::max<std::size_t>(1024, kBlockEntries / static_cast<std::size_t>(k)); }
+/// Points per block for \p n points of \p k neighbours each: kBlockEntries list entries, or 8 per
+/// point (32 B) in smaller clouds; at least 1024 points.
+inline std::size_t blockPoints(std::size_t n, int k) {
+    return std::max<std::size_t>(1024, std::min(kBlockEntries, 8 * n) / static_cast<std::size_t>(k));
+}
 
 /// Everything here is by position in the index (KnnIndex::spatialOrder()), not by caller index.
 struct Stage1Output {
@@ -33,7 +36,7 @@ struct Stage1Output {
 
 /// Runs stage 1 (parameters already validated) over \p index, reporting progress from 0 to
 /// \p progress_end percent. \p stored ≥ kGraphNeighbors neighbours are kept per point (fewer if
-/// k is smaller). \p block_points overrides blockPoints(k) (the tests' way to cross blocks).
+/// k is smaller). \p block_points overrides blockPoints(n, k) (the tests' way to cross blocks).
 Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, const ProgressFn& progress,
                        int progress_end, std::size_t block_points = 0);
 

@@ -27,7 +27,8 @@ std::size_t estimatedWorkingBytes(std::size_t n, const DensityParams& density, c
     // rows, and one block of neighbour lists. Output: the kept coordinates. Measured 148–192 B per
     // point at k = 50 (benchmarks/RESULTS.md).
     const std::size_t per_point = 24 + 8 + 4 + 8 + 2 * 8 + 8 + 3 + 3 * 4 + 4 * static_cast<std::size_t>(std::max(stored, 1)) + 24;
-    const std::size_t block = detail::blockPoints(std::max(density.k_neighbors, 1)) * 4 * std::max(density.k_neighbors, 1);
+    const int k = std::max(density.k_neighbors, 1);
+    const std::size_t block = detail::blockPoints(n, k) * 4 * static_cast<std::size_t>(k);
     return n * per_point + block + (1u << 20);
 }
 
