@@ -145,6 +145,19 @@ TEST(LocalDensity, ProgressCanCancel) {
     EXPECT_LE(calls, 101);
 }
 
+TEST(LocalDensity, ProgressRisesFromZeroBeforeTheIndexToHundred) {
+    const auto xyz = pco_test::noisySphere(20000, 0.002, 21);
+    std::vector<int> seen;
+    localDensity(view(xyz), DensityParams{}, [&](int percent) {
+        seen.push_back(percent);
+        return true;
+    });
+    ASSERT_GE(seen.size(), 20u);
+    EXPECT_EQ(seen.front(), 0);  // before the kd-tree, which takes a while on large clouds
+    EXPECT_EQ(seen.back(), 100);
+    EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+}
+
 TEST(AutomaticThreshold, IsRobustToTheOutliersThemselves) {
     std::vector<double> pro(1000, 0.6);
     for (int i = 0; i < 1000; ++i) pro[i] += 0.001 * (i % 10);

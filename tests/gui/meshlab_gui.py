@@ -116,6 +116,13 @@ class MeshLabGui:
         self.xdo("key", "--clearmodifiers", *keys)
         time.sleep(0.3)
 
+    def click(self, window: str, x: int, y: int) -> None:
+        """A left click at (x, y) inside ``window``."""
+        self.xdo("mousemove", "--window", window, x, y)
+        time.sleep(0.2)
+        self.xdo("click", "1")
+        time.sleep(0.3)
+
     def type(self, text: str) -> None:
         self.xdo("type", "--delay", "40", text)
         time.sleep(0.3)
@@ -124,15 +131,30 @@ class MeshLabGui:
         path.parent.mkdir(parents=True, exist_ok=True)
         subprocess.run(["import", "-window", window, str(path)], env=self.env, check=True, capture_output=True)
 
+    def grab(self, x: int, y: int, width: int, height: int):
+        """The screen's pixels in a rectangle, as a height × width × 3 uint8 array."""
+        import numpy as np
+
+        raw = subprocess.run(["import", "-window", "root", "-crop", f"{width}x{height}+{x}+{y}", "-depth", "8",
+                              "rgb:-"], env=self.env, check=True, capture_output=True).stdout
+        return np.frombuffer(raw, np.uint8).reshape(height, width, 3)
+
     def open_filter(self, name: str) -> str:
         """Opens a filter's dialog through MeshLab's filter search (Ctrl+F); returns the dialog window."""
-        self.focus(self.main_window)
-        self.keys("ctrl+f")
-        self.type(name)
-        time.sleep(1)
-        self.keys("Down")
-        self.keys("Return")
-        dialog = wait_for(lambda: self.dialog(name), 20, f"the dialog of {name!r}")
+        for attempt in range(2):  # on a busy machine the search box sometimes misses the first keys
+            self.focus(self.main_window)
+            self.keys("ctrl+f")
+            self.type(name)
+            time.sleep(1)
+            self.keys("Down")
+            self.keys("Return")
+            try:
+                dialog = wait_for(lambda: self.dialog(name), 20, f"the dialog of {name!r}")
+                break
+            except TimeoutError:
+                if attempt:
+                    raise
+                self.keys("Escape")
         self.xdo("windowmove", dialog, "560", "180")
         time.sleep(0.5)
         return dialog

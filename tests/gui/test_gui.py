@@ -7,6 +7,7 @@ Needs `make gui-build` (MeshLab built in build/meshlab-gui) and Debian's xvfb, x
 """
 import re
 import shutil
+import time
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,9 @@ SCREENSHOTS = gui.REPO / "screenshots"
 SELECT = "Select Outliers by Local Density"
 PROJECT = "Project Points onto Local Fitting Planes"
 TWO_STAGE = "Remove Outliers: Density then Plane Projection"
+# Where the two-stage dialog (555 × 617 with Debian's DejaVu fonts) has its first field and Apply.
+K_FIELD = (480, 162)
+APPLY_BUTTON = (412, 594)
 
 
 @pytest.fixture(scope="module")
@@ -105,3 +109,86 @@ def test_projection_filter_runs_from_its_dialog(meshlab):
     assert meshlab.alive()
     assert re.search(r"Projected \d+ of \d+ vertices onto their local planes", meshlab.log())
     no_error_windows(meshlab)
+
+
+def test_a_bad_k_typed_in_the_dialog_gives_an_error_box_and_leaves_the_mesh_alone(meshlab, tmp_path):
+    before, after = tmp_path / "before.ply", tmp_path / "after.ply"
+    meshlab.export_mesh(before)
+    dialog = meshlab.open_filter(TWO_STAGE)
+    meshlab.click(dialog, *K_FIELD)
+    meshlab.keys("ctrl+a")
+    meshlab.type("0")
+    meshlab.click(dialog, *APPLY_BUTTON)
+    box = gui.wait_for(lambda: meshlab.find_window("Filter Failure"), 30, "MeshLab's error box")
+    assert meshlab.alive()
+    meshlab.screenshot(SCREENSHOTS / "08_bad_parameter_error.png")
+    meshlab.focus(box)
+    meshlab.keys("Return")
+    gui.wait_for(lambda: not meshlab.find_window("Filter Failure"), 10, "the error box to close")
+    assert meshlab.alive()
+    # MeshLab logs the failure once the box is closed.
+    assert re.search(rf"{TWO_STAGE} failed: .*k_neighbors must be in \[1, \d+\] for \d+ points, got 0", meshlab.log())
+    meshlab.park(dialog)
+    meshlab.export_mesh(after)
+    unchanged = [pymeshlab.MeshSet() for _ in range(2)]
+    for ms, path in zip(unchanged, (before, after)):
+        ms.load_new_mesh(str(path))
+    np.testing.assert_array_equal(unchanged[0].current_mesh().vertex_matrix(),
+                                  unchanged[1].current_mesh().vertex_matrix())
+
+
+def write_sphere_cloud(path, n, seed=1):
+    """n points: a noisy unit sphere and 3 % uniform outliers around it, as binary PLY."""
+    rng = np.random.default_rng(seed)
+    points = rng.normal(size=(n, 3))
+    points /= np.linalg.norm(points, axis=1, keepdims=True)
+    points *= 1 + 0.002 * rng.normal(size=(n, 1))
+    points[: n // 33] = rng.uniform(-1.2, 1.2, (n // 33, 3))
+    with open(path, "wb") as out:
+        out.write(f"ply\nformat binary_little_endian 1.0\nelement vertex {n}\nproperty float x\nproperty float y\n"
+                  f"property float z\nend_header\n".encode())
+        points.astype("<f4").tofile(out)
+
+
+@pytest.fixture(scope="module")
+def meshlab_10m(tmp_path_factory):
+    workdir = tmp_path_factory.mktemp("meshlab_10m")
+    cloud = workdir / "sphere_10m.ply"
+    write_sphere_cloud(cloud, 10_000_000)
+    session = gui.MeshLabGui(workdir)
+    try:
+        session.start(cloud)
+        gui.wait_for(lambda: "All files opened" in session.log() or not session.alive(), 300, "the 10 M cloud to load")
+        yield session
+    finally:
+        session.stop()
+
+
+def progress_fill(session) -> int:
+    """How many columns of the status bar's progress bar are filled (its highlight blue)."""
+    strip = session.grab(0, 960, 1600, 40).astype(int)
+    blue = (strip[..., 2] > 150) & (strip[..., 0] < 120) & (strip[..., 1] > 100)
+    return int(blue.any(axis=0).sum())
+
+
+def test_progress_bar_moves_while_two_stage_runs_on_10m_points(meshlab_10m):
+    assert meshlab_10m.alive()
+    dialog = meshlab_10m.open_filter(TWO_STAGE)
+    meshlab_10m.focus(dialog)
+    meshlab_10m.keys("Return")
+    fills, shot = [], False
+    done = f"Applied filter: {TWO_STAGE}"
+    deadline = time.monotonic() + 600
+    while done not in meshlab_10m.log() and meshlab_10m.alive() and time.monotonic() < deadline:
+        fills.append(progress_fill(meshlab_10m))
+        if not shot and fills[-1] > 200:
+            meshlab_10m.screenshot(SCREENSHOTS / "09_progress_on_10m_points.png")
+            shot = True
+        time.sleep(0.5)
+    assert meshlab_10m.alive()
+    assert done in meshlab_10m.log()
+    assert "10000000 -> " in meshlab_10m.log()
+    moving = sorted(set(f for f in fills if f > 0))
+    assert len(moving) >= 10, fills  # the bar filled step by step, not only at the end
+    assert moving[-1] > 400, fills  # and got far (the bar is ~800 columns wide)
+    assert sum(b < a for a, b in zip(fills, fills[1:]) if b > 0) <= 2, fills  # and went one way

@@ -164,7 +164,7 @@ std::vector<std::uint8_t> detachedComponents(PointsView points, const std::vecto
 namespace detail {
 
 Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, const ProgressFn& progress,
-                       int progress_end, std::size_t block_points) {
+                       int progress_begin, int progress_end, std::size_t block_points) {
     const PointsView points = index.orderedPoints();
     const std::size_t n = points.size;
     const int k = params.k_neighbors;
@@ -190,7 +190,8 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
     const int sweeps = scale_kind == DensityScale::Global ? 2 : 1;
     for (int sweep = 0; sweep < sweeps; ++sweep) {
         const bool finish = sweep == sweeps - 1;
-        Progress pass(progress, n, progress_end * 9 / 10 * sweep / sweeps, progress_end * 9 / 10 * (sweep + 1) / sweeps);
+        const int span = (progress_end - progress_begin) * 9 / 10;  // the graph takes the rest
+        Progress pass(progress, n, progress_begin + span * sweep / sweeps, progress_begin + span * (sweep + 1) / sweeps);
 #pragma omp parallel num_threads(threads)
         {
             QueryBuffers buffers(k);
@@ -269,7 +270,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
                                ? detachedComponents(points, out.neighbors, stored, m, spacing, index.spatialOrder(),
                                                     params.min_component_size, threads)
                                : std::vector<std::uint8_t>(n, 0);
-    if (progress && !progress(progress_end)) throw Cancelled();
+    report(progress, progress_end);
     return out;
 }
 
@@ -282,8 +283,11 @@ DensityResult localDensity(PointsView points, const DensityParams& params, const
     if (params.min_component_size < 0)
         throw std::invalid_argument("localDensity: min_component_size must be >= 0, got " +
                                     std::to_string(params.min_component_size));
+    detail::report(progress, 0);
     const KnnIndex index(points);
-    const DensityResult by_position = detail::runStage1(params, index, kGraphNeighbors, progress, 100).density;
+    detail::report(progress, detail::kIndexPercent);
+    const DensityResult by_position =
+        detail::runStage1(params, index, kGraphNeighbors, progress, detail::kIndexPercent, 100).density;
     return {detail::toCallerOrder(by_position.probability, index), detail::toCallerOrder(by_position.detached, index)};
 }
 

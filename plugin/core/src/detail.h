@@ -25,6 +25,14 @@ inline void requireK(const char* function, int k, int min_k, std::size_t n, cons
 
 inline int threadCount(int requested) { return requested > 0 ? requested : omp_get_max_threads(); }
 
+/// Calls \p progress, if any, with \p percent; throws Cancelled if it asks to stop.
+inline void report(const ProgressFn& progress, int percent) {
+    if (progress && !progress(percent)) throw Cancelled();
+}
+
+/// Building the kd-tree takes about a tenth of a whole run: the progress up to its end.
+constexpr int kIndexPercent = 10;
+
 /// Counts finished items from any thread; only the thread that constructed it (the caller's,
 /// which is OpenMP's thread 0 in the parallel regions below) calls the user's ProgressFn.
 class Progress {

@@ -17,11 +17,13 @@ std::vector<double> projectToLocalPlanes(PointsView points, const PlaneParams& p
     const int k = params.k_neighbors;
     const long long count = static_cast<long long>(n);
 
+    detail::report(progress, 0);
     const KnnIndex index(points);
+    detail::report(progress, detail::kIndexPercent);
     const PointsView ordered = index.orderedPoints();  // queries in spatial order: cache-friendly
     const std::vector<std::uint32_t>& order = index.spatialOrder();
     std::vector<double> projected(points.data, points.data + 3 * n);
-    detail::Progress pass(progress, n, 0, 100);
+    detail::Progress pass(progress, n, detail::kIndexPercent, 100);
 #pragma omp parallel num_threads(detail::threadCount(params.num_threads))
     {
         std::vector<std::uint32_t> positions(k), scratch_positions(k + 1);

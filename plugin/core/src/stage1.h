@@ -34,11 +34,11 @@ struct Stage1Output {
     int stored = 0;
 };
 
-/// Runs stage 1 (parameters already validated) over \p index, reporting progress from 0 to
-/// \p progress_end percent. \p stored ≥ kGraphNeighbors neighbours are kept per point (fewer if
+/// Runs stage 1 (parameters already validated) over \p index, reporting progress from
+/// \p progress_begin to \p progress_end percent. \p stored ≥ kGraphNeighbors neighbours are kept per point (fewer if
 /// k is smaller). \p block_points overrides blockPoints(n, k) (the tests' way to cross blocks).
 Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, const ProgressFn& progress,
-                       int progress_end, std::size_t block_points = 0);
+                       int progress_begin, int progress_end, std::size_t block_points = 0);
 
 /// \p by_position reordered to the caller's indices.
 template <class T>

@@ -50,11 +50,13 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
         detail::requireSurfaceVariation(name, plane.max_surface_variation);
     }
 
+    detail::report(progress, 0);
     const KnnIndex index(points);
+    detail::report(progress, detail::kIndexPercent);
     const PointsView ordered = index.orderedPoints();
     const std::vector<std::uint32_t>& order = index.spatialOrder();
     const int stored = project ? plane.k_neighbors + kPlaneSpare : kGraphNeighbors;
-    detail::Stage1Output stage1 = detail::runStage1(density, index, stored, progress, project ? 70 : 100);
+    detail::Stage1Output stage1 = detail::runStage1(density, index, stored, progress, detail::kIndexPercent, project ? 70 : 100);
     result.threshold = threshold > 0.0 ? threshold : automaticThreshold(stage1.density.probability);
     const std::vector<std::uint8_t> removed = outlierMask(stage1.density, result.threshold);  // by position
     result.outliers = detail::toCallerOrder(removed, index);
