@@ -89,12 +89,11 @@ void requireVertices(const MeshModel& model, int at_least, const QString& why) {
         throw MLException(QString("The mesh has %1 vertices; %2").arg(model.cm.vn).arg(why));
 }
 
-/// Refuses a cloud whose working memory would not fit, rather than let the OOM killer end MeshLab.
-void requireMemory(const QString& filter, const MeshModel& model, const pco::DensityParams& density,
-                   const pco::PlaneParams& plane, bool project) {
+/// Refuses a mesh whose coordinates (copied out of it) and \p core_bytes of the core's working memory
+/// would not fit in the memory available, rather than let the OOM killer end MeshLab.
+void requireMemory(const QString& filter, const MeshModel& model, std::size_t core_bytes) {
     const std::size_t n = static_cast<std::size_t>(model.cm.vn);
-    // The coordinates copied out of the mesh, plus the core's own working memory.
-    const std::size_t needed = 3 * sizeof(double) * n + pco::estimatedWorkingBytes(n, density, plane, project);
+    const std::size_t needed = 3 * sizeof(double) * n + core_bytes;
     const std::size_t available = mesh_bridge::availableMemoryBytes();
     if (available > 0 && needed > available)
         throw MLException(QString("%1: %2 vertices need about %3 MB of memory, but only %4 MB are available")
@@ -265,7 +264,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const Ric
     requireVertices(model, 2, "outlier selection needs at least 2");
     const pco::DensityParams params = densityParams(parameters, "k_neighbors");
     const double requested = requestedThreshold(parameters);
-    requireMemory(name, model, params, pco::PlaneParams{}, false);
+    requireMemory(name, model, pco::estimatedWorkingBytes(model.cm.vn, params, pco::PlaneParams{}, false));
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
     const Stage1 stage1 = guarded(name, [&] { return runStage1(xyz, params, requested, cb); });
 
@@ -286,9 +285,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const R
     pco::PlaneParams params;
     params.k_neighbors = parameters.getInt("k_neighbors");
     params.max_surface_variation = parameters.getFloat("max_surface_variation");
-    pco::DensityParams no_stage1;
-    no_stage1.k_neighbors = params.k_neighbors;
-    requireMemory(name, model, no_stage1, params, true);
+    requireMemory(name, model, pco::estimatedProjectionBytes(model.cm.vn));
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
     const std::vector<double> projected = guarded(name, [&] {
         return pco::projectToLocalPlanes({xyz.data(), xyz.size() / 3}, params, progressFor(cb, "Plane projection"));
@@ -312,7 +309,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     pco::PlaneParams plane;
     plane.k_neighbors = parameters.getInt("plane_k_neighbors");
     plane.max_surface_variation = parameters.getFloat("max_surface_variation");
-    requireMemory(name, model, params, plane, project);
+    requireMemory(name, model, pco::estimatedWorkingBytes(model.cm.vn, params, plane, project));
 
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
     const int input_number = model.cm.vn;

@@ -42,4 +42,10 @@ std::vector<double> projectToLocalPlanes(PointsView points, const PlaneParams& p
     return projected;
 }
 
+std::size_t estimatedProjectionBytes(std::size_t n) {
+    // Index: coordinates, Morton order both ways, nanoflann's permutation and nodes. Output: n × 3.
+    const std::size_t per_point = 24 + 3 * 4 + 8 + 24;
+    return n * per_point + (1u << 20);
+}
+
 }  // namespace pco

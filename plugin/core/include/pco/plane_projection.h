@@ -20,4 +20,8 @@ namespace pco {
 std::vector<double> projectToLocalPlanes(PointsView points, const PlaneParams& params,
                                          const ProgressFn& progress = {});
 
+/// Upper estimate of the memory projectToLocalPlanes needs for \p n points, in bytes, its output
+/// included.
+std::size_t estimatedProjectionBytes(std::size_t n);
+
 }  // namespace pco

@@ -26,11 +26,11 @@ struct TwoStageResult {
 /// \param project false stops after the removal.
 /// Throws std::invalid_argument for bad parameters, including plane.k_neighbors ≥ the number of
 /// points stage 1 keeps; empty input gives an empty result.
+TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& density, double threshold,
+                                      const PlaneParams& plane, bool project, const ProgressFn& progress = {});
+
 /// Upper estimate of the memory removeOutliersTwoStage (or localDensity, with project false) needs
 /// for \p n points, in bytes, outputs included; lets a caller refuse a cloud that cannot fit.
 std::size_t estimatedWorkingBytes(std::size_t n, const DensityParams& density, const PlaneParams& plane, bool project);
-
-TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& density, double threshold,
-                                      const PlaneParams& plane, bool project, const ProgressFn& progress = {});
 
 }  // namespace pco
