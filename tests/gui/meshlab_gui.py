@@ -9,6 +9,8 @@ import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
+
 REPO = Path(__file__).resolve().parents[2]
 MESHLAB_PREFIX = REPO / "build" / "meshlab-gui" / "install"
 MESHLAB = MESHLAB_PREFIX / "bin" / "meshlab"
@@ -133,8 +135,6 @@ class MeshLabGui:
 
     def grab(self, x: int, y: int, width: int, height: int):
         """The screen's pixels in a rectangle, as a height × width × 3 uint8 array."""
-        import numpy as np
-
         raw = subprocess.run(["import", "-window", "root", "-crop", f"{width}x{height}+{x}+{y}", "-depth", "8",
                               "rgb:-"], env=self.env, check=True, capture_output=True).stdout
         return np.frombuffer(raw, np.uint8).reshape(height, width, 3)

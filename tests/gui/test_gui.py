@@ -138,16 +138,16 @@ def test_a_bad_k_typed_in_the_dialog_gives_an_error_box_and_leaves_the_mesh_alon
 
 
 def write_sphere_cloud(path, n, seed=1):
-    """n points: a noisy unit sphere and 3 % uniform outliers around it, as binary PLY."""
+    """n points: a noisy unit sphere and 3 % uniform outliers around it, saved as binary PLY."""
     rng = np.random.default_rng(seed)
     points = rng.normal(size=(n, 3))
     points /= np.linalg.norm(points, axis=1, keepdims=True)
     points *= 1 + 0.002 * rng.normal(size=(n, 1))
     points[: n // 33] = rng.uniform(-1.2, 1.2, (n // 33, 3))
-    with open(path, "wb") as out:
-        out.write(f"ply\nformat binary_little_endian 1.0\nelement vertex {n}\nproperty float x\nproperty float y\n"
-                  f"property float z\nend_header\n".encode())
-        points.astype("<f4").tofile(out)
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
+    ms.save_current_mesh(str(path), binary=True, save_vertex_normal=False, save_vertex_color=False,
+                         save_vertex_quality=False)
 
 
 @pytest.fixture(scope="module")

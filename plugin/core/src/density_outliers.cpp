@@ -35,9 +35,10 @@ struct QueryBuffers {
     double last_kth_dist_sq = 0.0;     // and its squared distance to its k-th neighbour
 };
 
-double meanOf(const double* values, int count) {
+/// Writes the square roots of \p dist_sq to \p dist and returns their mean: d̄ of Eq 1.
+double meanDistance(const double* dist_sq, int count, double* dist) {
     double sum = 0.0;
-    for (int j = 0; j < count; ++j) sum += values[j];
+    for (int j = 0; j < count; ++j) sum += dist[j] = std::sqrt(dist_sq[j]);
     return sum / count;
 }
 
@@ -212,8 +213,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
                                               buffers.scratch_positions.data(), buffers.scratch_dist_sq.data(), bound_sq);
                     buffers.last = s;
                     buffers.last_kth_dist_sq = buffers.dist_sq[k - 1];
-                    for (int j = 0; j < k; ++j) row_dist[j] = std::sqrt(buffers.dist_sq[j]);
-                    mean_dist[s] = meanOf(row_dist, k);
+                    mean_dist[s] = meanDistance(buffers.dist_sq.data(), k, row_dist);
                     spacing[s] = row_dist[m - 1] > 0.0 ? row_dist[m - 1] : mean_dist[s];
                     std::copy(row_positions, row_positions + stored, &out.neighbors[s * stored]);
                     if (finish && scale_kind != DensityScale::Neighborhood)
@@ -240,9 +240,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
                     const std::uint32_t position = ahead[a];
                     index.neighborsOfPosition(position, k, buffers.positions.data(), buffers.dist_sq.data(),
                                               buffers.scratch_positions.data(), buffers.scratch_dist_sq.data());
-                    double sum = 0.0;
-                    for (int j = 0; j < k; ++j) sum += std::sqrt(buffers.dist_sq[j]);
-                    mean_dist[position] = sum / k;
+                    mean_dist[position] = meanDistance(buffers.dist_sq.data(), k, buffers.dist.data());
                 }
 #pragma omp for schedule(dynamic, 256)
                 for (long long s = static_cast<long long>(begin); s < end; ++s) {
