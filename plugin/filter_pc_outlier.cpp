@@ -2,6 +2,7 @@
 // Copyright (C) 2026 The pymeshlab_ext authors
 #include "filter_pc_outlier.h"
 
+#include <algorithm>
 #include <chrono>
 #include <exception>
 
@@ -19,7 +20,7 @@ const char* const kCitation =
 
 QStringList densityScaleNames() {
     // Order matches pco::DensityScale.
-    return {"Neighborhood", "Global", "Point"};
+    return {"Neighborhood", "Global", "Point", "Surroundings"};
 }
 
 pco::ProgressFn progressFor(vcg::CallBackPos* cb, const char* text) {
@@ -47,25 +48,36 @@ double requestedThreshold(const RichParameterList& parameters) {
     return threshold;
 }
 
-struct Stage1 {
-    std::vector<double> probability;
-    std::vector<std::uint8_t> outliers;
-    double threshold = 0.0;
-    int outlier_number = 0;
-    int detached_number = 0;
+/// The per-vertex attribute that keeps why stage 1 removed a vertex (pco::OutlierReason: 0 kept,
+/// 1 sparse, 2 small group).
+const char* const kReasonAttribute = "outlier_reason";
+
+struct ReasonCounts {
+    int sparse = 0;
+    int small_group = 0;
+    int detached = 0;  ///< detached points, whatever their reason
 };
 
-Stage1 runStage1(const std::vector<double>& xyz, const pco::DensityParams& params, double requested,
-                 vcg::CallBackPos* cb) {
-    Stage1 result;
-    pco::DensityResult density = pco::localDensity({xyz.data(), xyz.size() / 3}, params,
-                                                   progressFor(cb, "Local density (stage 1)"));
-    result.threshold = requested > 0.0 ? requested : pco::automaticThreshold(density.probability);
-    result.outliers = pco::outlierMask(density, result.threshold);
-    for (std::uint8_t flag : result.outliers) result.outlier_number += flag;
-    for (std::uint8_t flag : density.detached) result.detached_number += flag;
-    result.probability = std::move(density.probability);
-    return result;
+ReasonCounts countReasons(const std::vector<pco::OutlierReason>& reasons, const std::vector<std::uint8_t>& detached) {
+    ReasonCounts counts;
+    for (pco::OutlierReason reason : reasons) {
+        counts.sparse += reason == pco::OutlierReason::Sparse;
+        counts.small_group += reason == pco::OutlierReason::SmallGroup;
+    }
+    for (std::uint8_t flag : detached) counts.detached += flag;
+    return counts;
+}
+
+std::vector<std::uint8_t> removedMask(const std::vector<pco::OutlierReason>& reasons) {
+    std::vector<std::uint8_t> mask(reasons.size());
+    for (std::size_t i = 0; i < reasons.size(); ++i) mask[i] = reasons[i] != pco::OutlierReason::Kept;
+    return mask;
+}
+
+void writeReasons(CMeshO& mesh, const std::vector<pco::OutlierReason>& reasons) {
+    std::vector<double> codes(reasons.size());
+    for (std::size_t i = 0; i < reasons.size(); ++i) codes[i] = static_cast<double>(reasons[i]);
+    mesh_bridge::writeVertexAttribute(mesh, kReasonAttribute, codes);
 }
 
 /// Runs \p body, turning any core error into the MLException that MeshLab's GUI and pymeshlab report.
@@ -191,7 +203,7 @@ int FilterPcOutlierPlugin::postCondition(const QAction* action) const {
 RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action, const MeshModel&) {
     RichParameterList parameters;
     auto addStage1 = [&parameters](const QString& k_name) {
-        parameters.addParam(RichInt(k_name, 50, "Neighbours (k)",
+        parameters.addParam(RichInt(k_name, pco::DensityParams{}.k_neighbors, "Neighbours (k)",
                                     "Number of nearest neighbours used to estimate the local density (the vertex "
                                     "itself not counted). The paper uses 50-80. Detached clusters of more than "
                                     "about k/2 points look dense to LD; the group test below catches them."));
@@ -199,24 +211,29 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
         parameters.addParam(RichFloat(
             "prob_threshold", 0.0, "Outlier probability threshold (0 = automatic)",
             "A vertex is an outlier when pro = 1 - LD >= this threshold. pro is scale-free (no length unit): "
-            "surface points sit near 0.6, isolated points near 1. 0 picks the threshold from the cloud: "
-            "median(pro) + 4 robust standard deviations; the value used is logged."));
+            "surface points sit near 0.6, isolated points near 1. 0 picks the threshold: with the Surroundings "
+            "scale 1 - exp(-4) = 0.9817 for every cloud (a vertex whose nearest neighbours are 4 times farther "
+            "than the spacing around it); with the other scales median(pro) + 4 robust standard deviations of "
+            "this cloud. The value used is logged."));
         parameters.addParam(RichEnum(
-            "density_scale", 0, densityScaleNames(), "Distance scale in LD",
-            "The length that divides neighbour distances in LD. Neighborhood: the mean spacing of the "
-            "vertex's neighbours (robust to uneven density, the default). Global: the mean spacing of the "
-            "whole cloud. Point: the vertex's own mean neighbour distance, the paper read literally; it "
-            "makes pro almost constant (at most 1 - 1/e) and cannot separate outliers."));
+            "density_scale", static_cast<int>(pco::DensityParams{}.density_scale), densityScaleNames(),
+            "Distance scale in LD",
+            "The length that divides neighbour distances in LD. Surroundings (the default): LD over the 3 "
+            "nearest neighbours, divided by the spacing of the densest part of the k neighbours; safe on "
+            "scans, where density falls with range and rows stretch at grazing angles. Neighborhood: the mean "
+            "spacing of the vertex's k neighbours. Global: the mean spacing of the whole cloud. Point: the "
+            "vertex's own mean neighbour distance, the paper read literally; it makes pro almost constant "
+            "(at most 1 - 1/e) and cannot separate outliers."));
         parameters.addParam(RichInt(
-            "min_component_size", 100, "Smallest kept group (points)",
+            "min_component_size", pco::DensityParams{}.min_component_size, "Smallest kept group (points)",
             "Vertices are linked to those of their 8 nearest neighbours that are mutual neighbours and "
-            "closer than twice the local spacing. Every linked group except the largest is removed when it "
-            "has fewer vertices than this, or is more than 3 times sparser than the largest: detached "
-            "clusters of any size below k that the density alone misses. 0 turns this off."));
+            "closer than twice the local spacing. Every linked group except the largest that has fewer "
+            "vertices than this is selected too: small clusters floating free (birds, insects, blobs) that "
+            "look dense to LD. Larger groups are kept however sparse or far they are. 0 turns this off."));
     };
     auto addEdgeGuard = [&parameters] {
         parameters.addParam(RichFloat(
-            "max_surface_variation", 0.02, "Edge guard (max surface variation)",
+            "max_surface_variation", pco::PlaneParams{}.max_surface_variation, "Edge guard (max surface variation)",
             "A vertex is left where it is when its neighbourhood is not flat: surface variation "
             "l0 / (l0 + l1 + l2) of the neighbours' covariance above this value (0 for a plane, 1/3 for a "
             "ball). Keeps edges and corners sharp. 1 projects every vertex, as in the paper."));
@@ -224,14 +241,14 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
     switch (ID(action)) {
     case FP_PC_DENSITY_SELECT: addStage1("k_neighbors"); break;
     case FP_PC_PLANE_PROJECT:
-        parameters.addParam(RichInt("k_neighbors", 10, "Neighbours (k)",
+        parameters.addParam(RichInt("k_neighbors", pco::PlaneParams{}.k_neighbors, "Neighbours (k)",
                                     "Number of nearest neighbours whose least-squares plane the vertex is "
                                     "projected onto (the vertex itself not counted; at least 3). The paper uses 10."));
         addEdgeGuard();
         break;
     case FP_PC_TWO_STAGE:
         addStage1("k_neighbors");
-        parameters.addParam(RichInt("plane_k_neighbors", 10, "Plane neighbours (stage 2 k)",
+        parameters.addParam(RichInt("plane_k_neighbors", pco::PlaneParams{}.k_neighbors, "Plane neighbours (stage 2 k)",
                                     "Neighbours of the plane fit of stage 2 (at least 3; the paper uses 10)."));
         addEdgeGuard();
         parameters.addParam(RichBool("project", true, "Run stage 2 (projection)",
@@ -266,15 +283,23 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const Ric
     const double requested = requestedThreshold(parameters);
     requireMemory(name, model, pco::estimatedWorkingBytes(model.cm.vn, params, pco::PlaneParams{}, false));
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
-    const Stage1 stage1 = guarded(name, [&] { return runStage1(xyz, params, requested, cb); });
+    const pco::Stage1Selection stage1 = guarded(name, [&] {
+        return pco::selectOutliers({xyz.data(), xyz.size() / 3}, params, requested,
+                                   progressFor(cb, "Local density (stage 1)"));
+    });
+    const ReasonCounts counts = countReasons(stage1.reasons, stage1.density.detached);
 
-    mesh_bridge::writeVertexQuality(model, stage1.probability);
-    const int selected = mesh_bridge::selectVertices(model.cm, stage1.outliers);
-    log("Selected %d of %d vertices as outliers (pro >= %.4f%s, k = %d; %d in detached groups)", selected,
-        model.cm.vn, stage1.threshold, requested > 0.0 ? "" : " automatic", params.k_neighbors,
-        stage1.detached_number);
+    mesh_bridge::writeVertexQuality(model, stage1.density.probability);
+    writeReasons(model.cm, stage1.reasons);
+    const int selected = mesh_bridge::selectVertices(model.cm, removedMask(stage1.reasons));
+    log("Selected %d of %d vertices as outliers (k = %d): %d sparse (pro >= %.4f%s), %d in small detached groups "
+        "(per-vertex attribute %s: 1 sparse, 2 small group)",
+        selected, model.cm.vn, params.k_neighbors, counts.sparse, stage1.threshold,
+        requested > 0.0 ? "" : " automatic", counts.small_group, kReasonAttribute);
     return {{"outlier_number", selected},
-            {"detached_number", stage1.detached_number},
+            {"sparse_number", counts.sparse},
+            {"small_group_number", counts.small_group},
+            {"detached_number", counts.detached},
             {"prob_threshold", stage1.threshold}};
 }
 
@@ -318,8 +343,12 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
         return pco::removeOutliersTwoStage({xyz.data(), xyz.size() / 3}, params, requested, plane, project,
                                            progressFor(cb, "Outlier removal"));
     });
-    int detached_number = 0;
-    for (std::uint8_t flag : result.density.detached) detached_number += flag;
+    const ReasonCounts counts = countReasons(result.reasons, result.density.detached);
+    int moved_number = 0;
+    for (std::size_t i = 0, row = 0; i < result.outliers.size(); ++i) {
+        if (result.outliers[i]) continue;
+        if (!std::equal(&xyz[3 * i], &xyz[3 * i] + 3, &result.kept_xyz[3 * row++])) ++moved_number;
+    }
 
     mesh_bridge::writeVertexQuality(model, result.density.probability);
     mesh_bridge::selectVertices(model.cm, result.outliers);
@@ -329,17 +358,22 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     const int stage1_number = model.cm.vn;
     const double removed_percentage = 100.0 * (input_number - stage1_number) / input_number;
 
-    log("Stage 1 (local density, k = %d, pro >= %.4f%s; %d in detached groups): %d -> %d vertices, %d faces "
-        "deleted",
-        params.k_neighbors, result.threshold, requested > 0.0 ? "" : " automatic", detached_number, input_number,
-        stage1_number, deleted.faces);
-    if (project) log("Stage 2 (plane projection, k = %d): %d vertices projected", plane.k_neighbors, stage1_number);
+    log("Stage 1 (local density, k = %d): %d -> %d vertices (%d sparse, pro >= %.4f%s; %d in small detached "
+        "groups), %d faces deleted",
+        params.k_neighbors, input_number, stage1_number, counts.sparse, result.threshold,
+        requested > 0.0 ? "" : " automatic", counts.small_group, deleted.faces);
+    if (project)
+        log("Stage 2 (plane projection, k = %d): %d of %d vertices moved (the others sit at edges or corners)",
+            plane.k_neighbors, moved_number, stage1_number);
     log("Removed %.2f%% of the points in %.3f s", removed_percentage, seconds);
     return {{"input_vertex_number", input_number},
             {"stage1_vertex_number", stage1_number},
             {"stage2_vertex_number", stage1_number},
             {"deleted_face_number", deleted.faces},
-            {"detached_number", detached_number},
+            {"detached_number", counts.detached},
+            {"sparse_number", counts.sparse},
+            {"small_group_number", counts.small_group},
+            {"moved_number", moved_number},
             {"removed_percentage", removed_percentage},
             {"prob_threshold", result.threshold},
             {"time_seconds", seconds}};

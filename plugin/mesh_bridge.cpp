@@ -41,6 +41,11 @@ void writeVertexQuality(MeshModel& model, const std::vector<double>& values) {
     for (std::size_t i = 0; i < values.size(); ++i) model.cm.vert[i].Q() = static_cast<Scalarm>(values[i]);
 }
 
+void writeVertexAttribute(CMeshO& mesh, const char* name, const std::vector<double>& values) {
+    auto attribute = vcg::tri::Allocator<CMeshO>::GetPerVertexAttribute<Scalarm>(mesh, name);
+    for (std::size_t i = 0; i < values.size(); ++i) attribute[i] = static_cast<Scalarm>(values[i]);
+}
+
 int selectVertices(CMeshO& mesh, const std::vector<std::uint8_t>& mask) {
     int selected = 0;
     for (std::size_t i = 0; i < mask.size(); ++i) {

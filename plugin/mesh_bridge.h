@@ -19,6 +19,10 @@ std::vector<double> vertexCoordinates(CMeshO& mesh);
 
 void writeVertexQuality(MeshModel& model, const std::vector<double>& values);
 
+/// Stores \p values as the per-vertex scalar attribute \p name (created if missing; pymeshlab reads
+/// it with vertex_custom_scalar_attribute_array).
+void writeVertexAttribute(CMeshO& mesh, const char* name, const std::vector<double>& values);
+
 /// Selects exactly the vertices whose mask entry is 1; returns how many.
 int selectVertices(CMeshO& mesh, const std::vector<std::uint8_t>& mask);
 

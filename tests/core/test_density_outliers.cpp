@@ -15,7 +15,14 @@ using pco_test::view;
 
 namespace {
 
-const DensityScale kAllScales[] = {DensityScale::Neighborhood, DensityScale::Global, DensityScale::Point};
+const DensityScale kAllScales[] = {DensityScale::Neighborhood, DensityScale::Global, DensityScale::Point,
+                                   DensityScale::Surroundings};
+
+DensityParams withScale(DensityScale scale) {
+    DensityParams params;
+    params.density_scale = scale;
+    return params;
+}
 
 /// 2000 points on a noisy unit sphere, then 10 points well off it (indices 2000..2009).
 std::vector<double> sphereWithFarPoints() {
@@ -33,26 +40,45 @@ std::vector<std::size_t> flagged(const std::vector<std::uint8_t>& mask) {
 
 }  // namespace
 
-TEST(LocalDensity, FarPointsScoreHighestAndAreFlagged) {
+TEST(LocalDensity, FarPointsScoreHighestAndAreFlaggedWithTheNeighborhoodScale) {
     const auto xyz = sphereWithFarPoints();
-    {
-        const auto pro = localDensity(view(xyz), DensityParams{}).probability;
-        const double highest_inlier = *std::max_element(pro.begin(), pro.begin() + 2000);
-        const double lowest_outlier = *std::min_element(pro.begin() + 2000, pro.end());
-        EXPECT_GT(lowest_outlier, highest_inlier + 0.1);
-        const auto outliers = flagged(outlierMask({pro, {}}, automaticThreshold(pro)));
-        EXPECT_TRUE(std::includes(outliers.begin(), outliers.end(), outliers.end() - 10, outliers.end()));
-        EXPECT_EQ(outliers.back(), 2009u);
-        EXPECT_LE(outliers.size(), 10u + 2000u / 200);  // at most 0.5 % of the sphere
-    }
+    const auto pro = localDensity(view(xyz), withScale(DensityScale::Neighborhood)).probability;
+    const double highest_inlier = *std::max_element(pro.begin(), pro.begin() + 2000);
+    const double lowest_outlier = *std::min_element(pro.begin() + 2000, pro.end());
+    EXPECT_GT(lowest_outlier, highest_inlier + 0.1);
+    const auto mask = outlierMask({pro, {}}, automaticThreshold(pro, DensityScale::Neighborhood));
+    for (std::size_t i = 2000; i < 2010; ++i) EXPECT_TRUE(mask[i]) << i;
+    EXPECT_LE(flagged(mask).size(), 10u + 2000u / 200);  // at most 0.5 % of the sphere
 }
 
-TEST(LocalDensity, IsolatedClusterIsFlagged) {
+TEST(LocalDensity, SurroundingsFlagStraysAndKeepASparserSurfaceNearby) {
+    // Scanner-like grids: a patch sampled at 0.02, one 8 times sparser 0.8 beside it (a farther
+    // object), and 20 strays 0.3 above the dense patch, 0.25 apart. (A sparse patch that touches
+    // a dense one loses its border row: README, "Limits".)
+    std::mt19937 rng(5);
+    std::normal_distribution<double> jitter(0.0, 0.002);
+    std::vector<double> xyz;
+    for (int i = 0; i < 60; ++i)
+        for (int j = 0; j < 60; ++j) pco_test::append(xyz, 0.02 * i + jitter(rng), 0.02 * j + jitter(rng), jitter(rng));
+    for (int i = 0; i < 20; ++i)
+        for (int j = 0; j < 20; ++j) pco_test::append(xyz, 2.0 + 0.16 * i, 0.16 * j, 8 * jitter(rng));
+    const std::size_t surface = xyz.size() / 3;
+    for (int i = 0; i < 20; ++i) pco_test::append(xyz, 0.1 + 0.25 * (i % 5), 0.1 + 0.25 * (i / 5), 0.3);
+    const DensityResult result = localDensity(view(xyz), DensityParams{});
+    const auto reasons = outlierReasons(result, automaticThreshold(result.probability, DensityScale::Surroundings));
+    int surface_flagged = 0;
+    for (std::size_t i = 0; i < surface; ++i) surface_flagged += reasons[i] != OutlierReason::Kept;
+    EXPECT_EQ(surface_flagged, 0);
+    for (std::size_t i = surface; i < surface + 20; ++i)
+        EXPECT_EQ(reasons[i], OutlierReason::Sparse) << i << " pro " << result.probability[i];
+}
+
+TEST(LocalDensity, IsolatedClusterIsFlaggedWithTheNeighborhoodScale) {
     auto xyz = pco_test::noisySphere(3000, 0.002, 4);
     for (int i = 0; i < 8; ++i) pco_test::append(xyz, 0.003 * i, 0.0, 1.5);  // a tight blob above the pole
     // With the paper's k = 50 the 7 close mates weigh 7/50 in LD; a cluster near k/2 points would not be caught.
-    const auto pro = localDensity(view(xyz), DensityParams{}).probability;
-    const auto mask = outlierMask({pro, {}}, automaticThreshold(pro));
+    const auto pro = localDensity(view(xyz), withScale(DensityScale::Neighborhood)).probability;
+    const auto mask = outlierMask({pro, {}}, automaticThreshold(pro, DensityScale::Neighborhood));
     for (std::size_t i = 3000; i < 3008; ++i) EXPECT_TRUE(mask[i]) << i << " pro " << pro[i];
     EXPECT_LE(flagged(mask).size(), 3008u * 0.01 + 8);
 }
@@ -161,12 +187,24 @@ TEST(LocalDensity, ProgressRisesFromZeroBeforeTheIndexToHundred) {
 TEST(AutomaticThreshold, IsRobustToTheOutliersThemselves) {
     std::vector<double> pro(1000, 0.6);
     for (int i = 0; i < 1000; ++i) pro[i] += 0.001 * (i % 10);
-    const double clean = automaticThreshold(pro);
+    const double clean = automaticThreshold(pro, DensityScale::Neighborhood);
     for (int i = 0; i < 50; ++i) pro.push_back(0.99);
-    EXPECT_NEAR(automaticThreshold(pro), clean, 0.005);
+    EXPECT_NEAR(automaticThreshold(pro, DensityScale::Neighborhood), clean, 0.005);
     EXPECT_GT(clean, 0.609);
     EXPECT_LT(clean, 0.99);
-    EXPECT_EQ(automaticThreshold({}), 1.0);
+    EXPECT_EQ(automaticThreshold({}, DensityScale::Global), 1.0);
+}
+
+TEST(AutomaticThreshold, SurroundingsUseOneThresholdForEveryCloud) {
+    const double expected = 1.0 - std::exp(-kSurroundingsRatio);
+    EXPECT_EQ(automaticThreshold({}, DensityScale::Surroundings), expected);
+    EXPECT_EQ(automaticThreshold(std::vector<double>(100, 0.3), DensityScale::Surroundings), expected);
+}
+
+TEST(OutlierReasons, SparseWinsOverSmallGroup) {
+    const DensityResult result{{0.1, 0.5, 0.7, 0.1}, {0, 0, 1, 1}};
+    EXPECT_EQ(outlierReasons(result, 0.5), (std::vector<OutlierReason>{OutlierReason::Kept, OutlierReason::Sparse,
+                                                                      OutlierReason::Sparse, OutlierReason::SmallGroup}));
 }
 
 TEST(OutlierMask, FlagsAtOrAboveThresholdOrDetached) {
@@ -190,16 +228,13 @@ TEST(DetachedComponents, ClusterOfHalfKAndLonePointAreDetached) {
     EXPECT_EQ(std::count(without.detached.begin(), without.detached.end(), 1), 0);
 }
 
-TEST(DetachedComponents, SparseGasIsDetachedWhateverItsSize) {
-    // 300 points spread through a box well outside the sphere: each other's neighbours, so LD
-    // with a neighbourhood scale sees a consistent cloud; its spacing gives it away.
-    auto xyz = pco_test::noisySphere(20000, 0.001, 14);
-    std::mt19937 rng(15);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    for (int i = 0; i < 300; ++i) pco_test::append(xyz, 3 + u(rng), 3 + u(rng), 3 + u(rng));
+TEST(DetachedComponents, SmallGroupsOnALineOrASheetAreKept) {
+    // A scan row seen at a grazing angle and a far object's few points: small, apart, but no blob.
+    auto xyz = pco_test::noisySphere(4000, 0.002, 14);
+    for (int i = 0; i < 20; ++i) pco_test::append(xyz, 0.05 * i, 0.0, 2.0);              // a row
+    for (int i = 0; i < 20; ++i) pco_test::append(xyz, 3.0 + 0.1 * (i % 5), 0.1 * (i / 5), 0.0);  // a sheet
     const auto result = localDensity(view(xyz), DensityParams{});
-    EXPECT_EQ(std::count(result.detached.begin(), result.detached.begin() + 20000, 1), 0);
-    EXPECT_EQ(std::count(result.detached.begin() + 20000, result.detached.end(), 1), 300);
+    EXPECT_EQ(std::count(result.detached.begin(), result.detached.end(), 1), 0);
 }
 
 TEST(DetachedComponents, AllIdenticalPointsAreOneComponentNotDetached) {
@@ -208,25 +243,29 @@ TEST(DetachedComponents, AllIdenticalPointsAreOneComponentNotDetached) {
     DensityParams params;
     params.k_neighbors = 10;
     const auto result = localDensity(view(xyz), params);
-    const auto mask = outlierMask(result, automaticThreshold(result.probability));
+    const auto mask = outlierMask(result, automaticThreshold(result.probability, params.density_scale));
     EXPECT_EQ(std::count(mask.begin(), mask.end(), 1), 0);
 }
 
 TEST(DetachedComponents, AmongEquallyLargeComponentsTheFirstInInputOrderIsTheLargest) {
-    // Two patches of 300 points, one 4x sparser: whichever counts as the largest decides whether the
-    // other is detached, and that must follow the caller's order, not the index's.
-    auto dense = pco_test::noisyPlane(300, 0.0, 17);
-    auto sparse = pco_test::noisyPlane(300, 0.0, 18);
-    for (std::size_t c = 0; c < sparse.size(); ++c) sparse[c] = c % 3 == 2 ? sparse[c] : 4.0 * sparse[c] + 10.0;
+    // Two jittered 3x3x3 cubes of points and nothing else: the one that counts as the largest is
+    // kept, the other detached, and which is which must follow the caller's order, not the index's.
+    std::mt19937 rng(17);
+    std::normal_distribution<double> g(0.0, 0.0005);
+    std::vector<double> first, second;
+    for (int i = 0; i < 27; ++i) {
+        pco_test::append(first, 0.01 * (i % 3) + g(rng), 0.01 * (i / 3 % 3) + g(rng), 0.01 * (i / 9) + g(rng));
+        pco_test::append(second, 5 + 0.01 * (i % 3) + g(rng), 0.01 * (i / 3 % 3) + g(rng), 0.01 * (i / 9) + g(rng));
+    }
     DensityParams params;
     params.k_neighbors = 10;
-    for (bool dense_first : {true, false}) {
-        std::vector<double> xyz = dense_first ? dense : sparse;
-        const std::vector<double>& second = dense_first ? sparse : dense;
-        xyz.insert(xyz.end(), second.begin(), second.end());
+    for (bool swap : {false, true}) {
+        std::vector<double> xyz = swap ? second : first;
+        const std::vector<double>& rest = swap ? first : second;
+        xyz.insert(xyz.end(), rest.begin(), rest.end());
         const auto detached = localDensity(view(xyz), params).detached;
-        EXPECT_EQ(std::count(detached.begin(), detached.begin() + 300, 1), 0);
-        EXPECT_EQ(std::count(detached.begin() + 300, detached.end(), 1), dense_first ? 300 : 0);
+        EXPECT_EQ(std::count(detached.begin(), detached.begin() + 27, 1), 0);
+        EXPECT_EQ(std::count(detached.begin() + 27, detached.end(), 1), 27);
     }
 }
 

@@ -18,7 +18,7 @@ namespace {
 std::vector<double> directProbability(const std::vector<double>& xyz, int k, DensityScale scale) {
     const std::size_t n = xyz.size() / 3;
     std::vector<std::vector<std::pair<double, std::size_t>>> knn(n);
-    std::vector<double> mean_dist(n);
+    std::vector<double> mean_dist(n), spacing(n);
     for (std::size_t i = 0; i < n; ++i) {
         std::vector<std::pair<double, std::size_t>> all;
         for (std::size_t j = 0; j < n; ++j) {
@@ -32,6 +32,9 @@ std::vector<double> directProbability(const std::vector<double>& xyz, int k, Den
         double sum = 0;
         for (const auto& q : knn[i]) sum += q.first;
         mean_dist[i] = sum / k;
+        const int nearest = std::min(k, kSpacingNeighbors);
+        spacing[i] = 0;
+        for (int j = 0; j < nearest; ++j) spacing[i] += knn[i][j].first / nearest;
     }
     double cloud_mean = 0;
     for (double d : mean_dist) cloud_mean += d / n;
@@ -42,9 +45,17 @@ std::vector<double> directProbability(const std::vector<double>& xyz, int k, Den
             d_bar = 0;
             for (const auto& q : knn[i]) d_bar += mean_dist[q.second] / k;
         }
+        int counted = k;
+        if (scale == DensityScale::Surroundings) {
+            std::vector<double> around;
+            for (const auto& q : knn[i]) around.push_back(spacing[q.second]);
+            std::sort(around.begin(), around.end());
+            d_bar = around[std::min(k, kSurroundingsRank) - 1];
+            counted = std::min(k, kSpacingNeighbors);
+        }
         double density = 0;
-        for (const auto& q : knn[i]) density += std::exp(-q.first / d_bar);
-        pro[i] = 1.0 - density / k;
+        for (int j = 0; j < counted; ++j) density += std::exp(-knn[i][j].first / d_bar);
+        pro[i] = 1.0 - density / counted;
     }
     return pro;
 }
@@ -55,7 +66,8 @@ TEST(Stage1Blocks, ManySmallBlocksGiveTheDirectDefinition) {
     auto xyz = pco_test::noisySphere(3000, 0.01, 11);
     for (int i = 0; i < 40; ++i) pco_test::append(xyz, 0.05 * i - 1.0, 1.3, 0.1 * (i % 5));
     const KnnIndex index(view(xyz));
-    for (DensityScale scale : {DensityScale::Neighborhood, DensityScale::Global, DensityScale::Point}) {
+    for (DensityScale scale :
+         {DensityScale::Neighborhood, DensityScale::Global, DensityScale::Point, DensityScale::Surroundings}) {
         DensityParams params;
         params.k_neighbors = 30;
         params.density_scale = scale;

@@ -14,8 +14,14 @@ namespace {
 /// A noisy sphere with a ring of far points and a detached blob: stage 1 removes both.
 std::vector<double> sphereWithOutliers() {
     auto xyz = pco_test::noisySphere(6000, 0.002, 21);
-    for (int i = 0; i < 40; ++i) pco_test::append(xyz, 2.0 * std::cos(0.157 * i), 2.0 * std::sin(0.157 * i), 0.3);
-    for (int i = 0; i < 20; ++i) pco_test::append(xyz, 0.001 * i, 0.0, 1.8);
+    // 40 strays between radius 1.2 and 1.6, then a blob of 20 points above the pole.
+    for (int i = 0; i < 40; ++i) {
+        const double r = 1.2 + 0.01 * i, a = 0.157 * i, z = 0.3 - 0.015 * i;
+        pco_test::append(xyz, r * std::cos(a), r * std::sin(a), z);
+    }
+    std::mt19937 rng(24);
+    std::normal_distribution<double> g(0.0, 0.01);
+    for (int i = 0; i < 20; ++i) pco_test::append(xyz, g(rng), g(rng), 1.8 + g(rng));
     return xyz;
 }
 
@@ -30,9 +36,10 @@ TEST(TwoStage, EqualsStageOneThenProjectionOfTheKeptPoints) {
     const DensityResult expected_density = localDensity(view(xyz), density);
     EXPECT_EQ(result.density.probability, expected_density.probability);
     EXPECT_EQ(result.density.detached, expected_density.detached);
-    EXPECT_EQ(result.threshold, automaticThreshold(expected_density.probability));
+    EXPECT_EQ(result.threshold, automaticThreshold(expected_density.probability, density.density_scale));
     const auto mask = outlierMask(expected_density, result.threshold);
     EXPECT_EQ(result.outliers, mask);
+    EXPECT_EQ(result.reasons, outlierReasons(expected_density, result.threshold));
     for (std::size_t i = 6000; i < mask.size(); ++i) EXPECT_TRUE(mask[i]) << i;
 
     std::vector<double> kept;

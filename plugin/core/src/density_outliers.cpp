@@ -7,6 +7,8 @@
 #include <limits>
 #include <string>
 
+#include <Eigen/Eigenvalues>
+
 #include "detail.h"
 #include "stage1.h"
 
@@ -14,6 +16,11 @@ namespace pco {
 
 namespace {
 
+// Share of a small component's neighbour entries that must lie inside it for it to be detached.
+constexpr double kClosedGroupShare = 0.9;
+// Surface variation λ0 / (λ0 + λ1 + λ2) below which a small component is a line or a sheet (a noisy
+// plane patch scores a few thousandths, a ball of points about 0.2), kept as surface.
+constexpr double kMinGroupScatter = 0.05;
 // 4 robust sigmas: measured best on the labelled benchmark (benchmarks/RESULTS.md).
 constexpr double kAutomaticThresholdSigmas = 4.0;
 // On noisy scans the surface's 99th percentile of pro lies 0.05 above its median
@@ -39,6 +46,16 @@ struct QueryBuffers {
 double meanDistance(const double* dist_sq, int count, double* dist) {
     double sum = 0.0;
     for (int j = 0; j < count; ++j) sum += dist[j] = std::sqrt(dist_sq[j]);
+    return sum / count;
+}
+
+/// The statistic of a point that its neighbours' d̄ is built from: its spacing (mean distance to the
+/// kSpacingNeighbors nearest) under Surroundings, d̄_i of Eq 1 (\p mean) under the other scales.
+double ownStatistic(DensityScale scale, const double* dist, int k, double mean) {
+    if (scale != DensityScale::Surroundings) return mean;
+    const int count = std::min(k, kSpacingNeighbors);
+    double sum = 0.0;
+    for (int j = 0; j < count; ++j) sum += dist[j];
     return sum / count;
 }
 
@@ -76,6 +93,23 @@ private:
 
 double distance(const double* p, const double* q) {
     return std::sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]));
+}
+
+/// λ0 / (λ0 + λ1 + λ2) of the covariance of \p count points: 0 on a line or a plane, 1/3 for a ball
+/// and for a stack of coincident points (no line or sheet either).
+double surfaceVariation(PointsView points, const std::uint32_t* members, std::size_t count) {
+    const Eigen::Map<const Eigen::Vector3d> origin(points.point(members[0]));
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (std::size_t p = 0; p < count; ++p) mean += Eigen::Map<const Eigen::Vector3d>(points.point(members[p])) - origin;
+    mean /= static_cast<double>(count);
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    for (std::size_t p = 0; p < count; ++p) {
+        const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(points.point(members[p])) - origin - mean;
+        covariance.noalias() += d * d.transpose();
+    }
+    const Eigen::Vector3d eigenvalues = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance, Eigen::EigenvaluesOnly).eigenvalues();
+    const double sum = eigenvalues.sum();
+    return sum > 0.0 ? eigenvalues(0) / sum : 1.0 / 3.0;
 }
 
 double medianOf(std::vector<double>& values) {
@@ -142,20 +176,21 @@ std::vector<std::uint8_t> detachedComponents(PointsView points, const std::vecto
             largest_lowest = lowest;
         }
     }
-    std::vector<double> values;
-    auto medianSpacing = [&](std::size_t r) {
-        values.clear();
-        for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) values.push_back(spacing[members[p]]);
-        return medianOf(values);
-    };
-    const double largest_spacing = medianSpacing(largest);
+    // A small component is detached only when it stands apart (its points' nearest neighbours lie in
+    // it) and fills a volume. A fragment of a surface that the links split off has neighbours in the
+    // rest of the surface; a scan row seen at a grazing angle, a piece of wire or a far object's few
+    // points lie on a line or a sheet: they stay.
     std::vector<std::uint8_t> detached(n, 0);
     for (std::size_t r = 0; r < n; ++r) {
         const std::size_t size = start[r + 1] - start[r];
-        if (size == 0 || r == largest) continue;
-        const bool small = size < static_cast<std::size_t>(min_component_size);
-        if (small || medianSpacing(r) > kSparseComponentFactor * largest_spacing)
-            for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) detached[members[p]] = 1;
+        if (size == 0 || r == largest || size >= static_cast<std::size_t>(min_component_size)) continue;
+        const int checked = static_cast<int>(std::min<std::size_t>(m, size - 1));
+        std::size_t inside = 0;
+        for (std::uint32_t p = start[r]; p < start[r + 1]; ++p)
+            for (int j = 0; j < checked; ++j) inside += root[neighbors[members[p] * stored + j]] == r;
+        if (inside < kClosedGroupShare * static_cast<double>(size * checked)) continue;
+        if (size >= 4 && surfaceVariation(points, &members[start[r]], size) < kMinGroupScatter) continue;
+        for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) detached[members[p]] = 1;
     }
     return detached;
 }
@@ -174,13 +209,16 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
     const int threads = detail::threadCount(params.num_threads);
     const std::size_t block_size = block_points ? block_points : blockPoints(n, k);
     const DensityScale scale_kind = params.density_scale;
+    // Neighborhood and Surroundings build d̄ from the neighbours' own statistics.
+    const bool from_neighbours = scale_kind == DensityScale::Neighborhood || scale_kind == DensityScale::Surroundings;
+    const int rank = std::min(k, kSurroundingsRank);
 
     Stage1Output out;
     out.stored = stored;
     out.neighbors.resize(n * stored);
     std::vector<double>& probability = out.density.probability;
     probability.resize(n);
-    std::vector<double> mean_dist(n, -1.0);  // d̄_i of Eq 1; −1 until known
+    std::vector<double> own(n, -1.0);  // ownStatistic of each point; −1 until known
     std::vector<double> spacing(n);          // distance to the m-th neighbour (d̄_i if that is 0)
     std::vector<std::uint32_t> block_positions(block_size * k);
     std::vector<std::uint32_t> ahead;
@@ -213,19 +251,20 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
                                               buffers.scratch_positions.data(), buffers.scratch_dist_sq.data(), bound_sq);
                     buffers.last = s;
                     buffers.last_kth_dist_sq = buffers.dist_sq[k - 1];
-                    mean_dist[s] = meanDistance(buffers.dist_sq.data(), k, row_dist);
-                    spacing[s] = row_dist[m - 1] > 0.0 ? row_dist[m - 1] : mean_dist[s];
+                    const double mean_dist = meanDistance(buffers.dist_sq.data(), k, row_dist);
+                    own[s] = ownStatistic(scale_kind, row_dist, k, mean_dist);
+                    spacing[s] = row_dist[m - 1] > 0.0 ? row_dist[m - 1] : mean_dist;
                     std::copy(row_positions, row_positions + stored, &out.neighbors[s * stored]);
-                    if (finish && scale_kind != DensityScale::Neighborhood)
+                    if (finish && !from_neighbours)
                         probability[s] = probabilityFromDistances(
-                            row_dist, k, scale_kind == DensityScale::Point ? mean_dist[s] : mean_over_cloud);
-                    if (scale_kind == DensityScale::Neighborhood)
+                            row_dist, k, scale_kind == DensityScale::Point ? own[s] : mean_over_cloud);
+                    if (from_neighbours)
                         for (int j = 0; j < k; ++j)
-                            if (row_positions[j] >= end && mean_dist[row_positions[j]] < 0.0)
+                            if (row_positions[j] >= end && own[row_positions[j]] < 0.0)
                                 buffers.ahead.push_back(row_positions[j]);
                 }
-                if (scale_kind != DensityScale::Neighborhood) continue;
-                // d̄ of the neighbours in blocks still to come (a few percent of the points, along
+                if (!from_neighbours) continue;
+                // The statistic of the neighbours in blocks still to come (a few percent of the points, along
                 // the block's border), each found once; their own block searches them again.
 #pragma omp critical
                 ahead.insert(ahead.end(), buffers.ahead.begin(), buffers.ahead.end());
@@ -240,17 +279,25 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
                     const std::uint32_t position = ahead[a];
                     index.neighborsOfPosition(position, k, buffers.positions.data(), buffers.dist_sq.data(),
                                               buffers.scratch_positions.data(), buffers.scratch_dist_sq.data());
-                    mean_dist[position] = meanDistance(buffers.dist_sq.data(), k, buffers.dist.data());
+                    const double mean_dist = meanDistance(buffers.dist_sq.data(), k, buffers.dist.data());
+                    own[position] = ownStatistic(scale_kind, buffers.dist.data(), k, mean_dist);
                 }
 #pragma omp for schedule(dynamic, 256)
                 for (long long s = static_cast<long long>(begin); s < end; ++s) {
                     const std::uint32_t* row_positions = &block_positions[(s - begin) * k];
+                    double* around = buffers.scratch_dist_sq.data();  // the neighbours' statistics
                     double sum = 0.0;
                     for (int j = 0; j < k; ++j) {
-                        sum += mean_dist[row_positions[j]];
+                        sum += around[j] = own[row_positions[j]];
                         buffers.dist[j] = distance(points.point(s), points.point(row_positions[j]));
                     }
-                    probability[s] = probabilityFromDistances(buffers.dist.data(), k, sum / k);
+                    if (scale_kind == DensityScale::Neighborhood) {
+                        probability[s] = probabilityFromDistances(buffers.dist.data(), k, sum / k);
+                    } else {
+                        std::nth_element(around, around + rank - 1, around + k);
+                        probability[s] = probabilityFromDistances(buffers.dist.data(), std::min(k, kSpacingNeighbors),
+                                                                  around[rank - 1]);
+                    }
                 }
 #pragma omp single
                 ahead.clear();
@@ -260,7 +307,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
         if (scale_kind == DensityScale::Global && !finish) {
             // Serial, so that the global scale does not depend on the thread count.
             double sum = 0.0;
-            for (double d : mean_dist) sum += d;
+            for (double d : own) sum += d;
             mean_over_cloud = sum / static_cast<double>(n);
         }
     }
@@ -289,7 +336,8 @@ DensityResult localDensity(PointsView points, const DensityParams& params, const
     return {detail::toCallerOrder(by_position.probability, index), detail::toCallerOrder(by_position.detached, index)};
 }
 
-double automaticThreshold(const std::vector<double>& probabilities) {
+double automaticThreshold(const std::vector<double>& probabilities, DensityScale scale) {
+    if (scale == DensityScale::Surroundings) return 1.0 - std::exp(-kSurroundingsRatio);
     if (probabilities.empty()) return 1.0;
     std::vector<double> values(probabilities);
     const double center = medianOf(values);
@@ -298,6 +346,35 @@ double automaticThreshold(const std::vector<double>& probabilities) {
     // The floor keeps clouds with little spread (regular meshes, MAD 0) from losing their tail.
     const double spread = std::max(kAutomaticThresholdSigmas * 1.4826 * medianOf(deviation), kMinThresholdGap);
     return std::min(1.0, center + spread);
+}
+
+void requireThreshold(const char* function, double threshold) {
+    if (!(threshold >= 0.0 && threshold <= 1.0))
+        throw std::invalid_argument(std::string(function) + ": prob_threshold must be in [0, 1] (0 = automatic), got " +
+                                    std::to_string(threshold));
+}
+
+Stage1Selection selectOutliers(PointsView points, const DensityParams& params, double requested_threshold,
+                               const ProgressFn& progress) {
+    requireThreshold("selectOutliers", requested_threshold);
+    Stage1Selection out;
+    out.density = localDensity(points, params, progress);
+    out.threshold = requested_threshold > 0.0 ? requested_threshold
+                                              : automaticThreshold(out.density.probability, params.density_scale);
+    out.reasons = outlierReasons(out.density, out.threshold);
+    return out;
+}
+
+std::vector<OutlierReason> outlierReasons(const DensityResult& result, double threshold) {
+    const std::size_t n = result.probability.size();
+    std::vector<OutlierReason> reasons(n, OutlierReason::Kept);
+    for (std::size_t i = 0; i < n; ++i) {
+        if (result.probability[i] >= threshold)
+            reasons[i] = OutlierReason::Sparse;
+        else if (i < result.detached.size() && result.detached[i])
+            reasons[i] = OutlierReason::SmallGroup;
+    }
+    return reasons;
 }
 
 std::vector<std::uint8_t> outlierMask(const DensityResult& result, double threshold) {

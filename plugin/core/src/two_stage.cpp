@@ -42,9 +42,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     if (density.min_component_size < 0)
         throw std::invalid_argument(std::string(name) + ": min_component_size must be >= 0, got " +
                                     std::to_string(density.min_component_size));
-    if (!(threshold >= 0.0 && threshold <= 1.0))
-        throw std::invalid_argument(std::string(name) + ": prob_threshold must be in [0, 1] (0 = automatic), got " +
-                                    std::to_string(threshold));
+    requireThreshold(name, threshold);
     if (project) {
         detail::requireK(name, plane.k_neighbors, 3, n, "plane_k_neighbors");
         detail::requireSurfaceVariation(name, plane.max_surface_variation);
@@ -57,9 +55,10 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     const std::vector<std::uint32_t>& order = index.spatialOrder();
     const int stored = project ? plane.k_neighbors + kPlaneSpare : kGraphNeighbors;
     detail::Stage1Output stage1 = detail::runStage1(density, index, stored, progress, detail::kIndexPercent, project ? 70 : 100);
-    result.threshold = threshold > 0.0 ? threshold : automaticThreshold(stage1.density.probability);
+    result.threshold = threshold > 0.0 ? threshold : automaticThreshold(stage1.density.probability, density.density_scale);
     const std::vector<std::uint8_t> removed = outlierMask(stage1.density, result.threshold);  // by position
     result.outliers = detail::toCallerOrder(removed, index);
+    result.reasons = detail::toCallerOrder(outlierReasons(stage1.density, result.threshold), index);
 
     std::vector<std::uint32_t> kept_row(n);  // input index -> row in kept_xyz
     const std::size_t kept = n - static_cast<std::size_t>(std::count(removed.begin(), removed.end(), 1));

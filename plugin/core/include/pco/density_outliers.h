@@ -14,8 +14,7 @@ struct DensityResult {
     /// pro(p_i) = 1 − LD(p_i) (Eq 1–3), in [0, 1].
     std::vector<double> probability;
     /// 1 where the point's connected component of the neighbour graph (see kGraphNeighbors) is not the
-    /// largest and has fewer than min_component_size points or is kSparseComponentFactor times
-    /// sparser than the largest; all 0 when min_component_size is 0.
+    /// largest and has fewer than min_component_size points; all 0 when min_component_size is 0.
     std::vector<std::uint8_t> detached;
 };
 
@@ -27,10 +26,36 @@ struct DensityResult {
 /// \return empty vectors for an empty cloud. Independent of the thread count.
 DensityResult localDensity(PointsView points, const DensityParams& params, const ProgressFn& progress = {});
 
-/// The δ used when the user asks for an automatic threshold: median(pro) + 4 · 1.4826 · MAD(pro),
-/// four robust standard deviations above the typical point (at least 0.05 above the median), at
-/// most 1. Empty input gives 1.
-double automaticThreshold(const std::vector<double>& probabilities);
+/// The δ used when the user asks for an automatic threshold. Under DensityScale::Surroundings it is
+/// 1 − exp(−kSurroundingsRatio), the same for every cloud. Under the other scales it is
+/// median(pro) + 4 · 1.4826 · MAD(pro), four robust standard deviations above the typical point (at
+/// least 0.05 above the median), at most 1; empty input gives 1.
+double automaticThreshold(const std::vector<double>& probabilities, DensityScale scale);
+
+/// Why stage 1 removes a point.
+enum class OutlierReason : std::uint8_t {
+    Kept = 0,
+    Sparse = 1,      ///< pro ≥ δ: far from its neighbours for the sampling around it
+    SmallGroup = 2,  ///< in a detached component with fewer than min_component_size points
+};
+
+/// The reason of each point (Sparse wins where both apply).
+std::vector<OutlierReason> outlierReasons(const DensityResult& result, double threshold);
+
+/// Stage 1 and its decision, as both filters apply it.
+struct Stage1Selection {
+    DensityResult density;
+    double threshold = 1.0;               ///< the δ applied
+    std::vector<OutlierReason> reasons;   ///< per input point
+};
+
+/// localDensity, then the δ: \p requested_threshold in [0, 1], 0 asking for automaticThreshold
+/// (else std::invalid_argument), then outlierReasons.
+Stage1Selection selectOutliers(PointsView points, const DensityParams& params, double requested_threshold,
+                               const ProgressFn& progress = {});
+
+/// Throws std::invalid_argument unless \p threshold is in [0, 1] (0 = automatic).
+void requireThreshold(const char* function, double threshold);
 
 /// 1 where probability ≥ \p threshold (Eq 4 negated) or the point is detached, else 0.
 std::vector<std::uint8_t> outlierMask(const DensityResult& result, double threshold);

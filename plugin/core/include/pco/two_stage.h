@@ -15,6 +15,7 @@ struct TwoStageResult {
     DensityResult density;               ///< stage 1, for every input point
     double threshold = 1.0;              ///< the δ applied (the automatic one when asked for)
     std::vector<std::uint8_t> outliers;  ///< 1 for the points stage 1 removes
+    std::vector<OutlierReason> reasons;  ///< why, for every input point
     /// The kept points in input order (n_kept × 3), projected by stage 2 when it ran.
     std::vector<double> kept_xyz;
 };

@@ -32,22 +32,39 @@ struct Cancelled : std::runtime_error {
 enum class DensityScale : int {
     /// Mean kNN distance of the points' own neighbours (d̄ of each q_j, averaged): a point is
     /// compared with how tightly its neighbours are packed, so uneven density does not read as
-    /// outliers. The default (see README "Reading the paper").
+    /// outliers. The default before the scanner benchmark (see README "Reading the paper").
     Neighborhood = 0,
     /// Mean kNN distance over the whole cloud: the same d̄ for every point.
     Global = 1,
     /// The point's own d̄_i (Eq 1), the literal reading: scale-free, pro stays in [0, 1 − 1/e].
     Point = 2,
+    /// The default. Eq 2 over the point's kSpacingNeighbors nearest neighbours, with d̄ the spacing
+    /// of the densest part of its surroundings: the kSurroundingsRank-th smallest spacing (mean
+    /// distance to the kSpacingNeighbors nearest) among its k neighbours. A point is judged by the
+    /// gap to its nearest neighbours against the sampling around it, which stays right along scan
+    /// rows, at grazing angles and on lines (poles, wires), whatever the range.
+    Surroundings = 3,
 };
+
+/// Neighbours whose mean distance is a point's spacing under DensityScale::Surroundings: the nearest
+/// three are about one sampling step away on a surface, a scan row or a line alike, and their mean
+/// varies less than the nearest one's on randomly sampled surfaces.
+constexpr int kSpacingNeighbors = 3;
+/// Which of the k neighbours' spacings, from the smallest, is the surroundings' scale: a low rank
+/// finds the surface next to a stray; below 10 (of 50), randomly sampled surfaces lose points
+/// (a Poisson-sampled plane: 0.3 % at rank 10 with two neighbours, 0.02 % with three).
+constexpr int kSurroundingsRank = 10;
+/// Under DensityScale::Surroundings the automatic δ is fixed: 1 − exp(−kSurroundingsRatio), reached by
+/// a point whose nearest neighbours lie this many surrounding spacings away.
+constexpr double kSurroundingsRatio = 4.0;
 
 /// Parameters of stage 1 (local density, Eq 1–4, and the detached-component graph).
 struct DensityParams {
     int k_neighbors = 50;  ///< k, the point itself excluded
-    DensityScale density_scale = DensityScale::Neighborhood;
+    DensityScale density_scale = DensityScale::Surroundings;
     /// A connected component of the neighbour graph other than the largest is detached (all its
-    /// points outliers) when it has fewer points than this or is much sparser than the largest;
-    /// 0 turns the component test off.
-    int min_component_size = 100;
+    /// points outliers) when it has fewer points than this; 0 turns the component test off.
+    int min_component_size = 30;
     int num_threads = 0;  ///< 0: OpenMP's default
 };
 
@@ -56,9 +73,6 @@ struct DensityParams {
 /// spacings (distance to the kGraphNeighbors-th neighbour); coincident points are always linked.
 constexpr int kGraphNeighbors = 8;
 constexpr double kGraphLinkFactor = 2.0;
-/// A component whose median spacing exceeds this multiple of the largest component's is detached
-/// whatever its size: sparse outliers numerous enough to be each other's neighbours.
-constexpr double kSparseComponentFactor = 3.0;
 
 /// Parameters of stage 2 (local plane projection, Eq 5–7).
 struct PlaneParams {

@@ -1,0 +1,148 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+"""Scanner benchmark: simulated scans (benchmarks/scanner_scenes.py), every filter at its defaults.
+
+    .venv/bin/python benchmarks/scanner.py            (about 10 minutes on 2 cores)
+    .venv/bin/python benchmarks/scanner.py --runs tuning
+
+Rewrites the scanner section of benchmarks/RESULTS.md and the pictures benchmarks/scanner_*.png.
+Runs are (scene, setting, seed). The method was tuned on the TUNING runs only; every other run
+(the facade and airborne scenes, the coarse setting, seeds 2 and 3) was held out while tuning.
+Needs the benchmark extras: pip install -r benchmarks/requirements.txt, and Debian's pcl-tools.
+"""
+from __future__ import annotations
+
+import argparse
+import itertools
+import sys
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import anchors  # noqa: E402
+import scanner_scenes as ss  # noqa: E402
+from results import replace_section  # noqa: E402
+
+TUNING = [(scene, setting, 1) for scene in ("street", "objects") for setting in ("fine", "medium")]
+ALL = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (1, 2, 3)]
+LOST = 0.5  # an object counts as lost when at least half its points are removed
+
+
+def methods(scan: ss.Scan):
+    """name -> function(points) -> (removed, seconds), each at the settings users start from."""
+    return {
+        "ours": lambda p: anchors.ours(p),
+        "ours + viewpoint": lambda p: anchors.ours(p, viewpoint=list(map(float, scan.viewpoint))),
+        "pcl_sor (50, 1.0)": lambda p: anchors.pcl_sor(p, 50, 1.0),
+        "open3d_sor (20, 2.0)": lambda p: anchors.open3d_sor(p, 20, 2.0),
+        "meshlab_loop (32, 0.8)": lambda p: anchors.meshlab_loop(p, 32, 0.8),
+    }
+
+
+def scores(removed: np.ndarray, scan: ss.Scan) -> dict:
+    outlier = scan.labels != ss.SURFACE
+    tp = np.count_nonzero(removed & outlier)
+    precision = tp / max(np.count_nonzero(removed), 1)
+    recall = tp / max(np.count_nonzero(outlier), 1)
+    out = {"precision": precision, "recall": recall,
+           "f1": 2 * precision * recall / (precision + recall) if precision + recall else 0.0,
+           "surface_loss": removed[~outlier].mean()}
+    for label, name in ss.CLASS_NAMES.items():
+        if label != ss.SURFACE:
+            chosen = scan.labels == label
+            out[f"recall {name}"] = removed[chosen].mean() if chosen.any() else np.nan
+    losses = {}
+    for oid, name in scan.object_names.items():
+        mine = scan.objects == oid
+        if mine.sum() >= 10:  # objects the scanner barely saw are not judged
+            losses[name] = removed[mine].mean()
+    out["object_loss"] = losses
+    out["max_object_loss"] = max(losses.values())
+    out["objects_over_2pct"] = sum(v > 0.02 for v in losses.values())
+    out["objects_lost"] = sum(v >= LOST for v in losses.values())
+    thin = [removed[scan.objects == oid].mean() for oid in scan.thin if (scan.objects == oid).sum() >= 10]
+    out["thin_loss"] = max(thin) if thin else 0.0
+    return out
+
+
+def run(runs, names=None):
+    rows = []
+    for scene, setting, seed in runs:
+        scan = ss.scan(scene, ss.SETTINGS[setting], seed)
+        for name, method in methods(scan).items():
+            if names and name not in names:
+                continue
+            removed, seconds = method(scan.points)
+            s = scores(removed, scan)
+            rows.append({"scene": scene, "setting": setting, "seed": seed, "method": name, "n": len(scan.points),
+                         "seconds": seconds, "held_out": (scene, setting, seed) not in TUNING, **s})
+            print(f"{scene:9s} {setting:7s} {seed} {name:24s} n={len(scan.points):7d} F1={s['f1']:.3f} "
+                  f"surface loss={100 * s['surface_loss']:.2f}% max object={100 * s['max_object_loss']:.1f}% "
+                  f"lost={s['objects_lost']} >2%={s['objects_over_2pct']} thin={100 * s['thin_loss']:.1f}%",
+                  flush=True)
+            if s["max_object_loss"] > 0.02 and name.startswith("ours"):
+                worst = sorted(s["object_loss"].items(), key=lambda kv: -kv[1])[:3]
+                print("    worst:", ", ".join(f"{k} {100 * v:.1f}%" for k, v in worst), flush=True)
+    return rows
+
+
+def table(rows, held_out_only: bool) -> str:
+    keys = ["f1", "precision", "recall", "recall mixed pixel", "recall dust/rain", "recall sky", "recall blob",
+            "surface_loss", "max_object_loss"]
+    head = ("| method | runs | F1 | precision | recall | mixed | dust | sky | blob | surface loss | worst object "
+            "| objects > 2 % | objects lost | worst thin |")
+    lines = [head, "|" + "---|" * 14]
+    for method in dict.fromkeys(r["method"] for r in rows):
+        mine = [r for r in rows if r["method"] == method and (r["held_out"] or not held_out_only)]
+        if not mine:
+            continue
+        mean = {k: np.nanmean([r[k] for r in mine]) for k in keys}
+        pct = lambda v: f"{100 * v:.2f} %"  # noqa: E731
+        lines.append(f"| {method} | {len(mine)} | {mean['f1']:.3f} | {mean['precision']:.3f} | {mean['recall']:.3f} "
+                     f"| {mean['recall mixed pixel']:.2f} | {mean['recall dust/rain']:.2f} | {mean['recall sky']:.2f} "
+                     f"| {mean['recall blob']:.2f} | {pct(mean['surface_loss'])} "
+                     f"| {pct(max(r['max_object_loss'] for r in mine))} "
+                     f"| {sum(r['objects_over_2pct'] for r in mine)} | {sum(r['objects_lost'] for r in mine)} "
+                     f"| {pct(max(r['thin_loss'] for r in mine))} |")
+    return "\n".join(lines)
+
+
+def per_scene(rows) -> str:
+    lines = ["| scene | setting | seed | held out | n | " + " | ".join(dict.fromkeys(r["method"] for r in rows)) + " |",
+             "|" + "---|" * (5 + len(dict.fromkeys(r["method"] for r in rows)))]
+    for key in dict.fromkeys((r["scene"], r["setting"], r["seed"]) for r in rows):
+        mine = [r for r in rows if (r["scene"], r["setting"], r["seed"]) == key]
+        cells = [f"{r['f1']:.2f} / {100 * r['surface_loss']:.2f} % / {100 * r['max_object_loss']:.1f} %" for r in mine]
+        lines.append(f"| {key[0]} | {key[1]} | {key[2]} | {'yes' if mine[0]['held_out'] else 'no'} | {mine[0]['n']} | "
+                     + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", choices=["all", "tuning"], default="all")
+    parser.add_argument("--method", action="append", help="only these methods (repeatable)")
+    args = parser.parse_args()
+    rows = run(TUNING if args.runs == "tuning" else ALL, args.method)
+    if args.runs != "all" or args.method:
+        return
+    body = ("Simulated scans (`benchmarks/scanner_scenes.py`): scenes street (ground, objects at 6–70 m, poles, a "
+            "wire, a tree), objects (no ground: every object its own component, 4–78 m, a railing), facade (a "
+            "facade with framed windows at 18 m, a railing, a tree, a building at 60 m) and airborne (the street "
+            "seen from 120 m along a flight line); settings fine (0.12°, σ = 2 mm + 0.1 mm/m), medium (0.2°, "
+            "4 mm + 0.2 mm/m), coarse (0.3°, 6 mm + 0.4 mm/m); seeds 1–3. Outliers: mixed pixels at depth "
+            "edges, dust/rain in front of surfaces, sky returns, blobs of 5–30 points in the air. "
+            "Every method at its documented defaults; `ours + viewpoint` adds the scanner position. "
+            f"An object is lost when ≥ {int(100 * LOST)} % of its points are removed; objects with fewer than 10 "
+            "points are not judged.\n\n"
+            "Tuning runs (looked at while choosing the method): street and objects, fine and medium, seed 1. "
+            "All other runs were held out.\n\n### Held-out runs only\n\n" + table(rows, True)
+            + "\n\n### All runs\n\n" + table(rows, False)
+            + "\n\n### Per run: F1 / surface loss / worst object's loss\n\n" + per_scene(rows))
+    replace_section(HERE / "RESULTS.md", "scanner", body, "`.venv/bin/python benchmarks/scanner.py`.")
+
+
+if __name__ == "__main__":
+    main()
