@@ -38,15 +38,18 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_argument("--jobs", type=int, default=1, help="files processed in parallel (processes)")
         sub.add_argument("--no-report", dest="report", action="store_false", help="skip the per-file report")
         sub.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
-        sub.add_argument("--k-neighbors", type=int, default=50, help="stage 1 neighbours (default 50)")
-        sub.add_argument("--prob-threshold", type=float, default=0.0, help="δ in [0, 1]; 0 = automatic")
-        sub.add_argument("--density-scale", choices=pipelines.DENSITY_SCALE_NAMES, default="Neighborhood")
-        sub.add_argument("--min-component-size", type=int, default=100,
-                         help="detached groups smaller than this are removed; 0 = off")
-        sub.add_argument("--plane-k-neighbors", type=int, default=10, help="stage 2 neighbours (default 10)")
-        sub.add_argument("--max-surface-variation", type=float, default=0.02,
-                         help="stage 2 edge guard; 1 projects every point")
-        sub.add_argument("--no-project", dest="project", action="store_false", help="skip stage 2")
+        # Defaults are the filter's own (pipelines.two_stage_defaults); only what is given is passed on.
+        sub.add_argument("--k-neighbors", type=int, help="stage 1 neighbours (filter default: 50)")
+        sub.add_argument("--prob-threshold", type=float, help="δ in [0, 1]; 0 = automatic (the default)")
+        sub.add_argument("--density-scale", choices=pipelines.DENSITY_SCALE_NAMES,
+                         help="distance scale of LD (filter default: Surroundings)")
+        sub.add_argument("--min-component-size", type=int,
+                         help="small detached blobs (closed, filling a volume) with fewer points are removed; "
+                              "0 = off (filter default: 30)")
+        sub.add_argument("--plane-k-neighbors", type=int, help="stage 2 neighbours (filter default: 10)")
+        sub.add_argument("--max-surface-variation", type=float,
+                         help="stage 2 edge guard; 1 projects every point (filter default: 0.02)")
+        sub.add_argument("--no-project", dest="project", action="store_false", default=None, help="skip stage 2")
         if name == "reconstruct":
             sub.add_argument("--method", choices=("poisson", "ball_pivoting"), default="poisson")
             sub.add_argument("--normal-k", type=int, default=10, help="neighbours for the normals (default 10)")
@@ -56,9 +59,10 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _pipeline(args) -> pipelines.Pipeline:
-    clean = dict(k_neighbors=args.k_neighbors, prob_threshold=args.prob_threshold, density_scale=args.density_scale,
+    given = dict(k_neighbors=args.k_neighbors, prob_threshold=args.prob_threshold, density_scale=args.density_scale,
                  min_component_size=args.min_component_size, plane_k_neighbors=args.plane_k_neighbors,
                  max_surface_variation=args.max_surface_variation, project=args.project)
+    clean = {name: value for name, value in given.items() if value is not None}
     if args.command == "clean":
         return pipelines.clean_pipeline(**clean)
     return pipelines.reconstruct_pipeline(args.method, args.normal_k, args.density_quantile, **clean)

@@ -21,9 +21,9 @@ from typing import Any, Callable
 import numpy as np
 import pymeshlab
 
-from ._plugin import PLANE_PROJECTION, SELECT_BY_DENSITY, load
+from ._plugin import PLANE_PROJECTION, SELECT_BY_DENSITY, TWO_STAGE, load
 
-DENSITY_SCALE_NAMES = ("Neighborhood", "Global", "Point")
+DENSITY_SCALE_NAMES = ("Neighborhood", "Global", "Point", "Surroundings")
 """The plugin's ``density_scale`` choices, in the order of :data:`reference.DENSITY_SCALES`."""
 
 ORIGINAL_INDEX = "original_index"
@@ -125,11 +125,28 @@ def lowest_quality(ms: pymeshlab.MeshSet) -> float:
     return float(ms.current_mesh().vertex_scalar_array().min())
 
 
-def clean_pipeline(k_neighbors: int = 50, prob_threshold: float = 0.0, density_scale: str = "Neighborhood",
-                   min_component_size: int = 100, plane_k_neighbors: int = 10, max_surface_variation: float = 0.02,
-                   project: bool = True) -> Pipeline:
+def two_stage_defaults() -> dict:
+    """The two-stage filter's parameters and defaults as the plugin reports them (its C++ core defines
+    them once), with ``density_scale`` by name."""
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.zeros((1, 3))))
+    values = dict(ms.filter_parameter_values(TWO_STAGE))
+    values["density_scale"] = DENSITY_SCALE_NAMES[values["density_scale"]]
+    return values
+
+
+def clean_pipeline(**params) -> Pipeline:
     """Duplicates, stage 1 (selection, with pro kept as quality), deletion, stage 2, then (on meshes)
-    unreferenced vertices. Parameters are those of the two-stage MeshLab filter."""
+    unreferenced vertices. Parameters are those of the two-stage MeshLab filter (see
+    :func:`two_stage_defaults`); those not given keep the filter's defaults."""
+    defaults = two_stage_defaults()
+    unknown = set(params) - set(defaults)
+    if unknown:
+        raise TypeError(f"clean_pipeline: unknown parameters {sorted(unknown)}; known: {sorted(defaults)}")
+    values = {**defaults, **params}
+    k_neighbors, prob_threshold, density_scale = values["k_neighbors"], values["prob_threshold"], values["density_scale"]
+    min_component_size, plane_k_neighbors = values["min_component_size"], values["plane_k_neighbors"]
+    max_surface_variation, project = values["max_surface_variation"], values["project"]
     if density_scale not in DENSITY_SCALE_NAMES:
         raise ValueError(f"density_scale must be one of {DENSITY_SCALE_NAMES}, got {density_scale!r}")
     steps = [

@@ -12,12 +12,16 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-DENSITY_SCALES = ("neighborhood", "global", "point")
+DENSITY_SCALES = ("neighborhood", "global", "point", "surroundings")
 """Choices for the scale d̄ of Eq 2, in the order of the plugin's ``density_scale`` enum."""
 
 GRAPH_NEIGHBORS = 8
 GRAPH_LINK_FACTOR = 2.0
-SPARSE_COMPONENT_FACTOR = 3.0
+SPACING_NEIGHBORS = 3
+SURROUNDINGS_RANK_DIVISOR = 5
+SURROUNDINGS_RATIO = 4.0
+CLOSED_GROUP_SHARE = 0.9
+MIN_GROUP_SCATTER = 0.05
 AUTOMATIC_THRESHOLD_SIGMAS = 4.0
 _MIN_THRESHOLD_GAP = 0.05
 _MIN_PLANARITY = 1e-12
@@ -54,17 +58,21 @@ def neighbors(points, k_neighbors: int) -> tuple[np.ndarray, np.ndarray]:
     return dist[keep].reshape(len(pts), k_neighbors), idx[keep].reshape(len(pts), k_neighbors)
 
 
-def local_density(points, k_neighbors: int = 50, density_scale: str = "neighborhood",
-                  min_component_size: int = 100) -> tuple[np.ndarray, np.ndarray]:
+def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundings",
+                  min_component_size: int = 30) -> tuple[np.ndarray, np.ndarray]:
     """Stage 1: ``(pro, detached)`` per point.
 
-    ``pro`` = 1 − LD (Eq 1–3) with d̄ chosen by ``density_scale``: ``"neighborhood"``, the mean of the
-    neighbours' own d̄_j; ``"global"``, the mean d̄ of the cloud; ``"point"``, the point's own d̄_i (the
-    paper read literally). A zero d̄ counts coincident neighbours as exp(0) = 1 and all others as 0.
+    ``pro`` = 1 − LD (Eq 1–3) with d̄ chosen by ``density_scale``: ``"surroundings"``, LD over the
+    ``SPACING_NEIGHBORS`` nearest neighbours with d̄ the (k // ``SURROUNDINGS_RANK_DIVISOR``)-th smallest spacing (mean
+    distance to the ``SPACING_NEIGHBORS`` nearest) among the k neighbours; ``"neighborhood"``, the mean
+    of the neighbours' own d̄_j; ``"global"``, the mean d̄ of the cloud; ``"point"``, the point's own d̄_i
+    (the paper read literally). A zero d̄ counts coincident neighbours as exp(0) = 1 and all others as 0.
 
     ``detached`` is True for the points of every connected component of the neighbour graph other
-    than the largest that has fewer than ``min_component_size`` points or a median spacing above
-    ``SPARSE_COMPONENT_FACTOR`` times the largest's. The graph links two points that are each among
+    than the largest that has fewer than ``min_component_size`` points, is closed (at least
+    ``CLOSED_GROUP_SHARE`` of its points' first min(``GRAPH_NEIGHBORS``, size − 1) neighbours lie in it)
+    and fills a volume (fewer than 4 points, or surface variation at least ``MIN_GROUP_SCATTER``;
+    coincident points count as 1/3). The graph links two points that are each among
     the other's first ``GRAPH_NEIGHBORS`` neighbours and lie within ``GRAPH_LINK_FACTOR`` times the
     smaller of their spacings (distance to the ``GRAPH_NEIGHBORS``-th neighbour, or d̄ where that is 0);
     coincident points are always linked.
@@ -80,22 +88,30 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "neighborh
         raise ValueError(f"local_density: min_component_size must be >= 0, got {min_component_size}")
     dist, idx = neighbors(pts, k_neighbors)
     mean_dist = dist.mean(axis=1)
+    if density_scale == "surroundings":
+        nearest = min(k_neighbors, SPACING_NEIGHBORS)
+        spacing = dist[:, :nearest].mean(axis=1)
+        rank = max(1, k_neighbors // SURROUNDINGS_RANK_DIVISOR)
+        scale = np.partition(spacing[idx], rank - 1, axis=1)[:, rank - 1]
+        dist_used = dist[:, :nearest]
+    else:
+        dist_used = dist
     if density_scale == "point":
         scale = mean_dist
     elif density_scale == "global":
         scale = np.full(len(pts), mean_dist.sum() / len(pts))
-    else:
+    elif density_scale == "neighborhood":
         scale = mean_dist[idx].mean(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = dist / scale[:, None]
-    ratio[scale == 0] = np.where(dist[scale == 0] == 0, 0.0, np.inf)
+        ratio = dist_used / scale[:, None]
+    ratio[scale == 0] = np.where(dist_used[scale == 0] == 0, 0.0, np.inf)
     pro = 1.0 - np.exp(-ratio).mean(axis=1)
     if min_component_size == 0:
         return pro, np.zeros(len(pts), dtype=bool)
-    return pro, _detached_components(dist, idx, mean_dist, min_component_size)
+    return pro, _detached_components(pts, dist, idx, mean_dist, min_component_size)
 
 
-def _detached_components(dist, idx, mean_dist, min_component_size) -> np.ndarray:
+def _detached_components(pts, dist, idx, mean_dist, min_component_size) -> np.ndarray:
     n, k = idx.shape
     m = min(k, GRAPH_NEIGHBORS)
     spacing = np.where(dist[:, m - 1] > 0, dist[:, m - 1], mean_dist)
@@ -110,15 +126,32 @@ def _detached_components(dist, idx, mean_dist, min_component_size) -> np.ndarray
     count = np.bincount(component)
     order = np.argsort(component, kind="stable")
     bounds = np.r_[0, np.cumsum(count)]
-    median_spacing = np.array([np.median(spacing[order[bounds[c]:bounds[c + 1]]]) for c in range(len(count))])
     largest = int(np.argmax(count))
-    detached = (count < min_component_size) | (median_spacing > SPARSE_COMPONENT_FACTOR * median_spacing[largest])
-    detached[largest] = False
+    detached = np.zeros(len(count), dtype=bool)
+    for c in np.flatnonzero(count < min_component_size):
+        if c == largest:
+            continue
+        members = order[bounds[c]:bounds[c + 1]]
+        checked = min(m, len(members) - 1)
+        inside = np.count_nonzero(component[idx[members, :checked]] == c)
+        if inside < CLOSED_GROUP_SHARE * len(members) * checked:
+            continue
+        if len(members) >= 4:
+            offsets = pts[members] - pts[members[0]]  # as the core: exact zeros for coincident points
+            centred = offsets - offsets.mean(axis=0)
+            eigenvalues = np.linalg.eigvalsh(centred.T @ centred)
+            variation = eigenvalues[0] / eigenvalues.sum() if eigenvalues.sum() > 0 else 1 / 3
+            if variation < MIN_GROUP_SCATTER:
+                continue
+        detached[c] = True
     return detached[component]
 
 
-def automatic_threshold(probabilities) -> float:
-    """The δ chosen when the user asks for an automatic one: median + max(4 robust σ, 0.05), at most 1."""
+def automatic_threshold(probabilities, density_scale: str = "surroundings") -> float:
+    """The δ chosen when the user asks for an automatic one: 1 − exp(−``SURROUNDINGS_RATIO``) under the
+    surroundings scale, else median + max(4 robust σ, 0.05), at most 1."""
+    if density_scale == "surroundings":
+        return float(1.0 - np.exp(-SURROUNDINGS_RATIO))
     pro = np.asarray(probabilities, dtype=np.float64)
     if pro.size == 0:
         return 1.0

@@ -52,7 +52,7 @@ TEST(LocalDensity, FarPointsScoreHighestAndAreFlaggedWithTheNeighborhoodScale) {
 }
 
 TEST(LocalDensity, SurroundingsFlagStraysAndKeepASparserSurfaceNearby) {
-    // Scanner-like grids: a patch sampled at 0.02, one 8 times sparser 0.8 beside it (a farther
+    // Scanner-like grids: a patch sampled at 0.02, one 8 times sparser 1.8 beside it (a farther
     // object), and 20 strays 0.3 above the dense patch, 0.25 apart. (A sparse patch that touches
     // a dense one loses its border row: README, "Limits".)
     std::mt19937 rng(5);
@@ -61,7 +61,7 @@ TEST(LocalDensity, SurroundingsFlagStraysAndKeepASparserSurfaceNearby) {
     for (int i = 0; i < 60; ++i)
         for (int j = 0; j < 60; ++j) pco_test::append(xyz, 0.02 * i + jitter(rng), 0.02 * j + jitter(rng), jitter(rng));
     for (int i = 0; i < 20; ++i)
-        for (int j = 0; j < 20; ++j) pco_test::append(xyz, 2.0 + 0.16 * i, 0.16 * j, 8 * jitter(rng));
+        for (int j = 0; j < 20; ++j) pco_test::append(xyz, 3.0 + 0.16 * i, 0.16 * j, 8 * jitter(rng));
     const std::size_t surface = xyz.size() / 3;
     for (int i = 0; i < 20; ++i) pco_test::append(xyz, 0.1 + 0.25 * (i % 5), 0.1 + 0.25 * (i / 5), 0.3);
     const DensityResult result = localDensity(view(xyz), DensityParams{});

@@ -50,7 +50,7 @@ std::vector<double> directProbability(const std::vector<double>& xyz, int k, Den
             std::vector<double> around;
             for (const auto& q : knn[i]) around.push_back(spacing[q.second]);
             std::sort(around.begin(), around.end());
-            d_bar = around[std::min(k, kSurroundingsRank) - 1];
+            d_bar = around[std::max(1, k / kSurroundingsRankDivisor) - 1];
             counted = std::min(k, kSpacingNeighbors);
         }
         double density = 0;

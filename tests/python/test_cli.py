@@ -29,7 +29,7 @@ def test_clean_writes_output_report_and_progress(tmp_path):
     assert "stage 1: delete the outliers" in result.stdout and "[2/5] stage 1: delete the outliers" in result.stderr
     assert 19000 < vertex_count(tmp_path / "box_noisy_clean.ply") < 21000
     report = json.loads((tmp_path / "box_noisy_clean.report.json").read_text())
-    assert report["points_in"] == 21000 and 0.6 < report["prob_threshold"] < 0.8
+    assert report["points_in"] == 21000 and report["prob_threshold"] == pytest.approx(1 - np.exp(-4))
     assert (tmp_path / "box_noisy_clean.report_pro.png").stat().st_size > 1000
     assert "box_noisy_clean.report_views.png" in (tmp_path / "box_noisy_clean.report.md").read_text()
 

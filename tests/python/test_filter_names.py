@@ -4,13 +4,13 @@
 import pymeshlab
 import pytest
 
-# pymeshlab reports an enum default by its index: 0 is "Neighborhood".
+# pymeshlab reports an enum default by its index: 3 is "Surroundings".
 EXPECTED_PARAMETERS = {
     "compute_selection_point_cloud_outliers_by_density": {
-        "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 0, "min_component_size": 100},
+        "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 3, "min_component_size": 30},
     "apply_coord_point_cloud_plane_projection": {"k_neighbors": 10, "max_surface_variation": 0.02},
     "meshing_remove_point_cloud_outliers_two_stage": {
-        "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 0, "min_component_size": 100,
+        "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 3, "min_component_size": 30,
         "plane_k_neighbors": 10, "max_surface_variation": 0.02, "project": True},
 }
 

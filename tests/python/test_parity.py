@@ -45,7 +45,7 @@ def plugin_stage1(points, **params):
 # On a grid, many neighbours tie at the k-th distance and which of them a kd-tree returns is
 # implementation-defined. The Global and Point scales depend only on the distances, so they agree
 # anyway; the Neighborhood scale averages the chosen neighbours' own d̄ and may not (README).
-CASES = [(name, scale) for name in [*SAMPLE_NAMES, *CLOUDS] for scale in range(3)
+CASES = [(name, scale) for name in [*SAMPLE_NAMES, *CLOUDS] for scale in range(4)
          if not (name == "grid_with_ties" and scale == 0)]
 
 
@@ -56,7 +56,7 @@ def test_stage1_probabilities_and_selection(plugin, name, scale):
     pro, selected, result = plugin_stage1(points, k_neighbors=k, density_scale=scale)
     expected_pro, detached = ref.local_density(points, k, ref.DENSITY_SCALES[scale])
     np.testing.assert_allclose(pro, expected_pro, rtol=1e-9, atol=1e-12)
-    threshold = ref.automatic_threshold(expected_pro)
+    threshold = ref.automatic_threshold(expected_pro, ref.DENSITY_SCALES[scale])
     assert result["prob_threshold"] == pytest.approx(threshold, rel=1e-9)
     np.testing.assert_array_equal(selected, ref.outlier_mask(expected_pro, detached, threshold))
     assert result["outlier_number"] == selected.sum()

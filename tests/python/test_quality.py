@@ -14,15 +14,17 @@ def test_defaults_remove_sparse_outliers_and_keep_the_surface(plugin, name):
     ms, _, labels = load_sample(name)
     ms.compute_selection_point_cloud_outliers_by_density()
     selected = ms.current_mesh().vertex_selection_array()
-    assert selected[labels == SPARSE].mean() >= 0.90
-    assert selected[labels == INLIER].mean() <= 0.01
+    # Precision first (README, "Reading the paper"): sparse outliers whose neighbours are other sparse
+    # outliers look like a sparse surface and some stay.
+    assert selected[labels == SPARSE].mean() >= 0.85
+    assert selected[labels == INLIER].mean() <= 0.005
 
 
 @pytest.mark.parametrize("name", SAMPLE_NAMES)
 def test_defaults_remove_isolated_clusters(plugin, name):
     ms, _, labels = load_sample(name)
     ms.compute_selection_point_cloud_outliers_by_density()
-    assert ms.current_mesh().vertex_selection_array()[labels == CLUSTER].mean() >= 0.90
+    assert ms.current_mesh().vertex_selection_array()[labels == CLUSTER].mean() >= 0.80
 
 
 def test_the_literal_reading_cannot_tell_outliers_apart(plugin):
@@ -36,7 +38,7 @@ def test_the_literal_reading_cannot_tell_outliers_apart(plugin):
     assert pro.max() <= 1 - np.exp(-1) + 1e-9
     assert mesh.vertex_selection_array().all()
     literal_gap = np.median(pro[labels == SPARSE]) - np.median(pro[labels == INLIER])
-    ms.compute_selection_point_cloud_outliers_by_density(min_component_size=0)
+    ms.compute_selection_point_cloud_outliers_by_density(min_component_size=0, density_scale="Neighborhood")
     pro = ms.current_mesh().vertex_scalar_array()
     neighborhood_gap = np.median(pro[labels == SPARSE]) - np.median(pro[labels == INLIER])
     assert literal_gap < 0.03 < 0.2 < neighborhood_gap

@@ -34,7 +34,7 @@ def test_literal_reading_is_bounded_by_one_minus_inverse_e_and_scale_free():
 
 def test_neighborhood_scale_separates_far_points():
     pts = np.vstack([noisy_sphere(2000, 0.01, 2), [[3.0, 0, 0], [0, 4.0, 0]]])
-    pro, detached = ref.local_density(pts, 30)
+    pro, detached = ref.local_density(pts, 30, "neighborhood")
     assert pro[-2:].min() > 0.95 > pro[:-2].max()
     assert detached[-2:].all() and not detached[:-2].any()
 
@@ -47,8 +47,9 @@ def test_duplicate_stacks_have_probability_zero():
 
 
 def test_automatic_threshold_floor_and_empty():
-    assert ref.automatic_threshold([]) == 1.0
-    assert ref.automatic_threshold(np.zeros(50)) == pytest.approx(0.05)
+    assert ref.automatic_threshold([], "neighborhood") == 1.0
+    assert ref.automatic_threshold(np.zeros(50), "global") == pytest.approx(0.05)
+    assert ref.automatic_threshold(np.zeros(50)) == ref.automatic_threshold([]) == pytest.approx(1 - np.exp(-4))
 
 
 def test_projection_flattens_noise_and_keeps_planes():

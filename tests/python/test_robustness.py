@@ -135,13 +135,13 @@ def clouds(draw):
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(points=clouds(), k=st.integers(1, 11), scale=st.integers(0, 2))
+@given(points=clouds(), k=st.integers(1, 11), scale=st.integers(0, 3))
 def test_property_plugin_equals_reference(plugin, points, k, scale):
     pro, selected, _ = stage1(points, k_neighbors=k, density_scale=scale)
     expected, detached = ref.local_density(points, k, ref.DENSITY_SCALES[scale])
     # Exact ties are implementation-defined for the Neighborhood scale (README); random points have none.
     np.testing.assert_allclose(pro, expected, rtol=1e-9, atol=1e-12)
-    np.testing.assert_array_equal(selected, ref.outlier_mask(expected, detached, ref.automatic_threshold(expected)))
+    np.testing.assert_array_equal(selected, ref.outlier_mask(expected, detached, ref.automatic_threshold(expected, ref.DENSITY_SCALES[scale])))
 
 
 def test_a_cloud_too_large_for_memory_is_refused_before_anything_changes(plugin, monkeypatch):

@@ -211,7 +211,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
     const DensityScale scale_kind = params.density_scale;
     // Neighborhood and Surroundings build d̄ from the neighbours' own statistics.
     const bool from_neighbours = scale_kind == DensityScale::Neighborhood || scale_kind == DensityScale::Surroundings;
-    const int rank = std::min(k, kSurroundingsRank);
+    const int rank = std::max(1, k / kSurroundingsRankDivisor);
 
     Stage1Output out;
     out.stored = stored;

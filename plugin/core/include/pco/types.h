@@ -39,8 +39,8 @@ enum class DensityScale : int {
     /// The point's own d̄_i (Eq 1), the literal reading: scale-free, pro stays in [0, 1 − 1/e].
     Point = 2,
     /// The default. Eq 2 over the point's kSpacingNeighbors nearest neighbours, with d̄ the spacing
-    /// of the densest part of its surroundings: the kSurroundingsRank-th smallest spacing (mean
-    /// distance to the kSpacingNeighbors nearest) among its k neighbours. A point is judged by the
+    /// of the densest part of its surroundings: the (k / kSurroundingsRankDivisor)-th smallest spacing (mean
+    /// distance to the kSpacingNeighbors nearest) among its k neighbours (see kSurroundingsRankDivisor). A point is judged by the
     /// gap to its nearest neighbours against the sampling around it, which stays right along scan
     /// rows, at grazing angles and on lines (poles, wires), whatever the range.
     Surroundings = 3,
@@ -50,10 +50,11 @@ enum class DensityScale : int {
 /// three are about one sampling step away on a surface, a scan row or a line alike, and their mean
 /// varies less than the nearest one's on randomly sampled surfaces.
 constexpr int kSpacingNeighbors = 3;
-/// Which of the k neighbours' spacings, from the smallest, is the surroundings' scale: a low rank
-/// finds the surface next to a stray; below 10 (of 50), randomly sampled surfaces lose points
-/// (a Poisson-sampled plane: 0.3 % at rank 10 with two neighbours, 0.02 % with three).
-constexpr int kSurroundingsRank = 10;
+/// The surroundings' scale is the k / kSurroundingsRankDivisor-th smallest of the k neighbours'
+/// spacings (the 10th of 50; at least the first): a low rank finds the surface next to a stray; a
+/// lower one makes randomly sampled surfaces lose points (a Poisson-sampled plane at k = 50: 3 % at
+/// rank 5, 0.3 % at rank 10 with two spacing neighbours, 0.02 % with three).
+constexpr int kSurroundingsRankDivisor = 5;
 /// Under DensityScale::Surroundings the automatic δ is fixed: 1 − exp(−kSurroundingsRatio), reached by
 /// a point whose nearest neighbours lie this many surrounding spacings away.
 constexpr double kSurroundingsRatio = 4.0;
