@@ -34,7 +34,6 @@ def methods(scan: ss.Scan):
     """name -> function(points) -> (removed, seconds), each at the settings users start from."""
     return {
         "ours": lambda p: anchors.ours(p),
-        "ours + viewpoint": lambda p: anchors.ours(p, viewpoint=list(map(float, scan.viewpoint))),
         "pcl_sor (50, 1.0)": lambda p: anchors.pcl_sor(p, 50, 1.0),
         "open3d_sor (20, 2.0)": lambda p: anchors.open3d_sor(p, 20, 2.0),
         "meshlab_loop (32, 0.8)": lambda p: anchors.meshlab_loop(p, 32, 0.8),
@@ -134,7 +133,7 @@ def main() -> None:
             "seen from 120 m along a flight line); settings fine (0.12°, σ = 2 mm + 0.1 mm/m), medium (0.2°, "
             "4 mm + 0.2 mm/m), coarse (0.3°, 6 mm + 0.4 mm/m); seeds 1–3. Outliers: mixed pixels at depth "
             "edges, dust/rain in front of surfaces, sky returns, blobs of 5–30 points in the air. "
-            "Every method at its documented defaults; `ours + viewpoint` adds the scanner position. "
+            "Every method at its documented defaults; "
             f"An object is lost when ≥ {int(100 * LOST)} % of its points are removed; objects with fewer than 10 "
             "points are not judged.\n\n"
             "Tuning runs (looked at while choosing the method): street and objects, fine and medium, seed 1. "

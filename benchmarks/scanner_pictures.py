@@ -1,0 +1,78 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+"""What each filter removes, in red on grey, seen from the scanner (azimuth × elevation).
+
+    .venv/bin/python benchmarks/scanner_pictures.py
+
+Writes benchmarks/scanner_<scene>.png for held-out simulated scans, and benchmarks/scanner_face000.png
+for the real structured-light range map that pymeshlab ships.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pymeshlab  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import anchors  # noqa: E402
+import scanner_scenes as ss  # noqa: E402
+
+METHODS = {"ours (defaults)": lambda p: anchors.ours(p)[0],
+           "PCL SOR (50, 1.0)": lambda p: anchors.pcl_sor(p, 50, 1.0)[0],
+           "Open3D SOR (20, 2.0)": lambda p: anchors.open3d_sor(p, 20, 2.0)[0]}
+
+
+def angles(points, viewpoint):
+    d = points - viewpoint
+    return np.degrees(np.arctan2(d[:, 1], d[:, 0])), np.degrees(np.arctan2(d[:, 2], np.hypot(d[:, 0], d[:, 1])))
+
+
+def panel(ax, x, y, removed, title, truth=None):
+    ax.scatter(x[~removed], y[~removed], s=0.05, c="0.55", linewidths=0, rasterized=True)
+    ax.scatter(x[removed], y[removed], s=1.5, c="red", linewidths=0, rasterized=True)
+    text = f"{title}: {removed.sum()} removed"
+    if truth is not None:
+        text += f", {np.count_nonzero(removed & truth)} of them surface"
+    ax.set_title(text, fontsize=9)
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def simulated(scene, setting, seed):
+    scan = ss.scan(scene, ss.SETTINGS[setting], seed)
+    x, y = angles(scan.points, scan.viewpoint) if scene != "airborne" else (scan.points[:, 0], scan.points[:, 1])
+    surface = scan.labels == ss.SURFACE
+    fig, axes = plt.subplots(len(METHODS) + 1, 1, figsize=(12, 3.2 * (len(METHODS) + 1)))
+    panel(axes[0], x, y, ~surface, f"{scene}, {setting}, seed {seed} — the labelled outliers")
+    for ax, (name, method) in zip(axes[1:], METHODS.items()):
+        panel(ax, x, y, method(scan.points), name, surface)
+    fig.tight_layout()
+    fig.savefig(HERE / f"scanner_{scene}.png", dpi=90)
+    plt.close(fig)
+
+
+def real_range_map():
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(Path(pymeshlab.__file__).parent / "tests" / "sample_meshes" / "rangemaps" / "face000.ply"))
+    points = ms.current_mesh().vertex_matrix()
+    fig, axes = plt.subplots(1, len(METHODS), figsize=(5 * len(METHODS), 5))
+    for ax, (name, method) in zip(axes, METHODS.items()):
+        panel(ax, points[:, 0], points[:, 1], method(points), f"face000 (real), {name}")
+        ax.set_aspect("equal")
+    fig.tight_layout()
+    fig.savefig(HERE / "scanner_face000.png", dpi=90)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    simulated("street", "fine", 2)
+    simulated("facade", "medium", 3)
+    simulated("airborne", "fine", 2)
+    real_range_map()
