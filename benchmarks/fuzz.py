@@ -56,7 +56,7 @@ def make_case(seed: int):
         if rng.random() < 0.5:
             params["prob_threshold"] = float(rng.choice([-0.5, 0.0, 0.3, 0.7, 1.0, 1.5]))
         if rng.random() < 0.5:
-            params["density_scale"] = int(rng.integers(0, 3))
+            params["density_scale"] = int(rng.integers(0, 4))
         if rng.random() < 0.5:
             params["min_component_size"] = int(rng.integers(-1, 300))
     if name != FILTERS[0] and rng.random() < 0.5:

@@ -62,7 +62,7 @@ def main() -> None:
         for scale in ref.DENSITY_SCALES:
             for min_size in (0, 100):
                 pro, detached = ref.local_density(points, 50, scale, min_component_size=min_size)
-                delta = ref.automatic_threshold(pro)
+                delta = ref.automatic_threshold(pro, scale)
                 s = removal_scores(ref.outlier_mask(pro, detached, delta), labels)
                 print(f"| {name} | {scale} | {'on' if min_size else 'off'} | {delta:.3f} | {s['f1']:.3f} | "
                       f"{s['recall_sparse']:.3f} | {s['recall_cluster']:.3f} | {s['inlier_loss']:.2%} |")

@@ -30,14 +30,13 @@ ALL = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS 
 LOST = 0.5  # an object counts as lost when at least half its points are removed
 
 
-def methods(scan: ss.Scan):
-    """name -> function(points) -> (removed, seconds), each at the settings users start from."""
-    return {
-        "ours": lambda p: anchors.ours(p),
-        "pcl_sor (50, 1.0)": lambda p: anchors.pcl_sor(p, 50, 1.0),
-        "open3d_sor (20, 2.0)": lambda p: anchors.open3d_sor(p, 20, 2.0),
-        "meshlab_loop (32, 0.8)": lambda p: anchors.meshlab_loop(p, 32, 0.8),
-    }
+# name -> function(points) -> (removed, seconds), each at the settings users start from.
+METHODS = {
+    "ours": lambda p: anchors.ours(p),
+    "pcl_sor (50, 1.0)": lambda p: anchors.pcl_sor(p, 50, 1.0),
+    "open3d_sor (20, 2.0)": lambda p: anchors.open3d_sor(p, 20, 2.0),
+    "meshlab_loop (32, 0.8)": lambda p: anchors.meshlab_loop(p, 32, 0.8),
+}
 
 
 def scores(removed: np.ndarray, scan: ss.Scan) -> dict:
@@ -70,7 +69,7 @@ def run(runs, names=None):
     rows = []
     for scene, setting, seed in runs:
         scan = ss.scan(scene, ss.SETTINGS[setting], seed)
-        for name, method in methods(scan).items():
+        for name, method in METHODS.items():
             if names and name not in names:
                 continue
             removed, seconds = method(scan.points)

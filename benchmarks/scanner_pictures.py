@@ -21,12 +21,10 @@ import pymeshlab  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-import anchors  # noqa: E402
 import scanner_scenes as ss  # noqa: E402
+from scanner import METHODS as ALL_METHODS  # noqa: E402
 
-METHODS = {"ours (defaults)": lambda p: anchors.ours(p)[0],
-           "PCL SOR (50, 1.0)": lambda p: anchors.pcl_sor(p, 50, 1.0)[0],
-           "Open3D SOR (20, 2.0)": lambda p: anchors.open3d_sor(p, 20, 2.0)[0]}
+METHODS = {name: ALL_METHODS[name] for name in ("ours", "pcl_sor (50, 1.0)", "open3d_sor (20, 2.0)")}
 
 
 def angles(points, viewpoint):
@@ -52,7 +50,7 @@ def simulated(scene, setting, seed):
     fig, axes = plt.subplots(len(METHODS) + 1, 1, figsize=(12, 3.2 * (len(METHODS) + 1)))
     panel(axes[0], x, y, ~surface, f"{scene}, {setting}, seed {seed} — the labelled outliers")
     for ax, (name, method) in zip(axes[1:], METHODS.items()):
-        panel(ax, x, y, method(scan.points), name, surface)
+        panel(ax, x, y, method(scan.points)[0], name, surface)
     fig.tight_layout()
     fig.savefig(HERE / f"scanner_{scene}.png", dpi=90)
     plt.close(fig)
@@ -64,7 +62,7 @@ def real_range_map():
     points = ms.current_mesh().vertex_matrix()
     fig, axes = plt.subplots(1, len(METHODS), figsize=(5 * len(METHODS), 5))
     for ax, (name, method) in zip(axes, METHODS.items()):
-        panel(ax, points[:, 0], points[:, 1], method(points), f"face000 (real), {name}")
+        panel(ax, points[:, 0], points[:, 1], method(points)[0], f"face000 (real), {name}")
         ax.set_aspect("equal")
     fig.tight_layout()
     fig.savefig(HERE / "scanner_face000.png", dpi=90)

@@ -247,22 +247,22 @@ def scan(scene_name: str, setting: Setting, seed: int) -> Scan:
     # Mixed pixels: at a range jump between neighbouring pixels, the farther or nearer return is
     # replaced by one between the two surfaces.
     rng_t = np.where(hits, t, np.inf)
-    np.seterr(invalid="ignore")  # inf − inf where two neighbouring rays miss
-    for axis in (0, 1):
-        a = rng_t
-        b = np.roll(rng_t, -1, axis=axis)
-        jump = np.abs(a - b)
-        near = np.minimum(a, b)
-        edge = (jump > np.maximum(DEPTH_EDGE_M, 0.05 * near)) & np.isfinite(near)
-        if axis == 0:
-            edge[-1, :] = False
-        else:
-            edge[:, -1] = False
-        chosen = edge & (rng.random(t.shape) < MIXED_PROBABILITY / 2) & (label == SURFACE)
-        far = np.where(np.isfinite(np.maximum(a, b)), np.maximum(a, b), near + rng.uniform(2, 10, t.shape))
-        t = np.where(chosen, near + rng.uniform(0.15, 0.85, t.shape) * (far - near), t)
-        label = np.where(chosen, MIXED, label)
-        hits = hits | chosen
+    with np.errstate(invalid="ignore"):  # inf − inf where two neighbouring rays miss
+        for axis in (0, 1):
+            a = rng_t
+            b = np.roll(rng_t, -1, axis=axis)
+            jump = np.abs(a - b)
+            near = np.minimum(a, b)
+            edge = (jump > np.maximum(DEPTH_EDGE_M, 0.05 * near)) & np.isfinite(near)
+            if axis == 0:
+                edge[-1, :] = False
+            else:
+                edge[:, -1] = False
+            chosen = edge & (rng.random(t.shape) < MIXED_PROBABILITY / 2) & (label == SURFACE)
+            far = np.where(np.isfinite(np.maximum(a, b)), np.maximum(a, b), near + rng.uniform(2, 10, t.shape))
+            t = np.where(chosen, near + rng.uniform(0.15, 0.85, t.shape) * (far - near), t)
+            label = np.where(chosen, MIXED, label)
+            hits = hits | chosen
 
     surface_hits = hits & (label == SURFACE)
     dust = surface_hits & (rng.random(t.shape) < DUST_RATE)
@@ -280,19 +280,18 @@ def scan(scene_name: str, setting: Setting, seed: int) -> Scan:
     labels, objects = label[hits], obj[hits]
 
     # Blobs: small dense clusters in free air, sampled like a surface at the scanner's spacing there.
+    directions = dir_grid.reshape(-1, 3)
     blob_points = []
     for _ in range(BLOBS):
-        for _attempt in range(50):
-            r = rng.uniform(5, 40) if scene_name != "airborne" else rng.uniform(20, 100)
-            direction = dir_grid.reshape(-1, 3)[rng.integers(dir_grid.shape[0] * dir_grid.shape[1])]
-            base = (viewpoint if scene_name != "airborne" else origin_grid.reshape(-1, 3)[0])
-            centre = base + direction * r
+        for _attempt in range(50):  # in free air, at least 3 m from any return
             if scene_name == "airborne":
                 centre = np.array([rng.uniform(0, 60), rng.uniform(-30, 70), rng.uniform(15, 60)])
+            else:
+                centre = viewpoint + directions[rng.integers(len(directions))] * rng.uniform(5, 40)
             if centre[2] > 1.0 and np.min(np.linalg.norm(points - centre, axis=1)) > 3.0:
                 break
         count = int(rng.integers(5, 31))
-        spacing = max(np.deg2rad(setting.step_deg) * np.linalg.norm(centre - base), 0.01)
+        spacing = max(np.deg2rad(setting.step_deg) * np.linalg.norm(centre - viewpoint), 0.01)
         blob_points.append(centre + rng.normal(scale=spacing * 1.5, size=(count, 3)))
     blobs = np.concatenate(blob_points)
     points = np.concatenate([points, blobs])

@@ -2,7 +2,6 @@
 // Copyright (C) 2026 The pymeshlab_ext authors
 #include "filter_pc_outlier.h"
 
-#include <algorithm>
 #include <chrono>
 #include <exception>
 
@@ -36,16 +35,7 @@ pco::DensityParams densityParams(const RichParameterList& parameters, const QStr
         throw MLException(QString("density_scale must be in [0, %1], got %2").arg(densityScaleNames().size() - 1).arg(scale));
     params.density_scale = static_cast<pco::DensityScale>(scale);
     params.min_component_size = parameters.getInt("min_component_size");
-    if (params.min_component_size < 0)
-        throw MLException(QString("min_component_size must be >= 0, got %1").arg(params.min_component_size));
     return params;
-}
-
-double requestedThreshold(const RichParameterList& parameters) {
-    const double threshold = parameters.getFloat("prob_threshold");
-    if (!(threshold >= 0.0 && threshold <= 1.0))
-        throw MLException(QString("prob_threshold must be in [0, 1] (0 = automatic), got %1").arg(threshold));
-    return threshold;
 }
 
 /// The per-vertex attribute that keeps why stage 1 removed a vertex (pco::OutlierReason: 0 kept,
@@ -66,12 +56,6 @@ ReasonCounts countReasons(const std::vector<pco::OutlierReason>& reasons, const 
     }
     for (std::uint8_t flag : detached) counts.detached += flag;
     return counts;
-}
-
-std::vector<std::uint8_t> removedMask(const std::vector<pco::OutlierReason>& reasons) {
-    std::vector<std::uint8_t> mask(reasons.size());
-    for (std::size_t i = 0; i < reasons.size(); ++i) mask[i] = reasons[i] != pco::OutlierReason::Kept;
-    return mask;
 }
 
 void writeReasons(CMeshO& mesh, const std::vector<pco::OutlierReason>& reasons) {
@@ -280,7 +264,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const Ric
     const QString name = filterName(FP_PC_DENSITY_SELECT);
     requireVertices(model, 2, "outlier selection needs at least 2");
     const pco::DensityParams params = densityParams(parameters, "k_neighbors");
-    const double requested = requestedThreshold(parameters);
+    const double requested = parameters.getFloat("prob_threshold");
     requireMemory(name, model, pco::estimatedWorkingBytes(model.cm.vn, params, pco::PlaneParams{}, false));
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
     const pco::Stage1Selection stage1 = guarded(name, [&] {
@@ -291,7 +275,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const Ric
 
     mesh_bridge::writeVertexQuality(model, stage1.density.probability);
     writeReasons(model.cm, stage1.reasons);
-    const int selected = mesh_bridge::selectVertices(model.cm, removedMask(stage1.reasons));
+    const int selected = mesh_bridge::selectVertices(model.cm, pco::removedMask(stage1.reasons));
     log("Selected %d of %d vertices as outliers (k = %d): %d sparse (pro >= %.4f%s), %d in small detached groups "
         "(per-vertex attribute %s: 1 sparse, 2 small group)",
         selected, model.cm.vn, params.k_neighbors, counts.sparse, stage1.threshold,
@@ -329,7 +313,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     const auto start = std::chrono::steady_clock::now();
     requireVertices(model, 2, "outlier removal needs at least 2");
     const pco::DensityParams params = densityParams(parameters, "k_neighbors");
-    const double requested = requestedThreshold(parameters);
+    const double requested = parameters.getFloat("prob_threshold");
     const bool project = parameters.getBool("project");
     pco::PlaneParams plane;
     plane.k_neighbors = parameters.getInt("plane_k_neighbors");
@@ -344,11 +328,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
                                            progressFor(cb, "Outlier removal"));
     });
     const ReasonCounts counts = countReasons(result.reasons, result.density.detached);
-    int moved_number = 0;
-    for (std::size_t i = 0, row = 0; i < result.outliers.size(); ++i) {
-        if (result.outliers[i]) continue;
-        if (!std::equal(&xyz[3 * i], &xyz[3 * i] + 3, &result.kept_xyz[3 * row++])) ++moved_number;
-    }
+    const int projected_number = static_cast<int>(result.projected);
 
     mesh_bridge::writeVertexQuality(model, result.density.probability);
     mesh_bridge::selectVertices(model.cm, result.outliers);
@@ -363,8 +343,8 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
         params.k_neighbors, input_number, stage1_number, counts.sparse, result.threshold,
         requested > 0.0 ? "" : " automatic", counts.small_group, deleted.faces);
     if (project)
-        log("Stage 2 (plane projection, k = %d): %d of %d vertices moved (the others sit at edges or corners)",
-            plane.k_neighbors, moved_number, stage1_number);
+        log("Stage 2 (plane projection, k = %d): %d of %d vertices projected (the others sit at edges or corners)",
+            plane.k_neighbors, projected_number, stage1_number);
     log("Removed %.2f%% of the points in %.3f s", removed_percentage, seconds);
     return {{"input_vertex_number", input_number},
             {"stage1_vertex_number", stage1_number},
@@ -373,7 +353,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
             {"detached_number", counts.detached},
             {"sparse_number", counts.sparse},
             {"small_group_number", counts.small_group},
-            {"moved_number", moved_number},
+            {"projected_number", projected_number},
             {"removed_percentage", removed_percentage},
             {"prob_threshold", result.threshold},
             {"time_seconds", seconds}};

@@ -22,13 +22,23 @@ from pathlib import Path
 from . import las_io, pipelines
 
 
+def _defaults_text() -> str | None:
+    """The filter's defaults, for --help (none when the plugin is missing)."""
+    try:
+        defaults = pipelines.two_stage_defaults()
+    except Exception:  # noqa: BLE001 - help must print whatever is wrong with the plugin
+        return None
+    return "Defaults (the filter's own): " + ", ".join(f"--{k.replace('_', '-')} {v:.4g}" if isinstance(v, float)
+                                                      else f"--{k.replace('_', '-')} {v}" for k, v in defaults.items())
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pymeshlab-ext", description="Point-cloud outlier removal "
                                      "(Ning et al. 2018) and reconstruction with MeshLab's filters.")
     commands = parser.add_subparsers(dest="command", required=True)
     for name, help_text in (("clean", "remove outliers: duplicates, local density, plane projection"),
                             ("reconstruct", "clean, then normals and Screened Poisson (or ball pivoting)")):
-        sub = commands.add_parser(name, help=help_text)
+        sub = commands.add_parser(name, help=help_text, epilog=_defaults_text())
         sub.add_argument("inputs", nargs="+", type=Path, help="scans")
         sub.add_argument("-o", "--output", type=Path, required=True,
                          help="output folder, or output file when there is one input")
@@ -39,16 +49,13 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_argument("--no-report", dest="report", action="store_false", help="skip the per-file report")
         sub.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
         # Defaults are the filter's own (pipelines.two_stage_defaults); only what is given is passed on.
-        sub.add_argument("--k-neighbors", type=int, help="stage 1 neighbours (filter default: 50)")
-        sub.add_argument("--prob-threshold", type=float, help="δ in [0, 1]; 0 = automatic (the default)")
-        sub.add_argument("--density-scale", choices=pipelines.DENSITY_SCALE_NAMES,
-                         help="distance scale of LD (filter default: Surroundings)")
+        sub.add_argument("--k-neighbors", type=int, help="stage 1 neighbours")
+        sub.add_argument("--prob-threshold", type=float, help="δ in [0, 1]; 0 = automatic")
+        sub.add_argument("--density-scale", choices=pipelines.DENSITY_SCALE_NAMES, help="distance scale of LD")
         sub.add_argument("--min-component-size", type=int,
-                         help="small detached blobs (closed, filling a volume) with fewer points are removed; "
-                              "0 = off (filter default: 30)")
-        sub.add_argument("--plane-k-neighbors", type=int, help="stage 2 neighbours (filter default: 10)")
-        sub.add_argument("--max-surface-variation", type=float,
-                         help="stage 2 edge guard; 1 projects every point (filter default: 0.02)")
+                         help="small detached blobs (closed, filling a volume) with fewer points are removed; 0 = off")
+        sub.add_argument("--plane-k-neighbors", type=int, help="stage 2 neighbours")
+        sub.add_argument("--max-surface-variation", type=float, help="stage 2 edge guard; 1 projects every point")
         sub.add_argument("--no-project", dest="project", action="store_false", default=None, help="skip stage 2")
         if name == "reconstruct":
             sub.add_argument("--method", choices=("poisson", "ball_pivoting"), default="poisson")
@@ -58,11 +65,16 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _pipeline(args) -> pipelines.Pipeline:
+def _given_clean_params(args) -> dict:
+    """The stage parameters the user set; the others keep the filter's defaults."""
     given = dict(k_neighbors=args.k_neighbors, prob_threshold=args.prob_threshold, density_scale=args.density_scale,
                  min_component_size=args.min_component_size, plane_k_neighbors=args.plane_k_neighbors,
                  max_surface_variation=args.max_surface_variation, project=args.project)
-    clean = {name: value for name, value in given.items() if value is not None}
+    return {name: value for name, value in given.items() if value is not None}
+
+
+def _pipeline(args) -> pipelines.Pipeline:
+    clean = _given_clean_params(args)
     if args.command == "clean":
         return pipelines.clean_pipeline(**clean)
     return pipelines.reconstruct_pipeline(args.method, args.normal_k, args.density_quantile, **clean)

@@ -48,6 +48,11 @@ TEST(TwoStage, EqualsStageOneThenProjectionOfTheKeptPoints) {
     const auto projected = projectToLocalPlanes(view(kept), plane);
     ASSERT_EQ(result.kept_xyz.size(), projected.size());
     for (std::size_t i = 0; i < projected.size(); ++i) EXPECT_NEAR(result.kept_xyz[i], projected[i], 1e-12);
+    std::size_t moved = 0;
+    for (std::size_t i = 0; i < kept.size(); i += 3)
+        moved += !std::equal(&kept[i], &kept[i] + 3, &result.kept_xyz[i]);
+    EXPECT_EQ(result.projected, moved);
+    EXPECT_GT(moved, 0u);
 }
 
 TEST(TwoStage, WithoutProjectionReturnsTheKeptInputPoints) {

@@ -122,3 +122,19 @@ def test_las_round_trip_keeps_scales_offsets_and_attributes(tmp_path, suffix):
     np.testing.assert_array_equal(kept, pipelines.original_indices(ms))
     np.testing.assert_allclose(np.c_[cleaned.x, cleaned.y, cleaned.z], ms.current_mesh().vertex_matrix(),
                                rtol=0, atol=0.0005 + 1e-9)
+
+
+def test_defaults_are_the_filters_own(plugin):
+    """The command line passes on only what is given; the pipeline then runs the filter's defaults."""
+    from pymeshlab_ext import cli, pipelines
+
+    args = cli._parser().parse_args(["clean", "in.ply", "-o", "out"])
+    assert cli._given_clean_params(args) == {}
+    args = cli._parser().parse_args(["clean", "in.ply", "-o", "out", "--k-neighbors", "20", "--no-project"])
+    assert cli._given_clean_params(args) == {"k_neighbors": 20, "project": False}
+    ms = pymeshlab.MeshSet()
+    ms.create_sphere_points()
+    filter_defaults = ms.filter_parameter_values(plugin.SELECT_BY_DENSITY)
+    stage1 = next(step for step in pipelines.clean_pipeline().steps if step.filter == plugin.SELECT_BY_DENSITY)
+    assert stage1.params["density_scale"] == pipelines.DENSITY_SCALE_NAMES[filter_defaults.pop("density_scale")]
+    assert {k: stage1.params[k] for k in filter_defaults} == pytest.approx(filter_defaults)

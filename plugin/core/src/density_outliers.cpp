@@ -324,10 +324,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
 DensityResult localDensity(PointsView points, const DensityParams& params, const ProgressFn& progress) {
     const std::size_t n = points.size;
     if (n == 0) return {};
-    detail::requireK("localDensity", params.k_neighbors, 1, n);
-    if (params.min_component_size < 0)
-        throw std::invalid_argument("localDensity: min_component_size must be >= 0, got " +
-                                    std::to_string(params.min_component_size));
+    requireDensityParams("localDensity", params, n);
     detail::report(progress, 0);
     const KnnIndex index(points);
     detail::report(progress, detail::kIndexPercent);
@@ -354,6 +351,13 @@ void requireThreshold(const char* function, double threshold) {
                                     std::to_string(threshold));
 }
 
+void requireDensityParams(const char* function, const DensityParams& params, std::size_t n) {
+    detail::requireK(function, params.k_neighbors, 1, n);
+    if (params.min_component_size < 0)
+        throw std::invalid_argument(std::string(function) + ": min_component_size must be >= 0, got " +
+                                    std::to_string(params.min_component_size));
+}
+
 Stage1Selection selectOutliers(PointsView points, const DensityParams& params, double requested_threshold,
                                const ProgressFn& progress) {
     requireThreshold("selectOutliers", requested_threshold);
@@ -377,12 +381,14 @@ std::vector<OutlierReason> outlierReasons(const DensityResult& result, double th
     return reasons;
 }
 
-std::vector<std::uint8_t> outlierMask(const DensityResult& result, double threshold) {
-    const std::size_t n = result.probability.size();
-    std::vector<std::uint8_t> mask(n);
-    for (std::size_t i = 0; i < n; ++i)
-        mask[i] = result.probability[i] >= threshold || (i < result.detached.size() && result.detached[i]) ? 1 : 0;
+std::vector<std::uint8_t> removedMask(const std::vector<OutlierReason>& reasons) {
+    std::vector<std::uint8_t> mask(reasons.size());
+    for (std::size_t i = 0; i < reasons.size(); ++i) mask[i] = reasons[i] != OutlierReason::Kept ? 1 : 0;
     return mask;
+}
+
+std::vector<std::uint8_t> outlierMask(const DensityResult& result, double threshold) {
+    return removedMask(outlierReasons(result, threshold));
 }
 
 }  // namespace pco

@@ -38,10 +38,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     TwoStageResult result;
     if (n == 0) return result;
     const char* const name = "removeOutliersTwoStage";
-    detail::requireK(name, density.k_neighbors, 1, n);
-    if (density.min_component_size < 0)
-        throw std::invalid_argument(std::string(name) + ": min_component_size must be >= 0, got " +
-                                    std::to_string(density.min_component_size));
+    requireDensityParams(name, density, n);
     requireThreshold(name, threshold);
     if (project) {
         detail::requireK(name, plane.k_neighbors, 3, n, "plane_k_neighbors");
@@ -56,9 +53,10 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     const int stored = project ? plane.k_neighbors + kPlaneSpare : kGraphNeighbors;
     detail::Stage1Output stage1 = detail::runStage1(density, index, stored, progress, detail::kIndexPercent, project ? 70 : 100);
     result.threshold = threshold > 0.0 ? threshold : automaticThreshold(stage1.density.probability, density.density_scale);
-    const std::vector<std::uint8_t> removed = outlierMask(stage1.density, result.threshold);  // by position
+    const std::vector<OutlierReason> reasons = outlierReasons(stage1.density, result.threshold);  // by position
+    const std::vector<std::uint8_t> removed = removedMask(reasons);
+    result.reasons = detail::toCallerOrder(reasons, index);
     result.outliers = detail::toCallerOrder(removed, index);
-    result.reasons = detail::toCallerOrder(outlierReasons(stage1.density, result.threshold), index);
 
     std::vector<std::uint32_t> kept_row(n);  // input index -> row in kept_xyz
     const std::size_t kept = n - static_cast<std::size_t>(std::count(removed.begin(), removed.end(), 1));
@@ -76,7 +74,8 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
         const int k = plane.k_neighbors;
         const long long count = static_cast<long long>(n);
         detail::Progress pass(progress, n, 70, 100);
-#pragma omp parallel num_threads(detail::threadCount(plane.num_threads))
+        std::size_t projected = 0;
+#pragma omp parallel num_threads(detail::threadCount(plane.num_threads)) reduction(+ : projected)
         {
             std::vector<std::uint32_t> chosen(k), wide, scratch;
             std::vector<double> wide_dist_sq, scratch_dist_sq;
@@ -102,11 +101,13 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                     for (int j = 0; j < got && found < k; ++j)
                         if (!removed[wide[j]]) chosen[found++] = wide[j];
                 }
-                detail::projectOntoNeighbourPlane(ordered, s, chosen.data(), k, plane.max_surface_variation, solver,
-                                                  &result.kept_xyz[3 * static_cast<std::size_t>(kept_row[order[s]])]);
+                projected += detail::projectOntoNeighbourPlane(
+                    ordered, s, chosen.data(), k, plane.max_surface_variation, solver,
+                    &result.kept_xyz[3 * static_cast<std::size_t>(kept_row[order[s]])]);
             }
         }
         pass.throwIfCancelled();
+        result.projected = projected;
     }
     result.density = {detail::toCallerOrder(stage1.density.probability, index),
                       detail::toCallerOrder(stage1.density.detached, index)};

@@ -42,6 +42,9 @@ enum class OutlierReason : std::uint8_t {
 /// The reason of each point (Sparse wins where both apply).
 std::vector<OutlierReason> outlierReasons(const DensityResult& result, double threshold);
 
+/// 1 where the reason is not Kept, else 0.
+std::vector<std::uint8_t> removedMask(const std::vector<OutlierReason>& reasons);
+
 /// Stage 1 and its decision, as both filters apply it.
 struct Stage1Selection {
     DensityResult density;
@@ -57,7 +60,11 @@ Stage1Selection selectOutliers(PointsView points, const DensityParams& params, d
 /// Throws std::invalid_argument unless \p threshold is in [0, 1] (0 = automatic).
 void requireThreshold(const char* function, double threshold);
 
-/// 1 where probability ≥ \p threshold (Eq 4 negated) or the point is detached, else 0.
+/// Throws std::invalid_argument unless k is in [1, n − 1] and min_component_size ≥ 0 for \p n points.
+void requireDensityParams(const char* function, const DensityParams& params, std::size_t n);
+
+/// removedMask(outlierReasons(result, threshold)): 1 where probability ≥ \p threshold (Eq 4 negated)
+/// or the point is detached, else 0.
 std::vector<std::uint8_t> outlierMask(const DensityResult& result, double threshold);
 
 }  // namespace pco

@@ -39,10 +39,10 @@ enum class DensityScale : int {
     /// The point's own d̄_i (Eq 1), the literal reading: scale-free, pro stays in [0, 1 − 1/e].
     Point = 2,
     /// The default. Eq 2 over the point's kSpacingNeighbors nearest neighbours, with d̄ the spacing
-    /// of the densest part of its surroundings: the (k / kSurroundingsRankDivisor)-th smallest spacing (mean
-    /// distance to the kSpacingNeighbors nearest) among its k neighbours (see kSurroundingsRankDivisor). A point is judged by the
-    /// gap to its nearest neighbours against the sampling around it, which stays right along scan
-    /// rows, at grazing angles and on lines (poles, wires), whatever the range.
+    /// of the densest part of its surroundings: the (k / kSurroundingsRankDivisor)-th smallest
+    /// spacing (mean distance to the kSpacingNeighbors nearest) among its k neighbours. A point is
+    /// judged by the gap to its nearest neighbours against the sampling around it, which stays
+    /// right along scan rows, at grazing angles and on lines (poles, wires), whatever the range.
     Surroundings = 3,
 };
 
