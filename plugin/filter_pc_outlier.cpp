@@ -3,6 +3,7 @@
 #include "filter_pc_outlier.h"
 
 #include <chrono>
+#include <cmath>
 #include <exception>
 
 #include <pco/density_outliers.h>
@@ -27,36 +28,61 @@ pco::ProgressFn progressFor(vcg::CallBackPos* cb, const char* text) {
     return [cb, text](int percent) { return cb(percent, text); };
 }
 
-pco::DensityParams densityParams(const RichParameterList& parameters, const QString& k_name) {
+pco::DensityParams densityParams(const RichParameterList& parameters) {
     pco::DensityParams params;
-    params.k_neighbors = parameters.getInt(k_name);
+    params.k_neighbors = parameters.getInt("k_neighbors");
     const int scale = parameters.getEnum("density_scale");
     if (scale < 0 || scale >= densityScaleNames().size())
         throw MLException(QString("density_scale must be in [0, %1], got %2").arg(densityScaleNames().size() - 1).arg(scale));
     params.density_scale = static_cast<pco::DensityScale>(scale);
     params.min_component_size = parameters.getInt("min_component_size");
+    params.use_viewpoint = parameters.getBool("use_viewpoint");
+    const Point3m viewpoint = parameters.getPoint3m("viewpoint");
+    for (int c = 0; c < 3; ++c) params.viewpoint[c] = static_cast<double>(viewpoint[c]);
     return params;
 }
 
 /// The per-vertex attribute that keeps why stage 1 removed a vertex (pco::OutlierReason: 0 kept,
-/// 1 sparse, 2 small group).
+/// 1 sparse, 2 small group, 3 veil).
 const char* const kReasonAttribute = "outlier_reason";
 
-struct ReasonCounts {
+/// Stage 1's removals per reason, for the log and the filters' results.
+struct Stage1Summary {
     int sparse = 0;
     int small_group = 0;
+    int veil = 0;
     int detached = 0;  ///< detached points, whatever their reason
-};
+    double threshold = 0.0;
+    bool automatic = false;
+    double angular_step = 0.0;  ///< radians, with a viewpoint
 
-ReasonCounts countReasons(const std::vector<pco::OutlierReason>& reasons, const std::vector<std::uint8_t>& detached) {
-    ReasonCounts counts;
-    for (pco::OutlierReason reason : reasons) {
-        counts.sparse += reason == pco::OutlierReason::Sparse;
-        counts.small_group += reason == pco::OutlierReason::SmallGroup;
+    Stage1Summary(const std::vector<pco::OutlierReason>& reasons, const pco::DensityResult& density,
+                  double applied_threshold, double requested_threshold)
+        : threshold(applied_threshold), automatic(requested_threshold == 0.0), angular_step(density.angular_step) {
+        for (pco::OutlierReason reason : reasons) {
+            sparse += reason == pco::OutlierReason::Sparse;
+            small_group += reason == pco::OutlierReason::SmallGroup;
+            veil += reason == pco::OutlierReason::Veil;
+        }
+        for (std::uint8_t flag : density.detached) detached += flag;
     }
-    for (std::uint8_t flag : detached) counts.detached += flag;
-    return counts;
-}
+
+    QString text() const {
+        QString out = QString("%1 sparse (pro >= %2%3), ").arg(sparse).arg(threshold, 0, 'f', 4).arg(automatic ? " automatic" : "");
+        if (angular_step > 0.0)
+            out += QString("%1 veil (viewpoint, angular step %2 deg), ").arg(veil).arg(angular_step * 180.0 / M_PI, 0, 'f', 3);
+        return out + QString("%1 in small detached groups").arg(small_group);
+    }
+
+    void addTo(std::map<std::string, QVariant>& results) const {
+        results["sparse_number"] = sparse;
+        results["small_group_number"] = small_group;
+        results["veil_number"] = veil;
+        results["detached_number"] = detached;
+        results["prob_threshold"] = threshold;
+        results["angular_step"] = angular_step;
+    }
+};
 
 void writeReasons(CMeshO& mesh, const std::vector<pco::OutlierReason>& reasons) {
     std::vector<double> codes(reasons.size());
@@ -184,10 +210,13 @@ int FilterPcOutlierPlugin::postCondition(const QAction* action) const {
     }
 }
 
-RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action, const MeshModel&) {
+RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action, const MeshModel& model) {
     RichParameterList parameters;
-    auto addStage1 = [&parameters](const QString& k_name) {
-        parameters.addParam(RichInt(k_name, pco::DensityParams{}.k_neighbors, "Neighbours (k)",
+    // A mesh that carries its scanner's camera (a PLY range map, an aligned raster) is cleaned with it.
+    const bool has_camera = model.cm.shot.IsValid();
+    const Point3m camera = has_camera ? model.cm.shot.GetViewPoint() : Point3m(0, 0, 0);
+    auto addStage1 = [&parameters, has_camera, camera]() {
+        parameters.addParam(RichInt("k_neighbors", pco::DensityParams{}.k_neighbors, "Neighbours (k)",
                                     "Number of nearest neighbours used to estimate the local density (the vertex "
                                     "itself not counted). The paper uses 50-80. Detached clusters of more than "
                                     "about k/2 points look dense to LD; the group test below catches them."));
@@ -214,6 +243,14 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "closer than twice the local spacing. Every linked group except the largest that has fewer "
             "vertices than this is selected too: small clusters floating free (birds, insects, blobs) that "
             "look dense to LD. Larger groups are kept however sparse or far they are. 0 turns this off."));
+        parameters.addParam(RichBool(
+            "use_viewpoint", has_camera, "Use the scanner position",
+            "For a scan from one station: a vertex whose spacing, seen from the viewpoint, is more than 4 times "
+            "the scan's angular step (estimated from the cloud) is selected as a veil point: mixed pixels along "
+            "depth edges, dust, sky returns. On by default when the mesh carries a camera. Costs thin, sparsely "
+            "hit structures (wires) some points; not for airborne or merged scans."));
+        parameters.addParam(RichPosition("viewpoint", camera, "Scanner position",
+                                         "Where the scanner stood (the mesh's camera when it has one)."));
     };
     auto addEdgeGuard = [&parameters] {
         parameters.addParam(RichFloat(
@@ -223,7 +260,7 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "ball). Keeps edges and corners sharp. 1 projects every vertex, as in the paper."));
     };
     switch (ID(action)) {
-    case FP_PC_DENSITY_SELECT: addStage1("k_neighbors"); break;
+    case FP_PC_DENSITY_SELECT: addStage1(); break;
     case FP_PC_PLANE_PROJECT:
         parameters.addParam(RichInt("k_neighbors", pco::PlaneParams{}.k_neighbors, "Neighbours (k)",
                                     "Number of nearest neighbours whose least-squares plane the vertex is "
@@ -231,7 +268,7 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
         addEdgeGuard();
         break;
     case FP_PC_TWO_STAGE:
-        addStage1("k_neighbors");
+        addStage1();
         parameters.addParam(RichInt("plane_k_neighbors", pco::PlaneParams{}.k_neighbors, "Plane neighbours (stage 2 k)",
                                     "Neighbours of the plane fit of stage 2 (at least 3; the paper uses 10)."));
         addEdgeGuard();
@@ -263,7 +300,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const Ric
                                                                        MeshModel& model, vcg::CallBackPos* cb) {
     const QString name = filterName(FP_PC_DENSITY_SELECT);
     requireVertices(model, 2, "outlier selection needs at least 2");
-    const pco::DensityParams params = densityParams(parameters, "k_neighbors");
+    const pco::DensityParams params = densityParams(parameters);
     const double requested = parameters.getFloat("prob_threshold");
     requireMemory(name, model, pco::estimatedWorkingBytes(model.cm.vn, params, pco::PlaneParams{}, false));
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
@@ -271,20 +308,17 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const Ric
         return pco::selectOutliers({xyz.data(), xyz.size() / 3}, params, requested,
                                    progressFor(cb, "Local density (stage 1)"));
     });
-    const ReasonCounts counts = countReasons(stage1.reasons, stage1.density.detached);
+    const Stage1Summary summary(stage1.reasons, stage1.density, stage1.threshold, requested);
 
     mesh_bridge::writeVertexQuality(model, stage1.density.probability);
     writeReasons(model.cm, stage1.reasons);
     const int selected = mesh_bridge::selectVertices(model.cm, pco::removedMask(stage1.reasons));
-    log("Selected %d of %d vertices as outliers (k = %d): %d sparse (pro >= %.4f%s), %d in small detached groups "
-        "(per-vertex attribute %s: 1 sparse, 2 small group)",
-        selected, model.cm.vn, params.k_neighbors, counts.sparse, stage1.threshold,
-        requested > 0.0 ? "" : " automatic", counts.small_group, kReasonAttribute);
-    return {{"outlier_number", selected},
-            {"sparse_number", counts.sparse},
-            {"small_group_number", counts.small_group},
-            {"detached_number", counts.detached},
-            {"prob_threshold", stage1.threshold}};
+    log("Selected %d of %d vertices as outliers (k = %d): %s (per-vertex attribute %s: 1 sparse, 2 small group, "
+        "3 veil)",
+        selected, model.cm.vn, params.k_neighbors, qUtf8Printable(summary.text()), kReasonAttribute);
+    std::map<std::string, QVariant> results{{"outlier_number", selected}};
+    summary.addTo(results);
+    return results;
 }
 
 std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const RichParameterList& parameters,
@@ -312,7 +346,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     const QString name = filterName(FP_PC_TWO_STAGE);
     const auto start = std::chrono::steady_clock::now();
     requireVertices(model, 2, "outlier removal needs at least 2");
-    const pco::DensityParams params = densityParams(parameters, "k_neighbors");
+    const pco::DensityParams params = densityParams(parameters);
     const double requested = parameters.getFloat("prob_threshold");
     const bool project = parameters.getBool("project");
     pco::PlaneParams plane;
@@ -327,7 +361,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
         return pco::removeOutliersTwoStage({xyz.data(), xyz.size() / 3}, params, requested, plane, project,
                                            progressFor(cb, "Outlier removal"));
     });
-    const ReasonCounts counts = countReasons(result.reasons, result.density.detached);
+    const Stage1Summary summary(result.reasons, result.density, result.threshold, requested);
     const int projected_number = static_cast<int>(result.projected);
 
     mesh_bridge::writeVertexQuality(model, result.density.probability);
@@ -338,25 +372,21 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     const int stage1_number = model.cm.vn;
     const double removed_percentage = 100.0 * (input_number - stage1_number) / input_number;
 
-    log("Stage 1 (local density, k = %d): %d -> %d vertices (%d sparse, pro >= %.4f%s; %d in small detached "
-        "groups), %d faces deleted",
-        params.k_neighbors, input_number, stage1_number, counts.sparse, result.threshold,
-        requested > 0.0 ? "" : " automatic", counts.small_group, deleted.faces);
+    log("Stage 1 (local density, k = %d): %d -> %d vertices (%s), %d faces deleted", params.k_neighbors, input_number,
+        stage1_number, qUtf8Printable(summary.text()), deleted.faces);
     if (project)
         log("Stage 2 (plane projection, k = %d): %d of %d vertices projected (the others sit at edges or corners)",
             plane.k_neighbors, projected_number, stage1_number);
     log("Removed %.2f%% of the points in %.3f s", removed_percentage, seconds);
-    return {{"input_vertex_number", input_number},
-            {"stage1_vertex_number", stage1_number},
-            {"stage2_vertex_number", stage1_number},
-            {"deleted_face_number", deleted.faces},
-            {"detached_number", counts.detached},
-            {"sparse_number", counts.sparse},
-            {"small_group_number", counts.small_group},
-            {"projected_number", projected_number},
-            {"removed_percentage", removed_percentage},
-            {"prob_threshold", result.threshold},
-            {"time_seconds", seconds}};
+    std::map<std::string, QVariant> results{{"input_vertex_number", input_number},
+                                            {"stage1_vertex_number", stage1_number},
+                                            {"stage2_vertex_number", stage1_number},
+                                            {"deleted_face_number", deleted.faces},
+                                            {"projected_number", projected_number},
+                                            {"removed_percentage", removed_percentage},
+                                            {"time_seconds", seconds}};
+    summary.addTo(results);
+    return results;
 }
 
 MESHLAB_PLUGIN_NAME_EXPORTER(FilterPcOutlierPlugin)

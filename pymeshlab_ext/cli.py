@@ -19,6 +19,8 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
+import numpy as np
+
 from . import las_io, pipelines
 
 
@@ -57,6 +59,11 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_argument("--plane-k-neighbors", type=int, help="stage 2 neighbours")
         sub.add_argument("--max-surface-variation", type=float, help="stage 2 edge guard; 1 projects every point")
         sub.add_argument("--no-project", dest="project", action="store_false", default=None, help="skip stage 2")
+        sub.add_argument("--viewpoint", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                         help="the scanner position (one station): removes veil points too; a scan with a "
+                              "camera (PLY range map) uses its own")
+        sub.add_argument("--no-viewpoint", dest="use_viewpoint", action="store_false", default=None,
+                         help="ignore the scan's camera")
         if name == "reconstruct":
             sub.add_argument("--method", choices=("poisson", "ball_pivoting"), default="poisson")
             sub.add_argument("--normal-k", type=int, default=10, help="neighbours for the normals (default 10)")
@@ -69,7 +76,8 @@ def _given_clean_params(args) -> dict:
     """The stage parameters the user set; the others keep the filter's defaults."""
     given = dict(k_neighbors=args.k_neighbors, prob_threshold=args.prob_threshold, density_scale=args.density_scale,
                  min_component_size=args.min_component_size, plane_k_neighbors=args.plane_k_neighbors,
-                 max_surface_variation=args.max_surface_variation, project=args.project)
+                 max_surface_variation=args.max_surface_variation, project=args.project,
+                 use_viewpoint=True if args.viewpoint else args.use_viewpoint, viewpoint=args.viewpoint)
     return {name: value for name, value in given.items() if value is not None}
 
 
@@ -119,7 +127,12 @@ def process(source: Path, target: Path, args) -> str:
 
     def after_step(step, mesh_set):
         if step.filter == pipelines.SELECT_BY_DENSITY:
-            observed["pro"] = mesh_set.current_mesh().vertex_scalar_array().copy()
+            mesh = mesh_set.current_mesh()
+            observed["pro"] = mesh.vertex_scalar_array().copy()
+            # Why each input point goes (0 kept), by input index: duplicates removed before count as kept.
+            reasons = np.zeros(len(before), dtype=np.int8)
+            reasons[pipelines.original_indices(mesh_set)] = mesh.vertex_custom_scalar_attribute_array(pipelines.OUTLIER_REASON)
+            observed["reasons"] = reasons
 
     def progress(done, total, label):
         if not args.quiet:
@@ -143,7 +156,7 @@ def process(source: Path, target: Path, args) -> str:
 
         base = target.parent / f"{target.stem}.report"
         write_report(base, source, target, steps, observed.get("pro"), delta, before,
-                     ms.current_mesh().vertex_matrix())
+                     ms.current_mesh().vertex_matrix(), observed.get("reasons"))
         lines.append(f"  report {base}.md")
     return "\n".join(line for line in lines if line)
 

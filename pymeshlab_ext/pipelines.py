@@ -26,6 +26,18 @@ from ._plugin import PLANE_PROJECTION, SELECT_BY_DENSITY, TWO_STAGE, load
 DENSITY_SCALE_NAMES = ("Neighborhood", "Global", "Point", "Surroundings")
 """The plugin's ``density_scale`` choices, in the order of :data:`reference.DENSITY_SCALES`."""
 
+STAGE1_PARAMETERS = ("k_neighbors", "prob_threshold", "density_scale", "min_component_size", "use_viewpoint",
+                     "viewpoint")
+"""The two-stage filter's parameters that its stage-1 filter takes under the same names."""
+MESH_DEPENDENT = ("use_viewpoint", "viewpoint")
+"""Parameters whose default comes from the mesh (its camera)."""
+PLANE_PARAMETERS = {"k_neighbors": "plane_k_neighbors", "max_surface_variation": "max_surface_variation"}
+"""The projection filter's parameters, by the two-stage filter's names for them."""
+
+OUTLIER_REASON = "outlier_reason"
+"""Custom vertex attribute stage 1 writes: why each vertex is selected (0 kept)."""
+REASON_NAMES = {1: "sparse", 2: "small group", 3: "veil"}
+
 ORIGINAL_INDEX = "original_index"
 """Custom vertex attribute the pipelines add, so that kept points can be traced to the input."""
 
@@ -127,7 +139,8 @@ def lowest_quality(ms: pymeshlab.MeshSet) -> float:
 
 def two_stage_defaults() -> dict:
     """The two-stage filter's parameters and defaults as the plugin reports them (its C++ core defines
-    them once), with ``density_scale`` by name."""
+    them once), with ``density_scale`` by name, for a mesh without a camera (with one, ``use_viewpoint``
+    and ``viewpoint`` default to it)."""
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.zeros((1, 3))))
     values = dict(ms.filter_parameter_values(TWO_STAGE))
@@ -138,28 +151,25 @@ def two_stage_defaults() -> dict:
 def clean_pipeline(**params) -> Pipeline:
     """Duplicates, stage 1 (selection, with pro kept as quality), deletion, stage 2, then (on meshes)
     unreferenced vertices. Parameters are those of the two-stage MeshLab filter (see
-    :func:`two_stage_defaults`); those not given keep the filter's defaults."""
-    defaults = two_stage_defaults()
-    unknown = set(params) - set(defaults)
+    :func:`two_stage_defaults`); those not given take the filter's defaults, written into the steps,
+    except the scanner position, which is passed on only when given so that a mesh with a camera
+    keeps its own."""
+    known = two_stage_defaults()
+    unknown = set(params) - set(known)
     if unknown:
-        raise TypeError(f"clean_pipeline: unknown parameters {sorted(unknown)}; known: {sorted(defaults)}")
-    values = {**defaults, **params}
-    k_neighbors, prob_threshold, density_scale = values["k_neighbors"], values["prob_threshold"], values["density_scale"]
-    min_component_size, plane_k_neighbors = values["min_component_size"], values["plane_k_neighbors"]
-    max_surface_variation, project = values["max_surface_variation"], values["project"]
-    if density_scale not in DENSITY_SCALE_NAMES:
-        raise ValueError(f"density_scale must be one of {DENSITY_SCALE_NAMES}, got {density_scale!r}")
+        raise TypeError(f"clean_pipeline: unknown parameters {sorted(unknown)}; known: {sorted(known)}")
+    if params.get("density_scale", DENSITY_SCALE_NAMES[0]) not in DENSITY_SCALE_NAMES:
+        raise ValueError(f"density_scale must be one of {DENSITY_SCALE_NAMES}, got {params['density_scale']!r}")
+    values = {**{k: v for k, v in known.items() if k not in MESH_DEPENDENT}, **params}
+    stage1 = {name: values[name] for name in STAGE1_PARAMETERS if name in values}
+    plane = {name: values[given] for name, given in PLANE_PARAMETERS.items()}
     steps = [
         Step("meshing_remove_duplicate_vertices", label="remove duplicate vertices"),
-        Step(SELECT_BY_DENSITY, {"k_neighbors": k_neighbors, "prob_threshold": prob_threshold,
-                                 "density_scale": density_scale, "min_component_size": min_component_size},
-             label="stage 1: select outliers by local density"),
+        Step(SELECT_BY_DENSITY, stage1, label="stage 1: select outliers by local density"),
         Step("meshing_remove_selected_vertices", label="stage 1: delete the outliers"),
     ]
-    if project:
-        steps.append(Step(PLANE_PROJECTION, {"k_neighbors": plane_k_neighbors,
-                                             "max_surface_variation": max_surface_variation},
-                          label="stage 2: project onto local planes"))
+    if values["project"]:
+        steps.append(Step(PLANE_PROJECTION, plane, label="stage 2: project onto local planes"))
     steps.append(Step("meshing_remove_unreferenced_vertices", label="remove unreferenced vertices", when=has_faces))
     return Pipeline("clean", steps)
 

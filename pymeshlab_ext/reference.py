@@ -20,8 +20,9 @@ GRAPH_LINK_FACTOR = 2.0
 SPACING_NEIGHBORS = 3
 SURROUNDINGS_RANK_DIVISOR = 5
 SURROUNDINGS_RATIO = 4.0
+VEIL_RATIO = 4.0
 CLOSED_GROUP_SHARE = 0.9
-MIN_GROUP_SCATTER = 0.05
+MIN_GROUP_SCATTER = 0.1
 AUTOMATIC_THRESHOLD_SIGMAS = 4.0
 _MIN_THRESHOLD_GAP = 0.05
 _MIN_PLANARITY = 1e-12
@@ -147,6 +148,23 @@ def _detached_components(pts, dist, idx, mean_dist, min_component_size) -> np.nd
     return detached[component]
 
 
+def veil_points(points, k_neighbors: int, viewpoint) -> tuple[np.ndarray, float]:
+    """``(veil, angular_step)``: the step is the median over the cloud of spacing / range from
+    ``viewpoint`` (spacing: mean distance to the ``SPACING_NEIGHBORS`` nearest), and a point is a veil
+    point when its own ratio exceeds ``VEIL_RATIO`` times the step."""
+    pts = _as_points(points)
+    viewpoint = np.asarray(viewpoint, dtype=np.float64)
+    if not np.all(np.isfinite(viewpoint)):
+        raise ValueError("the viewpoint must be finite")
+    dist, _ = neighbors(pts, k_neighbors)
+    spacing = dist[:, :min(k_neighbors, SPACING_NEIGHBORS)].mean(axis=1)
+    distance = np.linalg.norm(pts - viewpoint, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        angular = np.where(distance > 0, spacing / distance, 0.0)
+    step = float(np.median(angular))
+    return angular > VEIL_RATIO * step, step
+
+
 def automatic_threshold(probabilities, density_scale: str = "surroundings") -> float:
     """The δ chosen when the user asks for an automatic one: 1 − exp(−``SURROUNDINGS_RATIO``) under the
     surroundings scale, else median + max(4 robust σ, 0.05), at most 1."""
@@ -160,9 +178,10 @@ def automatic_threshold(probabilities, density_scale: str = "surroundings") -> f
     return float(min(1.0, center + spread))
 
 
-def outlier_mask(pro, detached, prob_threshold: float) -> np.ndarray:
-    """True where pro ≥ δ (Eq 4 negated) or the point is detached."""
-    return (np.asarray(pro) >= prob_threshold) | np.asarray(detached, dtype=bool)
+def outlier_mask(pro, detached, prob_threshold: float, veil=None) -> np.ndarray:
+    """True where pro ≥ δ (Eq 4 negated), the point is detached or (given) a veil point."""
+    mask = (np.asarray(pro) >= prob_threshold) | np.asarray(detached, dtype=bool)
+    return mask if veil is None else mask | np.asarray(veil, dtype=bool)
 
 
 def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation: float = 0.02) -> np.ndarray:

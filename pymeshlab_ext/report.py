@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .pipelines import StepReport, write_atomically
+from .pipelines import REASON_NAMES, StepReport, write_atomically
 
 
 def _plain(value):
@@ -21,25 +21,28 @@ def _plain(value):
 
 
 def write_report(base: Path, source: Path, output: Path, steps: list[StepReport], pro: np.ndarray | None,
-                 delta: float | None, before: np.ndarray, after: np.ndarray) -> dict:
+                 delta: float | None, before: np.ndarray, after: np.ndarray, reasons: np.ndarray | None = None) -> dict:
     """Writes ``<base>.json``, ``<base>.md``, ``<base>_pro.png`` and ``<base>_views.png``; returns the
     JSON dict.
 
     ``pro`` and ``delta`` are stage 1's outlier probabilities and threshold (None if it did not run);
-    ``before`` and ``after`` the points in and out, for the pictures.
+    ``before`` and ``after`` the points in and out, for the pictures; ``reasons`` stage 1's reason per
+    input point (0 kept, see ``pipelines.REASON_NAMES``), drawn in red on the input.
     """
     summary = {
         "input": str(source), "output": str(output),
         "points_in": int(len(before)), "points_out": int(len(after)),
         "removed_percentage": 100.0 * (len(before) - len(after)) / max(len(before), 1) if len(after) <= len(before) else None,
         "prob_threshold": delta,
+        "removed_by_reason": None if reasons is None else
+        {name: int(np.count_nonzero(reasons == code)) for code, name in REASON_NAMES.items()},
         "seconds": sum(s.seconds for s in steps),
         "steps": [{k: _plain(v) if not isinstance(v, dict) else {a: _plain(b) for a, b in v.items()}
                    for k, v in asdict(s).items()} for s in steps],
     }
     write_atomically(Path(f"{base}.json"), lambda p: Path(p).write_text(json.dumps(summary, indent=2)),
                      overwrite=True)
-    pictures = _pictures(base, pro, delta, before, after)
+    pictures = _pictures(base, pro, delta, before, after, reasons)
     rows = "\n".join(f"| {s.label} | `{s.filter}` | {s.vertices_before} → {s.vertices_after} | "
                      f"{s.faces_before} → {s.faces_after} | {s.seconds:.3f} |{' skipped' if s.skipped else ''}"
                      for s in steps)
@@ -52,7 +55,7 @@ def write_report(base: Path, source: Path, output: Path, steps: list[StepReport]
     return summary
 
 
-def _pictures(base: Path, pro, delta, before, after) -> dict[str, Path]:
+def _pictures(base: Path, pro, delta, before, after, reasons) -> dict[str, Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -72,11 +75,14 @@ def _pictures(base: Path, pro, delta, before, after) -> dict[str, Path]:
         pictures["pro histogram"] = _save(fig, base.parent / f"{base.name}_pro.png")
     fig, axes = plt.subplots(2, 3, figsize=(12, 7.5))
     lo, hi = before.min(axis=0), before.max(axis=0)
-    for row, (title, pts) in enumerate((("before", before), ("after", after))):
+    removed = np.zeros(len(before), dtype=bool) if reasons is None else reasons > 0
+    for row, (title, pts) in enumerate((("before, removed in red", before), ("after", after))):
         shown = pts[np.random.default_rng(0).permutation(len(pts))[:200000]]
         for col, (a, b) in enumerate(((0, 1), (0, 2), (1, 2))):
             ax = axes[row, col]
-            ax.scatter(shown[:, a], shown[:, b], s=0.2, c="k", alpha=0.4, linewidths=0)
+            ax.scatter(shown[:, a], shown[:, b], s=0.2, c="0.45", alpha=0.4, linewidths=0)
+            if row == 0:
+                ax.scatter(before[removed, a], before[removed, b], s=2, c="red", linewidths=0)
             ax.set_xlim(lo[a], hi[a])
             ax.set_ylim(lo[b], hi[b])
             ax.set_aspect("equal")

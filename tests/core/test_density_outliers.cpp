@@ -73,6 +73,52 @@ TEST(LocalDensity, SurroundingsFlagStraysAndKeepASparserSurfaceNearby) {
         EXPECT_EQ(reasons[i], OutlierReason::Sparse) << i << " pro " << result.probability[i];
 }
 
+TEST(LocalDensity, WithAViewpointVeilPointsGoAndGrazingSurfacesStay) {
+    // One station at the origin, 0.2° steps: a wall at x = 10, a panel at x = 5 in front of part of it,
+    // the ground 1.5 m down seen at grazing angles out to 10 m, and 20 mixed pixels on the panel's edge
+    // rays, between the panel and the wall.
+    const double step = 0.2 * 3.14159265358979 / 180;
+    std::vector<double> xyz;
+    std::vector<double> is_veil;  // 1 for the mixed pixels
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(0.2, 0.8);
+    for (int i = -60; i <= 60; ++i) {
+        for (int j = -40; j <= 25; ++j) {
+            const double az = i * step, el = j * step;
+            const double dx = std::cos(el) * std::cos(az), dy = std::cos(el) * std::sin(az), dz = std::sin(el);
+            const bool on_panel = i >= 0 && i < 20 && j >= -5 && j < 15;
+            double t = (on_panel ? 5.0 : 10.0) / dx;
+            if (dz < 0 && -1.5 / dz < t) t = -1.5 / dz;  // the ground first
+            if (i == 20 && j >= -5 && j < 15) t = (5.0 + 5.0 * u(rng)) / dx;  // a mixed pixel
+            pco_test::append(xyz, t * dx, t * dy, t * dz);
+            is_veil.push_back(i == 20 && j >= -5 && j < 15 ? 1.0 : 0.0);
+        }
+    }
+    DensityParams params;
+    params.use_viewpoint = true;
+    const DensityResult result = localDensity(view(xyz), params);
+    EXPECT_NEAR(result.angular_step, step, 0.5 * step);
+    const auto reasons = outlierReasons(result, automaticThreshold(result.probability, params.density_scale));
+    int veil_found = 0, veil_total = 0, surface_removed = 0, by_veil_test = 0;
+    for (std::size_t i = 0; i < reasons.size(); ++i) {
+        if (is_veil[i] > 0) {
+            ++veil_total;
+            veil_found += reasons[i] != OutlierReason::Kept;
+            by_veil_test += reasons[i] == OutlierReason::Veil;
+        } else {
+            surface_removed += reasons[i] != OutlierReason::Kept;
+        }
+    }
+    EXPECT_EQ(veil_total, 20);
+    EXPECT_EQ(veil_found, veil_total);
+    EXPECT_EQ(surface_removed, 0);
+    EXPECT_GT(by_veil_test, 0);  // some are found by the viewpoint alone
+    const auto without = localDensity(view(xyz), DensityParams{});
+    EXPECT_TRUE(without.veil.empty());
+    params.viewpoint = {0.0, std::nan(""), 0.0};
+    EXPECT_THROW(localDensity(view(xyz), params), std::invalid_argument);
+}
+
 TEST(LocalDensity, IsolatedClusterIsFlaggedWithTheNeighborhoodScale) {
     auto xyz = pco_test::noisySphere(3000, 0.002, 4);
     for (int i = 0; i < 8; ++i) pco_test::append(xyz, 0.003 * i, 0.0, 1.5);  // a tight blob above the pole

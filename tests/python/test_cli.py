@@ -125,16 +125,31 @@ def test_las_round_trip_keeps_scales_offsets_and_attributes(tmp_path, suffix):
 
 
 def test_defaults_are_the_filters_own(plugin):
-    """The command line passes on only what is given; the pipeline then runs the filter's defaults."""
+    """The command line passes on only what is given; the pipelines write the filter's defaults into
+    their steps, except those that come from the mesh (its camera)."""
     from pymeshlab_ext import cli, pipelines
 
     args = cli._parser().parse_args(["clean", "in.ply", "-o", "out"])
     assert cli._given_clean_params(args) == {}
-    args = cli._parser().parse_args(["clean", "in.ply", "-o", "out", "--k-neighbors", "20", "--no-project"])
-    assert cli._given_clean_params(args) == {"k_neighbors": 20, "project": False}
-    ms = pymeshlab.MeshSet()
-    ms.create_sphere_points()
-    filter_defaults = ms.filter_parameter_values(plugin.SELECT_BY_DENSITY)
-    stage1 = next(step for step in pipelines.clean_pipeline().steps if step.filter == plugin.SELECT_BY_DENSITY)
-    assert stage1.params["density_scale"] == pipelines.DENSITY_SCALE_NAMES[filter_defaults.pop("density_scale")]
-    assert {k: stage1.params[k] for k in filter_defaults} == pytest.approx(filter_defaults)
+    args = cli._parser().parse_args(["clean", "in.ply", "-o", "out", "--k-neighbors", "20", "--no-project",
+                                     "--viewpoint", "1", "2", "3"])
+    assert cli._given_clean_params(args) == {"k_neighbors": 20, "project": False, "use_viewpoint": True,
+                                             "viewpoint": [1.0, 2.0, 3.0]}
+    steps = pipelines.clean_pipeline(plane_k_neighbors=12).steps
+    defaults = pipelines.two_stage_defaults()
+    stage1 = next(s.params for s in steps if s.filter == plugin.SELECT_BY_DENSITY)
+    assert stage1 == {k: defaults[k] for k in pipelines.STAGE1_PARAMETERS if k not in pipelines.MESH_DEPENDENT}
+    plane = next(s.params for s in steps if s.filter == plugin.PLANE_PROJECTION)
+    assert plane == {"k_neighbors": 12, "max_surface_variation": defaults["max_surface_variation"]}
+    assert set(pipelines.STAGE1_PARAMETERS) <= set(defaults)
+
+
+def test_clean_with_a_viewpoint_counts_veil_points(tmp_path):
+    result = run("clean", SAMPLES / "box_noisy.ply", "-o", tmp_path, "--viewpoint", "0.5", "0.3", "3")
+    assert result.returncode == 0, result.stderr
+    report = json.loads((tmp_path / "box_noisy_clean.report.json").read_text())
+    stage1 = next(s for s in report["steps"] if s["filter"] == "compute_selection_point_cloud_outliers_by_density")
+    assert stage1["params"]["use_viewpoint"] is True and stage1["params"]["viewpoint"] == [0.5, 0.3, 3.0]
+    assert stage1["result"]["angular_step"] > 0
+    assert sum(report["removed_by_reason"].values()) == stage1["result"]["outlier_number"] > 0
+    assert report["removed_by_reason"]["veil"] == stage1["result"]["veil_number"]

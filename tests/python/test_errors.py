@@ -23,6 +23,8 @@ def small_cloud(n=60):
     (DENSITY, {"k_neighbors": 10, "prob_threshold": 1.5}, r"prob_threshold must be in \[0, 1\]"),
     (DENSITY, {"k_neighbors": 10, "prob_threshold": -0.1}, r"prob_threshold must be in \[0, 1\]"),
     (DENSITY, {"k_neighbors": 10, "min_component_size": -1}, "min_component_size must be >= 0"),
+    (DENSITY, {"k_neighbors": 10, "use_viewpoint": True, "viewpoint": [np.nan, 0, 0]}, "viewpoint must be finite"),
+    (TWO_STAGE, {"k_neighbors": 10, "use_viewpoint": True, "viewpoint": [0, np.inf, 0]}, "viewpoint must be finite"),
     (PROJECT, {"k_neighbors": 2}, r"k_neighbors must be in \[3, 59\]"),
     (PROJECT, {"k_neighbors": 100}, "k_neighbors must be in"),
     (PROJECT, {"max_surface_variation": 0.0}, r"max_surface_variation must be in \(0, 1\]"),

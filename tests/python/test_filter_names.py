@@ -1,17 +1,22 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # Copyright (C) 2026 The pymeshlab_ext authors
 """The filters are registered under PyMeshLab-style names, with the documented parameters."""
+from pathlib import Path
+
 import pymeshlab
 import pytest
+
+RANGE_MAP = Path(pymeshlab.__file__).parent / "tests" / "sample_meshes" / "rangemaps" / "face000.ply"
 
 # pymeshlab reports an enum default by its index: 3 is "Surroundings".
 EXPECTED_PARAMETERS = {
     "compute_selection_point_cloud_outliers_by_density": {
-        "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 3, "min_component_size": 30},
+        "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 3, "min_component_size": 30,
+        "use_viewpoint": False},
     "apply_coord_point_cloud_plane_projection": {"k_neighbors": 10, "max_surface_variation": 0.02},
     "meshing_remove_point_cloud_outliers_two_stage": {
         "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 3, "min_component_size": 30,
-        "plane_k_neighbors": 10, "max_surface_variation": 0.02, "project": True},
+        "use_viewpoint": False, "plane_k_neighbors": 10, "max_surface_variation": 0.02, "project": True},
 }
 
 
@@ -29,7 +34,19 @@ def test_parameters_and_defaults(plugin, name):
     ms.create_sphere_points()
     values = ms.filter_parameter_values(name)
     assert {key: values[key] for key in EXPECTED_PARAMETERS[name]} == pytest.approx(EXPECTED_PARAMETERS[name])
-    assert set(values) == set(EXPECTED_PARAMETERS[name])
+    with_viewpoint = "use_viewpoint" in EXPECTED_PARAMETERS[name]
+    assert set(values) == set(EXPECTED_PARAMETERS[name]) | ({"viewpoint"} if with_viewpoint else set())
+    if with_viewpoint:  # a mesh without a camera: the origin, unused
+        assert list(values["viewpoint"]) == [0, 0, 0]
+
+
+@pytest.mark.parametrize("name", [n for n in sorted(EXPECTED_PARAMETERS) if "use_viewpoint" in EXPECTED_PARAMETERS[n]])
+def test_a_range_map_with_a_camera_uses_it_by_default(plugin, name):
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(RANGE_MAP))
+    values = ms.filter_parameter_values(name)
+    assert values["use_viewpoint"] is True
+    assert values["viewpoint"][2] > 10  # face000's camera stands in front of the face, along z
 
 
 def test_filters_are_bound_as_meshset_methods(plugin):

@@ -63,6 +63,24 @@ def test_stage1_probabilities_and_selection(plugin, name, scale):
     assert result["detached_number"] == detached.sum()
 
 
+@pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube"])
+def test_viewpoint_veil_points_and_reasons(plugin, name):
+    points = cloud(name)
+    # A position travels as float32 through pymeshlab, like δ: start from a float32 value.
+    viewpoint = (points.mean(axis=0) + 2 * np.ptp(points, axis=0)).astype(np.float32).astype(np.float64)
+    pro, selected, result = plugin_stage1(points, use_viewpoint=True, viewpoint=viewpoint)
+    expected_pro, detached = ref.local_density(points, 50)
+    veil, step = ref.veil_points(points, 50, viewpoint)
+    threshold = ref.automatic_threshold(expected_pro)
+    assert result["angular_step"] == pytest.approx(step, rel=1e-9)
+    np.testing.assert_array_equal(selected, ref.outlier_mask(expected_pro, detached, threshold, veil))
+    sparse = expected_pro >= threshold
+    assert result["sparse_number"] == sparse.sum()
+    assert result["veil_number"] == (veil & ~sparse).sum()
+    assert veil.any() == (name != "cube")  # the samples' sparse outliers are veil points seen from afar
+    assert result["small_group_number"] == (detached & ~sparse & ~veil).sum()
+
+
 @pytest.mark.parametrize("name", ["bunny_noisy", "cube"])
 def test_explicit_threshold_selects_pro_at_or_above_it(plugin, name):
     points = cloud(name)

@@ -24,7 +24,9 @@ def test_defaults_remove_sparse_outliers_and_keep_the_surface(plugin, name):
 def test_defaults_remove_isolated_clusters(plugin, name):
     ms, _, labels = load_sample(name)
     ms.compute_selection_point_cloud_outliers_by_density()
-    assert ms.current_mesh().vertex_selection_array()[labels == CLUSTER].mean() >= 0.80
+    # Blobs of 5-30 points whose shape is as flat as what a scanner sees of a small object (surface
+    # variation below 0.1, README "Scans") are kept: some clusters stay.
+    assert ms.current_mesh().vertex_selection_array()[labels == CLUSTER].mean() >= 0.70
 
 
 def test_the_literal_reading_cannot_tell_outliers_apart(plugin):

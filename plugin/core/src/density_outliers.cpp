@@ -18,9 +18,11 @@ namespace {
 
 // Share of a small component's neighbour entries that must lie inside it for it to be detached.
 constexpr double kClosedGroupShare = 0.9;
-// Surface variation λ0 / (λ0 + λ1 + λ2) below which a small component is a line or a sheet (a noisy
-// plane patch scores a few thousandths, a ball of points about 0.2), kept as surface.
-constexpr double kMinGroupScatter = 0.05;
+// Surface variation λ0 / (λ0 + λ1 + λ2) below which a small component is what a scanner sees of a
+// surface, kept: a line or a noisy plane scores a few thousandths, the visible half of a sphere
+// sampled evenly across the line of sight 0.1 (variances 1/18 along it, 1/4 across), a ball of
+// points up to 1/3.
+constexpr double kMinGroupScatter = 0.1;
 // 4 robust sigmas: measured best on the labelled benchmark (benchmarks/RESULTS.md).
 constexpr double kAutomaticThresholdSigmas = 4.0;
 // On noisy scans the surface's 99th percentile of pro lies 0.05 above its median
@@ -51,12 +53,26 @@ double meanDistance(const double* dist_sq, int count, double* dist) {
 
 /// The statistic of a point that its neighbours' d̄ is built from: its spacing (mean distance to the
 /// kSpacingNeighbors nearest) under Surroundings, d̄_i of Eq 1 (\p mean) under the other scales.
-double ownStatistic(DensityScale scale, const double* dist, int k, double mean) {
-    if (scale != DensityScale::Surroundings) return mean;
+double distance(const double* p, const double* q) {
+    return std::sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]));
+}
+
+/// Mean distance to the kSpacingNeighbors nearest of the sorted \p dist.
+double nearestSpacing(const double* dist, int k) {
     const int count = std::min(k, kSpacingNeighbors);
     double sum = 0.0;
     for (int j = 0; j < count; ++j) sum += dist[j];
     return sum / count;
+}
+
+double ownStatistic(DensityScale scale, const double* dist, int k, double mean) {
+    return scale == DensityScale::Surroundings ? nearestSpacing(dist, k) : mean;
+}
+
+/// Spacing over range from \p viewpoint (0 at the viewpoint itself).
+double angularSpacing(const double* p, const std::array<double, 3>& viewpoint, double spacing) {
+    const double range = distance(p, viewpoint.data());
+    return range > 0.0 ? spacing / range : 0.0;
 }
 
 /// 1 − LD (Eq 2–3). A zero scale means every non-zero distance is infinitely far.
@@ -90,10 +106,6 @@ public:
 private:
     std::vector<std::uint32_t> parent_;
 };
-
-double distance(const double* p, const double* q) {
-    return std::sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]));
-}
 
 /// λ0 / (λ0 + λ1 + λ2) of the covariance of \p count points: 0 on a line or a plane, 1/3 for a ball
 /// and for a stack of coincident points (no line or sheet either).
@@ -220,6 +232,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
     probability.resize(n);
     std::vector<double> own(n, -1.0);  // ownStatistic of each point; −1 until known
     std::vector<double> spacing(n);          // distance to the m-th neighbour (d̄_i if that is 0)
+    std::vector<double> angular(params.use_viewpoint ? n : 0);  // angularSpacing, with a viewpoint
     std::vector<std::uint32_t> block_positions(block_size * k);
     std::vector<std::uint32_t> ahead;
     double mean_over_cloud = 0.0;
@@ -254,6 +267,8 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
                     const double mean_dist = meanDistance(buffers.dist_sq.data(), k, row_dist);
                     own[s] = ownStatistic(scale_kind, row_dist, k, mean_dist);
                     spacing[s] = row_dist[m - 1] > 0.0 ? row_dist[m - 1] : mean_dist;
+                    if (params.use_viewpoint)
+                        angular[s] = angularSpacing(points.point(s), params.viewpoint, nearestSpacing(row_dist, k));
                     std::copy(row_positions, row_positions + stored, &out.neighbors[s * stored]);
                     if (finish && !from_neighbours)
                         probability[s] = probabilityFromDistances(
@@ -315,6 +330,13 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
                                ? detachedComponents(points, out.neighbors, stored, m, spacing, index.spatialOrder(),
                                                     params.min_component_size, threads)
                                : std::vector<std::uint8_t>(n, 0);
+    if (params.use_viewpoint) {
+        // Serial, so that the step does not depend on the thread count.
+        std::vector<double> values(angular);
+        out.density.angular_step = medianOf(values);
+        out.density.veil.resize(n);
+        for (std::size_t s = 0; s < n; ++s) out.density.veil[s] = angular[s] > kVeilRatio * out.density.angular_step;
+    }
     report(progress, progress_end);
     return out;
 }
@@ -330,7 +352,8 @@ DensityResult localDensity(PointsView points, const DensityParams& params, const
     detail::report(progress, detail::kIndexPercent);
     const DensityResult by_position =
         detail::runStage1(params, index, kGraphNeighbors, progress, detail::kIndexPercent, 100).density;
-    return {detail::toCallerOrder(by_position.probability, index), detail::toCallerOrder(by_position.detached, index)};
+    return {detail::toCallerOrder(by_position.probability, index), detail::toCallerOrder(by_position.detached, index),
+            detail::toCallerOrder(by_position.veil, index), by_position.angular_step};
 }
 
 double automaticThreshold(const std::vector<double>& probabilities, DensityScale scale) {
@@ -356,6 +379,9 @@ void requireDensityParams(const char* function, const DensityParams& params, std
     if (params.min_component_size < 0)
         throw std::invalid_argument(std::string(function) + ": min_component_size must be >= 0, got " +
                                     std::to_string(params.min_component_size));
+    if (params.use_viewpoint)
+        for (double c : params.viewpoint)
+            if (!std::isfinite(c)) throw std::invalid_argument(std::string(function) + ": the viewpoint must be finite");
 }
 
 Stage1Selection selectOutliers(PointsView points, const DensityParams& params, double requested_threshold,
@@ -375,6 +401,8 @@ std::vector<OutlierReason> outlierReasons(const DensityResult& result, double th
     for (std::size_t i = 0; i < n; ++i) {
         if (result.probability[i] >= threshold)
             reasons[i] = OutlierReason::Sparse;
+        else if (i < result.veil.size() && result.veil[i])
+            reasons[i] = OutlierReason::Veil;
         else if (i < result.detached.size() && result.detached[i])
             reasons[i] = OutlierReason::SmallGroup;
     }

@@ -29,7 +29,8 @@ std::size_t estimatedWorkingBytes(std::size_t n, const DensityParams& density, c
     const std::size_t per_point = 24 + 8 + 4 + 8 + 2 * 8 + 8 + 3 + 3 * 4 + 4 * static_cast<std::size_t>(std::max(stored, 1)) + 24;
     const int k = std::max(density.k_neighbors, 1);
     const std::size_t block = detail::blockPoints(n, k) * 4 * static_cast<std::size_t>(k);
-    return n * per_point + block + (1u << 20);
+    const std::size_t veil = density.use_viewpoint ? 2 * 8 + 1 : 0;  // angular spacing, its copy, flags
+    return n * (per_point + veil) + block + (1u << 20);
 }
 
 TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& density, double threshold,
@@ -110,7 +111,8 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
         result.projected = projected;
     }
     result.density = {detail::toCallerOrder(stage1.density.probability, index),
-                      detail::toCallerOrder(stage1.density.detached, index)};
+                      detail::toCallerOrder(stage1.density.detached, index),
+                      detail::toCallerOrder(stage1.density.veil, index), stage1.density.angular_step};
     return result;
 }
 

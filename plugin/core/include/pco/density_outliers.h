@@ -16,6 +16,10 @@ struct DensityResult {
     /// 1 where the point's connected component of the neighbour graph (see kGraphNeighbors) is not the
     /// largest and has fewer than min_component_size points; all 0 when min_component_size is 0.
     std::vector<std::uint8_t> detached;
+    /// With a viewpoint: 1 for veil points (see DensityParams::viewpoint), and the angular step
+    /// estimated (radians); empty and 0 without.
+    std::vector<std::uint8_t> veil;
+    double angular_step = 0.0;
 };
 
 /// Stage 1. LD(p_i) = 1/k Σ_j exp(−‖p_i − q_j‖ / d̄) over the k nearest neighbours q_j of p_i, with
@@ -37,9 +41,10 @@ enum class OutlierReason : std::uint8_t {
     Kept = 0,
     Sparse = 1,      ///< pro ≥ δ: far from its neighbours for the sampling around it
     SmallGroup = 2,  ///< in a detached component with fewer than min_component_size points
+    Veil = 3,        ///< far from its neighbours for the scanner's angular step at its range
 };
 
-/// The reason of each point (Sparse wins where both apply).
+/// The reason of each point: Sparse, else Veil, else SmallGroup.
 std::vector<OutlierReason> outlierReasons(const DensityResult& result, double threshold);
 
 /// 1 where the reason is not Kept, else 0.
@@ -60,7 +65,8 @@ Stage1Selection selectOutliers(PointsView points, const DensityParams& params, d
 /// Throws std::invalid_argument unless \p threshold is in [0, 1] (0 = automatic).
 void requireThreshold(const char* function, double threshold);
 
-/// Throws std::invalid_argument unless k is in [1, n − 1] and min_component_size ≥ 0 for \p n points.
+/// Throws std::invalid_argument unless k is in [1, n − 1], min_component_size ≥ 0 and the viewpoint,
+/// if used, finite, for \p n points.
 void requireDensityParams(const char* function, const DensityParams& params, std::size_t n);
 
 /// removedMask(outlierReasons(result, threshold)): 1 where probability ≥ \p threshold (Eq 4 negated)

@@ -2,6 +2,7 @@
 // Copyright (C) 2026 The pymeshlab_ext authors
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <functional>
@@ -55,6 +56,11 @@ constexpr int kSpacingNeighbors = 3;
 /// lower one makes randomly sampled surfaces lose points (a Poisson-sampled plane at k = 50: 3 % at
 /// rank 5, 0.3 % at rank 10 with two spacing neighbours, 0.02 % with three).
 constexpr int kSurroundingsRankDivisor = 5;
+/// A real surface always holds a direction across the line of sight, along which the scanner samples
+/// it one angular step apart, so its points' spacing over their range stays near that step. The step
+/// is estimated as the median of spacing / range over the cloud, and a point above this many steps is
+/// a veil point (benchmarks/RESULTS.md, scanner: 3 removes more tree canopy, 6 keeps more mixed pixels).
+constexpr double kVeilRatio = 4.0;
 /// Under DensityScale::Surroundings the automatic δ is fixed: 1 − exp(−kSurroundingsRatio), reached by
 /// a point whose nearest neighbours lie this many surrounding spacings away.
 constexpr double kSurroundingsRatio = 4.0;
@@ -66,6 +72,11 @@ struct DensityParams {
     /// A connected component of the neighbour graph other than the largest is detached (all its
     /// points outliers) when it has fewer points than this; 0 turns the component test off.
     int min_component_size = 30;
+    /// The scanner position, used when use_viewpoint is set: a point whose spacing, seen from there, exceeds
+    /// kVeilRatio times the scan's angular step is removed as a veil point (mixed pixels at depth
+    /// edges, dust, sky returns). For one terrestrial station; not for airborne or merged scans.
+    bool use_viewpoint = false;
+    std::array<double, 3> viewpoint{};
     int num_threads = 0;  ///< 0: OpenMP's default
 };
 
