@@ -30,12 +30,15 @@ ALL = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS 
 LOST = 0.5  # an object counts as lost when at least half its points are removed
 
 
-# name -> function(points) -> (removed, seconds), each at the settings users start from.
+# name -> function(scan) -> (removed, seconds), each at the settings users start from; None where a
+# method does not apply (one scanner position for an airborne pass).
 METHODS = {
-    "ours": lambda p: anchors.ours(p),
-    "pcl_sor (50, 1.0)": lambda p: anchors.pcl_sor(p, 50, 1.0),
-    "open3d_sor (20, 2.0)": lambda p: anchors.open3d_sor(p, 20, 2.0),
-    "meshlab_loop (32, 0.8)": lambda p: anchors.meshlab_loop(p, 32, 0.8),
+    "ours": lambda scan: anchors.ours(scan.points),
+    "ours + viewpoint": lambda scan: None if scan.airborne else anchors.ours(
+        scan.points, use_viewpoint=True, viewpoint=list(map(float, scan.viewpoint))),
+    "pcl_sor (50, 1.0)": lambda scan: anchors.pcl_sor(scan.points, 50, 1.0),
+    "open3d_sor (20, 2.0)": lambda scan: anchors.open3d_sor(scan.points, 20, 2.0),
+    "meshlab_loop (32, 0.8)": lambda scan: anchors.meshlab_loop(scan.points, 32, 0.8),
 }
 
 
@@ -72,7 +75,10 @@ def run(runs, names=None):
         for name, method in METHODS.items():
             if names and name not in names:
                 continue
-            removed, seconds = method(scan.points)
+            outcome = method(scan)
+            if outcome is None:
+                continue
+            removed, seconds = outcome
             s = scores(removed, scan)
             rows.append({"scene": scene, "setting": setting, "seed": seed, "method": name, "n": len(scan.points),
                          "seconds": seconds, "held_out": (scene, setting, seed) not in TUNING, **s})
@@ -132,7 +138,8 @@ def main() -> None:
             "seen from 120 m along a flight line); settings fine (0.12°, σ = 2 mm + 0.1 mm/m), medium (0.2°, "
             "4 mm + 0.2 mm/m), coarse (0.3°, 6 mm + 0.4 mm/m); seeds 1–3. Outliers: mixed pixels at depth "
             "edges, dust/rain in front of surfaces, sky returns, blobs of 5–30 points in the air. "
-            "Every method at its documented defaults; "
+            "Every method at its documented defaults; `ours + viewpoint` adds the scanner position (terrestrial "
+            "scenes only). "
             f"An object is lost when ≥ {int(100 * LOST)} % of its points are removed; objects with fewer than 10 "
             "points are not judged.\n\n"
             "Tuning runs (looked at while choosing the method): street and objects, fine and medium, seed 1. "

@@ -53,6 +53,7 @@ class Scan:
     object_names: dict      # id -> name
     viewpoint: np.ndarray   # scanner position (the first one for the airborne scene)
     thin: set               # ids of thin structures (poles, wires, railings, frames, canopy)
+    airborne: bool          # cast along a flight line: no single scanner position
 
 
 def _o3d():
@@ -298,4 +299,4 @@ def scan(scene_name: str, setting: Setting, seed: int) -> Scan:
     labels = np.concatenate([labels, np.full(len(blobs), BLOB)])
     objects = np.concatenate([objects, np.full(len(blobs), -1)])
     order = rng.permutation(len(points))
-    return Scan(points[order], labels[order], objects[order], names, viewpoint, thin)
+    return Scan(points[order], labels[order], objects[order], names, viewpoint, thin, scene_name == "airborne")

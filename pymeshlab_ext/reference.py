@@ -20,7 +20,7 @@ GRAPH_LINK_FACTOR = 2.0
 SPACING_NEIGHBORS = 3
 SURROUNDINGS_RANK_DIVISOR = 5
 SURROUNDINGS_RATIO = 4.0
-VEIL_RATIO = 4.0
+VEIL_RATIO = 3.0
 CLOSED_GROUP_SHARE = 0.9
 MIN_GROUP_SCATTER = 0.1
 AUTOMATIC_THRESHOLD_SIGMAS = 4.0
@@ -151,18 +151,23 @@ def _detached_components(pts, dist, idx, mean_dist, min_component_size) -> np.nd
 def veil_points(points, k_neighbors: int, viewpoint) -> tuple[np.ndarray, float]:
     """``(veil, angular_step)``: the step is the median over the cloud of spacing / range from
     ``viewpoint`` (spacing: mean distance to the ``SPACING_NEIGHBORS`` nearest), and a point is a veil
-    point when its own ratio exceeds ``VEIL_RATIO`` times the step."""
+    point when the mean range difference to those nearest, over its range, exceeds ``VEIL_RATIO``
+    times the step."""
     pts = _as_points(points)
     viewpoint = np.asarray(viewpoint, dtype=np.float64)
     if not np.all(np.isfinite(viewpoint)):
         raise ValueError("the viewpoint must be finite")
-    dist, _ = neighbors(pts, k_neighbors)
-    spacing = dist[:, :min(k_neighbors, SPACING_NEIGHBORS)].mean(axis=1)
+    dist, idx = neighbors(pts, k_neighbors)
+    nearest = min(k_neighbors, SPACING_NEIGHBORS)
+    spacing = dist[:, :nearest].mean(axis=1)
     distance = np.linalg.norm(pts - viewpoint, axis=1)
+    gap = np.abs(distance[idx[:, :nearest]] - distance[:, None]).mean(axis=1)
+    seen = distance > 0
     with np.errstate(divide="ignore", invalid="ignore"):
-        angular = np.where(distance > 0, spacing / distance, 0.0)
+        angular = np.where(seen, spacing / distance, 0.0)
+        radial = np.where(seen, gap / distance, 0.0)
     step = float(np.median(angular))
-    return angular > VEIL_RATIO * step, step
+    return radial > VEIL_RATIO * step, step
 
 
 def automatic_threshold(probabilities, density_scale: str = "surroundings") -> float:

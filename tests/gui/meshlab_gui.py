@@ -125,6 +125,11 @@ class MeshLabGui:
         self.xdo("click", "1")
         time.sleep(0.3)
 
+    def size(self, window: str) -> tuple[int, int]:
+        """Width and height of ``window``."""
+        values = dict(line.split("=") for line in self.xdo("getwindowgeometry", "--shell", window).splitlines())
+        return int(values["WIDTH"]), int(values["HEIGHT"])
+
     def type(self, text: str) -> None:
         self.xdo("type", "--delay", "40", text)
         time.sleep(0.3)

@@ -21,9 +21,10 @@ SCREENSHOTS = gui.REPO / "screenshots"
 SELECT = "Select Outliers by Local Density"
 PROJECT = "Project Points onto Local Fitting Planes"
 TWO_STAGE = "Remove Outliers: Density then Plane Projection"
-# Where the two-stage dialog (555 × 617 with Debian's DejaVu fonts) has its first field and Apply.
-K_FIELD = (480, 162)
-APPLY_BUTTON = (412, 594)
+# Where the two-stage dialog (with Debian's DejaVu fonts) has its first field, and where Apply, the
+# right-hand button of its bottom row, is from the dialog's bottom-right corner.
+K_FIELD = (480, 149)
+APPLY_FROM_BOTTOM_RIGHT = (140, 22)
 
 
 @pytest.fixture(scope="module")
@@ -118,7 +119,8 @@ def test_a_bad_k_typed_in_the_dialog_gives_an_error_box_and_leaves_the_mesh_alon
     meshlab.click(dialog, *K_FIELD)
     meshlab.keys("ctrl+a")
     meshlab.type("0")
-    meshlab.click(dialog, *APPLY_BUTTON)
+    width, height = meshlab.size(dialog)
+    meshlab.click(dialog, width - APPLY_FROM_BOTTOM_RIGHT[0], height - APPLY_FROM_BOTTOM_RIGHT[1])
     box = gui.wait_for(lambda: meshlab.find_window("Filter Failure"), 30, "MeshLab's error box")
     assert meshlab.alive()
     meshlab.screenshot(SCREENSHOTS / "08_bad_parameter_error.png")

@@ -69,10 +69,21 @@ double ownStatistic(DensityScale scale, const double* dist, int k, double mean) 
     return scale == DensityScale::Surroundings ? nearestSpacing(dist, k) : mean;
 }
 
-/// Spacing over range from \p viewpoint (0 at the viewpoint itself).
-double angularSpacing(const double* p, const std::array<double, 3>& viewpoint, double spacing) {
-    const double range = distance(p, viewpoint.data());
-    return range > 0.0 ? spacing / range : 0.0;
+/// What a point looks like from the scanner: its spacing and the mean range difference to its
+/// kSpacingNeighbors nearest, both over its range (radians; 0 at the viewpoint itself).
+struct SeenFromScanner {
+    double spacing = 0.0;
+    double radial_gap = 0.0;
+};
+
+SeenFromScanner seenFromScanner(PointsView points, std::size_t s, const std::uint32_t* nearest, const double* dist,
+                                int k, const std::array<double, 3>& viewpoint) {
+    const double range = distance(points.point(s), viewpoint.data());
+    if (!(range > 0.0)) return {};
+    const int count = std::min(k, kSpacingNeighbors);
+    double gap = 0.0;
+    for (int j = 0; j < count; ++j) gap += std::abs(distance(points.point(nearest[j]), viewpoint.data()) - range);
+    return {nearestSpacing(dist, k) / range, gap / count / range};
 }
 
 /// 1 − LD (Eq 2–3). A zero scale means every non-zero distance is infinitely far.
@@ -232,7 +243,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
     probability.resize(n);
     std::vector<double> own(n, -1.0);  // ownStatistic of each point; −1 until known
     std::vector<double> spacing(n);          // distance to the m-th neighbour (d̄_i if that is 0)
-    std::vector<double> angular(params.use_viewpoint ? n : 0);  // angularSpacing, with a viewpoint
+    std::vector<SeenFromScanner> seen(params.use_viewpoint ? n : 0);
     std::vector<std::uint32_t> block_positions(block_size * k);
     std::vector<std::uint32_t> ahead;
     double mean_over_cloud = 0.0;
@@ -268,7 +279,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
                     own[s] = ownStatistic(scale_kind, row_dist, k, mean_dist);
                     spacing[s] = row_dist[m - 1] > 0.0 ? row_dist[m - 1] : mean_dist;
                     if (params.use_viewpoint)
-                        angular[s] = angularSpacing(points.point(s), params.viewpoint, nearestSpacing(row_dist, k));
+                        seen[s] = seenFromScanner(points, s, row_positions, row_dist, k, params.viewpoint);
                     std::copy(row_positions, row_positions + stored, &out.neighbors[s * stored]);
                     if (finish && !from_neighbours)
                         probability[s] = probabilityFromDistances(
@@ -332,10 +343,12 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
                                : std::vector<std::uint8_t>(n, 0);
     if (params.use_viewpoint) {
         // Serial, so that the step does not depend on the thread count.
-        std::vector<double> values(angular);
-        out.density.angular_step = medianOf(values);
+        std::vector<double> spacings(n);
+        for (std::size_t s = 0; s < n; ++s) spacings[s] = seen[s].spacing;
+        out.density.angular_step = medianOf(spacings);
         out.density.veil.resize(n);
-        for (std::size_t s = 0; s < n; ++s) out.density.veil[s] = angular[s] > kVeilRatio * out.density.angular_step;
+        for (std::size_t s = 0; s < n; ++s)
+            out.density.veil[s] = seen[s].radial_gap > kVeilRatio * out.density.angular_step;
     }
     report(progress, progress_end);
     return out;

@@ -57,10 +57,12 @@ constexpr int kSpacingNeighbors = 3;
 /// rank 5, 0.3 % at rank 10 with two spacing neighbours, 0.02 % with three).
 constexpr int kSurroundingsRankDivisor = 5;
 /// A real surface always holds a direction across the line of sight, along which the scanner samples
-/// it one angular step apart, so its points' spacing over their range stays near that step. The step
-/// is estimated as the median of spacing / range over the cloud, and a point above this many steps is
-/// a veil point (benchmarks/RESULTS.md, scanner: 3 removes more tree canopy, 6 keeps more mixed pixels).
-constexpr double kVeilRatio = 4.0;
+/// it one angular step apart at nearly the same range; so do wires and poles. A mixed pixel floats
+/// between two surfaces, and its nearest neighbours differ from it in range. The step is estimated as
+/// the median over the cloud of spacing / range; a point whose mean range difference to its nearest
+/// neighbours exceeds this many steps (times its range) is a veil point (measured on the scanner
+/// benchmark's tuning runs: 2 removes tree canopy, 4 keeps more mixed pixels).
+constexpr double kVeilRatio = 3.0;
 /// Under DensityScale::Surroundings the automatic δ is fixed: 1 − exp(−kSurroundingsRatio), reached by
 /// a point whose nearest neighbours lie this many surrounding spacings away.
 constexpr double kSurroundingsRatio = 4.0;
@@ -72,9 +74,10 @@ struct DensityParams {
     /// A connected component of the neighbour graph other than the largest is detached (all its
     /// points outliers) when it has fewer points than this; 0 turns the component test off.
     int min_component_size = 30;
-    /// The scanner position, used when use_viewpoint is set: a point whose spacing, seen from there, exceeds
-    /// kVeilRatio times the scan's angular step is removed as a veil point (mixed pixels at depth
-    /// edges, dust, sky returns). For one terrestrial station; not for airborne or merged scans.
+    /// The scanner position, used when use_viewpoint is set: a point whose nearest neighbours lie, on
+    /// average, more than kVeilRatio angular steps nearer or farther along the line of sight is removed
+    /// as a veil point (mixed pixels at depth edges, dust, sky returns). For one terrestrial station;
+    /// not for airborne or merged scans.
     bool use_viewpoint = false;
     std::array<double, 3> viewpoint{};
     int num_threads = 0;  ///< 0: OpenMP's default
