@@ -27,7 +27,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
 find_package(nanoflann 1.4 REQUIRED)
 # The kd-tree code uses nanoflann 1.4's SearchParams and its worstDist() contract; 1.5 renamed the
-# one and 1.7 changed the other. Debian 12 ships 1.4.3.
+# one and 1.7 changed the other. Debian 12 ships 1.4.2.
 if(nanoflann_VERSION VERSION_GREATER_EQUAL 1.5)
   message(FATAL_ERROR "nanoflann ${nanoflann_VERSION} found; this code needs 1.4.x (Debian 12's libnanoflann-dev)")
 endif()
