@@ -50,6 +50,9 @@ def write_report(base: Path, source: Path, output: Path, steps: list[StepReport]
             f"{summary['points_in']} points in, {summary['points_out']} vertices out"
             + (f", δ = {delta:.4f}" if delta is not None else "") + f", {summary['seconds']:.2f} s.", "",
             "| step | filter | vertices | faces | seconds |", "|---|---|---|---|---|", rows, ""]
+    if summary["removed_by_reason"] is not None:
+        page += ["Removed by stage 1, per reason: "
+                 + ", ".join(f"{name} {count}" for name, count in summary["removed_by_reason"].items()) + ".", ""]
     page += [f"![{name}]({png.name})" for name, png in pictures.items()]
     write_atomically(Path(f"{base}.md"), lambda p: Path(p).write_text("\n".join(page) + "\n"), overwrite=True)
     return summary

@@ -153,3 +153,5 @@ def test_clean_with_a_viewpoint_counts_veil_points(tmp_path):
     assert stage1["result"]["angular_step"] > 0
     assert sum(report["removed_by_reason"].values()) == stage1["result"]["outlier_number"] > 0
     assert report["removed_by_reason"]["veil"] == stage1["result"]["veil_number"]
+    page = (tmp_path / "box_noisy_clean.report.md").read_text()
+    assert f"veil {stage1['result']['veil_number']}" in page
