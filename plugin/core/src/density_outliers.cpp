@@ -51,8 +51,6 @@ double meanDistance(const double* dist_sq, int count, double* dist) {
     return sum / count;
 }
 
-/// The statistic of a point that its neighbours' d̄ is built from: its spacing (mean distance to the
-/// kSpacingNeighbors nearest) under Surroundings, d̄_i of Eq 1 (\p mean) under the other scales.
 double distance(const double* p, const double* q) {
     return std::sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]));
 }
@@ -65,6 +63,8 @@ double nearestSpacing(const double* dist, int k) {
     return sum / count;
 }
 
+/// The statistic of a point that its neighbours' d̄ is built from: its spacing (nearestSpacing) under
+/// Surroundings, d̄_i of Eq 1 (\p mean) under the other scales.
 double ownStatistic(DensityScale scale, const double* dist, int k, double mean) {
     return scale == DensityScale::Surroundings ? nearestSpacing(dist, k) : mean;
 }
@@ -242,7 +242,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
     std::vector<double>& probability = out.density.probability;
     probability.resize(n);
     std::vector<double> own(n, -1.0);  // ownStatistic of each point; −1 until known
-    std::vector<double> spacing(n);          // distance to the m-th neighbour (d̄_i if that is 0)
+    std::vector<double> spacing(n);    // distance to the m-th neighbour (d̄_i if that is 0)
     std::vector<SeenFromScanner> seen(params.use_viewpoint ? n : 0);
     std::vector<std::uint32_t> block_positions(block_size * k);
     std::vector<std::uint32_t> ahead;
@@ -313,17 +313,17 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
                     const std::uint32_t* row_positions = &block_positions[(s - begin) * k];
                     double* around = buffers.scratch_dist_sq.data();  // the neighbours' statistics
                     double sum = 0.0;
-                    for (int j = 0; j < k; ++j) {
-                        sum += around[j] = own[row_positions[j]];
+                    for (int j = 0; j < k; ++j) sum += around[j] = own[row_positions[j]];
+                    // Eq 2 runs over all k neighbours (Neighborhood) or the nearest few (Surroundings).
+                    const int counted = scale_kind == DensityScale::Neighborhood ? k : std::min(k, kSpacingNeighbors);
+                    for (int j = 0; j < counted; ++j)
                         buffers.dist[j] = distance(points.point(s), points.point(row_positions[j]));
-                    }
-                    if (scale_kind == DensityScale::Neighborhood) {
-                        probability[s] = probabilityFromDistances(buffers.dist.data(), k, sum / k);
-                    } else {
+                    double scale = sum / k;
+                    if (scale_kind == DensityScale::Surroundings) {
                         std::nth_element(around, around + rank - 1, around + k);
-                        probability[s] = probabilityFromDistances(buffers.dist.data(), std::min(k, kSpacingNeighbors),
-                                                                  around[rank - 1]);
+                        scale = around[rank - 1];
                     }
+                    probability[s] = probabilityFromDistances(buffers.dist.data(), counted, scale);
                 }
 #pragma omp single
                 ahead.clear();
@@ -365,8 +365,7 @@ DensityResult localDensity(PointsView points, const DensityParams& params, const
     detail::report(progress, detail::kIndexPercent);
     const DensityResult by_position =
         detail::runStage1(params, index, kGraphNeighbors, progress, detail::kIndexPercent, 100).density;
-    return {detail::toCallerOrder(by_position.probability, index), detail::toCallerOrder(by_position.detached, index),
-            detail::toCallerOrder(by_position.veil, index), by_position.angular_step};
+    return detail::toCallerOrder(by_position, index);
 }
 
 double automaticThreshold(const std::vector<double>& probabilities, DensityScale scale) {

@@ -49,5 +49,11 @@ std::vector<T> toCallerOrder(const std::vector<T>& by_position, const KnnIndex& 
     return out;
 }
 
+/// Stage 1's per-point results reordered to the caller's indices.
+inline DensityResult toCallerOrder(const DensityResult& by_position, const KnnIndex& index) {
+    return {toCallerOrder(by_position.probability, index), toCallerOrder(by_position.detached, index),
+            toCallerOrder(by_position.veil, index), by_position.angular_step};
+}
+
 }  // namespace detail
 }  // namespace pco

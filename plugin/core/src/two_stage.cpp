@@ -110,9 +110,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
         pass.throwIfCancelled();
         result.projected = projected;
     }
-    result.density = {detail::toCallerOrder(stage1.density.probability, index),
-                      detail::toCallerOrder(stage1.density.detached, index),
-                      detail::toCallerOrder(stage1.density.veil, index), stage1.density.angular_step};
+    result.density = detail::toCallerOrder(stage1.density, index);
     return result;
 }
 
