@@ -1,0 +1,95 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+"""Real scans without labels: what each filter removes, counted and drawn in red on grey.
+
+    .venv/bin/python benchmarks/real_scans.py
+
+The scans are CGAL's demo point sets (Debian's libcgal-demo, data.tar.gz, data/points_3/: an
+airborne tile, a building facade, a pole, a radar scan, two objects) and pymeshlab's range map
+face000; the package is downloaded with apt-get into ~/.cache/pymeshlab_ext (never committed).
+Rewrites the real-scans section of benchmarks/RESULTS.md and the pictures benchmarks/real_<name>.png.
+"""
+from __future__ import annotations
+
+import subprocess
+import sys
+import tarfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pymeshlab  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import anchors  # noqa: E402
+from results import replace_section  # noqa: E402
+
+CACHE = Path.home() / ".cache" / "pymeshlab_ext" / "cgal-demo"
+CGAL_SCANS = ("b9_training.ply", "building.ply", "poste_france.xyz", "radar.xyz", "hippo1.ply", "oni.ply")
+RANGE_MAP = Path(pymeshlab.__file__).parent / "tests" / "sample_meshes" / "rangemaps" / "face000.ply"
+METHODS = {"ours": lambda p: anchors.ours(p)[0],
+           "PCL SOR (50, 1.0)": lambda p: anchors.pcl_sor(p, 50, 1.0)[0],
+           "Open3D SOR (20, 2.0)": lambda p: anchors.open3d_sor(p, 20, 2.0)[0]}
+
+
+def cgal_scans() -> dict[str, Path]:
+    """The CGAL demo scans, downloaded and unpacked once."""
+    folder = CACHE / "data" / "points_3"
+    if not all((folder / name).exists() for name in CGAL_SCANS):
+        CACHE.mkdir(parents=True, exist_ok=True)
+        subprocess.run(["apt-get", "download", "libcgal-demo"], cwd=CACHE, check=True, capture_output=True)
+        deb = next(CACHE.glob("libcgal-demo_*.deb"))
+        inner = "./usr/share/doc/libcgal-dev/data.tar.gz"
+        subprocess.run(f"dpkg-deb --fsys-tarfile {deb.name} | tar -x {inner}", shell=True, cwd=CACHE, check=True)
+        with tarfile.open(CACHE / inner) as archive:
+            archive.extractall(CACHE, members=[m for m in archive.getmembers()
+                                               if m.name in {f"data/points_3/{n}" for n in CGAL_SCANS}])
+    return {name: folder / name for name in CGAL_SCANS}
+
+
+def load(path: Path) -> np.ndarray:
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(path))
+    return ms.current_mesh().vertex_matrix().copy()
+
+
+def picture(name: str, points: np.ndarray, removed: dict[str, np.ndarray]) -> Path:
+    extent = np.ptp(points, axis=0)
+    a, b = np.argsort(extent)[::-1][:2]  # the two widest axes
+    fig, axes = plt.subplots(1, len(removed), figsize=(5.5 * len(removed), 5.5))
+    for ax, (method, mask) in zip(axes, removed.items()):
+        ax.scatter(points[~mask, a], points[~mask, b], s=0.1, c="0.6", linewidths=0, rasterized=True)
+        ax.scatter(points[mask, a], points[mask, b], s=2, c="red", linewidths=0, rasterized=True)
+        ax.set_title(f"{name}, {method}: {mask.sum()} removed ({100 * mask.mean():.2f} %)", fontsize=9)
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.tight_layout()
+    path = HERE / f"real_{Path(name).stem}.png"
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
+def main() -> None:
+    scans = {**cgal_scans(), "face000.ply (without its camera)": RANGE_MAP}
+    lines = ["| scan | points | " + " | ".join(METHODS) + " |", "|---|---|" + "---|" * len(METHODS)]
+    for name, path in scans.items():
+        points = load(path)
+        removed = {method: run(points) for method, run in METHODS.items()}
+        picture(name.split(" ")[0], points, removed)
+        lines.append(f"| {name} | {len(points)} | "
+                     + " | ".join(f"{mask.sum()} ({100 * mask.mean():.2f} %)" for mask in removed.values()) + " |")
+        print(lines[-1], flush=True)
+    body = ("No labels: the share each filter removes at its defaults, and pictures of where "
+            "(`benchmarks/real_<scan>.png`, the two widest axes, removed points in red). The CGAL scans were not "
+            "looked at while choosing the method; face000 was, while building the viewpoint mode.\n\n" + "\n".join(lines))
+    replace_section(HERE / "RESULTS.md", "real scans", body, "`.venv/bin/python benchmarks/real_scans.py`.")
+
+
+if __name__ == "__main__":
+    main()
