@@ -56,15 +56,15 @@ def main() -> None:
         print(f"| {name} | " + " | ".join(f"{(pro >= d).mean():.1%}" for d in PAPER_DELTAS) + " |")
 
     print("\n### Removal of sparse + cluster outliers with the automatic δ, k = 50\n")
-    print("| cloud | scale | components | δ | F1 | sparse recall | cluster recall | inlier loss |")
+    print("| cloud | scale | smallest kept group | δ | F1 | sparse recall | cluster recall | inlier loss |")
     print("|---|---|---|---|---|---|---|---|")
     for name, points, labels in data:
         for scale in ref.DENSITY_SCALES:
-            for min_size in (0, 100):
+            for min_size in (0, 30, 100):
                 pro, detached = ref.local_density(points, 50, scale, min_component_size=min_size)
                 delta = ref.automatic_threshold(pro, scale)
                 s = removal_scores(ref.outlier_mask(pro, detached, delta), labels)
-                print(f"| {name} | {scale} | {'on' if min_size else 'off'} | {delta:.3f} | {s['f1']:.3f} | "
+                print(f"| {name} | {scale} | {min_size or 'off'} | {delta:.3f} | {s['f1']:.3f} | "
                       f"{s['recall_sparse']:.3f} | {s['recall_cluster']:.3f} | {s['inlier_loss']:.2%} |")
     threshold_choices(data)
 
@@ -77,7 +77,7 @@ def threshold_choices(data) -> None:
     print("| cloud | " + " | ".join(f"c = {c}: F1 / inlier loss" for c in SIGMAS) + " |")
     print("|---|" + "---|" * len(SIGMAS))
     for name, points, labels in data:
-        pro, detached = ref.local_density(points, 50)
+        pro, detached = ref.local_density(points, 50, "neighborhood")
         center = np.median(pro)
         sigma = 1.4826 * np.median(np.abs(pro - center))
         cells = []
@@ -85,18 +85,19 @@ def threshold_choices(data) -> None:
             s = removal_scores(ref.outlier_mask(pro, detached, center + c * sigma), labels)
             cells.append(f"{s['f1']:.3f} / {s['inlier_loss']:.2%}")
         print(f"| {name} | " + " | ".join(cells) + " |")
-    print("\n### The floor: a clean icosphere (MeshLab's, 4 subdivisions, 2562 vertices), no outliers\n")
+    print("\n### The floor: a clean icosphere (MeshLab's, 4 subdivisions, 2562 vertices), no outliers, "
+          "Neighborhood scale\n")
     print("| k | pro 1st / 50th / 99th percentile | removed at 4 σ without floor | with the 0.05 floor |")
     print("|---|---|---|---|")
     ms = pymeshlab.MeshSet()
     ms.create_sphere(subdiv=4)
     sphere = ms.current_mesh().vertex_matrix()
     for k in (20, 50):
-        pro, detached = ref.local_density(sphere, k)
+        pro, detached = ref.local_density(sphere, k, "neighborhood")
         center = np.median(pro)
         unfloored = center + 4 * 1.4826 * np.median(np.abs(pro - center))
         print(f"| {k} | {percentiles(pro)} | {ref.outlier_mask(pro, detached, unfloored).mean():.1%} | "
-              f"{ref.outlier_mask(pro, detached, ref.automatic_threshold(pro)).mean():.1%} |")
+              f"{ref.outlier_mask(pro, detached, ref.automatic_threshold(pro, 'neighborhood')).mean():.1%} |")
 
 
 if __name__ == "__main__":
