@@ -59,6 +59,9 @@ def make_case(seed: int):
             params["density_scale"] = int(rng.integers(0, 4))
         if rng.random() < 0.5:
             params["min_component_size"] = int(rng.integers(-1, 300))
+        if rng.random() < 0.3:  # the scanner position: anywhere, on a point, or not finite
+            params["use_viewpoint"] = True
+            params["viewpoint"] = [pts[0], rng.normal(size=3) * 10, np.array([np.nan, 0.0, np.inf])][rng.integers(0, 3)]
     if name != FILTERS[0] and rng.random() < 0.5:
         params["max_surface_variation"] = float(rng.choice([-0.1, 0.0, 0.01, 0.02, 0.5, 1.0, 1.2]))
     if name == FILTERS[2] and rng.random() < 0.5:
