@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import las_io, pipelines
+from . import files, las_io, pipelines
 
 
 def _defaults_text() -> str | None:
@@ -142,7 +142,7 @@ def process(source: Path, target: Path, args) -> str:
     if las is not None and args.command == "clean":
         kept = pipelines.original_indices(ms)
         xyz_out = ms.current_mesh().vertex_matrix()
-        pipelines.write_atomically(target, lambda path: las_io.write_las(path, las, kept, xyz_out), args.overwrite)
+        files.write_atomically(target, lambda path: las_io.write_las(path, las, kept, xyz_out), args.overwrite)
     else:
         pipelines.save_atomically(ms, target, overwrite=args.overwrite)
     delta = next((s.result.get("prob_threshold") for s in steps if s.filter == pipelines.SELECT_BY_DENSITY), None)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -22,6 +21,7 @@ import numpy as np
 import pymeshlab
 
 from ._plugin import PLANE_PROJECTION, SELECT_BY_DENSITY, TWO_STAGE, load
+from .files import write_atomically
 
 DENSITY_SCALE_NAMES = ("Neighborhood", "Global", "Point", "Surroundings")
 """The plugin's ``density_scale`` choices, in the order of :data:`reference.DENSITY_SCALES`."""
@@ -214,30 +214,6 @@ def tag_original_indices(ms: pymeshlab.MeshSet) -> None:
 
 def original_indices(ms: pymeshlab.MeshSet) -> np.ndarray:
     return ms.current_mesh().vertex_custom_scalar_attribute_array(ORIGINAL_INDEX).astype(np.int64)
-
-
-def _atomic_target(path: str | os.PathLike, overwrite: bool) -> tuple[Path, str]:
-    target = Path(path)
-    if target.exists() and not overwrite:
-        raise FileExistsError(f"{target} exists; refusing to overwrite it")
-    if not target.parent.is_dir():
-        raise FileNotFoundError(f"output folder {target.parent} does not exist")
-    handle, temporary = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix, dir=target.parent)
-    os.close(handle)
-    return target, temporary
-
-
-def write_atomically(path: str | os.PathLike, write: Callable[[str], None], overwrite: bool = False) -> Path:
-    """Calls ``write(temporary_path)`` and renames the result onto ``path``: a failure never leaves
-    a half-written file, and an existing file is only replaced when ``overwrite`` is set."""
-    target, temporary = _atomic_target(path, overwrite)
-    try:
-        write(temporary)
-        os.replace(temporary, target)
-    finally:
-        if os.path.exists(temporary):
-            os.remove(temporary)
-    return target
 
 
 def save_atomically(ms: pymeshlab.MeshSet, path: str | os.PathLike, overwrite: bool = False) -> Path:

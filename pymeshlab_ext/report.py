@@ -9,7 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .pipelines import REASON_NAMES, StepReport, write_atomically
+from .files import write_atomically
+from .pipelines import REASON_NAMES, StepReport
 
 
 def _plain(value):

@@ -85,6 +85,18 @@ def test_bad_arguments_are_rejected_before_pymeshlab(plugin):
         pipelines.clean_pipeline().run(pymeshlab.MeshSet())
 
 
+def test_outputs_get_the_permissions_of_the_umask(plugin, tmp_path):
+    import os
+
+    ms = mesh_set(load_sample("box_noisy")[1])
+    old = os.umask(0o022)
+    try:
+        target = pipelines.save_atomically(ms, tmp_path / "shared.ply")
+    finally:
+        os.umask(old)
+    assert target.stat().st_mode & 0o777 == 0o644
+
+
 def test_save_atomically_refuses_to_overwrite(plugin, tmp_path):
     ms = mesh_set(np.random.rand(50, 3))
     target = pipelines.save_atomically(ms, tmp_path / "out.ply")
