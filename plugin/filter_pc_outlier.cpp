@@ -162,15 +162,19 @@ QString FilterPcOutlierPlugin::filterInfo(ActionIDType filter) const {
                    "LD(p) = 1/k &Sigma; exp(&minus;|p&minus;q| / d&#772;) and the outlier probability is "
                    "pro(p) = 1 &minus; LD(p); vertices with pro &ge; &delta; are selected. pro is stored as "
                    "vertex quality, so <i>Colorize by vertex quality</i> and the quality histogram show it. "
-                   "Groups of vertices detached from the main surface (see <i>Smallest kept group</i>) are "
-                   "selected too. "
+                   "Small blobs detached from the rest (see <i>Smallest kept group</i>) and, with the scanner "
+                   "position, veil points (mixed pixels, dust) are selected too. Why each vertex is selected is "
+                   "kept in the per-vertex attribute <i>outlier_reason</i> (1 sparse, 2 small group, 3 veil). "
+                   "To look before deleting: the red selection hides the colours, so use <i>Select None</i> "
+                   "and <i>Colorize by vertex quality</i> with a percentile-clamped range. "
                    "Delete the selection with <i>Delete Selected Vertices</i>.") +
                kCitation;
     case FP_PC_PLANE_PROJECT:
         return QString(
-                   "Moves every vertex onto the least-squares plane (PCA) of its k nearest neighbours: points "
+                   "Moves each vertex onto the least-squares plane (PCA) of its k nearest neighbours: points "
                    "attached to the surface but off it (non-isolated outliers, scanner noise) are pulled back. "
-                   "Nothing is deleted. Vertices whose neighbourhood is a line or a single point stay put. "
+                   "Nothing is deleted. Vertices whose neighbourhood is a line or a single point, or not flat "
+                   "(see the edge guard: edges and corners), stay put. "
                    "Face normals are recomputed; point-cloud normals are left as they were.") +
                kCitation;
     case FP_PC_TWO_STAGE:
@@ -178,7 +182,8 @@ QString FilterPcOutlierPlugin::filterInfo(ActionIDType filter) const {
                    "The whole method: <i>Select Outliers by Local Density</i>, deletion of the selected vertices "
                    "(and of the faces using them), then <i>Project Points onto Local Fitting Planes</i> on what "
                    "is left. The log and the result report the paper's Table 1 figures: points before, after "
-                   "each stage, the share removed and the time.") +
+                   "each stage, the share removed and the time. MeshLab has no undo: for a first look, run "
+                   "<i>Select Outliers by Local Density</i> and delete the selection yourself.") +
                kCitation;
     default: assert(0); return QString();
     }
@@ -224,7 +229,7 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
         parameters.addParam(RichFloat(
             "prob_threshold", 0.0, "Outlier probability threshold (0 = automatic)",
             "A vertex is an outlier when pro = 1 - LD >= this threshold. pro is scale-free (no length unit): "
-            "surface points sit near 0.6, isolated points near 1. 0 picks the threshold: with the Surroundings "
+            "surface points sit near 0.6-0.7, isolated points near 1. 0 picks the threshold: with the Surroundings "
             "scale 1 - exp(-4) = 0.9817 for every cloud (a vertex whose nearest neighbours are 4 times farther "
             "than the spacing around it); with the other scales median(pro) + 4 robust standard deviations of "
             "this cloud. The value used is logged."));
@@ -240,9 +245,11 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
         parameters.addParam(RichInt(
             "min_component_size", pco::DensityParams{}.min_component_size, "Smallest kept group (points)",
             "Vertices are linked to those of their 8 nearest neighbours that are mutual neighbours and "
-            "closer than twice the local spacing. Every linked group except the largest that has fewer "
-            "vertices than this is selected too: small clusters floating free (birds, insects, blobs) that "
-            "look dense to LD. Larger groups are kept however sparse or far they are. 0 turns this off."));
+            "closer than twice the local spacing. A linked group other than the largest is selected when it "
+            "has fewer vertices than this, stands apart (its vertices' nearest neighbours lie in it) and fills "
+            "a volume rather than a line or a sheet: small blobs floating free (birds, insects) that look "
+            "dense to LD. Larger, linear or flat groups are kept however sparse or far they are. Free-standing "
+            "tree crowns seen from the air look like blobs: use 10 or 0 for airborne scans. 0 turns this off."));
         parameters.addParam(RichBool(
             "use_viewpoint", has_camera, "Use the scanner position",
             "For a scan from one station: a vertex whose spacing, seen from the viewpoint, is more than 4 times "

@@ -14,6 +14,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[2]
 MESHLAB_PREFIX = REPO / "build" / "meshlab-gui" / "install"
 MESHLAB = MESHLAB_PREFIX / "bin" / "meshlab"
+DIALOG_AT = (560, 180)  # where open_filter puts a filter dialog on the screen
 PLUGIN_DIR = MESHLAB_PREFIX / "lib" / "meshlab" / "plugins"
 OUR_PLUGIN = REPO / "pymeshlab_ext" / "lib" / "libfilter_pc_outlier.so"
 
@@ -144,6 +145,19 @@ class MeshLabGui:
                               "rgb:-"], env=self.env, check=True, capture_output=True).stdout
         return np.frombuffer(raw, np.uint8).reshape(height, width, 3)
 
+    def first_field(self, dialog: str, x: int) -> int:
+        """The height, inside an opened filter dialog, of the middle of its first input field crossed by
+        column ``x`` (the first run of white pixels at least 14 high): robust to the help text's length."""
+        _, height = self.size(dialog)
+        column = self.grab(DIALOG_AT[0] + x, DIALOG_AT[1], 1, height)[:, 0, :]
+        white = np.all(column >= 250, axis=1)
+        run = 0
+        for y, is_white in enumerate(white):
+            run = run + 1 if is_white else 0
+            if run == 14:
+                return y - 7
+        raise RuntimeError(f"no input field in column {x} of the dialog")
+
     def open_filter(self, name: str) -> str:
         """Opens a filter's dialog through MeshLab's filter search (Ctrl+F); returns the dialog window."""
         for attempt in range(2):  # on a busy machine the search box sometimes misses the first keys
@@ -160,7 +174,7 @@ class MeshLabGui:
                 if attempt:
                     raise
                 self.keys("Escape")
-        self.xdo("windowmove", dialog, "560", "180")
+        self.xdo("windowmove", dialog, *map(str, DIALOG_AT))
         time.sleep(0.5)
         return dialog
 

@@ -21,9 +21,9 @@ SCREENSHOTS = gui.REPO / "screenshots"
 SELECT = "Select Outliers by Local Density"
 PROJECT = "Project Points onto Local Fitting Planes"
 TWO_STAGE = "Remove Outliers: Density then Plane Projection"
-# Where the two-stage dialog (with Debian's DejaVu fonts) has its first field, and where Apply, the
-# right-hand button of its bottom row, is from the dialog's bottom-right corner.
-K_FIELD = (480, 149)
+# A column of the two-stage dialog that crosses its fields, and where Apply, the right-hand button of its
+# bottom row, is from the dialog's bottom-right corner (Debian's DejaVu fonts).
+FIELD_COLUMN = 480
 APPLY_FROM_BOTTOM_RIGHT = (140, 22)
 
 
@@ -116,7 +116,7 @@ def test_a_bad_k_typed_in_the_dialog_gives_an_error_box_and_leaves_the_mesh_alon
     before, after = tmp_path / "before.ply", tmp_path / "after.ply"
     meshlab.export_mesh(before)
     dialog = meshlab.open_filter(TWO_STAGE)
-    meshlab.click(dialog, *K_FIELD)
+    meshlab.click(dialog, FIELD_COLUMN, meshlab.first_field(dialog, FIELD_COLUMN))  # k, the first field
     meshlab.keys("ctrl+a")
     meshlab.type("0")
     width, height = meshlab.size(dialog)
