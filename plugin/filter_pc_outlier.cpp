@@ -90,6 +90,18 @@ void writeReasons(CMeshO& mesh, const std::vector<pco::OutlierReason>& reasons) 
     mesh_bridge::writeVertexAttribute(mesh, kReasonAttribute, codes);
 }
 
+/// All n points, the kept ones (mask 0) at their rows of \p kept_xyz, the others where they were.
+std::vector<double> keptMovedInPlace(std::vector<double> xyz, const std::vector<std::uint8_t>& outliers,
+                                     const std::vector<double>& kept_xyz) {
+    std::size_t row = 0;
+    for (std::size_t i = 0; i < outliers.size(); ++i) {
+        if (outliers[i]) continue;
+        std::copy(&kept_xyz[3 * row], &kept_xyz[3 * row] + 3, &xyz[3 * i]);
+        ++row;
+    }
+    return xyz;
+}
+
 /// Runs \p body, turning any core error into the MLException that MeshLab's GUI and pymeshlab report.
 template <class Body>
 auto guarded(const QString& filter, Body body) -> decltype(body()) {
@@ -282,6 +294,11 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
         parameters.addParam(RichBool("project", true, "Run stage 2 (projection)",
                                      "Project the remaining points onto their local planes after deleting "
                                      "the outliers. Off: stage 1 only."));
+        parameters.addParam(RichBool("delete_outliers", true, "Delete the outliers",
+                                     "Off: the outliers stay, selected and unmoved, with pro as vertex quality and "
+                                     "the per-vertex attribute outlier_reason (1 sparse, 2 small group, 3 veil), so "
+                                     "they can be looked at before Delete Selected Vertices; the other vertices are "
+                                     "projected as when they are deleted."));
         break;
     default: assert(0);
     }
@@ -356,6 +373,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     const pco::DensityParams params = densityParams(parameters);
     const double requested = parameters.getFloat("prob_threshold");
     const bool project = parameters.getBool("project");
+    const bool delete_outliers = parameters.getBool("delete_outliers");
     pco::PlaneParams plane;
     plane.k_neighbors = parameters.getInt("plane_k_neighbors");
     plane.max_surface_variation = parameters.getFloat("max_surface_variation");
@@ -372,20 +390,29 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     const int projected_number = static_cast<int>(result.projected);
 
     mesh_bridge::writeVertexQuality(model, result.density.probability);
-    mesh_bridge::selectVertices(model.cm, result.outliers);
-    const mesh_bridge::Deleted deleted = mesh_bridge::deleteSelectedVertices(model);
-    if (project) mesh_bridge::setVertexCoordinates(model, result.kept_xyz);
+    const int outlier_number = mesh_bridge::selectVertices(model.cm, result.outliers);
+    mesh_bridge::Deleted deleted;
+    if (delete_outliers) {
+        deleted = mesh_bridge::deleteSelectedVertices(model);
+        if (project) mesh_bridge::setVertexCoordinates(model, result.kept_xyz);
+    } else {
+        writeReasons(model.cm, result.reasons);
+        if (project) mesh_bridge::setVertexCoordinates(model, keptMovedInPlace(xyz, result.outliers, result.kept_xyz));
+    }
     const double seconds = secondsSince(start);
-    const int stage1_number = model.cm.vn;
-    const double removed_percentage = 100.0 * (input_number - stage1_number) / input_number;
+    const int stage1_number = input_number - outlier_number;
+    const double removed_percentage = 100.0 * outlier_number / input_number;
 
-    log("Stage 1 (local density, k = %d): %d -> %d vertices (%s), %d faces deleted", params.k_neighbors, input_number,
-        stage1_number, qUtf8Printable(summary.text()), deleted.faces);
+    log("Stage 1 (local density, k = %d): %d of %d vertices are outliers (%s), %s", params.k_neighbors, outlier_number,
+        input_number, qUtf8Printable(summary.text()),
+        delete_outliers ? qUtf8Printable(QString("deleted with %1 faces").arg(deleted.faces))
+                        : "left selected (per-vertex attribute outlier_reason)");
     if (project)
         log("Stage 2 (plane projection, k = %d): %d of %d vertices projected (the others sit at edges or corners)",
             plane.k_neighbors, projected_number, stage1_number);
-    log("Removed %.2f%% of the points in %.3f s", removed_percentage, seconds);
+    log("%s %.2f%% of the points in %.3f s", delete_outliers ? "Removed" : "Selected", removed_percentage, seconds);
     std::map<std::string, QVariant> results{{"input_vertex_number", input_number},
+                                            {"outlier_number", outlier_number},
                                             {"stage1_vertex_number", stage1_number},
                                             {"stage2_vertex_number", stage1_number},
                                             {"deleted_face_number", deleted.faces},

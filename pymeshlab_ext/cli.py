@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import files, las_io, pipelines
+from . import files, las_io, pipelines, progress
 
 
 def _defaults_text() -> str | None:
@@ -49,7 +49,8 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_argument("--overwrite", action="store_true", help="replace existing outputs (never an input)")
         sub.add_argument("--jobs", type=int, default=1, help="files processed in parallel (processes)")
         sub.add_argument("--no-report", dest="report", action="store_false", help="skip the per-file report")
-        sub.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+        sub.add_argument("--quiet", action="store_true",
+                         help="no progress on stderr (bars on a terminal, lines otherwise)")
         # Defaults are the filter's own (pipelines.two_stage_defaults); only what is given is passed on.
         sub.add_argument("--k-neighbors", type=int, help="stage 1 neighbours")
         sub.add_argument("--prob-threshold", type=float, help="δ in [0, 1]; 0 = automatic")
@@ -126,7 +127,7 @@ def process(source: Path, target: Path, args) -> str:
     observed = {}
 
     def after_step(step, mesh_set):
-        if step.filter == pipelines.SELECT_BY_DENSITY:
+        if step.filter == pipelines.TWO_STAGE:
             mesh = mesh_set.current_mesh()
             observed["pro"] = mesh.vertex_scalar_array().copy()
             # Why each input point goes (0 kept), by input index: duplicates removed before count as kept.
@@ -134,18 +135,15 @@ def process(source: Path, target: Path, args) -> str:
             reasons[pipelines.original_indices(mesh_set)] = mesh.vertex_custom_scalar_attribute_array(pipelines.OUTLIER_REASON)
             observed["reasons"] = reasons
 
-    def progress(done, total, label):
-        if not args.quiet:
-            print(f"  {source.name}: [{done}/{total}] {label}", file=sys.stderr, flush=True)
-
-    steps = _pipeline(args).run(ms, progress=progress, after_step=after_step)
+    with progress.file_progress(source.name, args.step_progress) as shown:
+        steps = _pipeline(args).run(ms, progress=shown.step, after_step=after_step)
     if las is not None and args.command == "clean":
         kept = pipelines.original_indices(ms)
         xyz_out = ms.current_mesh().vertex_matrix()
         files.write_atomically(target, lambda path: las_io.write_las(path, las, kept, xyz_out), args.overwrite)
     else:
         pipelines.save_atomically(ms, target, overwrite=args.overwrite)
-    delta = next((s.result.get("prob_threshold") for s in steps if s.filter == pipelines.SELECT_BY_DENSITY), None)
+    delta = next((s.result.get("prob_threshold") for s in steps if s.filter == pipelines.TWO_STAGE), None)
     lines = [f"{source} -> {target}"]
     lines += [f"  {s.label:<45} {s.vertices_before:>9} -> {s.vertices_after:<9} vertices"
               + (f" {s.faces_after} faces" if s.faces_after else "") + (" (skipped)" if s.skipped else "")
@@ -182,15 +180,19 @@ def main(argv: list[str] | None = None) -> int:
         print(f"pymeshlab-ext: cannot create output folder {folder}: {error}", file=sys.stderr)
         return 1
     jobs = list(zip(args.inputs, targets))
-    failures = 0
-    if args.jobs == 1 or len(jobs) == 1:
-        outcomes = (_process_safely(source, target, args) for source, target in jobs)
-    else:
+    mode = progress.mode_for(args.quiet)
+    in_parallel = args.jobs > 1 and len(jobs) > 1
+    # Bars from several processes would overwrite each other: in parallel only the files' bar.
+    args.step_progress = progress.QUIET if in_parallel and mode == progress.BARS else mode
+    if in_parallel:
         pool = ProcessPoolExecutor(max_workers=args.jobs, mp_context=get_context("spawn"))
         outcomes = pool.map(_process_safely, *zip(*jobs), [args] * len(jobs))
-    for number, (ok, text) in enumerate(outcomes, start=1):
-        if not args.quiet:
-            print(f"[{number}/{len(jobs)} files]", file=sys.stderr, flush=True)
-        print(text, file=sys.stdout if ok else sys.stderr, flush=True)
+    else:
+        outcomes = (_process_safely(source, target, args) for source, target in jobs)
+    batch = progress.BatchProgress(len(jobs), mode)
+    failures = 0
+    for ok, text in outcomes:
+        batch.file_done(text, ok)
         failures += not ok
+    batch.close()
     return 1 if failures else 0

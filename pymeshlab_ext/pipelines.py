@@ -20,22 +20,17 @@ from typing import Any, Callable
 import numpy as np
 import pymeshlab
 
-from ._plugin import PLANE_PROJECTION, SELECT_BY_DENSITY, TWO_STAGE, load
+from ._plugin import TWO_STAGE, load
 from .files import write_atomically
 
 DENSITY_SCALE_NAMES = ("Neighborhood", "Global", "Point", "Surroundings")
 """The plugin's ``density_scale`` choices, in the order of :data:`reference.DENSITY_SCALES`."""
 
-STAGE1_PARAMETERS = ("k_neighbors", "prob_threshold", "density_scale", "min_component_size", "use_viewpoint",
-                     "viewpoint")
-"""The two-stage filter's parameters that its stage-1 filter takes under the same names."""
 MESH_DEPENDENT = ("use_viewpoint", "viewpoint")
 """Parameters whose default comes from the mesh (its camera)."""
-PLANE_PARAMETERS = {"k_neighbors": "plane_k_neighbors", "max_surface_variation": "max_surface_variation"}
-"""The projection filter's parameters, by the two-stage filter's names for them."""
 
 OUTLIER_REASON = "outlier_reason"
-"""Custom vertex attribute stage 1 writes: why each vertex is selected (0 kept)."""
+"""Custom vertex attribute the filters write when they select outliers: why each one is (0 kept)."""
 REASON_NAMES = {1: "sparse", 2: "small group", 3: "veil"}
 
 ORIGINAL_INDEX = "original_index"
@@ -149,9 +144,10 @@ def two_stage_defaults() -> dict:
 
 
 def clean_pipeline(**params) -> Pipeline:
-    """Duplicates, stage 1 (selection, with pro kept as quality), deletion, stage 2, then (on meshes)
-    unreferenced vertices. Parameters are those of the two-stage MeshLab filter (see
-    :func:`two_stage_defaults`); those not given take the filter's defaults, written into the steps,
+    """Duplicates, both stages in one filter call (one kNN pass; the outliers left selected with pro
+    as quality and their reason as the :data:`OUTLIER_REASON` attribute), their deletion, then (on
+    meshes) unreferenced vertices. Parameters are those of the two-stage MeshLab filter (see
+    :func:`two_stage_defaults`); those not given take the filter's defaults, written into the step,
     except the scanner position, which is passed on only when given so that a mesh with a camera
     keeps its own."""
     known = two_stage_defaults()
@@ -160,18 +156,16 @@ def clean_pipeline(**params) -> Pipeline:
         raise TypeError(f"clean_pipeline: unknown parameters {sorted(unknown)}; known: {sorted(known)}")
     if params.get("density_scale", DENSITY_SCALE_NAMES[0]) not in DENSITY_SCALE_NAMES:
         raise ValueError(f"density_scale must be one of {DENSITY_SCALE_NAMES}, got {params['density_scale']!r}")
-    values = {**{k: v for k, v in known.items() if k not in MESH_DEPENDENT}, **params}
-    stage1 = {name: values[name] for name in STAGE1_PARAMETERS if name in values}
-    plane = {name: values[given] for name, given in PLANE_PARAMETERS.items()}
-    steps = [
+    if params.get("delete_outliers") is False:
+        raise ValueError("clean_pipeline deletes the outliers; for a first look, run the two-stage filter with "
+                         "delete_outliers=False")
+    values = {**{k: v for k, v in known.items() if k not in MESH_DEPENDENT}, **params, "delete_outliers": False}
+    return Pipeline("clean", [
         Step("meshing_remove_duplicate_vertices", label="remove duplicate vertices"),
-        Step(SELECT_BY_DENSITY, stage1, label="stage 1: select outliers by local density"),
-        Step("meshing_remove_selected_vertices", label="stage 1: delete the outliers"),
-    ]
-    if values["project"]:
-        steps.append(Step(PLANE_PROJECTION, plane, label="stage 2: project onto local planes"))
-    steps.append(Step("meshing_remove_unreferenced_vertices", label="remove unreferenced vertices", when=has_faces))
-    return Pipeline("clean", steps)
+        Step(TWO_STAGE, values, label="stages 1 and 2: select outliers, project the rest"),
+        Step("meshing_remove_selected_vertices", label="delete the outliers"),
+        Step("meshing_remove_unreferenced_vertices", label="remove unreferenced vertices", when=has_faces),
+    ])
 
 
 def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, density_quantile: float = 0.05,

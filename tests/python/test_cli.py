@@ -26,7 +26,8 @@ def vertex_count(path):
 def test_clean_writes_output_report_and_progress(tmp_path):
     result = run("clean", SAMPLES / "box_noisy.ply", "-o", tmp_path)
     assert result.returncode == 0, result.stderr
-    assert "stage 1: delete the outliers" in result.stdout and "[2/5] stage 1: delete the outliers" in result.stderr
+    assert "delete the outliers" in result.stdout and "[2/4] delete the outliers" in result.stderr
+    assert "[1/1 files]" in result.stderr  # stderr is a pipe here: lines, no bars
     assert 19000 < vertex_count(tmp_path / "box_noisy_clean.ply") < 21000
     report = json.loads((tmp_path / "box_noisy_clean.report.json").read_text())
     assert report["points_in"] == 21000 and report["prob_threshold"] == pytest.approx(1 - np.exp(-4))
@@ -137,21 +138,52 @@ def test_defaults_are_the_filters_own(plugin):
                                              "viewpoint": [1.0, 2.0, 3.0]}
     steps = pipelines.clean_pipeline(plane_k_neighbors=12).steps
     defaults = pipelines.two_stage_defaults()
-    stage1 = next(s.params for s in steps if s.filter == plugin.SELECT_BY_DENSITY)
-    assert stage1 == {k: defaults[k] for k in pipelines.STAGE1_PARAMETERS if k not in pipelines.MESH_DEPENDENT}
-    plane = next(s.params for s in steps if s.filter == plugin.PLANE_PROJECTION)
-    assert plane == {"k_neighbors": 12, "max_surface_variation": defaults["max_surface_variation"]}
-    assert set(pipelines.STAGE1_PARAMETERS) <= set(defaults)
+    both_stages = next(s.params for s in steps if s.filter == plugin.TWO_STAGE)
+    expected = {k: v for k, v in defaults.items() if k not in pipelines.MESH_DEPENDENT}
+    assert both_stages == {**expected, "plane_k_neighbors": 12, "delete_outliers": False}
 
 
 def test_clean_with_a_viewpoint_counts_veil_points(tmp_path):
     result = run("clean", SAMPLES / "box_noisy.ply", "-o", tmp_path, "--viewpoint", "0.5", "0.3", "3")
     assert result.returncode == 0, result.stderr
     report = json.loads((tmp_path / "box_noisy_clean.report.json").read_text())
-    stage1 = next(s for s in report["steps"] if s["filter"] == "compute_selection_point_cloud_outliers_by_density")
+    stage1 = next(s for s in report["steps"] if s["filter"] == "meshing_remove_point_cloud_outliers_two_stage")
     assert stage1["params"]["use_viewpoint"] is True and stage1["params"]["viewpoint"] == [0.5, 0.3, 3.0]
     assert stage1["result"]["angular_step"] > 0
     assert sum(report["removed_by_reason"].values()) == stage1["result"]["outlier_number"] > 0
     assert report["removed_by_reason"]["veil"] == stage1["result"]["veil_number"]
     page = (tmp_path / "box_noisy_clean.report.md").read_text()
     assert f"veil {stage1['result']['veil_number']}" in page
+
+
+def test_progress_bars_on_a_terminal_and_silence_when_quiet(tmp_path):
+    """On a terminal stderr shows bars (redrawn with carriage returns) instead of lines; --quiet
+    shows neither."""
+    import fcntl
+    import os
+    import pty
+    import struct
+    import termios
+
+    leader, follower = pty.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 30, 120, 0, 0))  # a terminal has a size
+    with open(follower, "wb", buffering=0) as terminal:
+        process = subprocess.Popen([sys.executable, "-m", "pymeshlab_ext", "clean", str(SAMPLES / "box_noisy.ply"),
+                                    "-o", str(tmp_path), "--no-report"], cwd=REPO, stdout=subprocess.PIPE,
+                                   stderr=terminal)
+    shown = b""
+    while True:
+        try:
+            chunk = os.read(leader, 4096)
+        except OSError:  # the terminal closes when the process ends
+            break
+        if not chunk:
+            break
+        shown += chunk
+    assert process.wait(timeout=600) == 0
+    os.close(leader)
+    text = shown.decode(errors="replace")
+    assert "\r" in text and "files" in text and "1/1" in text and "steps" in text
+    assert "[1/1 files]" not in text  # the lines are for files and pipes
+    quiet = run("clean", SAMPLES / "box_noisy.ply", "-o", tmp_path / "quiet", "--no-report", "--quiet")
+    assert quiet.returncode == 0 and quiet.stderr == ""

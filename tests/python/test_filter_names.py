@@ -16,7 +16,8 @@ EXPECTED_PARAMETERS = {
     "apply_coord_point_cloud_plane_projection": {"k_neighbors": 10, "max_surface_variation": 0.02},
     "meshing_remove_point_cloud_outliers_two_stage": {
         "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 3, "min_component_size": 30,
-        "use_viewpoint": False, "plane_k_neighbors": 10, "max_surface_variation": 0.02, "project": True},
+        "use_viewpoint": False, "plane_k_neighbors": 10, "max_surface_variation": 0.02, "project": True,
+        "delete_outliers": True},
 }
 
 

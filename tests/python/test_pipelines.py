@@ -9,24 +9,45 @@ from pymeshlab_ext import pipelines
 from conftest import load_sample, mesh_set
 
 
-def test_clean_pipeline_reports_each_step_and_equals_the_two_stage_filter(plugin):
+def test_clean_pipeline_reports_each_step_and_equals_the_filters_step_by_step(plugin):
+    """One filter call for both stages gives what stage 1, deletion and stage 2 give as three filters."""
     _, points, _ = load_sample("box_noisy")
     doubled = np.vstack([points, points[:500]])
     ms = mesh_set(doubled)
     steps = pipelines.clean_point_cloud(ms)
-    assert [s.filter for s in steps] == ["meshing_remove_duplicate_vertices", plugin.SELECT_BY_DENSITY,
-                                         "meshing_remove_selected_vertices", plugin.PLANE_PROJECTION,
-                                         "meshing_remove_unreferenced_vertices"]
+    assert [s.filter for s in steps] == ["meshing_remove_duplicate_vertices", plugin.TWO_STAGE,
+                                         "meshing_remove_selected_vertices", "meshing_remove_unreferenced_vertices"]
     assert steps[0].vertices_before - steps[0].vertices_after == 500
+    assert steps[1].vertices_after == steps[1].vertices_before  # outliers only selected ...
+    assert steps[2].vertices_before - steps[2].vertices_after == steps[1].result["outlier_number"] > 0  # ... then deleted
     assert steps[-1].skipped  # a point cloud has no faces: unreferenced-vertex removal would empty it
-    one_filter = mesh_set(points)
-    one_filter.meshing_remove_point_cloud_outliers_two_stage()
-    np.testing.assert_allclose(ms.current_mesh().vertex_matrix(), one_filter.current_mesh().vertex_matrix(),
+    step_by_step = mesh_set(points)
+    step_by_step.compute_selection_point_cloud_outliers_by_density()
+    step_by_step.meshing_remove_selected_vertices()
+    step_by_step.apply_coord_point_cloud_plane_projection()
+    np.testing.assert_allclose(ms.current_mesh().vertex_matrix(), step_by_step.current_mesh().vertex_matrix(),
                                atol=1e-12)
 
 
+def test_two_stage_filter_can_leave_the_outliers_selected(plugin):
+    """delete_outliers=False: the outliers stay where they were, selected, with their reasons; the
+    others move as when the outliers are deleted."""
+    _, points, _ = load_sample("box_noisy")
+    deleted = mesh_set(points)
+    deleted.meshing_remove_point_cloud_outliers_two_stage()
+    kept = mesh_set(points)
+    result = kept.meshing_remove_point_cloud_outliers_two_stage(delete_outliers=False)
+    mesh = kept.current_mesh()
+    selected = mesh.vertex_selection_array()
+    reasons = mesh.vertex_custom_scalar_attribute_array(pipelines.OUTLIER_REASON)
+    assert selected.sum() == result["outlier_number"] == len(points) - deleted.current_mesh().vertex_number()
+    np.testing.assert_array_equal(selected, reasons > 0)
+    np.testing.assert_array_equal(mesh.vertex_matrix()[selected], points[selected])
+    np.testing.assert_allclose(mesh.vertex_matrix()[~selected], deleted.current_mesh().vertex_matrix(), atol=0)
+
+
 def test_parameters_are_overridable_by_filter_name(plugin):
-    pipeline = pipelines.clean_pipeline().with_params(plugin.SELECT_BY_DENSITY, k_neighbors=30)
+    pipeline = pipelines.clean_pipeline().with_params(plugin.TWO_STAGE, k_neighbors=30)
     assert pipeline.steps[1].params["k_neighbors"] == 30
     assert pipelines.clean_pipeline().steps[1].params["k_neighbors"] == 50
     with pytest.raises(ValueError, match="no step"):
@@ -68,7 +89,7 @@ def test_filter_script_round_trip(plugin, tmp_path):
     pipelines.clean_pipeline(k_neighbors=40).run(ms)
     script = pipelines.save_filter_script(ms, tmp_path / "clean.mlx")
     text = script.read_text()
-    assert "Select Outliers by Local Density" in text and "Project Points onto Local Fitting Planes" in text
+    assert "Remove Outliers: Density then Plane Projection" in text and "Delete Selected Vertices" in text
     replay = mesh_set(points)
     pipelines.apply_filter_script(replay, script)
     np.testing.assert_allclose(replay.current_mesh().vertex_matrix(), ms.current_mesh().vertex_matrix(), atol=1e-12)
