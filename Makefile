@@ -5,6 +5,7 @@
 #   make test   set everything up, then run every test (C++ core with ctest, Python and the
 #               MeshLab GUI under Xvfb with pytest)
 #   make gui    build the MeshLab 2025.07 GUI here, install the plugin in it, open a sample scan
+#   make screenshots  rerun the GUI test, writing the committed screenshots/ (tests write under build/)
 # Everything lands in .venv/ and build/; MeshLab's sources are cached in ~/.cache/pymeshlab_ext.
 
 PYTHON_SYSTEM ?= python3
@@ -18,7 +19,8 @@ GUI_PACKAGES := xvfb xauth xdotool imagemagick x11-utils x11-xkb-utils xkb-data 
                 fonts-dejavu-core libxkbcommon-x11-0 libxcb-xinerama0
 MESHLAB_GUI := build/meshlab-gui/install/bin/meshlab
 
-.PHONY: all setup system-packages gui-packages venv build gui-build gui demo test test-core test-python test-gui clean
+.PHONY: all setup system-packages gui-packages venv build gui-build gui demo test test-core test-python test-gui \
+        screenshots clean
 
 all: build
 
@@ -69,7 +71,16 @@ gui: gui-build
 test-gui: gui-build
 	$(PY) -m pytest -q tests/gui
 
-test: test-core test-python test-gui
+screenshots: gui-build
+	PCO_SCREENSHOTS=$(CURDIR)/screenshots $(PY) -m pytest -q tests/gui
+
+# Tests write only under build/: the tracked files must be as they were before (checked in a git checkout).
+TREE_STATE = { git status --porcelain; git diff; } 2>/dev/null | sha1sum
+test:
+	@mkdir -p $(BUILD); $(TREE_STATE) > $(BUILD)/tree-before
+	$(MAKE) test-core test-python test-gui
+	@$(TREE_STATE) | cmp -s - $(BUILD)/tree-before || { echo "the tests changed files of the repository:"; \
+	    git status --short; exit 1; }
 
 clean:
 	rm -rf $(BUILD) pymeshlab_ext/lib

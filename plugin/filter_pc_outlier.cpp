@@ -403,10 +403,13 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     const int stage1_number = input_number - outlier_number;
     const double removed_percentage = 100.0 * outlier_number / input_number;
 
-    log("Stage 1 (local density, k = %d): %d of %d vertices are outliers (%s), %s", params.k_neighbors, outlier_number,
-        input_number, qUtf8Printable(summary.text()),
-        delete_outliers ? qUtf8Printable(QString("deleted with %1 faces").arg(deleted.faces))
-                        : "left selected (per-vertex attribute outlier_reason)");
+    if (delete_outliers)
+        log("Stage 1 (local density, k = %d): %d -> %d vertices (%s), %d faces deleted", params.k_neighbors,
+            input_number, stage1_number, qUtf8Printable(summary.text()), deleted.faces);
+    else
+        log("Stage 1 (local density, k = %d): %d of %d vertices selected as outliers (%s), left in place "
+            "(per-vertex attribute %s)",
+            params.k_neighbors, outlier_number, input_number, qUtf8Printable(summary.text()), kReasonAttribute);
     if (project)
         log("Stage 2 (plane projection, k = %d): %d of %d vertices projected (the others sit at edges or corners)",
             plane.k_neighbors, projected_number, stage1_number);

@@ -1,10 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # Copyright (C) 2026 The pymeshlab_ext authors
 """Our filters in a real MeshLab 2025.07 GUI under Xvfb: opened from the filter search, applied,
-and checked against the same filters run through pymeshlab. Writes screenshots/*.png as it goes.
+and checked against the same filters run through pymeshlab. Writes its screenshots to
+$PCO_SCREENSHOTS (build/screenshots by default; `make screenshots` writes the committed ones).
 
 Needs `make gui-build` (MeshLab built in build/meshlab-gui) and Debian's xvfb, xdotool, imagemagick.
 """
+import os
 import re
 import shutil
 import time
@@ -17,7 +19,7 @@ import pytest
 import meshlab_gui as gui
 
 SAMPLE = gui.REPO / "sample_meshes" / "bunny_noisy.ply"
-SCREENSHOTS = gui.REPO / "screenshots"
+SCREENSHOTS = Path(os.environ.get("PCO_SCREENSHOTS", gui.REPO / "build" / "screenshots"))
 SELECT = "Select Outliers by Local Density"
 PROJECT = "Project Points onto Local Fitting Planes"
 TWO_STAGE = "Remove Outliers: Density then Plane Projection"
