@@ -120,7 +120,10 @@ auto guarded(const QString& filter, Body body) -> decltype(body()) {
 
 void requireVertices(const MeshModel& model, int at_least, const QString& why) {
     if (model.cm.vn < at_least)
-        throw MLException(QString("The mesh has %1 vertices; %2").arg(model.cm.vn).arg(why));
+        throw MLException(QString("The mesh has %1 %2; %3")
+                              .arg(model.cm.vn)
+                              .arg(model.cm.vn == 1 ? "vertex" : "vertices")
+                              .arg(why));
 }
 
 /// Refuses a mesh whose coordinates (copied out of it) and \p core_bytes of the core's working memory
@@ -194,8 +197,9 @@ QString FilterPcOutlierPlugin::filterInfo(ActionIDType filter) const {
                    "The whole method: <i>Select Outliers by Local Density</i>, deletion of the selected vertices "
                    "(and of the faces using them), then <i>Project Points onto Local Fitting Planes</i> on what "
                    "is left. The log and the result report the paper's Table 1 figures: points before, after "
-                   "each stage, the share removed and the time. MeshLab has no undo: for a first look, run "
-                   "<i>Select Outliers by Local Density</i> and delete the selection yourself.") +
+                   "each stage, the share removed and the time. MeshLab has no undo: for a first look, untick "
+                   "<i>Delete the outliers</i> (they stay selected, the rest is projected) and delete the "
+                   "selection yourself.") +
                kCitation;
     default: assert(0); return QString();
     }

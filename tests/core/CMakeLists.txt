@@ -4,8 +4,7 @@ find_package(GTest REQUIRED)
 add_executable(pco_core_tests
   test_knn_index.cpp test_density_outliers.cpp test_plane_projection.cpp test_two_stage.cpp
   test_stage1_blocks.cpp)
-target_link_libraries(pco_core_tests PRIVATE pco_core GTest::gtest_main)
 # test_stage1_blocks.cpp checks a private part of the core
-target_include_directories(pco_core_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../plugin/core/src)
+target_link_libraries(pco_core_tests PRIVATE pco_core_internals GTest::gtest_main)
 include(GoogleTest)
 gtest_discover_tests(pco_core_tests)

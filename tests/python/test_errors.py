@@ -57,3 +57,13 @@ def test_non_finite_coordinates_are_reported_with_their_count(plugin):
     ms = mesh_set(points)
     with pytest.raises(pymeshlab.PyMeshLabException, match="2 coordinates are NaN or infinite"):
         ms.apply_filter(DENSITY, k_neighbors=10)
+
+
+@pytest.mark.parametrize("name, needed", [(TWO_STAGE, 2), (PROJECT, 4)])
+def test_too_few_vertices_are_counted_in_words(plugin, name, needed):
+    ms = mesh_set(np.zeros((1, 3)))
+    with pytest.raises(pymeshlab.PyMeshLabException, match=f"The mesh has 1 vertex; .* at least {needed}"):
+        ms.apply_filter(name)
+    ms = mesh_set(small_cloud(3))
+    with pytest.raises(pymeshlab.PyMeshLabException, match="The mesh has 3 vertices; "):
+        ms.apply_filter(PROJECT)

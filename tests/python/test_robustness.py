@@ -38,7 +38,7 @@ def test_georeferenced_offsets_give_the_results_of_the_cloud_at_the_origin(plugi
 
 
 def test_one_point_is_an_error_and_two_points_work(plugin):
-    with pytest.raises(pymeshlab.PyMeshLabException, match="has 1 vertices"):
+    with pytest.raises(pymeshlab.PyMeshLabException, match="has 1 vertex;"):
         stage1([[1.0, 2.0, 3.0]])
     pro, selected, _ = stage1([[0, 0, 0], [1, 0, 0]], k_neighbors=1)
     assert pro.shape == (2,) and not selected.any()
