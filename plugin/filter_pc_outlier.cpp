@@ -176,7 +176,8 @@ QString FilterPcOutlierPlugin::filterInfo(ActionIDType filter) const {
                    "outliers and detached clusters. For each vertex p with k nearest neighbours q, "
                    "LD(p) = 1/k &Sigma; exp(&minus;|p&minus;q| / d&#772;) and the outlier probability is "
                    "pro(p) = 1 &minus; LD(p); vertices with pro &ge; &delta; are selected. pro is stored as "
-                   "vertex quality, so <i>Colorize by vertex quality</i> and the quality histogram show it. "
+                   "vertex quality (1 for vertices selected for another reason), so <i>Colorize by vertex "
+                   "quality</i> and the quality histogram show it. "
                    "Small blobs detached from the rest (see <i>Smallest kept group</i>) and, with the scanner "
                    "position, veil points (mixed pixels, dust) are selected too. Why each vertex is selected is "
                    "kept in the per-vertex attribute <i>outlier_reason</i> (1 sparse, 2 small group, 3 veil). "
@@ -338,7 +339,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const Ric
     });
     const Stage1Summary summary(stage1.reasons, stage1.density, stage1.threshold, requested);
 
-    mesh_bridge::writeVertexQuality(model, stage1.density.probability);
+    mesh_bridge::writeVertexQuality(model, pco::outlierScore(stage1.density, stage1.reasons));
     writeReasons(model.cm, stage1.reasons);
     const int selected = mesh_bridge::selectVertices(model.cm, pco::removedMask(stage1.reasons));
     log("Selected %d of %d vertices as outliers (k = %d): %s (per-vertex attribute %s: 1 sparse, 2 small group, "
@@ -393,7 +394,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     const Stage1Summary summary(result.reasons, result.density, result.threshold, requested);
     const int projected_number = static_cast<int>(result.projected);
 
-    mesh_bridge::writeVertexQuality(model, result.density.probability);
+    mesh_bridge::writeVertexQuality(model, pco::outlierScore(result.density, result.reasons));
     const int outlier_number = mesh_bridge::selectVertices(model.cm, result.outliers);
     mesh_bridge::Deleted deleted;
     if (delete_outliers) {

@@ -189,6 +189,13 @@ def outlier_mask(pro, detached, prob_threshold: float, veil=None) -> np.ndarray:
     return mask if veil is None else mask | np.asarray(veil, dtype=bool)
 
 
+def outlier_score(pro, selected, prob_threshold: float) -> np.ndarray:
+    """The filters' vertex quality: pro, or 1 where a point is selected though its pro is below δ
+    (a small group or a veil point)."""
+    pro = np.asarray(pro, dtype=np.float64)
+    return np.where(np.asarray(selected, dtype=bool) & (pro < prob_threshold), 1.0, pro)
+
+
 def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation: float = 0.02) -> np.ndarray:
     """Each point moved onto the PCA plane of its k nearest neighbours (Eq 5–7).
 

@@ -80,7 +80,8 @@ def _pictures(base: Path, pro, delta, before, after, reasons) -> dict[str, Path]
     fig, axes = plt.subplots(2, 3, figsize=(12, 7.5))
     lo, hi = before.min(axis=0), before.max(axis=0)
     removed = np.zeros(len(before), dtype=bool) if reasons is None else reasons > 0
-    for row, (title, pts) in enumerate((("before, removed in red", before), ("after", after))):
+    rows = (("input: kept grey, removed red", before[~removed], len(before)), ("output", after, len(after)))
+    for row, (title, pts, count) in enumerate(rows):
         shown = pts[np.random.default_rng(0).permutation(len(pts))[:200000]]
         for col, (a, b) in enumerate(((0, 1), (0, 2), (1, 2))):
             ax = axes[row, col]
@@ -90,7 +91,7 @@ def _pictures(base: Path, pro, delta, before, after, reasons) -> dict[str, Path]
             ax.set_xlim(lo[a], hi[a])
             ax.set_ylim(lo[b], hi[b])
             ax.set_aspect("equal")
-            ax.set_title(f"{title}: {'xyz'[a]}{'xyz'[b]} ({len(pts)} points)", fontsize=9)
+            ax.set_title(f"{title}: {'xyz'[a]}{'xyz'[b]} ({count} points)", fontsize=9)
             ax.tick_params(labelsize=7)
     fig.tight_layout()
     pictures["before and after"] = _save(fig, base.parent / f"{base.name}_views.png")

@@ -253,6 +253,13 @@ TEST(OutlierReasons, SparseWinsOverSmallGroup) {
                                                                       OutlierReason::Sparse, OutlierReason::SmallGroup}));
 }
 
+TEST(OutlierScore, IsProAndOneForPointsRemovedForAnotherReason) {
+    const DensityResult result{{0.1, 0.5, 0.7, 0.1, 0.2}, {0, 0, 1, 1, 0}};
+    const std::vector<OutlierReason> reasons{OutlierReason::Kept, OutlierReason::Sparse, OutlierReason::Sparse,
+                                             OutlierReason::SmallGroup, OutlierReason::Veil};
+    EXPECT_EQ(outlierScore(result, reasons), (std::vector<double>{0.1, 0.5, 0.7, 1.0, 1.0}));
+}
+
 TEST(OutlierMask, FlagsAtOrAboveThresholdOrDetached) {
     const DensityResult result{{0.1, 0.5, 0.7, 0.1}, {0, 0, 1, 1}};
     EXPECT_EQ(outlierMask(result, 0.5), (std::vector<std::uint8_t>{0, 1, 1, 1}));

@@ -55,10 +55,13 @@ def test_stage1_probabilities_and_selection(plugin, name, scale):
     k = 30 if name == "grid_with_ties" else 50
     pro, selected, result = plugin_stage1(points, k_neighbors=k, density_scale=scale)
     expected_pro, detached = ref.local_density(points, k, ref.DENSITY_SCALES[scale])
-    np.testing.assert_allclose(pro, expected_pro, rtol=1e-9, atol=1e-12)
     threshold = ref.automatic_threshold(expected_pro, ref.DENSITY_SCALES[scale])
     assert result["prob_threshold"] == pytest.approx(threshold, rel=1e-9)
-    np.testing.assert_array_equal(selected, ref.outlier_mask(expected_pro, detached, threshold))
+    expected_selection = ref.outlier_mask(expected_pro, detached, threshold)
+    np.testing.assert_array_equal(selected, expected_selection)
+    # Quality is pro, and 1 for the detached points pro alone would keep.
+    np.testing.assert_allclose(pro, ref.outlier_score(expected_pro, expected_selection, threshold), rtol=1e-9,
+                               atol=1e-12)
     assert result["outlier_number"] == selected.sum()
     assert result["detached_number"] == detached.sum()
 

@@ -54,14 +54,19 @@ def test_all_points_identical(plugin):
     np.testing.assert_array_equal(ms.current_mesh().vertex_matrix(), points)
 
 
+def assert_matches_reference(quality, selected, pro, detached, scale):
+    expected = ref.outlier_mask(pro, detached, ref.automatic_threshold(pro, scale))
+    np.testing.assert_array_equal(selected, expected)
+    np.testing.assert_allclose(quality, ref.outlier_score(pro, expected, ref.automatic_threshold(pro, scale)),
+                               rtol=1e-9, atol=1e-12)
+
+
 def test_many_exact_duplicates_match_the_reference(plugin):
     rng = np.random.default_rng(40)
     base = rng.normal(size=(400, 3))
     points = base[rng.integers(0, 400, size=3000)]  # every point repeated about 7 times
-    pro, selected, _ = stage1(points, k_neighbors=30)
-    expected, detached = ref.local_density(points, 30)
-    np.testing.assert_allclose(pro, expected, rtol=1e-9, atol=1e-12)
-    np.testing.assert_array_equal(selected, ref.outlier_mask(expected, detached, ref.automatic_threshold(expected)))
+    quality, selected, _ = stage1(points, k_neighbors=30)
+    assert_matches_reference(quality, selected, *ref.local_density(points, 30), "surroundings")
 
 
 @pytest.mark.parametrize("shape", ["collinear", "coplanar"])
@@ -137,11 +142,10 @@ def clouds(draw):
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(points=clouds(), k=st.integers(1, 11), scale=st.integers(0, 3))
 def test_property_plugin_equals_reference(plugin, points, k, scale):
-    pro, selected, _ = stage1(points, k_neighbors=k, density_scale=scale)
-    expected, detached = ref.local_density(points, k, ref.DENSITY_SCALES[scale])
+    quality, selected, _ = stage1(points, k_neighbors=k, density_scale=scale)
     # Exact ties are implementation-defined for the Neighborhood scale (README); random points have none.
-    np.testing.assert_allclose(pro, expected, rtol=1e-9, atol=1e-12)
-    np.testing.assert_array_equal(selected, ref.outlier_mask(expected, detached, ref.automatic_threshold(expected, ref.DENSITY_SCALES[scale])))
+    assert_matches_reference(quality, selected, *ref.local_density(points, k, ref.DENSITY_SCALES[scale]),
+                             ref.DENSITY_SCALES[scale])
 
 
 def test_a_cloud_too_large_for_memory_is_refused_before_anything_changes(plugin, monkeypatch):

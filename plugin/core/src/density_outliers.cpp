@@ -427,6 +427,13 @@ std::vector<std::uint8_t> removedMask(const std::vector<OutlierReason>& reasons)
     return mask;
 }
 
+std::vector<double> outlierScore(const DensityResult& result, const std::vector<OutlierReason>& reasons) {
+    std::vector<double> score = result.probability;
+    for (std::size_t i = 0; i < score.size(); ++i)
+        if (reasons[i] == OutlierReason::SmallGroup || reasons[i] == OutlierReason::Veil) score[i] = 1.0;
+    return score;
+}
+
 std::vector<std::uint8_t> outlierMask(const DensityResult& result, double threshold) {
     return removedMask(outlierReasons(result, threshold));
 }

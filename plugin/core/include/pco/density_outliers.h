@@ -50,6 +50,10 @@ std::vector<OutlierReason> outlierReasons(const DensityResult& result, double th
 /// 1 where the reason is not Kept, else 0.
 std::vector<std::uint8_t> removedMask(const std::vector<OutlierReason>& reasons);
 
+/// What the filters store as vertex quality: pro, or 1 for the points removed for another reason
+/// than their density (small groups, veil points), which pro alone would show as trustworthy.
+std::vector<double> outlierScore(const DensityResult& result, const std::vector<OutlierReason>& reasons);
+
 /// Stage 1 and its decision, as both filters apply it.
 struct Stage1Selection {
     DensityResult density;
