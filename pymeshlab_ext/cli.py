@@ -5,8 +5,9 @@
     pymeshlab-ext clean scans/*.ply -o cleaned/ [--jobs 2]
     pymeshlab-ext reconstruct scan.ply -o mesh.ply [--method ball_pivoting]
 
-Inputs: anything pymeshlab reads (PLY, OBJ, XYZ, PTS, E57, …) and LAS/LAZ through laspy; LAS/LAZ
-clean to LAS/LAZ with their scales, offsets and attributes kept. Inputs are never overwritten,
+Inputs: anything pymeshlab reads (PLY, OBJ, XYZ, PTS, …), LAS/LAZ through laspy and E57 through
+pye57. LAS/LAZ clean to LAS/LAZ with their scales, offsets and attributes kept; E57 to E57, each
+scan cleaned from its own station (its pose) and written back with its pose and fields. Inputs are never overwritten,
 outputs only with --overwrite, and always through a temporary file. Each output gets a report
 (NAME.json, NAME.md and pictures) unless --no-report. Exit codes: 0 done, 1 a file failed,
 2 bad usage.
@@ -15,13 +16,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
 
-from . import files, las_io, pipelines, progress
+from . import e57_io, files, las_io, pipelines, progress
 
 
 def _defaults_text() -> str | None:
@@ -82,8 +84,7 @@ def _given_clean_params(args) -> dict:
     return {name: value for name, value in given.items() if value is not None}
 
 
-def _pipeline(args) -> pipelines.Pipeline:
-    clean = _given_clean_params(args)
+def _pipeline(args, clean: dict) -> pipelines.Pipeline:
     if args.command == "clean":
         return pipelines.clean_pipeline(**clean)
     return pipelines.reconstruct_pipeline(args.method, args.normal_k, args.density_quantile, **clean)
@@ -96,33 +97,30 @@ def _targets(args) -> list[Path]:
     targets = []
     for source in args.inputs:
         suffix = source.suffix
-        if args.command == "reconstruct" and las_io.is_las(source):
-            suffix = ".ply"  # a mesh has no LAS form
+        if args.command == "reconstruct" and (las_io.is_las(source) or e57_io.is_e57(source)):
+            suffix = ".ply"  # a mesh has no LAS or E57 form
         targets.append(args.output / f"{source.stem}{args.suffix}{suffix}")
     return targets
 
 
-def process(source: Path, target: Path, args) -> str:
-    """Cleans or reconstructs one file; returns the lines to print. Raises on any failure."""
-    import pymeshlab
-
+def _check_paths(source: Path, target: Path, args) -> None:
     if target.resolve() == source.resolve():
         raise FileExistsError(f"output {target} would overwrite its input")
     if target.exists() and not args.overwrite:
         raise FileExistsError(f"{target} exists; pass --overwrite to replace it")
     if not source.is_file():
         raise FileNotFoundError(f"{source}: no such file")
-    if args.command == "clean" and las_io.is_las(source) != las_io.is_las(target):
-        raise ValueError(f"{target}: a cleaned LAS/LAZ cloud is written as LAS/LAZ, and other clouds as other formats")
+    if args.command == "clean":
+        for kind, is_kind in (("LAS/LAZ", las_io.is_las), ("E57", e57_io.is_e57)):
+            if is_kind(source) != is_kind(target):
+                raise ValueError(f"{target}: a cleaned {kind} cloud is written as {kind}, and other clouds as "
+                                 f"other formats")
 
-    ms = pymeshlab.MeshSet()
-    las = None
-    if las_io.is_las(source):
-        las, xyz = las_io.read_las(source)
-        ms.add_mesh(pymeshlab.Mesh(vertex_matrix=xyz))
-    else:
-        ms.load_new_mesh(str(source))
-    before = ms.current_mesh().vertex_matrix().copy()
+
+def _run(ms, pipeline: pipelines.Pipeline, name: str, args):
+    """Runs ``pipeline`` on the current mesh; returns its steps, stage 1's quality and reasons (per
+    input point, 0 kept; duplicates removed before count as kept), and the kept input indices."""
+    points = ms.current_mesh().vertex_number()
     pipelines.tag_original_indices(ms)
     observed = {}
 
@@ -130,20 +128,77 @@ def process(source: Path, target: Path, args) -> str:
         if step.filter == pipelines.TWO_STAGE:
             mesh = mesh_set.current_mesh()
             observed["pro"] = mesh.vertex_scalar_array().copy()
-            # Why each input point goes (0 kept), by input index: duplicates removed before count as kept.
-            reasons = np.zeros(len(before), dtype=np.int8)
-            reasons[pipelines.original_indices(mesh_set)] = mesh.vertex_custom_scalar_attribute_array(pipelines.OUTLIER_REASON)
+            reasons = np.zeros(points, dtype=np.int8)
+            reasons[pipelines.original_indices(mesh_set)] = mesh.vertex_custom_scalar_attribute_array(
+                pipelines.OUTLIER_REASON)
             observed["reasons"] = reasons
 
-    with progress.file_progress(source.name, args.step_progress) as shown:
-        steps = _pipeline(args).run(ms, progress=shown.step, after_step=after_step)
-    if las is not None and args.command == "clean":
-        kept = pipelines.original_indices(ms)
-        xyz_out = ms.current_mesh().vertex_matrix()
-        files.write_atomically(target, lambda path: las_io.write_las(path, las, kept, xyz_out), args.overwrite)
+    with progress.file_progress(name, args.step_progress) as shown:
+        steps = pipeline.run(ms, progress=shown.step, after_step=after_step)
+    kept = pipelines.original_indices(ms) if args.command == "clean" else None
+    return steps, observed.get("pro"), observed.get("reasons"), kept
+
+
+def _load(source: Path, pymeshlab):
+    """A MeshSet whose current mesh is the input (an E57 file's scans merged in its frame) and, for
+    LAS/LAZ, the laspy data."""
+    ms = pymeshlab.MeshSet()
+    las = None
+    if las_io.is_las(source):
+        las, xyz = las_io.read_las(source)
+        ms.add_mesh(pymeshlab.Mesh(vertex_matrix=xyz))
+    elif e57_io.is_e57(source):
+        scans = e57_io.read_e57(source)
+        ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.vstack([scan.to_file_frame(scan.xyz) for scan in scans])))
     else:
-        pipelines.save_atomically(ms, target, overwrite=args.overwrite)
-    delta = next((s.result.get("prob_threshold") for s in steps if s.filter == pipelines.TWO_STAGE), None)
+        ms.load_new_mesh(str(source))
+    return ms, las
+
+
+def _clean_e57(source: Path, target: Path, args, pymeshlab):
+    """Each scan cleaned from its own station (its pose's origin, unless --no-viewpoint or
+    --viewpoint), written back with its pose and fields."""
+    scans = e57_io.read_e57(source)
+    given = _given_clean_params(args)
+    steps, pros, reasons, kept, xyz = [], [], [], [], []
+    for scan in scans:
+        clean = dict(given)
+        if clean.get("use_viewpoint", True):
+            station = np.zeros(3) if args.viewpoint is None else scan.to_scan_frame(args.viewpoint)
+            clean.update(use_viewpoint=True, viewpoint=station.tolist())
+        ms = pymeshlab.MeshSet()
+        ms.add_mesh(pymeshlab.Mesh(vertex_matrix=scan.xyz))
+        label = scan.name
+        scan_steps, pro, why, rows = _run(ms, pipelines.clean_pipeline(**clean), f"{source.name} {label}", args)
+        steps += [replace(step, label=f"{label}: {step.label}") for step in scan_steps]
+        pros.append(pro)
+        reasons.append(why)
+        kept.append(rows)
+        xyz.append(ms.current_mesh().vertex_matrix())
+    files.write_atomically(target, lambda path: e57_io.write_e57(path, scans, kept, xyz), args.overwrite)
+    before = np.vstack([scan.to_file_frame(scan.xyz) for scan in scans])
+    after = np.vstack([scan.to_file_frame(points) for scan, points in zip(scans, xyz)])
+    return steps, np.concatenate(pros), np.concatenate(reasons), before, after
+
+
+def process(source: Path, target: Path, args) -> str:
+    """Cleans or reconstructs one file; returns the lines to print. Raises on any failure."""
+    import pymeshlab
+
+    _check_paths(source, target, args)
+    if args.command == "clean" and e57_io.is_e57(source):
+        steps, pro, reasons, before, after = _clean_e57(source, target, args, pymeshlab)
+    else:
+        ms, las = _load(source, pymeshlab)
+        before = ms.current_mesh().vertex_matrix().copy()
+        steps, pro, reasons, kept = _run(ms, _pipeline(args, _given_clean_params(args)), source.name, args)
+        after = ms.current_mesh().vertex_matrix()
+        if las is not None and args.command == "clean":
+            files.write_atomically(target, lambda path: las_io.write_las(path, las, kept, after), args.overwrite)
+        else:
+            pipelines.save_atomically(ms, target, overwrite=args.overwrite)
+    deltas = [s.result.get("prob_threshold") for s in steps if s.filter == pipelines.TWO_STAGE]
+    delta = deltas[0] if deltas else None
     lines = [f"{source} -> {target}"]
     lines += [f"  {s.label:<45} {s.vertices_before:>9} -> {s.vertices_after:<9} vertices"
               + (f" {s.faces_after} faces" if s.faces_after else "") + (" (skipped)" if s.skipped else "")
@@ -153,8 +208,7 @@ def process(source: Path, target: Path, args) -> str:
         from .report import write_report
 
         base = target.parent / f"{target.stem}.report"
-        write_report(base, source, target, steps, observed.get("pro"), delta, before,
-                     ms.current_mesh().vertex_matrix(), observed.get("reasons"))
+        write_report(base, source, target, steps, pro, delta, before, after, reasons)
         lines.append(f"  report {base}.md")
     return "\n".join(line for line in lines if line)
 

@@ -187,3 +187,79 @@ def test_progress_bars_on_a_terminal_and_silence_when_quiet(tmp_path):
     assert "[1/1 files]" not in text  # the lines are for files and pipes
     quiet = run("clean", SAMPLES / "box_noisy.ply", "-o", tmp_path / "quiet", "--no-report", "--quiet")
     assert quiet.returncode == 0 and quiet.stderr == ""
+
+
+def write_two_station_e57(path):
+    """The box sample seen from two stations: each scan in its own frame (station at the origin, the
+    second one turned 30° about z), its pose mapping it back; intensity numbers the points."""
+    import pye57
+    from scipy.spatial.transform import Rotation
+
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(SAMPLES / "box_noisy.ply"))
+    box = ms.current_mesh().vertex_matrix()
+    stations = [(np.array([0.5, 0.3, 3.0]), Rotation.identity()),
+                (np.array([2.5, -1.0, 1.0]), Rotation.from_euler("z", 30, degrees=True))]
+    file = pye57.E57(str(path), mode="w")
+    scans = []
+    for number, (station, turn) in enumerate(stations):
+        local = turn.inv().apply(box - station)
+        x, y, z, w = turn.as_quat()
+        file.write_scan_raw({"cartesianX": local[:, 0], "cartesianY": local[:, 1], "cartesianZ": local[:, 2],
+                             "intensity": np.arange(len(local), dtype=np.float32)},
+                            name=f"station {number}", rotation=np.array([w, x, y, z]), translation=station)
+        scans.append((local, station, np.array([w, x, y, z])))
+    file.close()
+    return scans
+
+
+def test_e57_scans_are_cleaned_each_from_its_own_pose(tmp_path):
+    import pye57
+    from pymeshlab_ext import pipelines
+
+    source = tmp_path / "two_stations.e57"
+    scans = write_two_station_e57(source)
+    result = run("clean", source, "-o", tmp_path / "out.e57", "--quiet")
+    assert result.returncode == 0, result.stderr
+    cleaned = pye57.E57(str(tmp_path / "out.e57"))
+    assert cleaned.scan_count == 2
+    for index, (local, station, rotation) in enumerate(scans):
+        header = cleaned.get_header(index)
+        assert header["name"].value() == f"station {index}"
+        np.testing.assert_allclose(header.translation, station)
+        np.testing.assert_allclose(header.rotation, rotation, atol=1e-12)
+        data = cleaned.read_scan_raw(index)
+        kept = data["intensity"].astype(np.int64)  # which input points are left
+        # The same as cleaning the scan alone, in its own frame, with the scanner at its origin (on the
+        # coordinates as stored: pye57 writes them in single precision).
+        stored = pye57.E57(str(source)).read_scan_raw(index)
+        ms = pymeshlab.MeshSet()
+        ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.c_[stored["cartesianX"], stored["cartesianY"],
+                                                       stored["cartesianZ"]].astype(np.float64)))
+        pipelines.tag_original_indices(ms)
+        pipelines.clean_pipeline(use_viewpoint=True, viewpoint=[0.0, 0.0, 0.0]).run(ms)
+        np.testing.assert_array_equal(kept, pipelines.original_indices(ms))
+        np.testing.assert_allclose(np.c_[data["cartesianX"], data["cartesianY"], data["cartesianZ"]],
+                                   ms.current_mesh().vertex_matrix(), rtol=0, atol=1e-6 * np.abs(local).max())
+    report = json.loads((tmp_path / "out.report.json").read_text())
+    assert report["points_in"] == sum(len(local) for local, _, _ in scans)
+    assert report["removed_by_reason"]["veil"] > 0
+    # Without the poses, fewer points go: the veil test is what the stations add.
+    plain = run("clean", source, "-o", tmp_path / "plain.e57", "--quiet", "--no-viewpoint")
+    assert plain.returncode == 0, plain.stderr
+    plain_report = json.loads((tmp_path / "plain.report.json").read_text())
+    assert plain_report["removed_by_reason"]["veil"] == 0
+    assert plain_report["points_out"] > report["points_out"]
+
+
+def test_e57_reconstructs_from_all_scans_in_the_file_frame(tmp_path):
+    source = tmp_path / "two_stations.e57"
+    write_two_station_e57(source)
+    result = run("reconstruct", source, "-o", tmp_path, "--no-report", "--quiet")
+    assert result.returncode == 0, result.stderr
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(tmp_path / "two_stations_mesh.ply"))
+    vertices = ms.current_mesh().vertex_matrix()
+    # Around the box sample, not in a scan's own frame (the stations stand 1-3 m away).
+    inside = np.all((vertices > -0.05) & (vertices < np.array([1, 0.6, 0.4]) + 0.05), axis=1)
+    assert inside.mean() > 0.99
