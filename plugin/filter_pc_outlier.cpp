@@ -19,8 +19,10 @@ const char* const kCitation =
     "scattered point cloud data</b>, PLOS ONE 13(8): e0201280, 2018.";
 
 QStringList densityScaleNames() {
-    // Order matches pco::DensityScale.
-    return {"Neighborhood", "Global", "Point", "Surroundings"};
+    QStringList names;
+    for (int scale = 0; scale < pco::kDensityScaleCount; ++scale)
+        names << pco::densityScaleName(static_cast<pco::DensityScale>(scale));
+    return names;
 }
 
 pco::ProgressFn progressFor(vcg::CallBackPos* cb, const char* text) {

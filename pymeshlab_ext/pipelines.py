@@ -21,10 +21,11 @@ import numpy as np
 import pymeshlab
 
 from ._plugin import TWO_STAGE, load
+from .reference import DENSITY_SCALES
 from .files import write_atomically
 
-DENSITY_SCALE_NAMES = ("Neighborhood", "Global", "Point", "Surroundings")
-"""The plugin's ``density_scale`` choices, in the order of :data:`reference.DENSITY_SCALES`."""
+DENSITY_SCALE_NAMES = tuple(name.capitalize() for name in DENSITY_SCALES)
+"""The plugin's ``density_scale`` choices by name (the core's ``densityScaleName``), in its order."""
 
 MESH_DEPENDENT = ("use_viewpoint", "viewpoint")
 """Parameters whose default comes from the mesh (its camera)."""

@@ -14,6 +14,8 @@ set_target_properties(nanoflann::nanoflann PROPERTIES IMPORTED_GLOBAL TRUE)
 
 add_library(pco_core STATIC
   src/knn_index.cpp
+  src/neighbour_blocks.cpp
+  src/density_models.cpp
   src/density_outliers.cpp
   src/plane_projection.cpp
   src/two_stage.cpp)

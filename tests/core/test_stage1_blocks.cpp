@@ -82,3 +82,58 @@ TEST(Stage1Blocks, ManySmallBlocksGiveTheDirectDefinition) {
         }
     }
 }
+
+namespace {
+
+/// Records what the traversal hands over, and checks at each finish that every neighbour was measured.
+class RecordingVisitor : public detail::NeighbourVisitor {
+public:
+    RecordingVisitor(std::size_t n, int k) : k_(k), visits(n, 0), finishes(n, 0), statistic(n, -1.0), first(n) {}
+
+    void visit(std::size_t s, const std::uint32_t* positions, const double* dist) override {
+        ++visits[s];
+        first[s] = positions[0];
+        statistic[s] = dist[k_ - 1];
+        for (int j = 1; j < k_; ++j)
+            if (dist[j] < dist[j - 1]) unsorted = true;
+    }
+    bool finishesFromNeighbours() const override { return true; }
+    bool measured(std::size_t s) const override { return statistic[s] >= 0.0; }
+    void measure(std::size_t s, const double* dist) override { statistic[s] = dist[k_ - 1]; }
+    void finish(std::size_t s, const std::uint32_t* positions, double*) override {
+        ++finishes[s];
+        for (int j = 0; j < k_; ++j)
+            if (!measured(positions[j])) unmeasured_neighbour = true;
+    }
+
+    int k_;
+    std::vector<int> visits, finishes;
+    std::vector<double> statistic;
+    std::vector<std::uint32_t> first;
+    bool unsorted = false, unmeasured_neighbour = false;
+};
+
+}  // namespace
+
+TEST(NeighbourBlocks, VisitEveryPointOnceAndFinishItOnceItsNeighboursAreMeasured) {
+    const auto xyz = pco_test::noisySphere(4000, 0.01, 12);
+    const KnnIndex index(view(xyz));
+    const int k = 20;
+    for (std::size_t block : {std::size_t(50), std::size_t(1024), std::size_t(4000)}) {
+        RecordingVisitor visitor(index.size(), k);
+        detail::Progress pass({}, index.size(), 0, 100);
+        detail::visitNeighbourBlocks(index, k, block, 2, pass, visitor);
+        EXPECT_TRUE(std::all_of(visitor.visits.begin(), visitor.visits.end(), [](int v) { return v == 1; }));
+        EXPECT_TRUE(std::all_of(visitor.finishes.begin(), visitor.finishes.end(), [](int v) { return v == 1; }));
+        EXPECT_FALSE(visitor.unsorted);
+        EXPECT_FALSE(visitor.unmeasured_neighbour) << "blocks of " << block;
+        // The neighbours are the index's own, whatever the bound from the previous search.
+        std::vector<std::uint32_t> positions(k), scratch(k + 1);
+        std::vector<double> dist_sq(k), scratch_dist_sq(k + 1);
+        for (std::size_t s = 0; s < index.size(); s += 97) {
+            index.neighborsOfPosition(s, k, positions.data(), dist_sq.data(), scratch.data(), scratch_dist_sq.data());
+            ASSERT_EQ(visitor.first[s], positions[0]);
+            ASSERT_DOUBLE_EQ(visitor.statistic[s], std::sqrt(dist_sq[k - 1]));
+        }
+    }
+}

@@ -121,8 +121,11 @@ def test_two_stage_equals_stage1_then_projection_of_the_survivors(plugin):
     np.testing.assert_allclose(ms.current_mesh().vertex_matrix(), expected, rtol=0, atol=1e-9)
 
 
-def test_density_scale_accepts_names(plugin):
+def test_density_scale_names_are_the_plugins(plugin):
     points = cloud("cube")
-    by_index = plugin_stage1(points, density_scale=1)[0]
-    by_name = plugin_stage1(points, density_scale=DENSITY_SCALE_NAMES[1])[0]
-    np.testing.assert_array_equal(by_index, by_name)
+    for index, name in enumerate(DENSITY_SCALE_NAMES):
+        by_index = plugin_stage1(points, density_scale=index)[0]
+        by_name = plugin_stage1(points, density_scale=name)[0]
+        np.testing.assert_array_equal(by_index, by_name)
+    with pytest.raises(Exception):
+        plugin_stage1(points, density_scale="surroundings")  # the names are the dialog's, capitalized

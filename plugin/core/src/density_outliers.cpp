@@ -9,7 +9,9 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "density_models.h"
 #include "detail.h"
+#include "neighbour_blocks.h"
 #include "stage1.h"
 
 namespace pco {
@@ -29,44 +31,8 @@ constexpr double kAutomaticThresholdSigmas = 4.0;
 // (benchmarks/reading_the_paper.md); regular meshes have almost no spread and need the floor.
 constexpr double kMinThresholdGap = 0.05;
 
-/// Thread-local buffers for one kNN query, allocated once per thread rather than per point.
-struct QueryBuffers {
-    explicit QueryBuffers(int k)
-        : positions(k), dist_sq(k), dist(k), scratch_positions(k + 1), scratch_dist_sq(k + 1) {}
-
-    std::vector<std::uint32_t> positions;
-    std::vector<double> dist_sq;
-    std::vector<double> dist;
-    std::vector<std::uint32_t> scratch_positions;
-    std::vector<double> scratch_dist_sq;
-    std::vector<std::uint32_t> ahead;  // neighbours of this block whose d̄ is not known yet
-    long long last = -1;               // the position this thread searched last
-    double last_kth_dist_sq = 0.0;     // and its squared distance to its k-th neighbour
-};
-
-/// Writes the square roots of \p dist_sq to \p dist and returns their mean: d̄ of Eq 1.
-double meanDistance(const double* dist_sq, int count, double* dist) {
-    double sum = 0.0;
-    for (int j = 0; j < count; ++j) sum += dist[j] = std::sqrt(dist_sq[j]);
-    return sum / count;
-}
-
 double distance(const double* p, const double* q) {
     return std::sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]));
-}
-
-/// Mean distance to the kSpacingNeighbors nearest of the sorted \p dist.
-double nearestSpacing(const double* dist, int k) {
-    const int count = std::min(k, kSpacingNeighbors);
-    double sum = 0.0;
-    for (int j = 0; j < count; ++j) sum += dist[j];
-    return sum / count;
-}
-
-/// The statistic of a point that its neighbours' d̄ is built from: its spacing (nearestSpacing) under
-/// Surroundings, d̄_i of Eq 1 (\p mean) under the other scales.
-double ownStatistic(DensityScale scale, const double* dist, int k, double mean) {
-    return scale == DensityScale::Surroundings ? nearestSpacing(dist, k) : mean;
 }
 
 /// What a point looks like from the scanner: its spacing and the mean range difference to its
@@ -83,19 +49,7 @@ SeenFromScanner seenFromScanner(PointsView points, std::size_t s, const std::uin
     const int count = std::min(k, kSpacingNeighbors);
     double gap = 0.0;
     for (int j = 0; j < count; ++j) gap += std::abs(distance(points.point(nearest[j]), viewpoint.data()) - range);
-    return {nearestSpacing(dist, k) / range, gap / count / range};
-}
-
-/// 1 − LD (Eq 2–3). A zero scale means every non-zero distance is infinitely far.
-double probabilityFromDistances(const double* dist, int count, double scale) {
-    double density = 0.0;
-    for (int j = 0; j < count; ++j) {
-        if (scale > 0.0)
-            density += std::exp(-dist[j] / scale);
-        else if (dist[j] == 0.0)
-            density += 1.0;
-    }
-    return 1.0 - density / count;
+    return {detail::nearestSpacing(dist, k) / range, gap / count / range};
 }
 
 /// Union-find with path halving; serial, so its result cannot depend on the thread count.
@@ -218,6 +172,52 @@ std::vector<std::uint8_t> detachedComponents(PointsView points, const std::vecto
     return detached;
 }
 
+/// What stage 1 computes from each point's neighbours: the model's statistic and score, the
+/// spacing the group test links by, the view from the scanner, and the first neighbours kept for
+/// the graph and for stage 2.
+class Stage1Visitor : public detail::NeighbourVisitor {
+    const DensityParams& params_;
+    PointsView points_;
+    detail::DensityModel& model_;
+    int k_, m_, stored_;
+    detail::Stage1Output& out_;
+
+public:
+    Stage1Visitor(const DensityParams& params, PointsView points, detail::DensityModel& model, int stored,
+                  detail::Stage1Output& out)
+        : params_(params), points_(points), model_(model), k_(params.k_neighbors),
+          m_(std::min(params.k_neighbors, kGraphNeighbors)), stored_(stored), out_(out),
+          own(points.size, -1.0), spacing(points.size), seen(params.use_viewpoint ? points.size : 0) {}
+
+    /// Off during the sweep that only gathers the statistics for a cloud-wide reduction.
+    bool scoring = true;
+    std::vector<double> own;              // the model's statistic of each point; −1 until known
+    std::vector<double> spacing;          // distance to the m-th neighbour (d̄_i if that is 0)
+    std::vector<SeenFromScanner> seen;
+
+    void visit(std::size_t s, const std::uint32_t* positions, const double* dist) override {
+        own[s] = model_.statistic(dist, k_);
+        double mean = 0.0;
+        for (int j = 0; j < k_; ++j) mean += dist[j];
+        mean /= k_;
+        spacing[s] = dist[m_ - 1] > 0.0 ? dist[m_ - 1] : mean;
+        if (params_.use_viewpoint) seen[s] = seenFromScanner(points_, s, positions, dist, k_, params_.viewpoint);
+        std::copy(positions, positions + stored_, &out_.neighbors[s * stored_]);
+        if (scoring && !model_.fromNeighbours()) out_.density.probability[s] = model_.probability(dist, k_, own[s], nullptr);
+    }
+    bool finishesFromNeighbours() const override { return scoring && model_.fromNeighbours(); }
+    bool measured(std::size_t s) const override { return own[s] >= 0.0; }
+    void measure(std::size_t s, const double* dist) override { own[s] = model_.statistic(dist, k_); }
+    void finish(std::size_t s, const std::uint32_t* positions, double* scratch) override {
+        double* around = scratch;  // the neighbours' statistics
+        double* dist = scratch + k_;
+        for (int j = 0; j < k_; ++j) around[j] = own[positions[j]];
+        const int counted = model_.counted(k_);
+        for (int j = 0; j < counted; ++j) dist[j] = distance(points_.point(s), points_.point(positions[j]));
+        out_.density.probability[s] = model_.probability(dist, k_, own[s], around);
+    }
+};
+
 }  // namespace
 
 namespace detail {
@@ -228,127 +228,37 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
     const std::size_t n = points.size;
     const int k = params.k_neighbors;
     const int m = std::min(k, kGraphNeighbors);
-    stored = std::min(k, std::max(stored, m));
-    const int threads = detail::threadCount(params.num_threads);
-    const std::size_t block_size = block_points ? block_points : blockPoints(n, k);
-    const DensityScale scale_kind = params.density_scale;
-    // Neighborhood and Surroundings build d̄ from the neighbours' own statistics.
-    const bool from_neighbours = scale_kind == DensityScale::Neighborhood || scale_kind == DensityScale::Surroundings;
-    const int rank = std::max(1, k / kSurroundingsRankDivisor);
+    const int threads = threadCount(params.num_threads);
+    const std::unique_ptr<DensityModel> model = makeDensityModel(params.density_scale);
 
     Stage1Output out;
-    out.stored = stored;
-    out.neighbors.resize(n * stored);
-    std::vector<double>& probability = out.density.probability;
-    probability.resize(n);
-    std::vector<double> own(n, -1.0);  // ownStatistic of each point; −1 until known
-    std::vector<double> spacing(n);    // distance to the m-th neighbour (d̄_i if that is 0)
-    std::vector<SeenFromScanner> seen(params.use_viewpoint ? n : 0);
-    std::vector<std::uint32_t> block_positions(block_size * k);
-    std::vector<std::uint32_t> ahead;
-    double mean_over_cloud = 0.0;
-
-    // The Global scale needs every d̄ before the first LD: a first sweep finds them, a second one
-    // searches again. The other scales finish each block as soon as its neighbours' d̄ are known.
-    const int sweeps = scale_kind == DensityScale::Global ? 2 : 1;
+    out.stored = std::min(k, std::max(stored, m));
+    out.neighbors.resize(n * out.stored);
+    out.density.probability.resize(n);
+    Stage1Visitor visitor(params, points, *model, out.stored, out);
+    // A model that reduces over the cloud needs every statistic before the first score: a first
+    // sweep gathers them, a second one searches again and scores.
+    const int sweeps = model->reducesOverCloud() ? 2 : 1;
+    const int span = (progress_end - progress_begin) * 9 / 10;  // the graph takes the rest
     for (int sweep = 0; sweep < sweeps; ++sweep) {
-        const bool finish = sweep == sweeps - 1;
-        const int span = (progress_end - progress_begin) * 9 / 10;  // the graph takes the rest
+        visitor.scoring = sweep == sweeps - 1;
         Progress pass(progress, n, progress_begin + span * sweep / sweeps, progress_begin + span * (sweep + 1) / sweeps);
-#pragma omp parallel num_threads(threads)
-        {
-            QueryBuffers buffers(k);
-            for (std::size_t begin = 0; begin < n; begin += block_size) {
-                const long long end = static_cast<long long>(std::min(n, begin + block_size));
-                buffers.ahead.clear();
-#pragma omp for schedule(dynamic, 256)
-                for (long long s = static_cast<long long>(begin); s < end; ++s) {
-                    if (!pass.advance()) continue;
-                    std::uint32_t* row_positions = &block_positions[(s - begin) * k];
-                    double* row_dist = buffers.dist.data();  // the block keeps positions only
-                    // Successive positions of a thread are mostly neighbours: the last one bounds the search.
-                    const double bound_sq =
-                        buffers.last >= 0 ? kNearestBoundSq(points.point(s), points.point(buffers.last),
-                                                            buffers.last_kth_dist_sq)
-                                          : std::numeric_limits<double>::infinity();
-                    index.neighborsOfPosition(s, k, row_positions, buffers.dist_sq.data(),
-                                              buffers.scratch_positions.data(), buffers.scratch_dist_sq.data(), bound_sq);
-                    buffers.last = s;
-                    buffers.last_kth_dist_sq = buffers.dist_sq[k - 1];
-                    const double mean_dist = meanDistance(buffers.dist_sq.data(), k, row_dist);
-                    own[s] = ownStatistic(scale_kind, row_dist, k, mean_dist);
-                    spacing[s] = row_dist[m - 1] > 0.0 ? row_dist[m - 1] : mean_dist;
-                    if (params.use_viewpoint)
-                        seen[s] = seenFromScanner(points, s, row_positions, row_dist, k, params.viewpoint);
-                    std::copy(row_positions, row_positions + stored, &out.neighbors[s * stored]);
-                    if (finish && !from_neighbours)
-                        probability[s] = probabilityFromDistances(
-                            row_dist, k, scale_kind == DensityScale::Point ? own[s] : mean_over_cloud);
-                    if (from_neighbours)
-                        for (int j = 0; j < k; ++j)
-                            if (row_positions[j] >= end && own[row_positions[j]] < 0.0)
-                                buffers.ahead.push_back(row_positions[j]);
-                }
-                if (!from_neighbours) continue;
-                // The statistic of the neighbours in blocks still to come (a few percent of the points, along
-                // the block's border), each found once; their own block searches them again.
-#pragma omp critical
-                ahead.insert(ahead.end(), buffers.ahead.begin(), buffers.ahead.end());
-#pragma omp barrier
-#pragma omp single
-                {
-                    std::sort(ahead.begin(), ahead.end());
-                    ahead.erase(std::unique(ahead.begin(), ahead.end()), ahead.end());
-                }
-#pragma omp for schedule(dynamic, 64)
-                for (long long a = 0; a < static_cast<long long>(ahead.size()); ++a) {
-                    const std::uint32_t position = ahead[a];
-                    index.neighborsOfPosition(position, k, buffers.positions.data(), buffers.dist_sq.data(),
-                                              buffers.scratch_positions.data(), buffers.scratch_dist_sq.data());
-                    const double mean_dist = meanDistance(buffers.dist_sq.data(), k, buffers.dist.data());
-                    own[position] = ownStatistic(scale_kind, buffers.dist.data(), k, mean_dist);
-                }
-#pragma omp for schedule(dynamic, 256)
-                for (long long s = static_cast<long long>(begin); s < end; ++s) {
-                    const std::uint32_t* row_positions = &block_positions[(s - begin) * k];
-                    double* around = buffers.scratch_dist_sq.data();  // the neighbours' statistics
-                    double sum = 0.0;
-                    for (int j = 0; j < k; ++j) sum += around[j] = own[row_positions[j]];
-                    // Eq 2 runs over all k neighbours (Neighborhood) or the nearest few (Surroundings).
-                    const int counted = scale_kind == DensityScale::Neighborhood ? k : std::min(k, kSpacingNeighbors);
-                    for (int j = 0; j < counted; ++j)
-                        buffers.dist[j] = distance(points.point(s), points.point(row_positions[j]));
-                    double scale = sum / k;
-                    if (scale_kind == DensityScale::Surroundings) {
-                        std::nth_element(around, around + rank - 1, around + k);
-                        scale = around[rank - 1];
-                    }
-                    probability[s] = probabilityFromDistances(buffers.dist.data(), counted, scale);
-                }
-#pragma omp single
-                ahead.clear();
-            }
-        }
+        visitNeighbourBlocks(index, k, block_points ? block_points : blockPoints(n, k), threads, pass, visitor);
         pass.throwIfCancelled();
-        if (scale_kind == DensityScale::Global && !finish) {
-            // Serial, so that the global scale does not depend on the thread count.
-            double sum = 0.0;
-            for (double d : own) sum += d;
-            mean_over_cloud = sum / static_cast<double>(n);
-        }
+        if (!visitor.scoring) model->reduce(visitor.own);
     }
     out.density.detached = params.min_component_size > 0
-                               ? detachedComponents(points, out.neighbors, stored, m, spacing, index.spatialOrder(),
-                                                    params.min_component_size, threads)
+                               ? detachedComponents(points, out.neighbors, out.stored, m, visitor.spacing,
+                                                    index.spatialOrder(), params.min_component_size, threads)
                                : std::vector<std::uint8_t>(n, 0);
     if (params.use_viewpoint) {
         // Serial, so that the step does not depend on the thread count.
         std::vector<double> spacings(n);
-        for (std::size_t s = 0; s < n; ++s) spacings[s] = seen[s].spacing;
+        for (std::size_t s = 0; s < n; ++s) spacings[s] = visitor.seen[s].spacing;
         out.density.angular_step = medianOf(spacings);
         out.density.veil.resize(n);
         for (std::size_t s = 0; s < n; ++s)
-            out.density.veil[s] = seen[s].radial_gap > kVeilRatio * out.density.angular_step;
+            out.density.veil[s] = visitor.seen[s].radial_gap > kVeilRatio * out.density.angular_step;
     }
     report(progress, progress_end);
     return out;

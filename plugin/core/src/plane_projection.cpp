@@ -23,6 +23,7 @@ std::vector<double> projectToLocalPlanes(PointsView points, const PlaneParams& p
     const PointsView ordered = index.orderedPoints();  // queries in spatial order: cache-friendly
     const std::vector<std::uint32_t>& order = index.spatialOrder();
     std::vector<double> projected(points.data, points.data + 3 * n);
+    const detail::EdgeGuardedProjection rule{params.max_surface_variation};
     detail::Progress pass(progress, n, detail::kIndexPercent, 100);
 #pragma omp parallel num_threads(detail::threadCount(params.num_threads))
     {
@@ -34,8 +35,8 @@ std::vector<double> projectToLocalPlanes(PointsView points, const PlaneParams& p
             if (!pass.advance()) continue;
             const int found = index.neighborsOfPosition(s, k, positions.data(), dist_sq.data(),
                                                         scratch_positions.data(), scratch_dist_sq.data());
-            detail::projectOntoNeighbourPlane(ordered, s, positions.data(), found, params.max_surface_variation,
-                                              solver, &projected[3 * static_cast<std::size_t>(order[s])]);
+            detail::projectOntoNeighbourPlane(ordered, s, positions.data(), found, rule, solver,
+                                              &projected[3 * static_cast<std::size_t>(order[s])]);
         }
     }
     pass.throwIfCancelled();

@@ -8,23 +8,11 @@
 #include <vector>
 
 #include "pco/density_outliers.h"
+#include "neighbour_blocks.h"
 #include "pco/knn_index.h"
 
 namespace pco {
 namespace detail {
-
-// Stage 1 walks the points in blocks of consecutive positions and keeps a block's neighbour lists
-// until its points' LD is known, so one kNN search per point serves both Eq 1 and Eq 2; the few
-// neighbours in later blocks are searched once more, early. A block holds about this many list
-// entries (16 MB): at 1 M points and k = 50, 2^20 entries searched 12 % of the points twice,
-// 2^22 entries 6.7 %.
-constexpr std::size_t kBlockEntries = std::size_t(1) << 22;
-
-/// Points per block for \p n points of \p k neighbours each: kBlockEntries list entries, or 8 per
-/// point (32 B) in smaller clouds; at least 1024 points.
-inline std::size_t blockPoints(std::size_t n, int k) {
-    return std::max<std::size_t>(1024, std::min(kBlockEntries, 8 * n) / static_cast<std::size_t>(k));
-}
 
 /// Everything here is by position in the index (KnnIndex::spatialOrder()), not by caller index.
 struct Stage1Output {

@@ -73,6 +73,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                                         " points remain after stage 1, fewer than plane_k_neighbors + 1 = " +
                                         std::to_string(plane.k_neighbors + 1));
         const int k = plane.k_neighbors;
+        const detail::EdgeGuardedProjection rule{plane.max_surface_variation};
         const long long count = static_cast<long long>(n);
         detail::Progress pass(progress, n, 70, 100);
         std::size_t projected = 0;
@@ -103,7 +104,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                         if (!removed[wide[j]]) chosen[found++] = wide[j];
                 }
                 projected += detail::projectOntoNeighbourPlane(
-                    ordered, s, chosen.data(), k, plane.max_surface_variation, solver,
+                    ordered, s, chosen.data(), k, rule, solver,
                     &result.kept_xyz[3 * static_cast<std::size_t>(kept_row[order[s]])]);
             }
         }

@@ -47,6 +47,13 @@ enum class DensityScale : int {
     Surroundings = 3,
 };
 
+/// The scales in their order, by the names the dialog, Python and the command line show.
+constexpr int kDensityScaleCount = 4;
+inline const char* densityScaleName(DensityScale scale) {
+    static const char* const names[kDensityScaleCount] = {"Neighborhood", "Global", "Point", "Surroundings"};
+    return names[static_cast<int>(scale)];
+}
+
 /// Neighbours whose mean distance is a point's spacing under DensityScale::Surroundings: the nearest
 /// three are about one sampling step away on a surface, a scan row or a line alike, and their mean
 /// varies less than the nearest one's on randomly sampled surfaces.
