@@ -1,24 +1,23 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # Copyright (C) 2026 The pymeshlab_ext authors
-"""Regenerates the labelled noisy clouds of this folder from pymeshlab's sample meshes.
+"""Regenerates the labelled noisy clouds of sample_meshes/ from pymeshlab's sample meshes.
 
-    python sample_meshes/make_samples.py
+    python benchmarks/make_samples.py
 
 Each ``NAME.ply`` (binary, vertices only) has ``NAME.labels.npy`` beside it: one int8 per vertex,
 0 inlier, 1 sparse outlier, 2 isolated-cluster outlier, 3 non-isolated outlier (see
-benchmarks/labelled_clouds.py). Seeded: the same files every run.
+labelled_clouds.py). Seeded: the same files every run.
 """
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 import pymeshlab
 
-HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent / "benchmarks"))
-import labelled_clouds as lc  # noqa: E402
+import labelled_clouds as lc
+
+SAMPLES = Path(__file__).resolve().parent.parent / "sample_meshes"
 
 PYMESHLAB_SAMPLES = Path(pymeshlab.__file__).parent / "tests" / "sample_meshes"
 
@@ -42,9 +41,9 @@ def main() -> None:
         points, labels, _ = lc.labelled_cloud(*source_mesh(source), spec)
         ms = pymeshlab.MeshSet()
         ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
-        ms.save_current_mesh(str(HERE / f"{name}.ply"), binary=True, save_vertex_normal=False,
+        ms.save_current_mesh(str(SAMPLES / f"{name}.ply"), binary=True, save_vertex_normal=False,
                              save_vertex_color=False, save_vertex_quality=False)
-        np.save(HERE / f"{name}.labels.npy", labels)
+        np.save(SAMPLES / f"{name}.labels.npy", labels)
         counts = {lc.LABEL_NAMES[k]: int((labels == k).sum()) for k in lc.LABEL_NAMES}
         print(f"{name}: {len(points)} points {counts}")
 
