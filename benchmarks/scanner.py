@@ -114,12 +114,15 @@ def table(rows, held_out_only: bool) -> str:
 
 
 def per_scene(rows) -> str:
-    lines = ["| scene | setting | seed | held out | n | " + " | ".join(dict.fromkeys(r["method"] for r in rows)) + " |",
-             "|" + "---|" * (5 + len(dict.fromkeys(r["method"] for r in rows)))]
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    lines = ["| scene | setting | seed | held out | n | " + " | ".join(methods) + " |", "|" + "---|" * (5 + len(methods))]
     for key in dict.fromkeys((r["scene"], r["setting"], r["seed"]) for r in rows):
-        mine = [r for r in rows if (r["scene"], r["setting"], r["seed"]) == key]
-        cells = [f"{r['f1']:.2f} / {100 * r['surface_loss']:.2f} % / {100 * r['max_object_loss']:.1f} %" for r in mine]
-        lines.append(f"| {key[0]} | {key[1]} | {key[2]} | {'yes' if mine[0]['held_out'] else 'no'} | {mine[0]['n']} | "
+        mine = {r["method"]: r for r in rows if (r["scene"], r["setting"], r["seed"]) == key}
+        # A method that does not apply to a scene (the viewpoint from the air) leaves its cell empty.
+        cells = [f"{mine[m]['f1']:.2f} / {100 * mine[m]['surface_loss']:.2f} % / {100 * mine[m]['max_object_loss']:.1f} %"
+                 if m in mine else "—" for m in methods]
+        first = next(iter(mine.values()))
+        lines.append(f"| {key[0]} | {key[1]} | {key[2]} | {'yes' if first['held_out'] else 'no'} | {first['n']} | "
                      + " | ".join(cells) + " |")
     return "\n".join(lines)
 
