@@ -1,15 +1,23 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # Copyright (C) 2026 The pymeshlab_ext authors
-"""Does cleaning help reconstruction? Screened Poisson meshes from the raw cloud, from our cleaned
-cloud and from a PCL-SOR-cleaned cloud, measured against the true surface with MeshLab's
-Hausdorff distance (both directions).
+"""Does the reconstruction keep the whole surface, and only the surface? Screened Poisson and ball
+pivoting meshes from the raw cloud, from a PCL-SOR-cleaned cloud and from ours, with each trim,
+against the true surface, in noise sigmas σ.
 
-    .venv/bin/python benchmarks/reconstruction.py
+    .venv/bin/python benchmarks/reconstruction.py [--tuning]
 
-Rewrites the reconstruction section of benchmarks/RESULTS.md.
+Clouds (30 000 surface samples, σ = 0.1 spacing, the benchmark's outliers): the bunny and the box
+with sampling density falling ×1, ×10 and ×30 along x, an open scan (the bunny's upper half only:
+one side seen) and a thin plate (2.3 spacings thick). Accuracy: mesh → truth p99 and max (100 000
+samples of the mesh); completeness: truth → mesh p99 and the share of the true surface (the seen
+part, for the open scan) within 3 σ of the mesh. Trims: none; the 5 % lowest Poisson density (the
+old default); and the support gap (vertices farther than g local spacings from the cleaned cloud,
+pipelines.support_gap). --tuning runs the tuning clouds with several g only. Rewrites the
+reconstruction section of benchmarks/RESULTS.md and benchmarks/reconstruction.png.
 """
 from __future__ import annotations
 
+import argparse
 import sys
 import warnings
 from pathlib import Path
@@ -23,58 +31,142 @@ warnings.filterwarnings("ignore", message="the MeshLab plugin")
 import anchors  # noqa: E402
 import labelled_clouds as lc  # noqa: E402
 from results import replace_section  # noqa: E402
-from scores import source_meshes  # noqa: E402
+from scores import distance_to_surface, source_meshes, surface_sample  # noqa: E402
 
 from pymeshlab_ext import pipelines  # noqa: E402
 
-DENSITY_RATIOS = (1, 10)
 N_SURFACE = 30000
+TUNING = ("box ×1", "box ×10", "bunny ×1")
+TUNING_GAPS = (1.5, 2.0, 3.0, 4.0, 6.0)
+CHOSEN_GAP = 3.0  # the default of pipelines.reconstruct_pipeline
 
 
-def reconstruct(points: np.ndarray) -> pymeshlab.MeshSet:
-    """normals, Screened Poisson and the density trim of reconstruct_pipeline, without its cleaning."""
+def clouds() -> dict:
+    """name -> (vertices, faces, spec, seen), ``seen(true_points)`` the mask of the true surface the
+    scan sees (None: all of it)."""
+    meshes = source_meshes()
+    out = {}
+    for name in ("bunny", "box"):
+        for ratio in (1, 10, 30):
+            out[f"{name} ×{ratio}"] = (*meshes[name], lc.CloudSpec(n_surface=N_SURFACE, density_ratio=float(ratio),
+                                                                   seed=3000 + ratio), None)
+    v, f = meshes["bunny"]
+    middle = 0.5 * (v[:, 1].min() + v[:, 1].max())
+    out["bunny open (upper half seen)"] = (v, f, lc.CloudSpec(n_surface=N_SURFACE, seed=3100),
+                                           lambda p: p[:, 1] > middle)
+    out["thin plate"] = (*lc.box_mesh((1.0, 0.6, 0.015)), lc.CloudSpec(n_surface=N_SURFACE, seed=3200), None)
+    return out
+
+
+def noise_sigma(vertices, faces, spec) -> float:
+    tri = np.asarray(vertices)[np.asarray(faces)]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum()
+    return spec.noise_sigma * np.sqrt(area / spec.n_surface)
+
+
+def make_cloud(vertices, faces, spec, seen):
+    points, labels, true_points = lc.labelled_cloud(vertices, faces, spec)
+    if seen is not None:  # unseen surface points were never scanned; outliers stay
+        on_surface = ~np.isnan(true_points[:, 0])
+        keep = ~on_surface
+        keep[on_surface] = seen(true_points[on_surface])
+        points = points[keep]
+    return points
+
+
+def surface_mesh(points: np.ndarray, method: str) -> pymeshlab.MeshSet:
+    """The reconstruction steps of reconstruct_pipeline, without cleaning and without a trim: the
+    cloud stays as mesh 0, the surface is mesh 1."""
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
-    steps = [s for s in pipelines.reconstruct_pipeline().steps if s.label not in
-             {st.label for st in pipelines.clean_pipeline().steps}]
-    pipelines.Pipeline("reconstruct only", steps).run(ms)
+    skip = {s.label for s in pipelines.clean_pipeline().steps}
+    steps = [s for s in pipelines.reconstruct_pipeline(method, max_gap=0).steps if s.label not in skip and s.when is None]
+    pipelines.Pipeline("surface only", steps).run(ms)
     return ms
 
 
-def hausdorff(ms: pymeshlab.MeshSet, sampled: int, target: int, samples: int) -> dict:
-    diagonal = ms.mesh(target).bounding_box().diagonal()
-    return ms.get_hausdorff_distance(sampledmesh=sampled, targetmesh=target, samplevert=False, sampleface=True,
-                                     samplenum=samples, maxdist=pymeshlab.PureValue(diagonal))
+def trimmed(ms: pymeshlab.MeshSet, trim) -> tuple[np.ndarray, np.ndarray]:
+    """The surface's vertices and faces after a trim: None, ("density", q) or ("gap", g)."""
+    mesh = ms.mesh(1)
+    vertices, faces = mesh.vertex_matrix(), mesh.face_matrix()
+    if trim is None:
+        return vertices, faces
+    if trim[0] == "density":
+        quality = mesh.vertex_scalar_array()
+        remove = quality < np.quantile(quality, trim[1])
+    else:
+        remove = pipelines.support_gap(ms.mesh(0).vertex_matrix(), vertices) > trim[1]
+    keep_face = ~remove[faces].any(axis=1)
+    return vertices, faces[keep_face]
+
+
+def measures(vertices, faces, truth_v, truth_f, truth_sample, sigma, seed) -> dict:
+    if len(faces) == 0:
+        return {"out_p99": np.inf, "out_max": np.inf, "back_p99": np.inf, "within_3": 0.0}
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=vertices, face_matrix=faces))
+    ms.generate_sampling_montecarlo(samplenum=100000)
+    on_mesh = np.vstack([ms.current_mesh().vertex_matrix(), vertices[np.unique(faces)]])
+    out = distance_to_surface(on_mesh, truth_v, truth_f) / sigma
+    back = distance_to_surface(truth_sample, vertices, faces) / sigma
+    return {"out_p99": float(np.percentile(out, 99)), "out_max": float(out.max()),
+            "back_p99": float(np.percentile(back, 99)), "within_3": float(np.mean(back <= 3.0))}
+
+
+def run(names, gaps, methods=("poisson", "ball_pivoting")) -> list[dict]:
+    rows = []
+    for name, (v, f, spec, seen) in clouds().items():
+        if name not in names:
+            continue
+        v, f = np.asarray(v, float), np.asarray(f, np.int32)
+        sigma = noise_sigma(v, f, spec)
+        points = make_cloud(v, f, spec, seen)
+        truth = surface_sample(v, f, 100000, seed=spec.seed + 1)
+        if seen is not None:
+            truth = truth[seen(truth)]
+        ours = pymeshlab.MeshSet()
+        ours.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
+        pipelines.clean_pipeline().run(ours)
+        removed, _ = anchors.pcl_sor(points)
+        inputs = {"raw": points, "PCL SOR": points[~removed], "ours": ours.current_mesh().vertex_matrix()}
+        for method in methods:
+            for label, cloud in inputs.items():
+                if method == "ball_pivoting" and label != "ours":
+                    continue
+                ms = surface_mesh(cloud, method)
+                trims = [None] + ([("density", 0.05)] if method == "poisson" else []) + [("gap", g) for g in gaps]
+                for trim in trims:
+                    row = {"cloud": name, "held_out": name not in TUNING, "method": method, "input": label,
+                           "trim": "none" if trim is None else f"{trim[0]} {trim[1]:g}",
+                           **measures(*trimmed(ms, trim), v, f, truth, sigma, spec.seed)}
+                    rows.append(row)
+                    print(" | ".join(f"{row[k]:.2f}" if isinstance(row[k], float) else str(row[k])
+                                     for k in row), file=sys.stderr, flush=True)
+    return rows
+
+
+def table(rows) -> str:
+    lines = ["| cloud | held out | method | input | trim | mesh → truth p99 | max | truth → mesh p99 | "
+             "truth within 3 σ |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['cloud']} | {'yes' if r['held_out'] else 'no'} | {r['method']} | {r['input']} | "
+                     f"{r['trim']} | {r['out_p99']:.1f} | {r['out_max']:.1f} | {r['back_p99']:.1f} | "
+                     f"{100 * r['within_3']:.1f} % |")
+    return "\n".join(lines)
 
 
 def main() -> None:
-    lines = ["Distances between the Screened Poisson mesh and the true surface, in mean sample spacings h",
-             "(mesh → truth: how far the reconstruction strays, e.g. blobs grown around outliers;",
-             "truth → mesh: how well it covers the surface). 100 000 samples each way.", "",
-             "| cloud | input to Poisson | points | mesh → truth mean | mesh → truth max | truth → mesh mean | "
-             "truth → mesh max |", "|---|---|---|---|---|---|---|"]
-    for name, (v, f) in source_meshes().items():
-        for ratio in DENSITY_RATIOS:
-            points, _, _ = lc.labelled_cloud(v, f, lc.CloudSpec(n_surface=N_SURFACE, density_ratio=float(ratio),
-                                                                seed=2000 + ratio))
-            area = 0.5 * np.linalg.norm(np.cross(v[f][:, 1] - v[f][:, 0], v[f][:, 2] - v[f][:, 0]), axis=1).sum()
-            h = np.sqrt(area / N_SURFACE)
-            ours = pymeshlab.MeshSet()
-            ours.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
-            pipelines.clean_pipeline().run(ours)
-            removed, _ = anchors.pcl_sor(points)
-            inputs = {"raw": points, "ours (clean pipeline)": ours.current_mesh().vertex_matrix(),
-                      "PCL SOR (50, 1.0)": points[~removed]}
-            for label, cloud in inputs.items():
-                ms = reconstruct(cloud)
-                ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.asarray(v, float), face_matrix=np.asarray(f, np.int32)))
-                mesh, truth = ms.mesh_number() - 2, ms.mesh_number() - 1
-                out = hausdorff(ms, mesh, truth, 100000)
-                back = hausdorff(ms, truth, mesh, 100000)
-                lines.append(f"| {name} ×{ratio} | {label} | {len(cloud)} | {out['mean'] / h:.3f} | "
-                             f"{out['max'] / h:.2f} | {back['mean'] / h:.3f} | {back['max'] / h:.2f} |")
-                print(lines[-1], file=sys.stderr)
-    replace_section(HERE / "RESULTS.md", "reconstruction", "\n".join(lines),
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tuning", action="store_true", help="the tuning clouds, several gaps, no report")
+    args = parser.parse_args()
+    if args.tuning:
+        run(TUNING, TUNING_GAPS)
+        return
+    rows = run([name for name in clouds()], (CHOSEN_GAP,))
+    body = (f"{__doc__.split(chr(10) + chr(10))[2]}\n\nTuning clouds (looked at while choosing the gap "
+            f"{CHOSEN_GAP:g} among {', '.join(f'{g:g}' for g in TUNING_GAPS)}): {', '.join(TUNING)}; the others "
+            "were held out. Distances in σ.\n\n" + table(rows))
+    replace_section(HERE / "RESULTS.md", "reconstruction", body,
                     "Regenerate with `.venv/bin/python benchmarks/reconstruction.py`.")
 
 

@@ -70,8 +70,9 @@ def _parser() -> argparse.ArgumentParser:
         if name == "reconstruct":
             sub.add_argument("--method", choices=("poisson", "ball_pivoting"), default="poisson")
             sub.add_argument("--normal-k", type=int, default=10, help="neighbours for the normals (default 10)")
-            sub.add_argument("--density-quantile", type=float, default=0.05,
-                             help="share of lowest-density Poisson vertices removed (default 0.05)")
+            sub.add_argument("--max-gap", type=float, default=3.0,
+                             help="mesh vertices farther than this many local spacings from the cleaned cloud "
+                                  "are removed (default 3; 0 keeps the whole surface)")
     return parser
 
 
@@ -87,7 +88,7 @@ def _given_clean_params(args) -> dict:
 def _pipeline(args, clean: dict) -> pipelines.Pipeline:
     if args.command == "clean":
         return pipelines.clean_pipeline(**clean)
-    return pipelines.reconstruct_pipeline(args.method, args.normal_k, args.density_quantile, **clean)
+    return pipelines.reconstruct_pipeline(args.method, args.normal_k, args.max_gap, **clean)
 
 
 def _targets(args) -> list[Path]:
@@ -125,6 +126,8 @@ def _run(ms, pipeline: pipelines.Pipeline, name: str, args):
     observed = {}
 
     def after_step(step, mesh_set):
+        if step.filter == "compute_normal_for_point_clouds":  # the cloud a reconstruction is made from
+            observed["cloud"] = mesh_set.current_mesh().vertex_matrix().copy()
         if step.filter == pipelines.TWO_STAGE:
             mesh = mesh_set.current_mesh()
             observed["pro"] = mesh.vertex_scalar_array().copy()
@@ -136,6 +139,9 @@ def _run(ms, pipeline: pipelines.Pipeline, name: str, args):
     with progress.file_progress(name, args.step_progress) as shown:
         steps = pipeline.run(ms, progress=shown.step, after_step=after_step)
     kept = pipelines.original_indices(ms) if args.command == "clean" else None
+    if "cloud" in observed:
+        mesh = ms.current_mesh()
+        steps[-1].result.update(pipelines.cloud_coverage(observed["cloud"], mesh.vertex_matrix(), mesh.face_matrix()))
     return steps, observed.get("pro"), observed.get("reasons"), kept
 
 
@@ -204,6 +210,10 @@ def process(source: Path, target: Path, args) -> str:
               + (f" {s.faces_after} faces" if s.faces_after else "") + (" (skipped)" if s.skipped else "")
               for s in steps]
     lines.append(f"  delta {delta:.4f}, {sum(s.seconds for s in steps):.2f} s" if delta is not None else "")
+    coverage = steps[-1].result
+    if "cloud_off_mesh_share" in coverage:
+        lines.append(f"  {100 * coverage['cloud_off_mesh_share']:.2f} % of the cleaned points lie more than 3 local "
+                     f"spacings from the mesh (p99 {coverage['cloud_to_mesh_p99_spacings']:.2f} spacings)")
     if args.report:
         from .report import write_report
 

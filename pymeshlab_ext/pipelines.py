@@ -41,12 +41,15 @@ ORIGINAL_INDEX = "original_index"
 @dataclass(frozen=True)
 class Step:
     """One pymeshlab filter call. ``params`` values may be callables ``f(ms) -> value``; ``when``
-    (if given) decides at run time whether the step applies."""
+    (if given) decides at run time whether the step applies; ``prepare`` (if given) runs first."""
 
     filter: str
     params: dict[str, Any] = field(default_factory=dict)
     label: str = ""
     when: Callable[[pymeshlab.MeshSet], bool] | None = None
+    prepare: Callable[[pymeshlab.MeshSet], None] | None = None
+    """Called before the filter, to add what it reads that no MeshLab filter computes (a custom
+    vertex attribute); a MeshLab script of the chain cannot replay that part."""
 
     def resolved(self, ms: pymeshlab.MeshSet) -> dict[str, Any]:
         return {k: (v(ms) if callable(v) else v) for k, v in self.params.items()}
@@ -98,8 +101,10 @@ class Pipeline:
                 reports.append(StepReport(label, step.filter, {}, 0.0, before[0], before[0], before[1], before[1],
                                           skipped=True))
                 continue
-            params = step.resolved(ms)
             start = time.perf_counter()
+            if step.prepare is not None:
+                step.prepare(ms)
+            params = step.resolved(ms)
             result = ms.apply_filter(step.filter, **params)
             seconds = time.perf_counter() - start
             mesh = ms.current_mesh()
@@ -121,16 +126,57 @@ def poisson_depth(ms: pymeshlab.MeshSet) -> int:
     return int(min(11, max(6, math.ceil(math.log2(math.sqrt(ms.current_mesh().vertex_number()))))))
 
 
-def density_cut(quantile: float) -> Callable[[pymeshlab.MeshSet], float]:
-    """The vertex quality (Screened Poisson's sample density) below which ``quantile`` of the
-    vertices lie."""
-    def cut(ms: pymeshlab.MeshSet) -> float:
-        return float(np.quantile(ms.current_mesh().vertex_scalar_array(), quantile))
-    return cut
+SUPPORT = "support_gap"
+"""Vertex attribute of a reconstructed mesh: how far the cloud it was made from is, in the cloud's
+own local spacings (see :func:`support_gap`)."""
+SPACING_NEIGHBORS = 6
+"""A point's local spacing is its mean distance to this many nearest neighbours of the cloud; a
+vertex is supported by this many cloud points."""
 
 
-def lowest_quality(ms: pymeshlab.MeshSet) -> float:
-    return float(ms.current_mesh().vertex_scalar_array().min())
+def local_spacing(points: np.ndarray) -> np.ndarray:
+    from scipy.spatial import cKDTree
+
+    distances = cKDTree(points).query(points, k=SPACING_NEIGHBORS + 1)[0][:, 1:]
+    return distances.mean(axis=1)
+
+
+def support_gap(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """For each vertex, the distance to its SPACING_NEIGHBORS-th nearest of ``points`` over the
+    smallest local spacing among those points: about 2 where the surface passes through the samples,
+    whatever their density; large where it bridges a hole, closes an unseen side or wraps a lone
+    stray (one point near, the others at the surface's spacing far away)."""
+    from scipy.spatial import cKDTree
+
+    spacing = local_spacing(points)
+    distance, nearest = cKDTree(points).query(vertices, k=SPACING_NEIGHBORS)
+    return distance[:, -1] / np.maximum(spacing[nearest].min(axis=1), np.finfo(float).tiny)
+
+
+def add_support_gap(ms: pymeshlab.MeshSet) -> None:
+    """Adds :data:`SUPPORT` to the current mesh (just reconstructed), measured against the mesh
+    before it in ``ms`` (the cloud it was made from)."""
+    mesh = ms.current_mesh()
+    before = [i for i in range(ms.current_mesh_id()) if ms.mesh_id_exists(i)]
+    if not before:
+        raise ValueError("the reconstructed mesh has no cloud before it in the MeshSet to be measured against")
+    cloud = ms.mesh(before[-1])
+    mesh.add_vertex_custom_scalar_attribute(support_gap(cloud.vertex_matrix(), mesh.vertex_matrix()), SUPPORT)
+
+
+def cloud_coverage(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, far: float = 3.0) -> dict:
+    """What a reconstruction leaves out, measured without a truth: the share of the cloud's points
+    farther than ``far`` local spacings from the mesh (a hole cut or not closed where there were
+    samples) and the 99th percentile of that distance, in local spacings."""
+    if len(faces) == 0:
+        return {"cloud_off_mesh_share": 1.0, "cloud_to_mesh_p99_spacings": float("inf")}
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=vertices, face_matrix=faces))
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
+    ms.compute_scalar_by_distance_from_another_mesh_per_vertex(
+        measuremesh=1, refmesh=0, signeddist=False, maxdist=pymeshlab.PureValue(10 * ms.mesh(0).bounding_box().diagonal()))
+    gap = ms.mesh(1).vertex_scalar_array() / np.maximum(local_spacing(points), np.finfo(float).tiny)
+    return {"cloud_off_mesh_share": float(np.mean(gap > far)), "cloud_to_mesh_p99_spacings": float(np.percentile(gap, 99))}
 
 
 def two_stage_defaults() -> dict:
@@ -169,30 +215,30 @@ def clean_pipeline(**params) -> Pipeline:
     ])
 
 
-def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, density_quantile: float = 0.05,
+def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, max_gap: float = 3.0,
                          **clean_params) -> Pipeline:
-    """clean, normals for point sets (orientation propagated over the neighbour graph), then
-    Screened Poisson (depth fitted to the cloud) with its lowest-density vertices removed, or ball
-    pivoting."""
+    """clean, normals for point sets (orientation propagated over the neighbour graph), then Screened
+    Poisson (depth fitted to the cloud) or ball pivoting, then the removal of the mesh's vertices
+    farther than ``max_gap`` local spacings from the cleaned cloud (:func:`support_gap`; 0 keeps
+    them): what the data do not support, whatever the sampling density."""
     if method not in ("poisson", "ball_pivoting"):
         raise ValueError(f"method must be 'poisson' or 'ball_pivoting', got {method!r}")
-    if not 0.0 <= density_quantile < 1.0:
-        raise ValueError(f"density_quantile must be in [0, 1), got {density_quantile}")
+    if not max_gap >= 0.0:
+        raise ValueError(f"max_gap must be >= 0 (local spacings; 0 = no trim), got {max_gap}")
     steps = list(clean_pipeline(**clean_params).steps)
     steps.append(Step("compute_normal_for_point_clouds", {"k": normal_k, "smoothiter": 0},
                       label="normals for point sets"))
     if method == "poisson":
-        steps += [
-            Step("generate_surface_reconstruction_screened_poisson", {"depth": poisson_depth, "preclean": True},
-                 label="Screened Poisson"),
-            Step("compute_selection_by_scalar_per_vertex",
-                 {"minq": lowest_quality, "maxq": density_cut(density_quantile), "inclusive": False},
-                 label="select low-density Poisson vertices", when=lambda ms: density_quantile > 0),
-            Step("meshing_remove_selected_vertices", label="remove low-density Poisson vertices",
-                 when=lambda ms: density_quantile > 0),
-        ]
+        steps.append(Step("generate_surface_reconstruction_screened_poisson", {"depth": poisson_depth, "preclean": True},
+                          label="Screened Poisson"))
     else:
         steps.append(Step("generate_surface_reconstruction_ball_pivoting", {}, label="ball pivoting"))
+    trimming = lambda ms: max_gap > 0  # noqa: E731
+    steps += [
+        Step("compute_selection_by_condition_per_vertex", {"condselect": f"{SUPPORT} > {max_gap:g}"},
+             label="select vertices the cloud does not support", when=trimming, prepare=add_support_gap),
+        Step("meshing_remove_selected_vertices", label="remove them", when=trimming),
+    ]
     return Pipeline(f"reconstruct ({method})", steps)
 
 

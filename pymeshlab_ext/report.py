@@ -41,6 +41,10 @@ def write_report(base: Path, source: Path, output: Path, steps: list[StepReport]
         "steps": [{k: _plain(v) if not isinstance(v, dict) else {a: _plain(b) for a, b in v.items()}
                    for k, v in asdict(s).items()} for s in steps],
     }
+    coverage = steps[-1].result if steps else {}
+    for key in ("cloud_off_mesh_share", "cloud_to_mesh_p99_spacings"):  # reconstructions: holes cut
+        if key in coverage:
+            summary[key] = coverage[key]
     write_atomically(Path(f"{base}.json"), lambda p: Path(p).write_text(json.dumps(summary, indent=2)),
                      overwrite=True)
     pictures = _pictures(base, pro, delta, before, after, reasons)
@@ -51,6 +55,10 @@ def write_report(base: Path, source: Path, output: Path, steps: list[StepReport]
             f"{summary['points_in']} points in, {summary['points_out']} vertices out"
             + (f", δ = {delta:.4f}" if delta is not None else "") + f", {summary['seconds']:.2f} s.", "",
             "| step | filter | vertices | faces | seconds |", "|---|---|---|---|---|", rows, ""]
+    if "cloud_off_mesh_share" in coverage:
+        page += [f"{100 * coverage['cloud_off_mesh_share']:.2f} % of the cleaned points lie more than 3 local spacings "
+                 f"from the mesh (99th percentile {coverage['cloud_to_mesh_p99_spacings']:.2f} spacings): where this is "
+                 "large, the mesh has a hole where the scan had samples.", ""]
     if summary["removed_by_reason"] is not None:
         page += ["Removed by stage 1, per reason: "
                  + ", ".join(f"{name} {count}" for name, count in summary["removed_by_reason"].items()) + ".", ""]

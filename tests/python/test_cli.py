@@ -43,8 +43,15 @@ def test_several_files_in_parallel(tmp_path):
 
 
 def test_reconstruct_to_a_named_file(tmp_path):
-    result = run("reconstruct", SAMPLES / "box_noisy.ply", "-o", tmp_path / "box.ply", "--no-report")
+    result = run("reconstruct", SAMPLES / "box_noisy.ply", "-o", tmp_path / "box.ply")
     assert result.returncode == 0, result.stderr
+    report = json.loads((tmp_path / "box.report.json").read_text())
+    # The box is closed and evenly sampled: the mesh covers the cleaned cloud.
+    assert report["cloud_off_mesh_share"] < 0.01 and report["cloud_to_mesh_p99_spacings"] < 3
+    assert "lie more than 3 local spacings from the mesh" in (tmp_path / "box.report.md").read_text()
+    holes = run("reconstruct", SAMPLES / "box_noisy.ply", "-o", tmp_path / "holes.ply", "--max-gap", "0.5")
+    assert holes.returncode == 0, holes.stderr
+    assert json.loads((tmp_path / "holes.report.json").read_text())["cloud_off_mesh_share"] > 0.05  # a trim too tight shows
     ms = pymeshlab.MeshSet()
     ms.load_new_mesh(str(tmp_path / "box.ply"))
     assert ms.current_mesh().face_number() > 1000

@@ -74,9 +74,9 @@ def test_reconstruct_makes_a_mesh(plugin, method):
     steps = pipelines.reconstruct_pipeline(method).run(ms)
     mesh = ms.current_mesh()
     assert mesh.face_number() > 1000
-    if method == "poisson":
-        assert steps[-2].params["maxq"] > steps[-2].params["minq"]
-        assert steps[-1].vertices_after < steps[-1].vertices_before  # low-density vertices went
+    assert steps[-2].params == {"condselect": f"{pipelines.SUPPORT} > 3"}
+    gaps = mesh.vertex_custom_scalar_attribute_array(pipelines.SUPPORT)
+    assert gaps.max() <= 3.0  # what is left lies within 3 local spacings of the cleaned cloud
     # The mesh hugs the box; ball pivoting may bridge to a stray the cleaning kept (it prefers keeping).
     vertices = mesh.vertex_matrix()
     inside = np.all((vertices > -0.05) & (vertices < np.array([1, 0.6, 0.4]) + 0.05), axis=1)
@@ -126,3 +126,39 @@ def test_save_atomically_refuses_to_overwrite(plugin, tmp_path):
         pipelines.save_atomically(ms, target)
     assert target.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["out.ply"]  # no temporary left behind
+
+
+def test_support_gap_is_in_local_spacings_whatever_the_density():
+    """A vertex between samples scores about the same on a dense and on a sparse grid; one far off
+    the patch, or next to a lone stray above it, scores high."""
+    for step in (0.01, 0.3):
+        g = np.arange(30) * step
+        grid = np.array(np.meshgrid(g, g, [0.0])).reshape(3, -1).T
+        stray = np.array([[15 * step, 15 * step, 8 * step]])
+        cloud = np.vstack([grid, stray])
+        between = [10.5 * step, 10.5 * step, 0.0]
+        off = [50 * step, 10 * step, 0.0]
+        around_stray = [15 * step, 15 * step, 7 * step]
+        gaps = pipelines.support_gap(cloud, np.array([between, off, around_stray]))
+        assert 1.2 < gaps[0] < 1.6  # 6th nearest 1.58 steps away, interior spacing 1.14 steps
+        assert gaps[1] > 30 and gaps[2] > 5
+
+
+def test_trim_keeps_a_sparse_part_and_cuts_what_closes_an_unseen_side(plugin):
+    """A hemisphere sampled 30 times more sparsely on one side: Poisson closes the open side; the
+    trim removes that cap and keeps the sparse side."""
+    rng = np.random.default_rng(5)
+    direction = rng.normal(size=(60000, 3))
+    direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+    upper = direction[direction[:, 2] > 0]
+    sparse_side = upper[:, 0] > 0
+    keep = ~sparse_side | (rng.random(len(upper)) < 1 / 30)
+    cloud = upper[keep]
+    ms = mesh_set(cloud)
+    pipelines.reconstruct_pipeline(max_gap=3.0, project=False).run(ms)
+    vertices = ms.current_mesh().vertex_matrix()
+    radius = np.linalg.norm(vertices, axis=1)
+    assert (vertices[:, 2] < -0.3).mean() < 0.01  # the closing cap under the open side is gone
+    on_sparse_side = (vertices[:, 0] > 0.3) & (vertices[:, 2] > 0.3)
+    assert on_sparse_side.sum() > 0.1 * len(vertices)  # the sparse side is kept ...
+    assert np.abs(radius[on_sparse_side] - 1).max() < 0.05  # ... on the sphere
