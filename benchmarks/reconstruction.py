@@ -38,7 +38,7 @@ from pymeshlab_ext import pipelines  # noqa: E402
 N_SURFACE = 30000
 TUNING = ("box ×1", "box ×10", "bunny ×1")
 TUNING_GAPS = (1.5, 2.0, 3.0, 4.0, 6.0)
-CHOSEN_GAP = 3.0  # the default of pipelines.reconstruct_pipeline
+CHOSEN_GAP = 4.0  # the default of pipelines.reconstruct_pipeline
 
 
 def clouds() -> dict:
@@ -76,7 +76,7 @@ def make_cloud(vertices, faces, spec, seen):
 
 def surface_mesh(points: np.ndarray, method: str) -> pymeshlab.MeshSet:
     """The reconstruction steps of reconstruct_pipeline, without cleaning and without a trim: the
-    cloud stays as mesh 0, the surface is mesh 1."""
+    surface is the current mesh."""
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
     skip = {s.label for s in pipelines.clean_pipeline().steps}
@@ -85,9 +85,10 @@ def surface_mesh(points: np.ndarray, method: str) -> pymeshlab.MeshSet:
     return ms
 
 
-def trimmed(ms: pymeshlab.MeshSet, trim) -> tuple[np.ndarray, np.ndarray]:
-    """The surface's vertices and faces after a trim: None, ("density", q) or ("gap", g)."""
-    mesh = ms.mesh(1)
+def trimmed(ms: pymeshlab.MeshSet, cloud: np.ndarray, trim) -> tuple[np.ndarray, np.ndarray]:
+    """The surface's (the current mesh's) vertices and faces after a trim: None, ("density", q) or
+    ("gap", g) against ``cloud``."""
+    mesh = ms.current_mesh()
     vertices, faces = mesh.vertex_matrix(), mesh.face_matrix()
     if trim is None:
         return vertices, faces
@@ -95,7 +96,7 @@ def trimmed(ms: pymeshlab.MeshSet, trim) -> tuple[np.ndarray, np.ndarray]:
         quality = mesh.vertex_scalar_array()
         remove = quality < np.quantile(quality, trim[1])
     else:
-        remove = pipelines.support_gap(ms.mesh(0).vertex_matrix(), vertices) > trim[1]
+        remove = pipelines.supported_gap(cloud, vertices, faces, trim[1], pipelines.MIN_PIECE_POINTS) > trim[1]
     keep_face = ~remove[faces].any(axis=1)
     return vertices, faces[keep_face]
 
@@ -138,7 +139,7 @@ def run(names, gaps, methods=("poisson", "ball_pivoting")) -> list[dict]:
                 for trim in trims:
                     row = {"cloud": name, "held_out": name not in TUNING, "method": method, "input": label,
                            "trim": "none" if trim is None else f"{trim[0]} {trim[1]:g}",
-                           **measures(*trimmed(ms, trim), v, f, truth, sigma, spec.seed)}
+                           **measures(*trimmed(ms, cloud, trim), v, f, truth, sigma, spec.seed)}
                     rows.append(row)
                     print(" | ".join(f"{row[k]:.2f}" if isinstance(row[k], float) else str(row[k])
                                      for k in row), file=sys.stderr, flush=True)

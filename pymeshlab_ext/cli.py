@@ -70,9 +70,12 @@ def _parser() -> argparse.ArgumentParser:
         if name == "reconstruct":
             sub.add_argument("--method", choices=("poisson", "ball_pivoting"), default="poisson")
             sub.add_argument("--normal-k", type=int, default=10, help="neighbours for the normals (default 10)")
-            sub.add_argument("--max-gap", type=float, default=3.0,
+            sub.add_argument("--max-gap", type=float, default=4.0,
                              help="mesh vertices farther than this many local spacings from the cleaned cloud "
-                                  "are removed (default 3; 0 keeps the whole surface)")
+                                  "are removed, and separate pieces nearest to fewer than --min-piece-points "
+                                  "cloud points (default 4; 0 keeps the whole surface)")
+            sub.add_argument("--min-piece-points", type=int, default=pipelines.MIN_PIECE_POINTS,
+                             help=f"see --max-gap (default {pipelines.MIN_PIECE_POINTS})")
     return parser
 
 
@@ -88,7 +91,7 @@ def _given_clean_params(args) -> dict:
 def _pipeline(args, clean: dict) -> pipelines.Pipeline:
     if args.command == "clean":
         return pipelines.clean_pipeline(**clean)
-    return pipelines.reconstruct_pipeline(args.method, args.normal_k, args.max_gap, **clean)
+    return pipelines.reconstruct_pipeline(args.method, args.normal_k, args.max_gap, args.min_piece_points, **clean)
 
 
 def _targets(args) -> list[Path]:

@@ -129,6 +129,9 @@ def poisson_depth(ms: pymeshlab.MeshSet) -> int:
 SUPPORT = "support_gap"
 """Vertex attribute of a reconstructed mesh: how far the cloud it was made from is, in the cloud's
 own local spacings (see :func:`support_gap`)."""
+MIN_PIECE_POINTS = 100
+"""A separate piece of a reconstruction nearest to fewer cloud points than this is a bubble around
+strays, not a surface (the cleaning's first group-size default)."""
 SPACING_NEIGHBORS = 6
 """A point's local spacing is its mean distance to this many nearest neighbours of the cloud; a
 vertex is supported by this many cloud points."""
@@ -153,15 +156,46 @@ def support_gap(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     return distance[:, -1] / np.maximum(spacing[nearest].min(axis=1), np.finfo(float).tiny)
 
 
-def add_support_gap(ms: pymeshlab.MeshSet) -> None:
-    """Adds :data:`SUPPORT` to the current mesh (just reconstructed), measured against the mesh
-    before it in ``ms`` (the cloud it was made from)."""
+def supported_gap(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, max_gap: float,
+                  min_piece_points: int) -> np.ndarray:
+    """:func:`support_gap`, made infinite for the vertices that would be left in no face, or in a
+    separate piece of the trimmed mesh that fewer than ``min_piece_points`` cloud points are nearest
+    to: the bubble Screened Poisson wraps around a small group of strays the cleaning kept."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+    from scipy.spatial import cKDTree
+
+    gap = support_gap(points, vertices)
+    faces = faces[(gap[faces] <= max_gap).all(axis=1)]
+    in_face = np.zeros(len(vertices), dtype=bool)
+    in_face[faces.ravel()] = True
+    gap[~in_face] = np.inf
+    if min_piece_points > 0 and len(faces):
+        edges = np.vstack([faces[:, [0, 1]], faces[:, [1, 2]]])
+        graph = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(len(vertices),) * 2)
+        piece = connected_components(graph, directed=False)[1]
+        kept = np.flatnonzero(in_face)
+        nearest = kept[cKDTree(vertices[kept]).query(points)[1]]
+        support = np.bincount(piece[nearest], minlength=piece.max() + 1)
+        gap[support[piece] < min_piece_points] = np.inf
+    return gap
+
+
+def add_support_gap(ms: pymeshlab.MeshSet, max_gap: float, min_piece_points: int,
+                    from_own_points: bool = False) -> None:
+    """Adds :data:`SUPPORT` (:func:`supported_gap`) to the current mesh, just reconstructed from a
+    cloud: the mesh before it in ``ms`` (Screened Poisson makes a new mesh), or its own vertices
+    (ball pivoting joins the cloud's points)."""
     mesh = ms.current_mesh()
-    before = [i for i in range(ms.current_mesh_id()) if ms.mesh_id_exists(i)]
-    if not before:
-        raise ValueError("the reconstructed mesh has no cloud before it in the MeshSet to be measured against")
-    cloud = ms.mesh(before[-1])
-    mesh.add_vertex_custom_scalar_attribute(support_gap(cloud.vertex_matrix(), mesh.vertex_matrix()), SUPPORT)
+    if from_own_points:
+        cloud = mesh.vertex_matrix()
+    else:
+        before = [i for i in range(ms.current_mesh_id()) if ms.mesh_id_exists(i)]
+        if not before:
+            raise ValueError("the reconstructed mesh has no cloud before it in the MeshSet to be measured against")
+        cloud = ms.mesh(before[-1]).vertex_matrix()
+    gap = supported_gap(cloud, mesh.vertex_matrix(), mesh.face_matrix(), max_gap, min_piece_points)
+    mesh.add_vertex_custom_scalar_attribute(np.minimum(gap, np.finfo(np.float64).max), SUPPORT)
 
 
 def cloud_coverage(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, far: float = 3.0) -> dict:
@@ -177,6 +211,18 @@ def cloud_coverage(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, 
         measuremesh=1, refmesh=0, signeddist=False, maxdist=pymeshlab.PureValue(10 * ms.mesh(0).bounding_box().diagonal()))
     gap = ms.mesh(1).vertex_scalar_array() / np.maximum(local_spacing(points), np.finfo(float).tiny)
     return {"cloud_off_mesh_share": float(np.mean(gap > far)), "cloud_to_mesh_p99_spacings": float(np.percentile(gap, 99))}
+
+
+BALL_SPACING_PERCENTILES = (50, 90, 99)
+
+
+def ball_radius(percentile: float) -> Callable[[pymeshlab.MeshSet], pymeshlab.PureValue]:
+    """Twice the ``percentile`` of the current cloud's local spacings, as ball pivoting's radius."""
+    def radius(ms: pymeshlab.MeshSet) -> pymeshlab.PureValue:
+        mesh = ms.current_mesh()
+        spacing = local_spacing(mesh.vertex_matrix())
+        return pymeshlab.PureValue(float(2.0 * np.percentile(spacing, percentile)))
+    return radius
 
 
 def two_stage_defaults() -> dict:
@@ -215,16 +261,19 @@ def clean_pipeline(**params) -> Pipeline:
     ])
 
 
-def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, max_gap: float = 3.0,
-                         **clean_params) -> Pipeline:
+def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, max_gap: float = 4.0,
+                         min_piece_points: int = MIN_PIECE_POINTS, **clean_params) -> Pipeline:
     """clean, normals for point sets (orientation propagated over the neighbour graph), then Screened
-    Poisson (depth fitted to the cloud) or ball pivoting, then the removal of the mesh's vertices
-    farther than ``max_gap`` local spacings from the cleaned cloud (:func:`support_gap`; 0 keeps
-    them): what the data do not support, whatever the sampling density."""
+    Poisson (depth fitted to the cloud) or ball pivoting, then the removal of what the data do not
+    support, whatever the sampling density (:func:`supported_gap`): the mesh's vertices farther than
+    ``max_gap`` local spacings from the cleaned cloud, and separate pieces fewer than
+    ``min_piece_points`` cloud points are nearest to (``max_gap`` 0 keeps everything)."""
     if method not in ("poisson", "ball_pivoting"):
         raise ValueError(f"method must be 'poisson' or 'ball_pivoting', got {method!r}")
     if not max_gap >= 0.0:
         raise ValueError(f"max_gap must be >= 0 (local spacings; 0 = no trim), got {max_gap}")
+    if min_piece_points < 0:
+        raise ValueError(f"min_piece_points must be >= 0, got {min_piece_points}")
     steps = list(clean_pipeline(**clean_params).steps)
     steps.append(Step("compute_normal_for_point_clouds", {"k": normal_k, "smoothiter": 0},
                       label="normals for point sets"))
@@ -232,12 +281,19 @@ def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, max_gap: f
         steps.append(Step("generate_surface_reconstruction_screened_poisson", {"depth": poisson_depth, "preclean": True},
                           label="Screened Poisson"))
     else:
-        steps.append(Step("generate_surface_reconstruction_ball_pivoting", {}, label="ball pivoting"))
+        # Balls of twice the cloud's local spacing at its median, 90th and 99th percentiles, each pass
+        # growing the faces of the one before: dense and sparse parts alike get closed.
+        for percentile in BALL_SPACING_PERCENTILES:
+            steps.append(Step("generate_surface_reconstruction_ball_pivoting",
+                              {"ballradius": ball_radius(percentile), "deletefaces": False},
+                              label=f"ball pivoting (2 × p{percentile} spacing)"))
     trimming = lambda ms: max_gap > 0  # noqa: E731
     steps += [
         Step("compute_selection_by_condition_per_vertex", {"condselect": f"{SUPPORT} > {max_gap:g}"},
-             label="select vertices the cloud does not support", when=trimming, prepare=add_support_gap),
-        Step("meshing_remove_selected_vertices", label="remove them", when=trimming),
+             label="select what the cloud does not support", when=trimming,
+             prepare=lambda ms: add_support_gap(ms, max_gap, min_piece_points,
+                                                from_own_points=method == "ball_pivoting")),
+        Step("meshing_remove_selected_vertices", label="remove it", when=trimming),
     ]
     return Pipeline(f"reconstruct ({method})", steps)
 

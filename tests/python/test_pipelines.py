@@ -74,9 +74,9 @@ def test_reconstruct_makes_a_mesh(plugin, method):
     steps = pipelines.reconstruct_pipeline(method).run(ms)
     mesh = ms.current_mesh()
     assert mesh.face_number() > 1000
-    assert steps[-2].params == {"condselect": f"{pipelines.SUPPORT} > 3"}
+    assert steps[-2].params == {"condselect": f"{pipelines.SUPPORT} > 4"}
     gaps = mesh.vertex_custom_scalar_attribute_array(pipelines.SUPPORT)
-    assert gaps.max() <= 3.0  # what is left lies within 3 local spacings of the cleaned cloud
+    assert gaps.max() <= 4.0  # what is left lies within 4 local spacings of the cleaned cloud
     # The mesh hugs the box; ball pivoting may bridge to a stray the cleaning kept (it prefers keeping).
     vertices = mesh.vertex_matrix()
     inside = np.all((vertices > -0.05) & (vertices < np.array([1, 0.6, 0.4]) + 0.05), axis=1)
@@ -141,7 +141,7 @@ def test_support_gap_is_in_local_spacings_whatever_the_density():
         around_stray = [15 * step, 15 * step, 7 * step]
         gaps = pipelines.support_gap(cloud, np.array([between, off, around_stray]))
         assert 1.2 < gaps[0] < 1.6  # 6th nearest 1.58 steps away, interior spacing 1.14 steps
-        assert gaps[1] > 30 and gaps[2] > 5
+        assert gaps[1] > 10 and gaps[2] > 5  # 21 steps off the edge; 7 steps below the stray
 
 
 def test_trim_keeps_a_sparse_part_and_cuts_what_closes_an_unseen_side(plugin):
@@ -156,9 +156,16 @@ def test_trim_keeps_a_sparse_part_and_cuts_what_closes_an_unseen_side(plugin):
     cloud = upper[keep]
     ms = mesh_set(cloud)
     pipelines.reconstruct_pipeline(max_gap=3.0, project=False).run(ms)
-    vertices = ms.current_mesh().vertex_matrix()
-    radius = np.linalg.norm(vertices, axis=1)
-    assert (vertices[:, 2] < -0.3).mean() < 0.01  # the closing cap under the open side is gone
-    on_sparse_side = (vertices[:, 0] > 0.3) & (vertices[:, 2] > 0.3)
-    assert on_sparse_side.sum() > 0.1 * len(vertices)  # the sparse side is kept ...
-    assert np.abs(radius[on_sparse_side] - 1).max() < 0.05  # ... on the sphere
+    mesh = ms.current_mesh()
+    vertices = mesh.vertex_matrix()
+    assert vertices[:, 2].min() > -0.2  # the surface closing the open side (down to z = -1) is gone
+    # The sparse side is still covered: the true sphere there lies on the mesh.
+    truth = rng.normal(size=(20000, 3))
+    truth /= np.linalg.norm(truth, axis=1, keepdims=True)
+    truth = truth[(truth[:, 0] > 0.2) & (truth[:, 2] > 0.2)]
+    check = mesh_set(vertices)
+    check.add_mesh(pymeshlab.Mesh(vertex_matrix=vertices, face_matrix=mesh.face_matrix()))
+    check.add_mesh(pymeshlab.Mesh(vertex_matrix=truth))
+    check.compute_scalar_by_distance_from_another_mesh_per_vertex(measuremesh=2, refmesh=1, signeddist=False,
+                                                                  maxdist=pymeshlab.PureValue(10.0))
+    assert np.percentile(check.mesh(2).vertex_scalar_array(), 99) < 0.05
