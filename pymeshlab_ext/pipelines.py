@@ -213,7 +213,7 @@ def cloud_coverage(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, 
     return {"cloud_off_mesh_share": float(np.mean(gap > far)), "cloud_to_mesh_p99_spacings": float(np.percentile(gap, 99))}
 
 
-BALL_SPACING_PERCENTILES = (50, 90, 99)
+BALL_SPACING_PERCENTILES = (50, 90)
 
 
 def ball_radius(percentile: float) -> Callable[[pymeshlab.MeshSet], pymeshlab.PureValue]:
@@ -281,8 +281,9 @@ def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, max_gap: f
         steps.append(Step("generate_surface_reconstruction_screened_poisson", {"depth": poisson_depth, "preclean": True},
                           label="Screened Poisson"))
     else:
-        # Balls of twice the cloud's local spacing at its median, 90th and 99th percentiles, each pass
-        # growing the faces of the one before: dense and sparse parts alike get closed.
+        # Balls of twice the cloud's local spacing at its median and 90th percentile, the second pass
+        # growing the faces of the first: sparse parts get closed too (a 99th-percentile pass bridged
+        # strays on the ×30 box of benchmarks/reconstruction.py).
         for percentile in BALL_SPACING_PERCENTILES:
             steps.append(Step("generate_surface_reconstruction_ball_pivoting",
                               {"ballradius": ball_radius(percentile), "deletefaces": False},
