@@ -191,8 +191,10 @@ QString FilterPcOutlierPlugin::filterInfo(ActionIDType filter) const {
         return QString(
                    "Moves each vertex onto the least-squares plane (PCA) of its k nearest neighbours: points "
                    "attached to the surface but off it (non-isolated outliers, scanner noise) are pulled back. "
-                   "Nothing is deleted. Vertices whose neighbourhood is a line or a single point, or not flat "
-                   "(see the edge guard: edges and corners), stay put. "
+                   "Nothing is deleted. The guard: a vertex moves only where its neighbourhood is flat for this "
+                   "cloud's noise (the edge guard, raised to a multiple of the cloud's median surface variation "
+                   "on noisy scans), so edges and corners stay sharp; edge guard 1 projects every vertex, as in "
+                   "the paper. Vertices whose neighbourhood is a line or a single point stay put. "
                    "Face normals are recomputed; point-cloud normals are left as they were.") +
                kCitation;
     case FP_PC_TWO_STAGE:
@@ -278,12 +280,18 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
         parameters.addParam(RichPosition("viewpoint", camera, "Scanner position",
                                          "Where the scanner stood (the mesh's camera when it has one)."));
     };
-    auto addEdgeGuard = [&parameters] {
+    auto addGuards = [&parameters] {
         parameters.addParam(RichFloat(
             "max_surface_variation", pco::PlaneParams{}.max_surface_variation, "Edge guard (max surface variation)",
-            "A vertex is left where it is when its neighbourhood is not flat: surface variation "
-            "l0 / (l0 + l1 + l2) of the neighbours' covariance above this value (0 for a plane, 1/3 for a "
-            "ball). Keeps edges and corners sharp. 1 projects every vertex, as in the paper."));
+            "A vertex moves onto its local plane only when its neighbourhood is flat: surface variation "
+            "l0 / (l0 + l1 + l2) of the neighbours' covariance (0 for a plane, 1/3 for a ball) at most this "
+            "value, raised with the scanner's noise (next parameter). Keeps edges and corners sharp. 1 "
+            "projects every vertex, as in the paper."));
+        parameters.addParam(RichFloat(
+            "noise_guard_factor", pco::PlaneParams{}.noise_guard_factor, "Guard follows the noise (factor)",
+            "The edge guard rises to this many times the cloud's median surface variation when the scanner's "
+            "noise alone makes flat patches score above it, so attached outliers on noisy scans are still "
+            "pulled back; the value used is logged. 0 keeps the edge guard fixed."));
     };
     switch (ID(action)) {
     case FP_PC_DENSITY_SELECT: addStage1(); break;
@@ -291,13 +299,13 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
         parameters.addParam(RichInt("k_neighbors", pco::PlaneParams{}.k_neighbors, "Neighbours (k)",
                                     "Number of nearest neighbours whose least-squares plane the vertex is "
                                     "projected onto (the vertex itself not counted; at least 3). The paper uses 10."));
-        addEdgeGuard();
+        addGuards();
         break;
     case FP_PC_TWO_STAGE:
         addStage1();
         parameters.addParam(RichInt("plane_k_neighbors", pco::PlaneParams{}.k_neighbors, "Plane neighbours (stage 2 k)",
                                     "Neighbours of the plane fit of stage 2 (at least 3; the paper uses 10)."));
-        addEdgeGuard();
+        addGuards();
         parameters.addParam(RichBool("project", true, "Run stage 2 (projection)",
                                      "Project the remaining points onto their local planes after deleting "
                                      "the outliers. Off: stage 1 only."));
@@ -359,17 +367,18 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const R
     pco::PlaneParams params;
     params.k_neighbors = parameters.getInt("k_neighbors");
     params.max_surface_variation = parameters.getFloat("max_surface_variation");
+    params.noise_guard_factor = parameters.getFloat("noise_guard_factor");
     requireMemory(name, model, pco::estimatedProjectionBytes(model.cm.vn));
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
-    const std::vector<double> projected = guarded(name, [&] {
+    const pco::Projection projection = guarded(name, [&] {
         return pco::projectToLocalPlanes({xyz.data(), xyz.size() / 3}, params, progressFor(cb, "Plane projection"));
     });
-    int moved = 0;
-    for (std::size_t i = 0; i < xyz.size(); i += 3)
-        if (xyz[i] != projected[i] || xyz[i + 1] != projected[i + 1] || xyz[i + 2] != projected[i + 2]) ++moved;
-    mesh_bridge::setVertexCoordinates(model, projected);
-    log("Projected %d of %d vertices onto their local planes (k = %d)", moved, model.cm.vn, params.k_neighbors);
-    return {{"moved_number", moved}};
+    mesh_bridge::setVertexCoordinates(model, projection.xyz);
+    const int moved = static_cast<int>(projection.moved);
+    log("Projected %d of %d vertices onto their local planes (k = %d, guard %.4f: the others sit at edges or "
+        "corners)",
+        moved, model.cm.vn, params.k_neighbors, projection.guard);
+    return {{"moved_number", moved}, {"surface_variation_guard", projection.guard}};
 }
 
 std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const RichParameterList& parameters,
@@ -384,6 +393,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     pco::PlaneParams plane;
     plane.k_neighbors = parameters.getInt("plane_k_neighbors");
     plane.max_surface_variation = parameters.getFloat("max_surface_variation");
+    plane.noise_guard_factor = parameters.getFloat("noise_guard_factor");
     requireMemory(name, model, pco::estimatedWorkingBytes(model.cm.vn, params, plane, project));
 
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
@@ -418,8 +428,9 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
             "(per-vertex attribute %s)",
             params.k_neighbors, outlier_number, input_number, qUtf8Printable(summary.text()), kReasonAttribute);
     if (project)
-        log("Stage 2 (plane projection, k = %d): %d of %d vertices projected (the others sit at edges or corners)",
-            plane.k_neighbors, projected_number, stage1_number);
+        log("Stage 2 (plane projection, k = %d, guard %.4f): %d of %d vertices projected (the others sit at edges "
+            "or corners)",
+            plane.k_neighbors, result.guard, projected_number, stage1_number);
     log("%s %.2f%% of the points in %.3f s", delete_outliers ? "Removed" : "Selected", removed_percentage, seconds);
     std::map<std::string, QVariant> results{{"input_vertex_number", input_number},
                                             {"outlier_number", outlier_number},
@@ -427,6 +438,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
                                             {"stage2_vertex_number", stage1_number},
                                             {"deleted_face_number", deleted.faces},
                                             {"projected_number", projected_number},
+                                            {"surface_variation_guard", result.guard},
                                             {"removed_percentage", removed_percentage},
                                             {"time_seconds", seconds}};
     summary.addTo(results);

@@ -61,6 +61,9 @@ def _parser() -> argparse.ArgumentParser:
                          help="small detached blobs (closed, filling a volume) with fewer points are removed; 0 = off")
         sub.add_argument("--plane-k-neighbors", type=int, help="stage 2 neighbours")
         sub.add_argument("--max-surface-variation", type=float, help="stage 2 edge guard; 1 projects every point")
+        sub.add_argument("--noise-guard-factor", type=float,
+                         help="the edge guard rises to this many times the cloud's median surface variation on "
+                              "noisy scans; 0 keeps it fixed")
         sub.add_argument("--no-project", dest="project", action="store_false", default=None, help="skip stage 2")
         sub.add_argument("--viewpoint", type=float, nargs=3, metavar=("X", "Y", "Z"),
                          help="the scanner position (one station): removes veil points too; a scan with a "
@@ -83,7 +86,8 @@ def _given_clean_params(args) -> dict:
     """The stage parameters the user set; the others keep the filter's defaults."""
     given = dict(k_neighbors=args.k_neighbors, prob_threshold=args.prob_threshold, density_scale=args.density_scale,
                  min_component_size=args.min_component_size, plane_k_neighbors=args.plane_k_neighbors,
-                 max_surface_variation=args.max_surface_variation, project=args.project,
+                 max_surface_variation=args.max_surface_variation, noise_guard_factor=args.noise_guard_factor,
+                 project=args.project,
                  use_viewpoint=True if args.viewpoint else args.use_viewpoint, viewpoint=args.viewpoint)
     return {name: value for name, value in given.items() if value is not None}
 

@@ -196,12 +196,14 @@ def outlier_score(pro, selected, prob_threshold: float) -> np.ndarray:
     return np.where(np.asarray(selected, dtype=bool) & (pro < prob_threshold), 1.0, pro)
 
 
-def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation: float = 0.02) -> np.ndarray:
+def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation: float = 0.02,
+                            noise_guard_factor: float = 3.0) -> np.ndarray:
     """Each point moved onto the PCA plane of its k nearest neighbours (Eq 5–7).
 
     Planes are fitted to the input positions; a point keeps its position when its neighbourhood is
-    coincident or collinear, or its surface variation λ0 / (λ0 + λ1 + λ2) exceeds
-    ``max_surface_variation`` (edges and corners).
+    coincident or collinear, or its surface variation λ0 / (λ0 + λ1 + λ2) exceeds the guard,
+    max(``max_surface_variation``, ``noise_guard_factor`` × the median surface variation over the
+    points with a plane; the upper median), edges and corners for this cloud's noise.
     """
     pts = _as_points(points)
     if len(pts) == 0:
@@ -209,6 +211,8 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     _check_k("project_to_local_planes", k_neighbors, 3, len(pts))
     if not 0 < max_surface_variation <= 1:
         raise ValueError(f"max_surface_variation must be in (0, 1], got {max_surface_variation}")
+    if not (np.isfinite(noise_guard_factor) and noise_guard_factor >= 0):
+        raise ValueError(f"noise_guard_factor must be finite and >= 0, got {noise_guard_factor}")
     _, idx = neighbors(pts, k_neighbors)
     offsets = pts[idx] - pts[:, None, :]
     mean = offsets.mean(axis=1)
@@ -218,7 +222,11 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     normal = eigenvectors[:, :, 0]
     deviation = np.einsum("ni,ni->n", -mean, normal)
     projected = pts - deviation[:, None] * normal
-    degenerate = ~(eigenvalues[:, 1] > _MIN_PLANARITY * eigenvalues[:, 2])
-    degenerate |= eigenvalues[:, 0] > max_surface_variation * eigenvalues.sum(axis=1)
-    projected[degenerate] = pts[degenerate]
+    defined = eigenvalues[:, 1] > _MIN_PLANARITY * eigenvalues[:, 2]
+    variation = eigenvalues[:, 0] / np.where(defined, eigenvalues.sum(axis=1), 1.0)
+    guard = max_surface_variation
+    if noise_guard_factor > 0 and defined.any():
+        guard = max(guard, noise_guard_factor * np.sort(variation[defined])[defined.sum() // 2])
+    stay = ~defined | (variation > guard)
+    projected[stay] = pts[stay]
     return projected

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // Copyright (C) 2026 The pymeshlab_ext authors
 #include <cmath>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -22,7 +23,7 @@ double rmsZ(const std::vector<double>& xyz) {
 
 TEST(PlaneProjection, PlanarInputComesBackUnchanged) {
     const auto xyz = pco_test::noisyPlane(1000, 0.0, 7);
-    const auto out = projectToLocalPlanes(view(xyz), PlaneParams{});
+    const auto out = projectToLocalPlanes(view(xyz), PlaneParams{}).xyz;
     ASSERT_EQ(out.size(), xyz.size());
     for (std::size_t i = 0; i < xyz.size(); ++i) EXPECT_NEAR(out[i], xyz[i], 1e-12);
 }
@@ -30,7 +31,7 @@ TEST(PlaneProjection, PlanarInputComesBackUnchanged) {
 TEST(PlaneProjection, NoiseShrinks) {
     // Noise a seventh of the spacing (0.014), as for a scanner: the neighbourhoods stay flat.
     const auto xyz = pco_test::noisyPlane(5000, 0.002, 8);
-    const auto out = projectToLocalPlanes(view(xyz), PlaneParams{});
+    const auto out = projectToLocalPlanes(view(xyz), PlaneParams{}).xyz;
     EXPECT_LT(rmsZ(out), 0.5 * rmsZ(xyz));
 }
 
@@ -51,8 +52,8 @@ TEST(PlaneProjection, EdgeGuardKeepsAFoldSharp) {
     };
     PlaneParams unguarded;
     unguarded.max_surface_variation = 1.0;
-    const auto rounded = projectToLocalPlanes(view(xyz), unguarded);
-    const auto kept = projectToLocalPlanes(view(xyz), PlaneParams{});
+    const auto rounded = projectToLocalPlanes(view(xyz), unguarded).xyz;
+    const auto kept = projectToLocalPlanes(view(xyz), PlaneParams{}).xyz;
     std::size_t moved_unguarded = 0, moved_guarded = 0;
     for (std::size_t i = 0; i < xyz.size(); ++i) {
         moved_unguarded += std::abs(rounded[i] - xyz[i]) > 1e-9;
@@ -72,7 +73,7 @@ TEST(PlaneProjection, PointAboveATiltedPlaneLandsOnIt) {
         for (int j = -2; j <= 2; ++j) pco_test::append(xyz, 0.1 * i, 0.1 * j, -0.1 * (i + j));
     PlaneParams params;
     params.k_neighbors = 25;
-    const auto out = projectToLocalPlanes(view(xyz), params);
+    const auto out = projectToLocalPlanes(view(xyz), params).xyz;
     EXPECT_NEAR(out[0], 0.0, 1e-12);
     EXPECT_NEAR(out[1], 0.0, 1e-12);
     EXPECT_NEAR(out[2], 0.0, 1e-12);
@@ -87,11 +88,11 @@ TEST(PlaneProjection, CollinearAndCoincidentNeighbourhoodsKeepTheirPoints) {
     // The off-line point and every stacked point see a line or a single position: exactly unchanged.
     // Line points whose neighbourhood holds the off-line point see a plane that contains them.
     for (const auto* cloud : {&line, &stack}) {
-        const auto out = projectToLocalPlanes(view(*cloud), PlaneParams{});
+        const auto out = projectToLocalPlanes(view(*cloud), PlaneParams{}).xyz;
         for (std::size_t i = 0; i < cloud->size(); ++i) EXPECT_NEAR(out[i], (*cloud)[i], 1e-12);
         for (std::size_t i = cloud->size() - 3; i < cloud->size(); ++i) EXPECT_EQ(out[i], (*cloud)[i]);
     }
-    const auto stacked = projectToLocalPlanes(view(stack), PlaneParams{});
+    const auto stacked = projectToLocalPlanes(view(stack), PlaneParams{}).xyz;
     EXPECT_EQ(stacked, stack);
 }
 
@@ -100,8 +101,8 @@ TEST(PlaneProjection, GeoreferencedOffsetDoesNotChangeTheResult) {
     std::vector<double> shifted(xyz);
     const double offset[3] = {4.5e5, 5.2e6, 1.2e3};
     for (std::size_t i = 0; i < shifted.size(); ++i) shifted[i] += offset[i % 3];
-    const auto out = projectToLocalPlanes(view(xyz), PlaneParams{});
-    const auto out_shifted = projectToLocalPlanes(view(shifted), PlaneParams{});
+    const auto out = projectToLocalPlanes(view(xyz), PlaneParams{}).xyz;
+    const auto out_shifted = projectToLocalPlanes(view(shifted), PlaneParams{}).xyz;
     for (std::size_t i = 0; i < out.size(); ++i) EXPECT_NEAR(out_shifted[i] - offset[i % 3], out[i], 1e-8);
 }
 
@@ -110,7 +111,7 @@ TEST(PlaneProjection, ResultDoesNotDependOnThreadCount) {
     PlaneParams one, many;
     one.num_threads = 1;
     many.num_threads = 3;
-    EXPECT_EQ(projectToLocalPlanes(view(xyz), one), projectToLocalPlanes(view(xyz), many));
+    EXPECT_EQ(projectToLocalPlanes(view(xyz), one).xyz, projectToLocalPlanes(view(xyz), many).xyz);
 }
 
 TEST(PlaneProjection, RejectsBadK) {
@@ -126,5 +127,37 @@ TEST(PlaneProjection, RejectsBadK) {
         params.max_surface_variation = variation;
         EXPECT_THROW(projectToLocalPlanes(view(xyz), params), std::invalid_argument) << variation;
     }
-    EXPECT_TRUE(projectToLocalPlanes(PointsView{}, PlaneParams{}).empty());
+    EXPECT_TRUE(projectToLocalPlanes(PointsView{}, PlaneParams{}).xyz.empty());
+}
+
+TEST(PlaneProjection, GuardFollowsTheNoiseSoAttachedOutliersComeBack) {
+    // A plane sampled on a jittered grid with noise of 0.3 spacings, and points lifted 1.5 spacings
+    // (5 σ) off it: noise alone makes most neighbourhoods fail the fixed 0.02 guard.
+    std::mt19937 rng(3);
+    std::normal_distribution<double> noise(0.0, 0.3);
+    std::uniform_real_distribution<double> jitter(-0.2, 0.2);
+    std::vector<double> xyz;
+    std::vector<std::size_t> lifted;
+    for (int i = 0; i < 80; ++i)
+        for (int j = 0; j < 80; ++j) {
+            const bool lift = i % 9 == 4 && j % 9 == 4;
+            if (lift) lifted.push_back(xyz.size() / 3);
+            pco_test::append(xyz, i + jitter(rng), j + jitter(rng), lift ? 1.5 : noise(rng));
+        }
+    PlaneParams fixed;
+    fixed.noise_guard_factor = 0.0;
+    const Projection kept_in_place = projectToLocalPlanes(view(xyz), fixed);
+    const Projection adaptive = projectToLocalPlanes(view(xyz), PlaneParams{});
+    EXPECT_DOUBLE_EQ(kept_in_place.guard, 0.02);
+    EXPECT_GT(adaptive.guard, 0.05);
+    EXPECT_GT(adaptive.moved, 2 * kept_in_place.moved);
+    EXPECT_GT(adaptive.moved, 9 * xyz.size() / 30);  // nine tenths of the points
+    double before = 0, fixed_after = 0, adaptive_after = 0;
+    for (std::size_t i : lifted) {
+        before += std::abs(xyz[3 * i + 2]);
+        fixed_after += std::abs(kept_in_place.xyz[3 * i + 2]);
+        adaptive_after += std::abs(adaptive.xyz[3 * i + 2]);
+    }
+    EXPECT_GT(fixed_after, 0.6 * before);     // the fixed guard leaves most lifted points where they are
+    EXPECT_LT(adaptive_after, 0.3 * before);  // the noise-following one brings them back near the plane
 }

@@ -45,7 +45,7 @@ TEST(TwoStage, EqualsStageOneThenProjectionOfTheKeptPoints) {
     std::vector<double> kept;
     for (std::size_t i = 0; i < mask.size(); ++i)
         if (!mask[i]) kept.insert(kept.end(), xyz.begin() + 3 * i, xyz.begin() + 3 * i + 3);
-    const auto projected = projectToLocalPlanes(view(kept), plane);
+    const auto projected = projectToLocalPlanes(view(kept), plane).xyz;
     ASSERT_EQ(result.kept_xyz.size(), projected.size());
     for (std::size_t i = 0; i < projected.size(); ++i) EXPECT_NEAR(result.kept_xyz[i], projected[i], 1e-12);
     std::size_t moved = 0;
@@ -76,7 +76,7 @@ TEST(TwoStage, ManyRemovedNeighboursFallBackToAWiderSearch) {
     std::vector<double> kept;
     for (std::size_t i = 0; i < result.outliers.size(); ++i)
         if (!result.outliers[i]) kept.insert(kept.end(), xyz.begin() + 3 * i, xyz.begin() + 3 * i + 3);
-    const auto projected = projectToLocalPlanes(view(kept), PlaneParams{});
+    const auto projected = projectToLocalPlanes(view(kept), PlaneParams{}).xyz;
     ASSERT_EQ(result.kept_xyz.size(), projected.size());
     for (std::size_t i = 0; i < projected.size(); ++i) EXPECT_NEAR(result.kept_xyz[i], projected[i], 1e-12);
 }

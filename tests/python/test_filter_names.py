@@ -13,11 +13,12 @@ EXPECTED_PARAMETERS = {
     "compute_selection_point_cloud_outliers_by_density": {
         "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 3, "min_component_size": 30,
         "use_viewpoint": False},
-    "apply_coord_point_cloud_plane_projection": {"k_neighbors": 10, "max_surface_variation": 0.02},
+    "apply_coord_point_cloud_plane_projection": {"k_neighbors": 10, "max_surface_variation": 0.02,
+                                                 "noise_guard_factor": 3.0},
     "meshing_remove_point_cloud_outliers_two_stage": {
         "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 3, "min_component_size": 30,
-        "use_viewpoint": False, "plane_k_neighbors": 10, "max_surface_variation": 0.02, "project": True,
-        "delete_outliers": True},
+        "use_viewpoint": False, "plane_k_neighbors": 10, "max_surface_variation": 0.02, "noise_guard_factor": 3.0,
+        "project": True, "delete_outliers": True},
 }
 
 

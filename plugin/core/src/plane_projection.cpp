@@ -8,12 +8,12 @@
 
 namespace pco {
 
-std::vector<double> projectToLocalPlanes(PointsView points, const PlaneParams& params,
-                                         const ProgressFn& progress) {
+Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, const ProgressFn& progress) {
     const std::size_t n = points.size;
-    if (n == 0) return {};
+    Projection result;
+    if (n == 0) return result;
     detail::requireK("projectToLocalPlanes", params.k_neighbors, 3, n);
-    detail::requireSurfaceVariation("projectToLocalPlanes", params.max_surface_variation);
+    detail::requirePlaneGuards("projectToLocalPlanes", params);
     const int k = params.k_neighbors;
     const long long count = static_cast<long long>(n);
 
@@ -22,8 +22,9 @@ std::vector<double> projectToLocalPlanes(PointsView points, const PlaneParams& p
     detail::report(progress, detail::kIndexPercent);
     const PointsView ordered = index.orderedPoints();  // queries in spatial order: cache-friendly
     const std::vector<std::uint32_t>& order = index.spatialOrder();
-    std::vector<double> projected(points.data, points.data + 3 * n);
-    const detail::EdgeGuardedProjection rule{params.max_surface_variation};
+    std::vector<double>& projected = result.xyz;
+    projected.assign(points.data, points.data + 3 * n);
+    std::vector<double> variations(n);  // by input index, as projected
     detail::Progress pass(progress, n, detail::kIndexPercent, 100);
 #pragma omp parallel num_threads(detail::threadCount(params.num_threads))
     {
@@ -35,17 +36,20 @@ std::vector<double> projectToLocalPlanes(PointsView points, const PlaneParams& p
             if (!pass.advance()) continue;
             const int found = index.neighborsOfPosition(s, k, positions.data(), dist_sq.data(),
                                                         scratch_positions.data(), scratch_dist_sq.data());
-            detail::projectOntoNeighbourPlane(ordered, s, positions.data(), found, rule, solver,
-                                              &projected[3 * static_cast<std::size_t>(order[s])]);
+            const std::size_t row = order[s];
+            variations[row] = detail::fitAndProject(ordered, s, positions.data(), found, solver, &projected[3 * row]);
         }
     }
     pass.throwIfCancelled();
-    return projected;
+    result.guard = detail::guardFor(params, variations);
+    result.moved = detail::applyGuard(result.guard, variations, points.data, projected.data());
+    return result;
 }
 
 std::size_t estimatedProjectionBytes(std::size_t n) {
-    // Index: coordinates, Morton order both ways, nanoflann's permutation and nodes. Output: n × 3.
-    const std::size_t per_point = 24 + 3 * 4 + 8 + 24;
+    // Index: coordinates, Morton order both ways, nanoflann's permutation and nodes. Output: n × 3,
+    // and each point's surface variation for the guard (and its copy for the median).
+    const std::size_t per_point = 24 + 3 * 4 + 8 + 24 + 2 * 8;
     return n * per_point + (1u << 20);
 }
 

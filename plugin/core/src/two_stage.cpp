@@ -30,7 +30,8 @@ std::size_t estimatedWorkingBytes(std::size_t n, const DensityParams& density, c
     const int k = std::max(density.k_neighbors, 1);
     const std::size_t block = detail::blockPoints(n, k) * 4 * static_cast<std::size_t>(k);
     const std::size_t veil = density.use_viewpoint ? 3 * 8 + 1 : 0;  // spacing and gap, a copy, flags
-    return n * (per_point + veil) + block + (1u << 20);
+    const std::size_t guard = project ? 4 + 2 * 8 : 0;  // each kept row's input index, variations and a copy
+    return n * (per_point + veil + guard) + block + (1u << 20);
 }
 
 TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& density, double threshold,
@@ -43,7 +44,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     requireThreshold(name, threshold);
     if (project) {
         detail::requireK(name, plane.k_neighbors, 3, n, "plane_k_neighbors");
-        detail::requireSurfaceVariation(name, plane.max_surface_variation);
+        detail::requirePlaneGuards(name, plane);
     }
 
     detail::report(progress, 0);
@@ -61,10 +62,12 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
 
     std::vector<std::uint32_t> kept_row(n);  // input index -> row in kept_xyz
     const std::size_t kept = n - static_cast<std::size_t>(std::count(removed.begin(), removed.end(), 1));
+    std::vector<std::uint32_t> kept_input(project ? kept : 0);  // row in kept_xyz -> input index
     result.kept_xyz.resize(3 * kept);
     for (std::size_t i = 0, row = 0; i < n; ++i) {
         if (result.outliers[i]) continue;
         kept_row[i] = static_cast<std::uint32_t>(row);
+        if (project) kept_input[row] = static_cast<std::uint32_t>(i);
         std::copy(points.point(i), points.point(i) + 3, &result.kept_xyz[3 * row++]);
     }
     if (project) {
@@ -73,11 +76,10 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                                         " points remain after stage 1, fewer than plane_k_neighbors + 1 = " +
                                         std::to_string(plane.k_neighbors + 1));
         const int k = plane.k_neighbors;
-        const detail::EdgeGuardedProjection rule{plane.max_surface_variation};
         const long long count = static_cast<long long>(n);
         detail::Progress pass(progress, n, 70, 100);
-        std::size_t projected = 0;
-#pragma omp parallel num_threads(detail::threadCount(plane.num_threads)) reduction(+ : projected)
+        std::vector<double> variations(kept);  // by row of kept_xyz
+#pragma omp parallel num_threads(detail::threadCount(plane.num_threads))
         {
             std::vector<std::uint32_t> chosen(k), wide, scratch;
             std::vector<double> wide_dist_sq, scratch_dist_sq;
@@ -103,13 +105,15 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                     for (int j = 0; j < got && found < k; ++j)
                         if (!removed[wide[j]]) chosen[found++] = wide[j];
                 }
-                projected += detail::projectOntoNeighbourPlane(
-                    ordered, s, chosen.data(), k, rule, solver,
-                    &result.kept_xyz[3 * static_cast<std::size_t>(kept_row[order[s]])]);
+                const std::size_t out_row = kept_row[order[s]];
+                variations[out_row] =
+                    detail::fitAndProject(ordered, s, chosen.data(), k, solver, &result.kept_xyz[3 * out_row]);
             }
         }
         pass.throwIfCancelled();
-        result.projected = projected;
+        result.guard = detail::guardFor(plane, variations);
+        result.projected =
+            detail::applyGuard(result.guard, variations, points.data, result.kept_xyz.data(), kept_input.data());
     }
     result.density = detail::toCallerOrder(stage1.density, index);
     return result;

@@ -19,6 +19,7 @@ struct TwoStageResult {
     /// The kept points in input order (n_kept × 3), projected by stage 2 when it ran.
     std::vector<double> kept_xyz;
     std::size_t projected = 0;  ///< kept points stage 2 projected (the others sit at edges or corners)
+    double guard = 0.0;         ///< the surface-variation bound stage 2 applied (PlaneParams)
 };
 
 /// Stage 1 (localDensity, outlierMask), removal, then stage 2 on the kept points, on one kd-tree:

@@ -99,10 +99,15 @@ constexpr double kGraphLinkFactor = 2.0;
 /// Parameters of stage 2 (local plane projection, Eq 5–7).
 struct PlaneParams {
     int k_neighbors = 10;  ///< k, the point itself excluded
-    /// A point keeps its position when its neighbourhood's surface variation λ0 / (λ0 + λ1 + λ2)
-    /// exceeds this: near edges and corners the fitted plane would round the shape off.
-    /// In (0, 1]; 1/3 or more never guards.
+    /// A point moves onto its local plane when its neighbourhood is flat: surface variation
+    /// λ0 / (λ0 + λ1 + λ2) at most the guard (near edges and corners the plane would round the shape
+    /// off). The guard is this bound, in (0, 1] (1/3 or more projects every point, as in the paper),
+    /// raised to noise_guard_factor × the cloud's median surface variation where the scanner's noise
+    /// alone makes flat patches look less flat than the bound.
     double max_surface_variation = 0.02;
+    /// ≥ 0; 0 keeps the guard at max_surface_variation whatever the noise. 3: at 0.3 spacings of noise
+    /// a flat patch scores about 0.05 and the guard becomes 0.15, which sharp edges still exceed.
+    double noise_guard_factor = 3.0;
     int num_threads = 0;  ///< 0: OpenMP's default
 };
 
