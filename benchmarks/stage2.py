@@ -1,0 +1,91 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+"""Stage 2 at every noise level: the plugin's projection filter on what stage 1 keeps, against the
+true surface, in noise sigmas σ.
+
+    .venv/bin/python benchmarks/stage2.py
+
+Clouds from benchmarks/labelled_clouds.py (the benchmark's outliers; attached outliers 5–10 σ off the
+surface): the bunny (detailed, curved), the box (sharp edges and corners) and a thin plate (2.3
+spacings thick at 30 000 samples), noise 0.05–0.5 of the sample spacing, 5 000 to 300 000 samples.
+Guards: the default (0.02 raised to 3 × the cloud's median surface variation), the fixed 0.02 of
+before (noise_guard_factor 0) and the paper's projection of every point (max_surface_variation 1).
+Measures: the attached outliers' median distance; the inliers' 90th percentile; the mean over the
+inliers within two spacings of a sharp edge (box and plate); each before → after. Rewrites the
+stage2 section of benchmarks/RESULTS.md.
+"""
+from __future__ import annotations
+
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pymeshlab
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+warnings.filterwarnings("ignore", message="the MeshLab plugin")
+import labelled_clouds as lc  # noqa: E402
+from results import replace_section  # noqa: E402
+from scores import distance_to_surface, source_meshes  # noqa: E402
+
+from pymeshlab_ext import load, reference as ref  # noqa: E402
+
+NOISES = (0.05, 0.1, 0.2, 0.3, 0.5)
+GUARDS = {"default": {}, "fixed 0.02": {"noise_guard_factor": 0.0}, "paper (every point)": {"max_surface_variation": 1.0}}
+# Looked at while choosing the factor 3 (among 1.5, 2, 3): the bunny and the box, 30 000 samples,
+# noise 0.05, 0.1, 0.3 and 0.5. Everything else was held out.
+TUNING = {(mesh, 30000, noise) for mesh in ("bunny", "box") for noise in (0.05, 0.1, 0.3, 0.5)}
+
+
+def configurations():
+    for mesh in ("bunny", "box", "plate"):
+        for noise in NOISES:
+            yield mesh, 30000, noise
+    for mesh in ("bunny", "box"):
+        for n in (5000, 300000):
+            for noise in (0.1, 0.3):
+                yield mesh, n, noise
+
+
+def near_sharp_edge(true_points, size, within):
+    d = np.sort(np.minimum(np.abs(true_points), np.abs(size - true_points)), axis=1)
+    return np.hypot(d[:, 0], d[:, 1]) < within
+
+
+def main() -> None:
+    load()
+    meshes = {**source_meshes(), "plate": lc.box_mesh((1.0, 0.6, 0.015))}
+    lines = ["| mesh | samples | noise (spacings) | held out | guard | guard value | attached outliers median | "
+             "inliers p90 | edge inliers mean |", "|---|---|---|---|---|---|---|---|---|"]
+    for mesh, n, noise in configurations():
+        v, f = (np.asarray(a) for a in meshes[mesh])
+        spec = lc.CloudSpec(n_surface=n, noise_sigma=noise, seed=11)
+        points, labels, true_points = lc.labelled_cloud(v, f, spec)
+        tri = v[f]
+        h = np.sqrt(0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum() / n)
+        sigma = noise * h
+        pro, detached = ref.local_density(points, 50)
+        keep = ~ref.outlier_mask(pro, detached, ref.automatic_threshold(pro))
+        kept, kept_labels, kept_true = points[keep], labels[keep], true_points[keep]
+        attached, inliers = kept_labels == lc.NON_ISOLATED, kept_labels == lc.INLIER
+        edge = inliers & near_sharp_edge(kept_true, v.max(axis=0), 2 * h) if mesh != "bunny" else None
+        before = distance_to_surface(kept, v, f) / sigma
+        for guard, params in GUARDS.items():
+            ms = pymeshlab.MeshSet()
+            ms.add_mesh(pymeshlab.Mesh(vertex_matrix=kept))
+            result = ms.apply_coord_point_cloud_plane_projection(**params)
+            after = distance_to_surface(ms.current_mesh().vertex_matrix(), v, f) / sigma
+            edge_cell = f"{before[edge].mean():.2f} → {after[edge].mean():.2f}" if edge is not None else "–"
+            lines.append(f"| {mesh} | {n} | {noise:g} | {'no' if (mesh, n, noise) in TUNING else 'yes'} | {guard} | "
+                         f"{result['surface_variation_guard']:.3f} | {np.median(before[attached]):.2f} → "
+                         f"{np.median(after[attached]):.2f} | {np.percentile(before[inliers], 90):.2f} → "
+                         f"{np.percentile(after[inliers], 90):.2f} | {edge_cell} |")
+            print(lines[-1], file=sys.stderr, flush=True)
+    replace_section(HERE / "RESULTS.md", "stage2", "\n".join(lines),
+                    "Regenerate with `.venv/bin/python benchmarks/stage2.py`.")
+
+
+if __name__ == "__main__":
+    main()
