@@ -57,14 +57,14 @@ def load(path: Path) -> np.ndarray:
     return ms.current_mesh().vertex_matrix().copy()
 
 
-def picture(name: str, points: np.ndarray, removed: dict[str, np.ndarray]) -> Path:
+def picture(name: str, points: np.ndarray, removed: dict[str, np.ndarray], verb: str = "removed") -> Path:
     extent = np.ptp(points, axis=0)
     a, b = np.argsort(extent)[::-1][:2]  # the two widest axes
     fig, axes = plt.subplots(1, len(removed), figsize=(5.5 * len(removed), 5.5))
     for ax, (method, mask) in zip(axes, removed.items()):
         ax.scatter(points[~mask, a], points[~mask, b], s=0.1, c="0.6", linewidths=0, rasterized=True)
         ax.scatter(points[mask, a], points[mask, b], s=2, c="red", linewidths=0, rasterized=True)
-        ax.set_title(f"{name}, {method}: {mask.sum()} removed ({100 * mask.mean():.2f} %)", fontsize=9)
+        ax.set_title(f"{name}, {method}: {mask.sum()} {verb} ({100 * mask.mean():.2f} %)", fontsize=9)
         ax.set_aspect("equal")
         ax.set_xticks([])
         ax.set_yticks([])
@@ -75,9 +75,33 @@ def picture(name: str, points: np.ndarray, removed: dict[str, np.ndarray]) -> Pa
     return path
 
 
+def stage2_moves(points: np.ndarray) -> dict:
+    """Both stages with the outliers left in place, with the noise-following guard (default) and
+    with the fixed one: the guard used and each point's displacement, in the scan's median spacing."""
+    from pymeshlab_ext import pipelines
+
+    spacing = float(np.median(pipelines.local_spacing(points)))
+    out = {}
+    for label, factor in (("fixed guard", 0.0), ("default guard", 3.0)):
+        ms = pymeshlab.MeshSet()
+        ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
+        result = ms.meshing_remove_point_cloud_outliers_two_stage(noise_guard_factor=factor, delete_outliers=False)
+        moved = np.linalg.norm(ms.current_mesh().vertex_matrix() - points, axis=1) / spacing
+        out[label] = (result["surface_variation_guard"], moved)
+    return out
+
+
+def stage2_picture(name: str, points: np.ndarray, moves: dict) -> Path:
+    """Points moved by more than one median spacing in red, for each guard."""
+    return picture(f"{name}_stage2", points, {f"{label} {guard:.3f}, moved > 1 spacing": moved > 1.0
+                                              for label, (guard, moved) in moves.items()}, verb="moved")
+
+
 def main() -> None:
     scans = {**cgal_scans(), "face000.ply (without its camera)": RANGE_MAP}
     lines = ["| scan | points | " + " | ".join(METHODS) + " |", "|---|---|" + "---|" * len(METHODS)]
+    moves = ["| scan | guard: fixed → default | moved > 1 spacing: fixed → default | 99th pct move (spacings) |",
+             "|---|---|---|---|"]
     for name, path in scans.items():
         points = load(path)
         removed = {method: run(points) for method, run in METHODS.items()}
@@ -85,9 +109,19 @@ def main() -> None:
         lines.append(f"| {name} | {len(points)} | "
                      + " | ".join(f"{mask.sum()} ({100 * mask.mean():.2f} %)" for mask in removed.values()) + " |")
         print(lines[-1], flush=True)
+        stage2 = stage2_moves(points)
+        (fixed, fixed_moved), (default, default_moved) = stage2.values()
+        if default > fixed:
+            stage2_picture(Path(name.split(" ")[0]).stem, points, stage2)
+        moves.append(f"| {name} | {fixed:.3f} → {default:.3f} | {100 * np.mean(fixed_moved > 1):.2f} % → "
+                     f"{100 * np.mean(default_moved > 1):.2f} % | {np.percentile(fixed_moved, 99):.2f} → "
+                     f"{np.percentile(default_moved, 99):.2f} |")
     body = ("No labels: the share each filter removes at its defaults, and pictures of where "
             "(`benchmarks/real_<scan>.png`, the two widest axes, removed points in red). The CGAL scans were not "
-            "looked at while choosing the method; face000 was, while building the viewpoint mode.\n\n" + "\n".join(lines))
+            "looked at while choosing the method; face000 was, while building the viewpoint mode.\n\n" + "\n".join(lines)
+            + "\n\nStage 2 with the outliers left in place: the guard each way and how far points move, in the "
+            "scan's median local spacing; where the guard rose, `benchmarks/real_<scan>_stage2.png` shows the "
+            "points moved by more than one spacing in red.\n\n" + "\n".join(moves))
     replace_section(HERE / "RESULTS.md", "real scans", body, "`.venv/bin/python benchmarks/real_scans.py`.")
 
 
