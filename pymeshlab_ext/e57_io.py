@@ -34,17 +34,17 @@ class Scan:
     rotation: np.ndarray            # unit quaternion w, x, y, z
     translation: np.ndarray
 
-    def to_file_frame(self, xyz: np.ndarray) -> np.ndarray:
+    def _turn(self):
         from scipy.spatial.transform import Rotation
 
         w, x, y, z = self.rotation
-        return Rotation.from_quat([x, y, z, w]).apply(xyz) + self.translation
+        return Rotation.from_quat([x, y, z, w])
+
+    def to_file_frame(self, xyz: np.ndarray) -> np.ndarray:
+        return self._turn().apply(xyz) + self.translation
 
     def to_scan_frame(self, xyz: np.ndarray) -> np.ndarray:
-        from scipy.spatial.transform import Rotation
-
-        w, x, y, z = self.rotation
-        return Rotation.from_quat([x, y, z, w]).inv().apply(np.asarray(xyz, dtype=np.float64) - self.translation)
+        return self._turn().inv().apply(np.asarray(xyz, dtype=np.float64) - self.translation)
 
 
 def read_e57(path: str | Path) -> list[Scan]:

@@ -137,11 +137,17 @@ SPACING_NEIGHBORS = 6
 vertex is supported by this many cloud points."""
 
 
-def local_spacing(points: np.ndarray) -> np.ndarray:
+def _spacing_and_tree(points: np.ndarray):
+    """Each point's local spacing (mean distance to its SPACING_NEIGHBORS nearest) and the kd-tree
+    that found it, for further queries on the same cloud."""
     from scipy.spatial import cKDTree
 
-    distances = cKDTree(points).query(points, k=SPACING_NEIGHBORS + 1)[0][:, 1:]
-    return distances.mean(axis=1)
+    tree = cKDTree(points)
+    return tree.query(points, k=SPACING_NEIGHBORS + 1)[0][:, 1:].mean(axis=1), tree
+
+
+def local_spacing(points: np.ndarray) -> np.ndarray:
+    return _spacing_and_tree(points)[0]
 
 
 def support_gap(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
@@ -149,10 +155,8 @@ def support_gap(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     smallest local spacing among those points: about 2 where the surface passes through the samples,
     whatever their density; large where it bridges a hole, closes an unseen side or wraps a lone
     stray (one point near, the others at the surface's spacing far away)."""
-    from scipy.spatial import cKDTree
-
-    spacing = local_spacing(points)
-    distance, nearest = cKDTree(points).query(vertices, k=SPACING_NEIGHBORS)
+    spacing, tree = _spacing_and_tree(points)
+    distance, nearest = tree.query(vertices, k=SPACING_NEIGHBORS)
     return distance[:, -1] / np.maximum(spacing[nearest].min(axis=1), np.finfo(float).tiny)
 
 
@@ -217,12 +221,18 @@ BALL_SPACING_PERCENTILES = (50, 90)
 
 
 def ball_radius(percentile: float) -> Callable[[pymeshlab.MeshSet], pymeshlab.PureValue]:
-    """Twice the ``percentile`` of the current cloud's local spacings, as ball pivoting's radius."""
+    """Twice the ``percentile`` of the current cloud's local spacings, as ball pivoting's radius.
+    The passes of one reconstruction share one spacing computation (the cloud does not change)."""
     def radius(ms: pymeshlab.MeshSet) -> pymeshlab.PureValue:
         mesh = ms.current_mesh()
-        spacing = local_spacing(mesh.vertex_matrix())
-        return pymeshlab.PureValue(float(2.0 * np.percentile(spacing, percentile)))
+        key = (id(ms), ms.current_mesh_id(), mesh.vertex_number())
+        if _last_spacing.get("key") != key:
+            _last_spacing.update(key=key, spacing=local_spacing(mesh.vertex_matrix()))
+        return pymeshlab.PureValue(float(2.0 * np.percentile(_last_spacing["spacing"], percentile)))
     return radius
+
+
+_last_spacing: dict = {}
 
 
 def two_stage_defaults() -> dict:

@@ -23,7 +23,7 @@ double guardFor(const PlaneParams& params, const std::vector<double>& variations
     std::vector<double> defined;
     defined.reserve(variations.size());
     for (double v : variations)
-        if (v == v) defined.push_back(v);
+        if (!std::isnan(v)) defined.push_back(v);
     if (defined.empty()) return params.max_surface_variation;
     const std::size_t mid = defined.size() / 2;
     std::nth_element(defined.begin(), defined.begin() + mid, defined.end());

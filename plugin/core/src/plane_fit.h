@@ -4,6 +4,7 @@
 // decides which points move, shared by the standalone and the two-stage passes.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -70,7 +71,7 @@ inline double fitAndProject(PointsView points, std::size_t i, const std::uint32_
                             Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver, double* out) {
     const LocalPlane plane = fitLocalPlane(points, i, neighbors, count, solver);
     const double variation = surfaceVariation(plane);
-    if (variation == variation) projectOntoPlane(points.point(i), plane, out);
+    if (!std::isnan(variation)) projectOntoPlane(points.point(i), plane, out);
     return variation;
 }
 
