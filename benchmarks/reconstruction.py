@@ -39,6 +39,7 @@ N_SURFACE = 30000
 TUNING = ("box ×1", "box ×10", "bunny ×1")
 TUNING_GAPS = (1.5, 2.0, 3.0, 4.0, 6.0)
 CHOSEN_GAP = 4.0  # the default of pipelines.reconstruct_pipeline
+PICTURED = ("bunny open (upper half seen)", "box ×30", "bunny ×30")  # held out
 
 
 def clouds() -> dict:
@@ -114,7 +115,10 @@ def measures(vertices, faces, truth_v, truth_f, truth_sample, sigma, seed) -> di
             "back_p99": float(np.percentile(back, 99)), "within_3": float(np.mean(back <= 3.0))}
 
 
-def run(names, gaps, methods=("poisson", "ball_pivoting")) -> list[dict]:
+def run(names, gaps, methods=("poisson", "ball_pivoting"), pictured=None) -> list[dict]:
+    """The table's rows; ``pictured`` (if given) receives, for the PICTURED clouds, the Poisson
+    vertices of our cleaned cloud and which of them the default trim removes."""
+    pictured = {} if pictured is None else pictured
     rows = []
     for name, (v, f, spec, seen) in clouds().items():
         if name not in names:
@@ -135,6 +139,11 @@ def run(names, gaps, methods=("poisson", "ball_pivoting")) -> list[dict]:
                 if method == "ball_pivoting" and label != "ours":
                     continue
                 ms = surface_mesh(cloud, method)
+                if label == "ours" and method == "poisson" and name in PICTURED:
+                    pictured[name] = (ms.current_mesh().vertex_matrix().copy(),
+                                      pipelines.supported_gap(cloud, ms.current_mesh().vertex_matrix(),
+                                                              ms.current_mesh().face_matrix(), CHOSEN_GAP,
+                                                              pipelines.MIN_PIECE_POINTS) > CHOSEN_GAP)
                 trims = [None] + ([("density", 0.05)] if method == "poisson" else []) + [("gap", g) for g in gaps]
                 for trim in trims:
                     row = {"cloud": name, "held_out": name not in TUNING, "method": method, "input": label,
@@ -156,6 +165,27 @@ def table(rows) -> str:
     return "\n".join(lines)
 
 
+def picture(pictured: dict) -> None:
+    """Screened Poisson's vertices from our cleaned clouds: kept grey, removed by the trim red."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(pictured), figsize=(6 * len(pictured), 5.5))
+    for ax, (name, (vertices, removed)) in zip(np.atleast_1d(axes), pictured.items()):
+        a, b = np.argsort(np.ptp(vertices, axis=0))[::-1][:2]
+        ax.scatter(vertices[~removed, a], vertices[~removed, b], s=0.1, c="0.6", linewidths=0, rasterized=True)
+        ax.scatter(vertices[removed, a], vertices[removed, b], s=0.5, c="red", linewidths=0, rasterized=True)
+        ax.set_title(f"{name}: {removed.sum()} of {len(removed)} Poisson vertices trimmed", fontsize=9)
+        ax.set_aspect("equal")
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.tight_layout()
+    fig.savefig(HERE / "reconstruction.png", dpi=80)
+    plt.close(fig)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tuning", action="store_true", help="the tuning clouds, several gaps, no report")
@@ -163,7 +193,9 @@ def main() -> None:
     if args.tuning:
         run(TUNING, TUNING_GAPS)
         return
-    rows = run([name for name in clouds()], (CHOSEN_GAP,))
+    pictured = {}
+    rows = run([name for name in clouds()], (CHOSEN_GAP,), pictured=pictured)
+    picture(pictured)
     body = (f"{__doc__.split(chr(10) + chr(10))[2]}\n\nTuning clouds (looked at while choosing the gap "
             f"{CHOSEN_GAP:g} among {', '.join(f'{g:g}' for g in TUNING_GAPS)}): {', '.join(TUNING)}; the others "
             "were held out. Distances in σ.\n\n" + table(rows))
