@@ -265,7 +265,7 @@ def clean_pipeline(**params) -> Pipeline:
     values = {**{k: v for k, v in known.items() if k not in MESH_DEPENDENT}, **params, "delete_outliers": False}
     return Pipeline("clean", [
         Step("meshing_remove_duplicate_vertices", label="remove duplicate vertices"),
-        Step(TWO_STAGE, values, label="stages 1 and 2: select outliers, project the rest"),
+        Step(TWO_STAGE, values, label="select outliers, project the rest"),
         Step("meshing_remove_selected_vertices", label="delete the outliers"),
         Step("meshing_remove_unreferenced_vertices", label="remove unreferenced vertices", when=has_faces),
     ])
