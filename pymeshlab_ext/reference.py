@@ -21,6 +21,10 @@ SPACING_NEIGHBORS = 3
 SURROUNDINGS_RANK_DIVISOR = 5
 SURROUNDINGS_RATIO = 4.0
 VEIL_RATIO = 3.0
+DENSE_SURFACE_CANDIDATE = 1.0 - np.exp(-2.0)  # see kDenseSurfaceCandidate and the rest in pco/types.h
+DENSE_SURFACE_FLATNESS = 0.02
+DENSE_SURFACE_SIGMAS = 3.0
+DENSE_SURFACE_SLACK = 0.1
 CLOSED_GROUP_SHARE = 0.9
 MIN_GROUP_SCATTER = 0.1
 AUTOMATIC_THRESHOLD_SIGMAS = 4.0
@@ -95,6 +99,9 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
         rank = max(1, k_neighbors // SURROUNDINGS_RANK_DIVISOR)
         scale = np.partition(spacing[idx], rank - 1, axis=1)[:, rank - 1]
         dist_used = dist[:, :nearest]
+        pro = _eq2(dist_used, scale)
+        on_surface = _on_dense_surface(pts, idx, spacing, scale, rank, pro >= DENSE_SURFACE_CANDIDATE)
+        pro[on_surface] = _eq2(dist_used[on_surface], spacing[on_surface])
     else:
         dist_used = dist
     if density_scale == "point":
@@ -103,13 +110,39 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
         scale = np.full(len(pts), mean_dist.sum() / len(pts))
     elif density_scale == "neighborhood":
         scale = mean_dist[idx].mean(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = dist_used / scale[:, None]
-    ratio[scale == 0] = np.where(dist_used[scale == 0] == 0, 0.0, np.inf)
-    pro = 1.0 - np.exp(-ratio).mean(axis=1)
+    if density_scale != "surroundings":
+        pro = _eq2(dist_used, scale)
     if min_component_size == 0:
         return pro, np.zeros(len(pts), dtype=bool)
     return pro, _detached_components(pts, dist, idx, mean_dist, min_component_size)
+
+
+def _eq2(dist, scale) -> np.ndarray:
+    """1 − LD (Eq 2–3) per row of ``dist``; a zero scale makes every non-zero distance infinitely far."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = dist / scale[:, None]
+    ratio[scale == 0] = np.where(dist[scale == 0] == 0, 0.0, np.inf)
+    return 1.0 - np.exp(-ratio).mean(axis=1)
+
+
+def _on_dense_surface(pts, idx, spacing, scale, rank, candidates) -> np.ndarray:
+    """True for the candidates that lie on the flat plane of their ``rank`` densest neighbours (the
+    nearest ones whose spacing is at most ``scale``): surface variation at most
+    ``DENSE_SURFACE_FLATNESS`` and an offset of at most ``DENSE_SURFACE_SIGMAS`` of their deviation from
+    it plus ``DENSE_SURFACE_SLACK`` × scale."""
+    out = np.zeros(len(pts), dtype=bool)
+    for i in np.flatnonzero(candidates):
+        dense = idx[i][spacing[idx[i]] <= scale[i]][:rank]
+        if len(dense) < 3:
+            continue
+        q = pts[dense] - pts[i]
+        centroid = q.mean(axis=0)
+        values, vectors = np.linalg.eigh((q - centroid).T @ (q - centroid) / len(dense))
+        if not values.sum() > 0 or values[0] > DENSE_SURFACE_FLATNESS * values.sum():
+            continue
+        offset = abs(centroid @ vectors[:, 0])
+        out[i] = offset <= DENSE_SURFACE_SIGMAS * np.sqrt(max(values[0], 0.0)) + DENSE_SURFACE_SLACK * scale[i]
+    return out
 
 
 def _detached_components(pts, dist, idx, mean_dist, min_component_size) -> np.ndarray:

@@ -53,8 +53,7 @@ TEST(LocalDensity, FarPointsScoreHighestAndAreFlaggedWithTheNeighborhoodScale) {
 
 TEST(LocalDensity, SurroundingsFlagStraysAndKeepASparserSurfaceNearby) {
     // Scanner-like grids: a patch sampled at 0.02, one 8 times sparser 1.8 beside it (a farther
-    // object), and 20 strays 0.3 above the dense patch, 0.25 apart. (A sparse patch that touches
-    // a dense one loses its border row: README, "Limits".)
+    // object), and 20 strays 0.3 above the dense patch, 0.25 apart.
     std::mt19937 rng(5);
     std::normal_distribution<double> jitter(0.0, 0.002);
     std::vector<double> xyz;
@@ -70,6 +69,33 @@ TEST(LocalDensity, SurroundingsFlagStraysAndKeepASparserSurfaceNearby) {
     for (std::size_t i = 0; i < surface; ++i) surface_flagged += reasons[i] != OutlierReason::Kept;
     EXPECT_EQ(surface_flagged, 0);
     for (std::size_t i = surface; i < surface + 20; ++i)
+        EXPECT_EQ(reasons[i], OutlierReason::Sparse) << i << " pro " << result.probability[i];
+}
+
+TEST(LocalDensity, SurroundingsKeepTheSparseSideOfADensityGradient) {
+    // A patch sampled at 0.02 continued in its plane, with the same noise, by one sampled at 0.16: the
+    // sparse rows next to the dense patch see it as their surroundings, but lie on its plane. Without
+    // the dense-surface check (kDenseSurfaceCandidate above 1) they lose 28 of their 160 points, with it
+    // 20: the rows farther from the dense patch than its own extent still go, as its plane's tilt is
+    // uncertain there (README, "Limits").
+    std::mt19937 rng(5);
+    std::normal_distribution<double> jitter(0.0, 0.002);
+    std::vector<double> xyz;
+    for (int i = 0; i < 60; ++i)
+        for (int j = 0; j < 60; ++j) pco_test::append(xyz, 0.02 * i + jitter(rng), 0.02 * j + jitter(rng), jitter(rng));
+    const std::size_t dense = xyz.size() / 3;
+    for (int i = 0; i < 8; ++i)
+        for (int j = 0; j < 20; ++j) pco_test::append(xyz, 0.16 * i, 1.34 + 0.16 * j, jitter(rng));
+    const std::size_t surface = xyz.size() / 3;
+    for (int i = 0; i < 3; ++i) pco_test::append(xyz, 0.3 + 0.6 * (i % 2), 1.8 + 1.2 * i, 0.8);  // strays above the sparse side
+    const DensityResult result = localDensity(view(xyz), DensityParams{});
+    const auto reasons = outlierReasons(result, automaticThreshold(result.probability, DensityScale::Surroundings));
+    int sparse_side_removed = 0, dense_removed = 0;
+    for (std::size_t i = 0; i < dense; ++i) dense_removed += reasons[i] != OutlierReason::Kept;
+    for (std::size_t i = dense; i < surface; ++i) sparse_side_removed += reasons[i] != OutlierReason::Kept;
+    EXPECT_EQ(dense_removed, 0);
+    EXPECT_LE(sparse_side_removed, 22);
+    for (std::size_t i = surface; i < surface + 3; ++i)
         EXPECT_EQ(reasons[i], OutlierReason::Sparse) << i << " pro " << result.probability[i];
 }
 

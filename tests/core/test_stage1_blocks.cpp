@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
 #include "stage1.h"
@@ -13,6 +14,28 @@ using namespace pco;
 using pco_test::view;
 
 namespace {
+
+/// Whether point i lies on the flat plane of its \p count nearest neighbours whose spacing is at most
+/// \p scale (the densest), within 3 of their deviations from it plus a tenth of \p scale.
+bool onPlaneOfDensest(const std::vector<double>& xyz, std::size_t i,
+                      const std::vector<std::pair<double, std::size_t>>& knn, const std::vector<double>& spacing,
+                      double scale, int count) {
+    std::vector<Eigen::Vector3d> dense;
+    for (const auto& q : knn)
+        if (spacing[q.second] <= scale && static_cast<int>(dense.size()) < count)
+            dense.emplace_back(xyz[3 * q.second], xyz[3 * q.second + 1], xyz[3 * q.second + 2]);
+    if (dense.size() < 3) return false;
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    for (const auto& d : dense) centroid += d / dense.size();
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    for (const auto& d : dense) covariance += (d - centroid) * (d - centroid).transpose() / dense.size();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
+    const Eigen::Vector3d values = solver.eigenvalues();
+    if (values(0) > kDenseSurfaceFlatness * values.sum()) return false;
+    const Eigen::Vector3d p(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+    return std::abs((p - centroid).dot(solver.eigenvectors().col(0))) <=
+           kDenseSurfaceSigmas * std::sqrt(std::max(values(0), 0.0)) + kDenseSurfaceSlack * scale;
+}
 
 /// Eq 1–3 evaluated directly from all pairwise distances, for each scale.
 std::vector<double> directProbability(const std::vector<double>& xyz, int k, DensityScale scale) {
@@ -53,9 +76,15 @@ std::vector<double> directProbability(const std::vector<double>& xyz, int k, Den
             d_bar = around[std::max(1, k / kSurroundingsRankDivisor) - 1];
             counted = std::min(k, kSpacingNeighbors);
         }
-        double density = 0;
-        for (int j = 0; j < counted; ++j) density += std::exp(-knn[i][j].first / d_bar);
-        pro[i] = 1.0 - density / counted;
+        auto eq2 = [&](double scale_bar) {
+            double density = 0;
+            for (int j = 0; j < counted; ++j) density += std::exp(-knn[i][j].first / scale_bar);
+            return 1.0 - density / counted;
+        };
+        pro[i] = eq2(d_bar);
+        if (scale == DensityScale::Surroundings && pro[i] >= kDenseSurfaceCandidate &&
+            onPlaneOfDensest(xyz, i, knn[i], spacing, d_bar, std::max(1, k / kSurroundingsRankDivisor)))
+            pro[i] = eq2(spacing[i]);
     }
     return pro;
 }

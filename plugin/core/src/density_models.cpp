@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "plane_fit.h"
+
 namespace pco {
 namespace detail {
 
@@ -24,6 +26,16 @@ double probabilityFromDistances(const double* dist, int count, double scale) {
             density += 1.0;
     }
     return 1.0 - density / count;
+}
+
+bool onDenseSurface(PointsView points, std::size_t s, const std::uint32_t* dense, int count, double scale) {
+    if (count < 3) return false;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+    const LocalPlane plane = fitLocalPlane(points, s, dense, count, solver);
+    const double sum = plane.eigenvalues.sum();
+    if (!(sum > 0.0) || plane.eigenvalues(0) > kDenseSurfaceFlatness * sum) return false;
+    const double offset = std::abs(plane.centroid_offset.dot(plane.normal));
+    return offset <= kDenseSurfaceSigmas * std::sqrt(std::max(plane.eigenvalues(0), 0.0)) + kDenseSurfaceSlack * scale;
 }
 
 namespace {
@@ -80,9 +92,13 @@ public:
     bool fromNeighbours() const override { return true; }
     int counted(int k) const override { return std::min(k, kSpacingNeighbors); }
     double probability(const double* dist, int k, double, double* around) const override {
-        const int rank = std::max(1, k / kSurroundingsRankDivisor);
+        return probabilityFromDistances(dist, counted(k), denseScale(around, k));
+    }
+    int denseNeighbours(int k) const override { return std::max(1, k / kSurroundingsRankDivisor); }
+    double denseScale(double* around, int k) const override {
+        const int rank = denseNeighbours(k);
         std::nth_element(around, around + rank - 1, around + k);
-        return probabilityFromDistances(dist, counted(k), around[rank - 1]);
+        return around[rank - 1];
     }
 };
 

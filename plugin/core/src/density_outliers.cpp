@@ -214,7 +214,18 @@ public:
         for (int j = 0; j < k_; ++j) around[j] = own[positions[j]];
         const int counted = model_.counted(k_);
         for (int j = 0; j < counted; ++j) dist[j] = distance(points_.point(s), points_.point(positions[j]));
-        out_.density.probability[s] = model_.probability(dist, k_, own[s], around);
+        double pro = model_.probability(dist, k_, own[s], around);
+        const int dense_count = model_.denseNeighbours(k_);
+        if (dense_count > 0 && pro >= kDenseSurfaceCandidate) {
+            const double scale = model_.denseScale(around, k_);
+            std::vector<std::uint32_t> dense;
+            dense.reserve(dense_count);
+            for (int j = 0; j < k_ && static_cast<int>(dense.size()) < dense_count; ++j)
+                if (own[positions[j]] <= scale) dense.push_back(positions[j]);
+            if (detail::onDenseSurface(points_, s, dense.data(), static_cast<int>(dense.size()), scale))
+                pro = detail::probabilityFromDistances(dist, counted, own[s]);
+        }
+        out_.density.probability[s] = pro;
     }
 };
 

@@ -63,6 +63,19 @@ constexpr int kSpacingNeighbors = 3;
 /// lower one makes randomly sampled surfaces lose points (a Poisson-sampled plane at k = 50: 3 % at
 /// rank 5, 0.3 % at rank 10 with two spacing neighbours, 0.02 % with three).
 constexpr int kSurroundingsRankDivisor = 5;
+/// Under DensityScale::Surroundings a point that scores pro ≥ kDenseSurfaceCandidate (its nearest
+/// neighbours two surrounding spacings away) is checked against the plane of its densest neighbours (the
+/// k / kSurroundingsRankDivisor that set the scale). When those lie on a flat patch (surface variation
+/// at most kDenseSurfaceFlatness) and the point lies on its plane (within kDenseSurfaceSigmas of their
+/// spread off it, plus kDenseSurfaceSlack surrounding spacings), the point is a sparser part of the same
+/// surface, as where sampling density falls off across a map or a sphere, and it is judged against its
+/// own spacing instead (Eq 2 over the same neighbours with d̄ its own spacing: pro near 0.6). A stray
+/// lies off the plane. Measured on the CGAL scans poste_france and radar, which sample a plane and a
+/// sphere unevenly, and on the labelled benchmark (benchmarks/RESULTS.md).
+constexpr double kDenseSurfaceCandidate = 0.8646647167633873;  // 1 − exp(−2)
+constexpr double kDenseSurfaceFlatness = 0.02;
+constexpr double kDenseSurfaceSigmas = 3.0;
+constexpr double kDenseSurfaceSlack = 0.1;
 /// A real surface always holds a direction across the line of sight, along which the scanner samples
 /// it one angular step apart at nearly the same range; so do wires and poles. A mixed pixel floats
 /// between two surfaces, and its nearest neighbours differ from it in range. The step is estimated as
