@@ -58,13 +58,19 @@ def load(path: Path) -> np.ndarray:
 
 
 def picture(name: str, points: np.ndarray, removed: dict[str, np.ndarray], verb: str = "removed") -> Path:
-    extent = np.ptp(points, axis=0)
-    a, b = np.argsort(extent)[::-1][:2]  # the two widest axes
+    # The view spans the central 99 % of the points on each axis, so that a few far strays do not
+    # shrink the scan to a dot; the two widest axes of that box.
+    lo, hi = np.percentile(points, [0.5, 99.5], axis=0)
+    pad = 0.05 * (hi - lo)
+    lo, hi = lo - pad, hi + pad
+    a, b = np.argsort(hi - lo)[::-1][:2]
     fig, axes = plt.subplots(1, len(removed), figsize=(5.5 * len(removed), 5.5))
     for ax, (method, mask) in zip(axes, removed.items()):
         ax.scatter(points[~mask, a], points[~mask, b], s=0.1, c="0.6", linewidths=0, rasterized=True)
         ax.scatter(points[mask, a], points[mask, b], s=2, c="red", linewidths=0, rasterized=True)
         ax.set_title(f"{name}, {method}: {mask.sum()} {verb} ({100 * mask.mean():.2f} %)", fontsize=9)
+        ax.set_xlim(lo[a], hi[a])
+        ax.set_ylim(lo[b], hi[b])
         ax.set_aspect("equal")
         ax.set_xticks([])
         ax.set_yticks([])
@@ -117,7 +123,7 @@ def main() -> None:
                      f"{100 * np.mean(default_moved > 1):.2f} % | {np.percentile(fixed_moved, 99):.2f} → "
                      f"{np.percentile(default_moved, 99):.2f} |")
     body = ("No labels: the share each filter removes at its defaults, and pictures of where "
-            "(`benchmarks/real_<scan>.png`, the two widest axes, removed points in red). The CGAL scans were not "
+            "(`benchmarks/real_<scan>.png`, the two widest axes of the box holding the central 99 % of the points, removed points in red). The CGAL scans were not "
             "looked at while choosing the method; face000 was, while building the viewpoint mode.\n\n" + "\n".join(lines)
             + "\n\nStage 2 with the outliers left in place: the guard each way and how far points move, in the "
             "scan's median local spacing; where the guard rose, `benchmarks/real_<scan>_stage2.png` shows the "
