@@ -35,6 +35,12 @@ double distance(const double* p, const double* q) {
     return std::sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]));
 }
 
+double meanDistance(const double* dist, int k) {
+    double sum = 0.0;
+    for (int j = 0; j < k; ++j) sum += dist[j];
+    return sum / k;
+}
+
 /// What a point looks like from the scanner: its spacing and the mean range difference to its
 /// kSpacingNeighbors nearest, both over its range (radians; 0 at the viewpoint itself).
 struct SeenFromScanner {
@@ -197,10 +203,7 @@ public:
 
     void visit(std::size_t s, const std::uint32_t* positions, const double* dist) override {
         own[s] = model_.statistic(dist, k_);
-        double mean = 0.0;
-        for (int j = 0; j < k_; ++j) mean += dist[j];
-        mean /= k_;
-        spacing[s] = dist[m_ - 1] > 0.0 ? dist[m_ - 1] : mean;
+        spacing[s] = dist[m_ - 1] > 0.0 ? dist[m_ - 1] : meanDistance(dist, k_);
         if (params_.use_viewpoint) seen[s] = seenFromScanner(points_, s, positions, dist, k_, params_.viewpoint);
         std::copy(positions, positions + stored_, &out_.neighbors[s * stored_]);
         if (scoring && !model_.fromNeighbours()) out_.density.probability[s] = model_.probability(dist, k_, own[s], nullptr);
