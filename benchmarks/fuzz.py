@@ -66,6 +66,10 @@ def make_case(seed: int):
         params["max_surface_variation"] = float(rng.choice([-0.1, 0.0, 0.01, 0.02, 0.5, 1.0, 1.2]))
     if name != FILTERS[0] and rng.random() < 0.5:
         params["noise_guard_factor"] = float(rng.choice([-1.0, 0.0, 0.5, 3.0, 50.0, np.inf, np.nan]))
+    if name != FILTERS[0] and rng.random() < 0.3:
+        params["plane_scales"] = int(rng.choice([-1, 0, 1, 3, 10, 1000]))
+    if name != FILTERS[0] and rng.random() < 0.3:
+        params["min_deviation_sigmas"] = float(rng.choice([-1.0, 0.0, 2.0, 100.0, np.inf, np.nan]))
     if name == FILTERS[2] and rng.random() < 0.5:
         params["plane_k_neighbors"] = int(rng.integers(-1, n + 3))
     if name == FILTERS[2] and rng.random() < 0.5:

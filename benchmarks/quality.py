@@ -148,8 +148,10 @@ def stage2_and_pipeline(data, best):
         kept, kept_labels, kept_true = points[keep], labels[keep], true_points[keep]
         before = distance_to_surface(kept, v, f)
         edge = (kept_labels == lc.INLIER) & near_sharp_edge(kept_true, v, f, 2 * h) if name == "box" else None
-        for guard_name, variation in (("paper (no guard)", 1.0), ("default (guard follows the noise)", 0.02)):
-            after = distance_to_surface(ref.project_to_local_planes(kept, 10, variation), v, f)
+        for guard_name, params in (("paper (every point, k = 10)", dict(max_surface_variation=1.0, plane_scales=1,
+                                                                        min_deviation_sigmas=0.0)),
+                                   ("default", {})):
+            after = distance_to_surface(ref.project_to_local_planes(kept, 10, **params), v, f)
             ni, inl = kept_labels == lc.NON_ISOLATED, kept_labels == lc.INLIER
             edge_cell = (f"{before[edge].mean() / sigma:.2f} → {after[edge].mean() / sigma:.2f}"
                          if edge is not None else "–")

@@ -82,16 +82,17 @@ def picture(name: str, points: np.ndarray, removed: dict[str, np.ndarray], verb:
 
 
 def stage2_moves(points: np.ndarray) -> dict:
-    """Both stages with the outliers left in place, with the noise-following guard (default) and
-    with the fixed one: the guard used and each point's displacement, in the scan's median spacing."""
+    """Both stages with the outliers left in place, with the previous stage 2 (one scale, every point
+    within the guard moves) and the default: the guard used and each point's displacement, in the
+    scan's median spacing."""
     from pymeshlab_ext import pipelines
 
     spacing = float(np.median(pipelines.local_spacing(points)))
     out = {}
-    for label, factor in (("fixed guard", 0.0), ("default guard", 3.0)):
+    for label, params in (("previous", dict(plane_scales=1, min_deviation_sigmas=0.0)), ("default", {})):
         ms = pymeshlab.MeshSet()
         ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
-        result = ms.meshing_remove_point_cloud_outliers_two_stage(noise_guard_factor=factor, delete_outliers=False)
+        result = ms.meshing_remove_point_cloud_outliers_two_stage(delete_outliers=False, **params)
         moved = np.linalg.norm(ms.current_mesh().vertex_matrix() - points, axis=1) / spacing
         out[label] = (result["surface_variation_guard"], moved)
     return out
@@ -106,7 +107,7 @@ def stage2_picture(name: str, points: np.ndarray, moves: dict) -> Path:
 def main() -> None:
     scans = {**cgal_scans(), "face000.ply (without its camera)": RANGE_MAP}
     lines = ["| scan | points | " + " | ".join(METHODS) + " |", "|---|---|" + "---|" * len(METHODS)]
-    moves = ["| scan | guard: fixed → default | moved > 1 spacing: fixed → default | 99th pct move (spacings) |",
+    moves = ["| scan | guard: previous → default | moved > 1 spacing: previous → default | 99th pct move (spacings) |",
              "|---|---|---|---|"]
     for name, path in scans.items():
         points = load(path)
@@ -116,18 +117,21 @@ def main() -> None:
                      + " | ".join(f"{mask.sum()} ({100 * mask.mean():.2f} %)" for mask in removed.values()) + " |")
         print(lines[-1], flush=True)
         stage2 = stage2_moves(points)
-        (fixed, fixed_moved), (default, default_moved) = stage2.values()
-        if default > fixed:
+        (previous, previous_moved), (default, default_moved) = stage2.values()
+        if max(np.mean(previous_moved > 1), np.mean(default_moved > 1)) >= 0.001:
             stage2_picture(Path(name.split(" ")[0]).stem, points, stage2)
-        moves.append(f"| {name} | {fixed:.3f} → {default:.3f} | {100 * np.mean(fixed_moved > 1):.2f} % → "
-                     f"{100 * np.mean(default_moved > 1):.2f} % | {np.percentile(fixed_moved, 99):.2f} → "
+        moves.append(f"| {name} | {previous:.3f} → {default:.3f} | {100 * np.mean(previous_moved > 1):.2f} % → "
+                     f"{100 * np.mean(default_moved > 1):.2f} % | {np.percentile(previous_moved, 99):.2f} → "
                      f"{np.percentile(default_moved, 99):.2f} |")
     body = ("No labels: the share each filter removes at its defaults, and pictures of where "
             "(`benchmarks/real_<scan>.png`, the two widest axes of the box holding the central 99 % of the points, removed points in red). The CGAL scans were not "
-            "looked at while choosing the method; face000 was, while building the viewpoint mode.\n\n" + "\n".join(lines)
-            + "\n\nStage 2 with the outliers left in place: the guard each way and how far points move, in the "
-            "scan's median local spacing; where the guard rose, `benchmarks/real_<scan>_stage2.png` shows the "
-            "points moved by more than one spacing in red.\n\n" + "\n".join(moves))
+            "looked at while choosing the method, except poste_france and radar, which chose the density-gradient "
+            "rule; face000 was, while building the viewpoint mode.\n\n" + "\n".join(lines)
+            + "\n\nStage 2 with the outliers left in place, the previous setting (one scale of 10 neighbours, "
+            "every point within the guard moves) against the default (the flattest of 10, 20 and 30 neighbours, "
+            "only points beyond two sigmas move): the guard each way and how far points move, in the scan's "
+            "median local spacing; where either moves 0.1 % of the points by more than one spacing, "
+            "`benchmarks/real_<scan>_stage2.png` shows those points in red.\n\n" + "\n".join(moves))
     replace_section(HERE / "RESULTS.md", "real scans", body, "`.venv/bin/python benchmarks/real_scans.py`.")
 
 

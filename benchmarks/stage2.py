@@ -8,15 +8,19 @@ true surface, in noise sigmas σ.
 Clouds from benchmarks/labelled_clouds.py (the benchmark's outliers; attached outliers 5–10 σ off the
 surface): the bunny (detailed, curved), the box (sharp edges and corners) and a thin plate (2.3
 spacings thick at 30 000 samples), noise 0.05–0.5 of the sample spacing, 5 000 to 300 000 samples.
-Guards: the default (0.02 raised to 3 × the cloud's median surface variation), the fixed 0.02 of
-before (noise_guard_factor 0) and the paper's projection of every point (max_surface_variation 1).
+Settings: the default (planes on 10, 20 and 30 neighbours, the flattest kept; only points beyond two
+of their neighbours' sigmas move; the guard 0.02 raised to 3 × the cloud's median surface variation),
+the previous default (one scale of 10, every point within the guard moves), the fixed guard 0.02 of
+before that (noise_guard_factor 0) and the paper's projection of every point on its 10 neighbours.
 Measures: the attached outliers' median distance; the inliers' 90th percentile; the mean over the
-inliers within two spacings of a sharp edge (box and plate); each before → after. Rewrites the
-stage2 section of benchmarks/RESULTS.md.
+inliers within two spacings of a sharp edge (box and plate); each before → after. Then the time of
+both filters at 1 M points (a noisy unit sphere), default against one scale moving every point.
+Rewrites the stage2 section of benchmarks/RESULTS.md.
 """
 from __future__ import annotations
 
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -33,9 +37,15 @@ from scores import distance_to_surface, source_meshes  # noqa: E402
 from pymeshlab_ext import load, reference as ref  # noqa: E402
 
 NOISES = (0.05, 0.1, 0.2, 0.3, 0.5)
-GUARDS = {"default": {}, "fixed 0.02": {"noise_guard_factor": 0.0}, "paper (every point)": {"max_surface_variation": 1.0}}
-# Looked at while choosing the factor 3 (among 1.5, 2, 3): the bunny and the box, 30 000 samples,
-# noise 0.05, 0.1, 0.3 and 0.5. Everything else was held out.
+GUARDS = {"default": {},
+          "one scale, every point off the guard": {"plane_scales": 1, "min_deviation_sigmas": 0.0},
+          "fixed 0.02, one scale, every point": {"noise_guard_factor": 0.0, "plane_scales": 1,
+                                                 "min_deviation_sigmas": 0.0},
+          "paper (every point)": {"max_surface_variation": 1.0, "plane_scales": 1, "min_deviation_sigmas": 0.0}}
+# Looked at while choosing the factor 3 (among 1.5, 2, 3), the three scales (among 1, 2, 3 and 5 of
+# 10 to 30) and the two sigmas (among 0, 2, 3): the bunny and the box, 30 000 samples, noise 0.05,
+# 0.1, 0.3 and 0.5. The plate and noise 0.2 were looked at once, to reject a single larger k and to
+# check the chosen setting, without changing it after; 5 000 and 300 000 samples were held out.
 TUNING = {(mesh, 30000, noise) for mesh in ("bunny", "box") for noise in (0.05, 0.1, 0.3, 0.5)}
 
 
@@ -52,6 +62,29 @@ def configurations():
 def near_sharp_edge(true_points, size, within):
     d = np.sort(np.minimum(np.abs(true_points), np.abs(size - true_points)), axis=1)
     return np.hypot(d[:, 0], d[:, 1]) < within
+
+
+def speed(n: int = 1_000_000) -> list[str]:
+    rng = np.random.default_rng(1)
+    points = rng.normal(size=(n, 3))
+    points /= np.linalg.norm(points, axis=1, keepdims=True)
+    points *= 1 + 0.001 * rng.normal(size=(n, 1))
+    lines = ["| setting | two-stage filter (s) | projection filter (s) |", "|---|---|---|"]
+    for name, params in (("one scale, every point off the guard", GUARDS["one scale, every point off the guard"]),
+                         ("default", {})):
+        cells = []
+        for filter_name in ("meshing_remove_point_cloud_outliers_two_stage", "apply_coord_point_cloud_plane_projection"):
+            times = []
+            for _ in range(2):
+                ms = pymeshlab.MeshSet()
+                ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
+                start = time.perf_counter()
+                getattr(ms, filter_name)(**params)
+                times.append(time.perf_counter() - start)
+            cells.append(f"{min(times):.2f}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+        print(lines[-1], file=sys.stderr, flush=True)
+    return lines
 
 
 def main() -> None:
@@ -83,6 +116,8 @@ def main() -> None:
                          f"{np.median(after[attached]):.2f} | {np.percentile(before[inliers], 90):.2f} → "
                          f"{np.percentile(after[inliers], 90):.2f} | {edge_cell} |")
             print(lines[-1], file=sys.stderr, flush=True)
+    lines += ["", "Time of the filter call through pymeshlab, 1 M points of a noisy unit sphere (best of 2):", "",
+              *speed()]
     replace_section(HERE / "RESULTS.md", "stage2", "\n".join(lines),
                     "Regenerate with `.venv/bin/python benchmarks/stage2.py`.")
 

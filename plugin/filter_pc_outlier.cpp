@@ -285,13 +285,24 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "max_surface_variation", pco::PlaneParams{}.max_surface_variation, "Edge guard (max surface variation)",
             "A vertex moves onto its local plane only when its neighbourhood is flat: surface variation "
             "l0 / (l0 + l1 + l2) of the neighbours' covariance (0 for a plane, 1/3 for a ball) at most this "
-            "value, raised with the scanner's noise (next parameter). Keeps edges and corners sharp. 1 "
-            "projects every vertex, as in the paper."));
+            "value, raised with the scanner's noise (next parameter). Keeps edges and corners sharp. 1, with "
+            "1 plane scale and 0 sigmas below, projects every vertex, as in the paper."));
         parameters.addParam(RichFloat(
             "noise_guard_factor", pco::PlaneParams{}.noise_guard_factor, "Guard follows the noise (factor)",
             "The edge guard rises to this many times the cloud's median surface variation when the scanner's "
             "noise alone makes flat patches score above it, so attached outliers on noisy scans are still "
             "pulled back; the value used is logged. 0 keeps the edge guard fixed."));
+        parameters.addParam(RichInt(
+            "plane_scales", pco::PlaneParams{}.plane_scales, "Plane scales",
+            "Each vertex's plane is the flattest of those fitted to its k, 2k, ... this many times k nearest "
+            "neighbours: larger neighbourhoods average strong noise away, the smallest keeps edges, thin parts "
+            "and detail. 1 uses k only, as in the paper."));
+        parameters.addParam(RichFloat(
+            "min_deviation_sigmas", pco::PlaneParams{}.min_deviation_sigmas, "Move only beyond (noise sigmas)",
+            "A vertex moves only when it lies farther from its plane than this many of its neighbours' own "
+            "deviations from that plane: vertices within the surface's noise stay where the scanner put them, "
+            "attached outliers come back. 0 moves every vertex the edge guard lets through; with an edge guard "
+            "of 1 and 1 plane scale that is the paper's projection."));
     };
     switch (ID(action)) {
     case FP_PC_DENSITY_SELECT: addStage1(); break;
@@ -368,6 +379,8 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const R
     params.k_neighbors = parameters.getInt("k_neighbors");
     params.max_surface_variation = parameters.getFloat("max_surface_variation");
     params.noise_guard_factor = parameters.getFloat("noise_guard_factor");
+    params.plane_scales = parameters.getInt("plane_scales");
+    params.min_deviation_sigmas = parameters.getFloat("min_deviation_sigmas");
     requireMemory(name, model, pco::estimatedProjectionBytes(model.cm.vn));
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
     const pco::Projection projection = guarded(name, [&] {
@@ -375,9 +388,9 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const R
     });
     mesh_bridge::setVertexCoordinates(model, projection.xyz);
     const int moved = static_cast<int>(projection.moved);
-    log("Projected %d of %d vertices onto their local planes (k = %d, guard %.4f: the others sit at edges or "
-        "corners)",
-        moved, model.cm.vn, params.k_neighbors, projection.guard);
+    log("Projected %d of %d vertices onto their local planes (k = %d, %d scales, guard %.4f: the others lie within "
+        "the noise or at edges and corners)",
+        moved, model.cm.vn, params.k_neighbors, params.plane_scales, projection.guard);
     return {{"moved_number", moved}, {"surface_variation_guard", projection.guard}};
 }
 
@@ -394,6 +407,8 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     plane.k_neighbors = parameters.getInt("plane_k_neighbors");
     plane.max_surface_variation = parameters.getFloat("max_surface_variation");
     plane.noise_guard_factor = parameters.getFloat("noise_guard_factor");
+    plane.plane_scales = parameters.getInt("plane_scales");
+    plane.min_deviation_sigmas = parameters.getFloat("min_deviation_sigmas");
     requireMemory(name, model, pco::estimatedWorkingBytes(model.cm.vn, params, plane, project));
 
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
@@ -428,9 +443,9 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
             "(per-vertex attribute %s)",
             params.k_neighbors, outlier_number, input_number, qUtf8Printable(summary.text()), kReasonAttribute);
     if (project)
-        log("Stage 2 (plane projection, k = %d, guard %.4f): %d of %d vertices projected (the others sit at edges "
-            "or corners)",
-            plane.k_neighbors, result.guard, projected_number, stage1_number);
+        log("Stage 2 (plane projection, k = %d, %d scales, guard %.4f): %d of %d vertices projected (the others "
+            "lie within the noise or at edges and corners)",
+            plane.k_neighbors, plane.plane_scales, result.guard, projected_number, stage1_number);
     log("%s %.2f%% of the points in %.3f s", delete_outliers ? "Removed" : "Selected", removed_percentage, seconds);
     std::map<std::string, QVariant> results{{"input_vertex_number", input_number},
                                             {"outlier_number", outlier_number},

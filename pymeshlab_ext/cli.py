@@ -60,10 +60,18 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_argument("--min-component-size", type=int,
                          help="small detached blobs (closed, filling a volume) with fewer points are removed; 0 = off")
         sub.add_argument("--plane-k-neighbors", type=int, help="stage 2 neighbours")
-        sub.add_argument("--max-surface-variation", type=float, help="stage 2 edge guard; 1 projects every point")
+        sub.add_argument("--max-surface-variation", type=float,
+                         help="stage 2 edge guard; 1 (with --plane-scales 1 --min-deviation-sigmas 0) projects "
+                              "every point, as in the paper")
         sub.add_argument("--noise-guard-factor", type=float,
                          help="the edge guard rises to this many times the cloud's median surface variation on "
                               "noisy scans; 0 keeps it fixed")
+        sub.add_argument("--plane-scales", type=int,
+                         help="stage 2 fits planes on k, 2k, ... this many times k neighbours and keeps the "
+                              "flattest; 1 = k only, as in the paper")
+        sub.add_argument("--min-deviation-sigmas", type=float,
+                         help="stage 2 moves a point only when it lies farther from its plane than this many of "
+                              "its neighbours' deviations; 0 moves every point the guard lets through")
         sub.add_argument("--no-project", dest="project", action="store_false", default=None, help="skip stage 2")
         sub.add_argument("--viewpoint", type=float, nargs=3, metavar=("X", "Y", "Z"),
                          help="the scanner position (one station): removes veil points too; a scan with a "
@@ -87,7 +95,7 @@ def _given_clean_params(args) -> dict:
     given = dict(k_neighbors=args.k_neighbors, prob_threshold=args.prob_threshold, density_scale=args.density_scale,
                  min_component_size=args.min_component_size, plane_k_neighbors=args.plane_k_neighbors,
                  max_surface_variation=args.max_surface_variation, noise_guard_factor=args.noise_guard_factor,
-                 project=args.project,
+                 plane_scales=args.plane_scales, min_deviation_sigmas=args.min_deviation_sigmas, project=args.project,
                  use_viewpoint=True if args.viewpoint else args.use_viewpoint, viewpoint=args.viewpoint)
     return {name: value for name, value in given.items() if value is not None}
 

@@ -29,7 +29,7 @@ CLOSED_GROUP_SHARE = 0.9
 MIN_GROUP_SCATTER = 0.1
 AUTOMATIC_THRESHOLD_SIGMAS = 4.0
 _MIN_THRESHOLD_GAP = 0.05
-_MIN_PLANARITY = 1e-12
+_MIN_PLANARITY = 1e-6
 
 
 def _as_points(points) -> np.ndarray:
@@ -230,13 +230,17 @@ def outlier_score(pro, selected, prob_threshold: float) -> np.ndarray:
 
 
 def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation: float = 0.02,
-                            noise_guard_factor: float = 3.0) -> np.ndarray:
-    """Each point moved onto the PCA plane of its k nearest neighbours (Eq 5–7).
+                            noise_guard_factor: float = 3.0, plane_scales: int = 3,
+                            min_deviation_sigmas: float = 2.0) -> np.ndarray:
+    """Each point moved onto a PCA plane of its nearest neighbours (Eq 5–7).
 
-    Planes are fitted to the input positions; a point keeps its position when its neighbourhood is
-    coincident or collinear, or its surface variation λ0 / (λ0 + λ1 + λ2) exceeds the guard,
-    max(``max_surface_variation``, ``noise_guard_factor`` × the median surface variation over the
-    points with a plane; the upper median), edges and corners for this cloud's noise.
+    The plane is the flattest (lowest surface variation λ0 / (λ0 + λ1 + λ2); the first on ties) of those
+    fitted to the k, 2k, … ``plane_scales`` × k nearest neighbours that the cloud holds (k always).
+    Planes are fitted to the input positions; a point keeps its position when no scale spans a plane
+    (coincident or collinear neighbours), when it lies within ``min_deviation_sigmas`` × √λ0 of the
+    plane, or when the plane's surface variation exceeds the guard, max(``max_surface_variation``,
+    ``noise_guard_factor`` × the median surface variation over the points with a plane; the upper
+    median): edges and corners for this cloud's noise.
     """
     pts = _as_points(points)
     if len(pts) == 0:
@@ -246,20 +250,39 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
         raise ValueError(f"max_surface_variation must be in (0, 1], got {max_surface_variation}")
     if not (np.isfinite(noise_guard_factor) and noise_guard_factor >= 0):
         raise ValueError(f"noise_guard_factor must be finite and >= 0, got {noise_guard_factor}")
-    _, idx = neighbors(pts, k_neighbors)
+    if not (np.isfinite(min_deviation_sigmas) and min_deviation_sigmas >= 0):
+        raise ValueError(f"min_deviation_sigmas must be finite and >= 0, got {min_deviation_sigmas}")
+    if plane_scales < 1:
+        raise ValueError(f"plane_scales must be >= 1, got {plane_scales}")
+    widest = min(k_neighbors * plane_scales, len(pts) - 1)
+    _, idx = neighbors(pts, widest)
     offsets = pts[idx] - pts[:, None, :]
-    mean = offsets.mean(axis=1)
-    centred = offsets - mean[:, None, :]
-    covariance = np.einsum("nki,nkj->nij", centred, centred) / k_neighbors
-    eigenvalues, eigenvectors = np.linalg.eigh(covariance)
-    normal = eigenvectors[:, :, 0]
+    best = np.full(len(pts), np.inf)
+    mean = np.zeros((len(pts), 3))
+    normal = np.zeros((len(pts), 3))
+    smallest = np.zeros(len(pts))
+    for scale in range(1, plane_scales + 1):
+        if scale > 1 and scale * k_neighbors > widest:
+            break
+        count = min(scale * k_neighbors, widest)
+        part = offsets[:, :count]
+        centre = part.mean(axis=1)
+        centred = part - centre[:, None, :]
+        eigenvalues, eigenvectors = np.linalg.eigh(np.einsum("nki,nkj->nij", centred, centred) / count)
+        defined = eigenvalues[:, 1] > _MIN_PLANARITY * eigenvalues[:, 2]
+        variation = np.where(defined, eigenvalues[:, 0] / np.where(defined, eigenvalues.sum(axis=1), 1.0), np.inf)
+        flatter = variation < best
+        best[flatter] = variation[flatter]
+        mean[flatter] = centre[flatter]
+        normal[flatter] = eigenvectors[flatter, :, 0]
+        smallest[flatter] = eigenvalues[flatter, 0]
+    defined = np.isfinite(best)
     deviation = np.einsum("ni,ni->n", -mean, normal)
     projected = pts - deviation[:, None] * normal
-    defined = eigenvalues[:, 1] > _MIN_PLANARITY * eigenvalues[:, 2]
-    variation = eigenvalues[:, 0] / np.where(defined, eigenvalues.sum(axis=1), 1.0)
     guard = max_surface_variation
     if noise_guard_factor > 0 and defined.any():
-        guard = max(guard, noise_guard_factor * np.sort(variation[defined])[defined.sum() // 2])
-    stay = ~defined | (variation > guard)
+        guard = max(guard, noise_guard_factor * np.sort(best[defined])[defined.sum() // 2])
+    off_plane = np.abs(deviation) > min_deviation_sigmas * np.sqrt(np.maximum(smallest, 0.0))
+    stay = ~defined | (best > guard) | ~off_plane
     projected[stay] = pts[stay]
     return projected

@@ -13,6 +13,15 @@ using pco_test::view;
 
 namespace {
 
+/// Eq 5–7 for every point on its k = 10 neighbours, as the paper does.
+PlaneParams paperProjection() {
+    PlaneParams params;
+    params.max_surface_variation = 1.0;
+    params.plane_scales = 1;
+    params.min_deviation_sigmas = 0.0;
+    return params;
+}
+
 double rmsZ(const std::vector<double>& xyz) {
     double s = 0;
     for (std::size_t i = 2; i < xyz.size(); i += 3) s += xyz[i] * xyz[i];
@@ -28,11 +37,23 @@ TEST(PlaneProjection, PlanarInputComesBackUnchanged) {
     for (std::size_t i = 0; i < xyz.size(); ++i) EXPECT_NEAR(out[i], xyz[i], 1e-12);
 }
 
-TEST(PlaneProjection, NoiseShrinks) {
+TEST(PlaneProjection, ThePapersProjectionShrinksTheNoise) {
     // Noise a seventh of the spacing (0.014), as for a scanner: the neighbourhoods stay flat.
     const auto xyz = pco_test::noisyPlane(5000, 0.002, 8);
-    const auto out = projectToLocalPlanes(view(xyz), PlaneParams{}).xyz;
+    const auto out = projectToLocalPlanes(view(xyz), paperProjection()).xyz;
     EXPECT_LT(rmsZ(out), 0.5 * rmsZ(xyz));
+}
+
+TEST(PlaneProjection, DefaultsMoveOnlyThePointsOffTheSurfacesNoise) {
+    const auto xyz = pco_test::noisyPlane(5000, 0.002, 8);
+    const Projection out = projectToLocalPlanes(view(xyz), PlaneParams{});
+    // About the share of a normal distribution beyond two sigmas; each of them comes closer.
+    EXPECT_GT(out.moved, xyz.size() / 3 / 50);
+    EXPECT_LT(out.moved, xyz.size() / 3 / 8);
+    EXPECT_LT(rmsZ(out.xyz), rmsZ(xyz));
+    std::size_t farther = 0;
+    for (std::size_t i = 2; i < xyz.size(); i += 3) farther += std::abs(out.xyz[i]) > std::abs(xyz[i]) + 1e-12;
+    EXPECT_LT(farther, out.moved / 10);  // the plane is estimated: a few land beyond it
 }
 
 TEST(PlaneProjection, EdgeGuardKeepsAFoldSharp) {
@@ -50,9 +71,7 @@ TEST(PlaneProjection, EdgeGuardKeepsAFoldSharp) {
                 worst = std::max(worst, std::min(std::abs(p[i]), std::abs(p[i + 2])));
         return worst;
     };
-    PlaneParams unguarded;
-    unguarded.max_surface_variation = 1.0;
-    const auto rounded = projectToLocalPlanes(view(xyz), unguarded).xyz;
+    const auto rounded = projectToLocalPlanes(view(xyz), paperProjection()).xyz;
     const auto kept = projectToLocalPlanes(view(xyz), PlaneParams{}).xyz;
     std::size_t moved_unguarded = 0, moved_guarded = 0;
     for (std::size_t i = 0; i < xyz.size(); ++i) {
@@ -86,10 +105,11 @@ TEST(PlaneProjection, CollinearAndCoincidentNeighbourhoodsKeepTheirPoints) {
     for (int i = 0; i < 30; ++i) pco_test::append(stack, 2, 2, 2);
     pco_test::append(stack, 2, 2, 3);
     // The off-line point and every stacked point see a line or a single position: exactly unchanged.
-    // Line points whose neighbourhood holds the off-line point see a plane that contains them.
+    // Line points whose neighbourhood holds the off-line point see a plane that contains them (to the
+    // closed-form eigensolver's precision).
     for (const auto* cloud : {&line, &stack}) {
         const auto out = projectToLocalPlanes(view(*cloud), PlaneParams{}).xyz;
-        for (std::size_t i = 0; i < cloud->size(); ++i) EXPECT_NEAR(out[i], (*cloud)[i], 1e-12);
+        for (std::size_t i = 0; i < cloud->size(); ++i) EXPECT_NEAR(out[i], (*cloud)[i], 1e-8);
         for (std::size_t i = cloud->size() - 3; i < cloud->size(); ++i) EXPECT_EQ(out[i], (*cloud)[i]);
     }
     const auto stacked = projectToLocalPlanes(view(stack), PlaneParams{}).xyz;
@@ -127,6 +147,12 @@ TEST(PlaneProjection, RejectsBadK) {
         params.max_surface_variation = variation;
         EXPECT_THROW(projectToLocalPlanes(view(xyz), params), std::invalid_argument) << variation;
     }
+    PlaneParams no_scale, negative_deviation;
+    no_scale.k_neighbors = negative_deviation.k_neighbors = 5;
+    no_scale.plane_scales = 0;
+    negative_deviation.min_deviation_sigmas = -1.0;
+    EXPECT_THROW(projectToLocalPlanes(view(xyz), no_scale), std::invalid_argument);
+    EXPECT_THROW(projectToLocalPlanes(view(xyz), negative_deviation), std::invalid_argument);
     EXPECT_TRUE(projectToLocalPlanes(PointsView{}, PlaneParams{}).xyz.empty());
 }
 
@@ -144,14 +170,14 @@ TEST(PlaneProjection, GuardFollowsTheNoiseSoAttachedOutliersComeBack) {
             if (lift) lifted.push_back(xyz.size() / 3);
             pco_test::append(xyz, i + jitter(rng), j + jitter(rng), lift ? 1.5 : noise(rng));
         }
-    PlaneParams fixed;
+    PlaneParams fixed;  // the guard of before, on the paper's single neighbourhood
     fixed.noise_guard_factor = 0.0;
+    fixed.plane_scales = 1;
     const Projection kept_in_place = projectToLocalPlanes(view(xyz), fixed);
     const Projection adaptive = projectToLocalPlanes(view(xyz), PlaneParams{});
     EXPECT_DOUBLE_EQ(kept_in_place.guard, 0.02);
-    EXPECT_GT(adaptive.guard, 0.05);
-    EXPECT_GT(adaptive.moved, 2 * kept_in_place.moved);
-    EXPECT_GT(adaptive.moved, 9 * xyz.size() / 30);  // nine tenths of the points
+    EXPECT_GT(adaptive.guard, 0.03);
+    EXPECT_LT(adaptive.moved, xyz.size() / 3 / 5);  // the points within the noise stay
     double before = 0, fixed_after = 0, adaptive_after = 0;
     for (std::size_t i : lifted) {
         before += std::abs(xyz[3 * i + 2]);
@@ -159,5 +185,5 @@ TEST(PlaneProjection, GuardFollowsTheNoiseSoAttachedOutliersComeBack) {
         adaptive_after += std::abs(adaptive.xyz[3 * i + 2]);
     }
     EXPECT_GT(fixed_after, 0.6 * before);     // the fixed guard leaves most lifted points where they are
-    EXPECT_LT(adaptive_after, 0.3 * before);  // the noise-following one brings them back near the plane
+    EXPECT_LT(adaptive_after, 0.3 * before);  // the defaults bring them back near the plane
 }

@@ -57,7 +57,13 @@ def test_projection_flattens_noise_and_keeps_planes():
     plane = np.c_[rng.random((2000, 2)), np.zeros(2000)]
     np.testing.assert_allclose(ref.project_to_local_planes(plane, 10), plane, atol=1e-12)
     noisy = plane + np.c_[np.zeros((2000, 2)), 0.003 * rng.normal(size=2000)]  # a seventh of the spacing
-    assert np.abs(ref.project_to_local_planes(noisy, 10)[:, 2]).mean() < 0.5 * np.abs(noisy[:, 2]).mean()
+    paper = ref.project_to_local_planes(noisy, 10, max_surface_variation=1.0, plane_scales=1, min_deviation_sigmas=0)
+    assert np.abs(paper[:, 2]).mean() < 0.5 * np.abs(noisy[:, 2]).mean()
+    # The defaults move only the points beyond two of their neighbours' sigmas, each closer to the plane.
+    default = ref.project_to_local_planes(noisy, 10)
+    moved = np.any(default != noisy, axis=1)
+    assert 0.02 < moved.mean() < 0.12
+    assert np.mean(np.abs(default[moved, 2]) < np.abs(noisy[moved, 2])) > 0.9
 
 
 @pytest.mark.parametrize("k", [0, -1, 10])

@@ -4,6 +4,7 @@
 // decides which points move, shared by the standalone and the two-stage passes.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -18,12 +19,21 @@ namespace pco {
 namespace detail {
 
 // Below this ratio of the middle to the largest eigenvalue the neighbourhood is a line or a
-// point, and the plane through it is undefined.
-constexpr double kMinPlanarity = 1e-12;
+// point, and the plane through it is undefined: a patch a thousand times longer than wide. (On an
+// exact line the closed-form eigensolver leaves the two zero eigenvalues up to about 1e-8 of the
+// largest, so a smaller bound would let rounding pick a plane.)
+constexpr double kMinPlanarity = 1e-6;
 
-/// Throws std::invalid_argument unless max_surface_variation is in (0, 1] and noise_guard_factor
-/// finite and ≥ 0.
+/// Throws std::invalid_argument unless max_surface_variation is in (0, 1], noise_guard_factor and
+/// min_deviation_sigmas finite and ≥ 0, and plane_scales ≥ 1.
 void requirePlaneGuards(const char* function, const PlaneParams& params);
+
+/// The neighbours stage 2 reads per point in a cloud of \p n: k × plane_scales, at most n − 1 (in 64 bits,
+/// so that parameters not yet checked cannot overflow).
+inline int planeNeighbours(const PlaneParams& params, std::size_t n) {
+    const long long wanted = static_cast<long long>(std::max(params.k_neighbors, 1)) * std::max(params.plane_scales, 1);
+    return static_cast<int>(std::min<long long>(wanted, n > 0 ? static_cast<long long>(n - 1) : 0));
+}
 
 /// The PCA plane of a point's neighbours (Eq 5), relative to the point.
 struct LocalPlane {
@@ -65,26 +75,65 @@ inline void projectOntoPlane(const double* p, const LocalPlane& plane, double* o
     moved = Eigen::Map<const Eigen::Vector3d>(p) - deviation * plane.normal;  // Eq 7
 }
 
-/// Fits point \p i's plane, writes its projection to \p out and returns its surface variation
-/// (NaN, \p out untouched, where the plane is undefined): the per-point half of stage 2.
-inline double fitAndProject(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count,
-                            Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver, double* out) {
-    const LocalPlane plane = fitLocalPlane(points, i, neighbors, count, solver);
-    const double variation = surfaceVariation(plane);
-    if (!std::isnan(variation)) projectOntoPlane(points.point(i), plane, out);
-    return variation;
+/// What the per-point half of stage 2 found: the surface variation of the chosen plane (NaN where
+/// no plane is defined) and whether the point lies off it by more than min_deviation_sigmas.
+struct PlaneFit {
+    double variation = std::numeric_limits<double>::quiet_NaN();
+    bool off_plane = false;
+};
+
+/// Fits point \p i's planes on its first k, 2k, … plane_scales × k of \p count sorted \p neighbors
+/// (the scales that \p count holds; at least k), keeps the flattest, and when the point lies off it
+/// writes its projection to \p out (else \p out is untouched): the per-point half of stage 2.
+inline PlaneFit fitAndProject(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count,
+                              const PlaneParams& params, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver,
+                              double* out) {
+    PlaneFit fit;
+    LocalPlane best{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+    const int k = params.k_neighbors;
+    // One pass over the neighbours, relative to the centroid of the first k (so that the sums do not
+    // cancel): the sums of the offsets and of their outer products give every scale's plane.
+    const Eigen::Map<const Eigen::Vector3d> p(points.point(i));
+    const int first = std::min(k, count);
+    Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+    for (int j = 0; j < first; ++j) origin += Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - p;
+    origin /= first;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
+    int summed = 0;
+    for (int scale = 1; scale <= params.plane_scales && (scale == 1 || scale * k <= count); ++scale) {
+        const int size = std::min(scale * k, count);
+        for (; summed < size; ++summed) {
+            const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[summed])) - p - origin;
+            sum += d;
+            outer.noalias() += d * d.transpose();
+        }
+        const Eigen::Vector3d mean = sum / size;
+        solver.computeDirect(outer / size - mean * mean.transpose());
+        const LocalPlane plane{origin + mean, solver.eigenvectors().col(0), solver.eigenvalues()};
+        const double variation = surfaceVariation(plane);
+        if (!std::isnan(variation) && !(variation >= fit.variation)) {  // the first flattest
+            fit.variation = variation;
+            best = plane;
+        }
+    }
+    if (std::isnan(fit.variation)) return fit;
+    const double deviation = std::abs(best.centroid_offset.dot(best.normal));
+    fit.off_plane = deviation > params.min_deviation_sigmas * std::sqrt(std::max(best.eigenvalues(0), 0.0));
+    if (fit.off_plane) projectOntoPlane(points.point(i), best, out);
+    return fit;
 }
 
 /// Stage 2's rule, decided once every point's plane is known: a point keeps its move when its surface
 /// variation is at most the guard, max(max_surface_variation, noise_guard_factor × the cloud's
 /// median), so that the guard follows the scanner's noise as the automatic δ of stage 1 follows the
 /// cloud. A new rule replaces guardFor() and the test in applyGuard().
-double guardFor(const PlaneParams& params, const std::vector<double>& variations);
+double guardFor(const PlaneParams& params, const std::vector<PlaneFit>& fits);
 
-/// Puts back every point of \p moved (n × 3, same rows as \p variations) whose variation exceeds
-/// \p guard or is NaN, from row \p source[i] (i without \p source) of \p original; returns how many
-/// points keep their move.
-std::size_t applyGuard(double guard, const std::vector<double>& variations, const double* original, double* moved,
+/// Puts back every point of \p moved (n × 3, same rows as \p fits) whose variation exceeds \p guard
+/// or is NaN, from row \p source[i] (i without \p source) of \p original; returns how many points
+/// keep a move (off their plane and within the guard).
+std::size_t applyGuard(double guard, const std::vector<PlaneFit>& fits, const double* original, double* moved,
                        const std::uint32_t* source = nullptr);
 
 }  // namespace detail

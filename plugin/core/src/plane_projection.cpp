@@ -14,7 +14,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     if (n == 0) return result;
     detail::requireK("projectToLocalPlanes", params.k_neighbors, 3, n);
     detail::requirePlaneGuards("projectToLocalPlanes", params);
-    const int k = params.k_neighbors;
+    const int k = detail::planeNeighbours(params, n);
     const long long count = static_cast<long long>(n);
 
     detail::report(progress, 0);
@@ -24,7 +24,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     const std::vector<std::uint32_t>& order = index.spatialOrder();
     std::vector<double>& projected = result.xyz;
     projected.assign(points.data, points.data + 3 * n);
-    std::vector<double> variations(n);  // by input index, as projected
+    std::vector<detail::PlaneFit> fits(n);  // by input index, as projected
     detail::Progress pass(progress, n, detail::kIndexPercent, 100);
 #pragma omp parallel num_threads(detail::threadCount(params.num_threads))
     {
@@ -37,19 +37,19 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
             const int found = index.neighborsOfPosition(s, k, positions.data(), dist_sq.data(),
                                                         scratch_positions.data(), scratch_dist_sq.data());
             const std::size_t row = order[s];
-            variations[row] = detail::fitAndProject(ordered, s, positions.data(), found, solver, &projected[3 * row]);
+            fits[row] = detail::fitAndProject(ordered, s, positions.data(), found, params, solver, &projected[3 * row]);
         }
     }
     pass.throwIfCancelled();
-    result.guard = detail::guardFor(params, variations);
-    result.moved = detail::applyGuard(result.guard, variations, points.data, projected.data());
+    result.guard = detail::guardFor(params, fits);
+    result.moved = detail::applyGuard(result.guard, fits, points.data, projected.data());
     return result;
 }
 
 std::size_t estimatedProjectionBytes(std::size_t n) {
     // Index: coordinates, Morton order both ways, nanoflann's permutation and nodes. Output: n × 3,
     // and each point's surface variation for the guard (and its copy for the median).
-    const std::size_t per_point = 24 + 3 * 4 + 8 + 24 + 2 * 8;
+    const std::size_t per_point = 24 + 3 * 4 + 8 + 24 + 2 * 16;
     return n * per_point + (1u << 20);
 }
 

@@ -13,7 +13,7 @@ namespace pco {
 
 namespace {
 
-// Stage 1 keeps this many neighbours beyond stage 2's k, so that a few removed neighbours
+// Stage 1 keeps this many neighbours beyond those stage 2 reads, so that a few removed neighbours
 // rarely force a new search.
 constexpr int kPlaneSpare = 6;
 
@@ -21,16 +21,17 @@ constexpr int kPlaneSpare = 6;
 
 std::size_t estimatedWorkingBytes(std::size_t n, const DensityParams& density, const PlaneParams& plane,
                                   bool project) {
-    const int stored = std::min(density.k_neighbors, project ? plane.k_neighbors + kPlaneSpare : kGraphNeighbors);
+    const int stored =
+        std::min(density.k_neighbors, project ? detail::planeNeighbours(plane, n) + kPlaneSpare : kGraphNeighbors);
     // Index: coordinates, Morton order both ways, nanoflann's permutation and nodes (~64 B per
     // leaf of up to 20 points). Stage 1: d̄, spacing, pro, flags, union-find and grouping, neighbour
-    // rows, and one block of neighbour lists. Output: the kept coordinates. Measured 164–206 B per
-    // point at k = 50, 100 k to 20 M points (benchmarks/RESULTS.md).
+    // rows, and one block of neighbour lists. Output: the kept coordinates. Measured 258–270 B per
+    // point at k = 50 with three plane scales, 100 k to 5 M points (benchmarks/RESULTS.md).
     const std::size_t per_point = 24 + 8 + 4 + 8 + 2 * 8 + 8 + 3 + 3 * 4 + 4 * static_cast<std::size_t>(std::max(stored, 1)) + 24;
     const int k = std::max(density.k_neighbors, 1);
     const std::size_t block = detail::blockPoints(n, k) * 4 * static_cast<std::size_t>(k);
     const std::size_t veil = density.use_viewpoint ? 3 * 8 + 1 : 0;  // spacing and gap, a copy, flags
-    const std::size_t guard = project ? 4 + 2 * 8 : 0;  // each kept row's input index, variations and a copy
+    const std::size_t guard = project ? 4 + 16 + 8 : 0;  // each kept row's input index, plane fit, a variation copy
     return n * (per_point + veil + guard) + block + (1u << 20);
 }
 
@@ -52,7 +53,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     detail::report(progress, detail::kIndexPercent);
     const PointsView ordered = index.orderedPoints();
     const std::vector<std::uint32_t>& order = index.spatialOrder();
-    const int stored = project ? plane.k_neighbors + kPlaneSpare : kGraphNeighbors;
+    const int stored = project ? detail::planeNeighbours(plane, n) + kPlaneSpare : kGraphNeighbors;
     detail::Stage1Output stage1 = detail::runStage1(density, index, stored, progress, detail::kIndexPercent, project ? 70 : 100);
     result.threshold = threshold > 0.0 ? threshold : automaticThreshold(stage1.density.probability, density.density_scale);
     const std::vector<OutlierReason> reasons = outlierReasons(stage1.density, result.threshold);  // by position
@@ -75,10 +76,11 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             throw std::invalid_argument(std::string(name) + ": only " + std::to_string(kept) +
                                         " points remain after stage 1, fewer than plane_k_neighbors + 1 = " +
                                         std::to_string(plane.k_neighbors + 1));
-        const int k = plane.k_neighbors;
+        // The neighbours the widest plane reads, of the kept points other than the point itself.
+        const int k = detail::planeNeighbours(plane, kept);
         const long long count = static_cast<long long>(n);
         detail::Progress pass(progress, n, 70, 100);
-        std::vector<double> variations(kept);  // by row of kept_xyz
+        std::vector<detail::PlaneFit> fits(kept);  // by row of kept_xyz
 #pragma omp parallel num_threads(detail::threadCount(plane.num_threads))
         {
             std::vector<std::uint32_t> chosen(k), wide, scratch;
@@ -106,14 +108,14 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                         if (!removed[wide[j]]) chosen[found++] = wide[j];
                 }
                 const std::size_t out_row = kept_row[order[s]];
-                variations[out_row] =
-                    detail::fitAndProject(ordered, s, chosen.data(), k, solver, &result.kept_xyz[3 * out_row]);
+                fits[out_row] =
+                    detail::fitAndProject(ordered, s, chosen.data(), k, plane, solver, &result.kept_xyz[3 * out_row]);
             }
         }
         pass.throwIfCancelled();
-        result.guard = detail::guardFor(plane, variations);
+        result.guard = detail::guardFor(plane, fits);
         result.projected =
-            detail::applyGuard(result.guard, variations, points.data, result.kept_xyz.data(), kept_input.data());
+            detail::applyGuard(result.guard, fits, points.data, result.kept_xyz.data(), kept_input.data());
     }
     result.density = detail::toCallerOrder(stage1.density, index);
     return result;

@@ -121,6 +121,14 @@ struct PlaneParams {
     /// ≥ 0; 0 keeps the guard at max_surface_variation whatever the noise. 3: at 0.3 spacings of noise
     /// a flat patch scores about 0.05 and the guard becomes 0.15, which sharp edges still exceed.
     double noise_guard_factor = 3.0;
+    /// ≥ 1. Each point's plane is the flattest (lowest surface variation) of those fitted to its k, 2k, …,
+    /// plane_scales × k nearest neighbours: on flat, noisy patches the larger neighbourhood averages the
+    /// noise away, near edges, thin parts and curved detail the smaller one fits. 1: k only, as in the paper.
+    int plane_scales = 3;
+    /// ≥ 0. A point moves only when it lies farther from its plane than this many of its neighbours' own
+    /// deviations from it (the square root of the smallest eigenvalue): a point already within the
+    /// surface's noise stays where the scanner put it. 0 moves every point the guard lets through.
+    double min_deviation_sigmas = 2.0;
     int num_threads = 0;  ///< 0: OpenMP's default
 };
 
