@@ -13,7 +13,8 @@ of their neighbours' sigmas move; the guard 0.02 raised to 3 × the cloud's medi
 the previous default (one scale of 10, every point within the guard moves), the fixed guard 0.02 of
 before that (noise_guard_factor 0) and the paper's projection of every point on its 10 neighbours.
 Measures: the attached outliers' median distance; the inliers' 90th percentile; the mean over the
-inliers within two spacings of a sharp edge (box and plate); each before → after. Then the time of
+inliers within two spacings of a sharp edge (box and plate); the plate's thickness (its top samples'
+mean height minus its bottom ones', over the true thickness); each before → after. Then the time of
 both filters at 1 M points (a noisy unit sphere), default against one scale moving every point.
 Rewrites the stage2 section of benchmarks/RESULTS.md.
 """
@@ -87,11 +88,24 @@ def speed(n: int = 1_000_000) -> list[str]:
     return lines
 
 
+def plate_faces(true_points, inliers, size):
+    """The inliers sampled on the plate's top and bottom faces, away from its rims (two spacings of
+    the plate's width)."""
+    inside = inliers & np.all((true_points[:, :2] > 0.05) & (true_points[:, :2] < size[:2] - 0.05), axis=1)
+    return inside & np.isclose(true_points[:, 2], size[2]), inside & np.isclose(true_points[:, 2], 0.0)
+
+
+def thickness_of(points, faces, size) -> float:
+    """Mean height of the top face's samples minus the bottom face's, over the true thickness."""
+    top, bottom = faces
+    return float((points[top, 2].mean() - points[bottom, 2].mean()) / size[2])
+
+
 def main() -> None:
     load()
     meshes = {**source_meshes(), "plate": lc.box_mesh((1.0, 0.6, 0.015))}
     lines = ["| mesh | samples | noise (spacings) | held out | guard | guard value | attached outliers median | "
-             "inliers p90 | edge inliers mean |", "|---|---|---|---|---|---|---|---|---|"]
+             "inliers p90 | edge inliers mean | plate thickness |", "|---|---|---|---|---|---|---|---|---|---|"]
     for mesh, n, noise in configurations():
         v, f = (np.asarray(a) for a in meshes[mesh])
         spec = lc.CloudSpec(n_surface=n, noise_sigma=noise, seed=11)
@@ -105,16 +119,20 @@ def main() -> None:
         attached, inliers = kept_labels == lc.NON_ISOLATED, kept_labels == lc.INLIER
         edge = inliers & near_sharp_edge(kept_true, v.max(axis=0), 2 * h) if mesh != "bunny" else None
         before = distance_to_surface(kept, v, f) / sigma
+        faces = plate_faces(kept_true, inliers, v.max(axis=0)) if mesh == "plate" else None
         for guard, params in GUARDS.items():
             ms = pymeshlab.MeshSet()
             ms.add_mesh(pymeshlab.Mesh(vertex_matrix=kept))
             result = ms.apply_coord_point_cloud_plane_projection(**params)
             after = distance_to_surface(ms.current_mesh().vertex_matrix(), v, f) / sigma
             edge_cell = f"{before[edge].mean():.2f} → {after[edge].mean():.2f}" if edge is not None else "–"
+            thickness = (f"{thickness_of(kept, faces, v.max(axis=0)):.2f} → "
+                         f"{thickness_of(ms.current_mesh().vertex_matrix(), faces, v.max(axis=0)):.2f}"
+                         if faces is not None else "–")
             lines.append(f"| {mesh} | {n} | {noise:g} | {'no' if (mesh, n, noise) in TUNING else 'yes'} | {guard} | "
                          f"{result['surface_variation_guard']:.3f} | {np.median(before[attached]):.2f} → "
                          f"{np.median(after[attached]):.2f} | {np.percentile(before[inliers], 90):.2f} → "
-                         f"{np.percentile(after[inliers], 90):.2f} | {edge_cell} |")
+                         f"{np.percentile(after[inliers], 90):.2f} | {edge_cell} | {thickness} |")
             print(lines[-1], file=sys.stderr, flush=True)
     lines += ["", "Time of the filter call through pymeshlab, 1 M points of a noisy unit sphere (best of 2):", "",
               *speed()]
