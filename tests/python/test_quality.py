@@ -59,3 +59,7 @@ def test_projection_brings_non_isolated_outliers_back(plugin):
 
     pushed = labels == NON_ISOLATED
     assert np.median(distance_to_box(moved[pushed])) < 0.3 * np.median(distance_to_box(points[pushed]))
+    # Inliers within their own noise stay (min_deviation_sigmas): the surface gets no rougher.
+    inliers = labels == INLIER
+    assert np.percentile(distance_to_box(moved[inliers]), 90) <= np.percentile(distance_to_box(points[inliers]), 90)
+    assert np.mean(np.any(moved[inliers] != points[inliers], axis=1)) < 0.25
