@@ -273,10 +273,11 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "tree crowns seen from the air look like blobs: use 10 or 0 for airborne scans. 0 turns this off."));
         parameters.addParam(RichBool(
             "use_viewpoint", has_camera, "Use the scanner position",
-            "For a scan from one station: a vertex whose spacing, seen from the viewpoint, is more than 4 times "
-            "the scan's angular step (estimated from the cloud) is selected as a veil point: mixed pixels along "
-            "depth edges, dust, sky returns. On by default when the mesh carries a camera. Costs thin, sparsely "
-            "hit structures (wires) some points; not for airborne or merged scans."));
+            "For a scan from one station: a vertex whose 3 nearest neighbours differ from it in range, seen from "
+            "the viewpoint, by more than 3 angular steps (estimated from the cloud) times its range is selected "
+            "as a veil point: mixed pixels along depth edges, dust, sky returns. On by default when the mesh "
+            "carries a camera. Costs thin, sparsely hit structures (wires) some points; not for airborne or "
+            "merged scans."));
         parameters.addParam(RichPosition("viewpoint", camera, "Scanner position",
                                          "Where the scanner stood (the mesh's camera when it has one)."));
     };
