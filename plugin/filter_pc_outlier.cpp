@@ -259,7 +259,9 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "Distance scale in LD",
             "The length that divides neighbour distances in LD. Surroundings (the default): LD over the 3 "
             "nearest neighbours, divided by the spacing of the densest part of the k neighbours; safe on "
-            "scans, where density falls with range and rows stretch at grazing angles. Neighborhood: the mean "
+            "scans, where density falls with range and rows stretch at grazing angles; a sparse vertex that "
+            "lies on the flat plane of that densest part is a sparser stretch of the same surface and is "
+            "judged by its own spacing instead. Neighborhood: the mean "
             "spacing of the vertex's k neighbours. Global: the mean spacing of the whole cloud. Point: the "
             "vertex's own mean neighbour distance, the paper read literally; it makes pro almost constant "
             "(at most 1 - 1/e) and cannot separate outliers."));
