@@ -42,22 +42,52 @@ struct LocalPlane {
     Eigen::Vector3d eigenvalues;      ///< of the covariance, ascending
 };
 
+/// The PCA planes (Eq 5) of a growing run of point \p i's neighbours, from running sums of their offsets
+/// from p + \p origin (near their centroid, so that the sums do not cancel; relative to p, so that
+/// georeferenced offsets do not eat the precision).
+class PlaneSums {
+public:
+    PlaneSums(PointsView points, std::size_t i, const Eigen::Vector3d& origin)
+        : points_(points), p_(points.point(i)), origin_(origin) {}
+
+    void add(std::uint32_t neighbour) {
+        const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(points_.point(neighbour)) - p_ - origin_;
+        sum_ += d;
+        outer_.noalias() += d * d.transpose();
+        ++count_;
+    }
+    int count() const { return count_; }
+
+    /// The plane of the neighbours added so far (at least one).
+    LocalPlane plane(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver) const {
+        const Eigen::Vector3d mean = sum_ / count_;
+        solver.computeDirect(outer_ / count_ - mean * mean.transpose());
+        return {origin_ + mean, solver.eigenvectors().col(0), solver.eigenvalues()};
+    }
+
+private:
+    PointsView points_;
+    Eigen::Map<const Eigen::Vector3d> p_;
+    Eigen::Vector3d origin_;
+    Eigen::Vector3d sum_ = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d outer_ = Eigen::Matrix3d::Zero();
+    int count_ = 0;
+};
+
+/// p̄ − p for the first \p count neighbours of point \p i.
+inline Eigen::Vector3d centroidOffset(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count) {
+    const Eigen::Map<const Eigen::Vector3d> p(points.point(i));
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int j = 0; j < count; ++j) mean += Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - p;
+    return mean / count;
+}
+
 /// The plane of the \p count neighbours of point \p i of \p points.
 inline LocalPlane fitLocalPlane(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count,
                                 Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver) {
-    const Eigen::Map<const Eigen::Vector3d> p(points.point(i));
-    // Centre on p before summing so that georeferenced offsets do not eat the precision.
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (int j = 0; j < count; ++j) mean += Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - p;
-    mean /= count;
-    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    for (int j = 0; j < count; ++j) {
-        const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - p - mean;
-        covariance.noalias() += d * d.transpose();
-    }
-    covariance /= count;
-    solver.computeDirect(covariance);
-    return {mean, solver.eigenvectors().col(0), solver.eigenvalues()};
+    PlaneSums sums(points, i, centroidOffset(points, i, neighbors, count));
+    for (int j = 0; j < count; ++j) sums.add(neighbors[j]);
+    return sums.plane(solver);
 }
 
 /// λ0 / (λ0 + λ1 + λ2), or NaN where the plane is undefined (a line or a single point): such a
@@ -91,26 +121,11 @@ inline PlaneFit fitAndProject(PointsView points, std::size_t i, const std::uint3
     PlaneFit fit;
     LocalPlane best{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
     const int k = params.k_neighbors;
-    // One pass over the neighbours, relative to the centroid of the first k (so that the sums do not
-    // cancel): the sums of the offsets and of their outer products give every scale's plane.
-    const Eigen::Map<const Eigen::Vector3d> p(points.point(i));
-    const int first = std::min(k, count);
-    Eigen::Vector3d origin = Eigen::Vector3d::Zero();
-    for (int j = 0; j < first; ++j) origin += Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - p;
-    origin /= first;
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d outer = Eigen::Matrix3d::Zero();
-    int summed = 0;
+    // One pass over the neighbours serves every scale.
+    PlaneSums sums(points, i, centroidOffset(points, i, neighbors, std::min(k, count)));
     for (int scale = 1; scale <= params.plane_scales && (scale == 1 || scale * k <= count); ++scale) {
-        const int size = std::min(scale * k, count);
-        for (; summed < size; ++summed) {
-            const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[summed])) - p - origin;
-            sum += d;
-            outer.noalias() += d * d.transpose();
-        }
-        const Eigen::Vector3d mean = sum / size;
-        solver.computeDirect(outer / size - mean * mean.transpose());
-        const LocalPlane plane{origin + mean, solver.eigenvectors().col(0), solver.eigenvalues()};
+        while (sums.count() < std::min(scale * k, count)) sums.add(neighbors[sums.count()]);
+        const LocalPlane plane = sums.plane(solver);
         const double variation = surfaceVariation(plane);
         if (!std::isnan(variation) && !(variation >= fit.variation)) {  // the first flattest
             fit.variation = variation;
