@@ -23,7 +23,7 @@ import labelled_clouds as lc  # noqa: E402
 from results import replace_section  # noqa: E402
 from scores import reconstruction_measures, removal_scores, source_meshes, surface_sample, distance_to_surface  # noqa: E402
 
-from pymeshlab_ext import reference as ref  # noqa: E402
+from pymeshlab_ext import pipelines, reference as ref  # noqa: E402
 
 DENSITY_RATIOS = (1, 10, 30)
 N_SURFACE = 30000
@@ -148,9 +148,7 @@ def stage2_and_pipeline(data, best):
         kept, kept_labels, kept_true = points[keep], labels[keep], true_points[keep]
         before = distance_to_surface(kept, v, f)
         edge = (kept_labels == lc.INLIER) & near_sharp_edge(kept_true, v, f, 2 * h) if name == "box" else None
-        for guard_name, params in (("paper (every point, k = 10)", dict(max_surface_variation=1.0, plane_scales=1,
-                                                                        min_deviation_sigmas=0.0)),
-                                   ("default", {})):
+        for guard_name, params in (("paper (every point, k = 10)", pipelines.PAPER_PROJECTION), ("default", {})):
             after = distance_to_surface(ref.project_to_local_planes(kept, 10, **params), v, f)
             ni, inl = kept_labels == lc.NON_ISOLATED, kept_labels == lc.INLIER
             edge_cell = (f"{before[edge].mean() / sigma:.2f} → {after[edge].mean() / sigma:.2f}"

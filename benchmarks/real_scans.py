@@ -89,7 +89,7 @@ def stage2_moves(points: np.ndarray) -> dict:
 
     spacing = float(np.median(pipelines.local_spacing(points)))
     out = {}
-    for label, params in (("previous", dict(plane_scales=1, min_deviation_sigmas=0.0)), ("default", {})):
+    for label, params in (("previous", pipelines.ONE_PLANE_EVERY_POINT), ("default", {})):
         ms = pymeshlab.MeshSet()
         ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
         result = ms.meshing_remove_point_cloud_outliers_two_stage(delete_outliers=False, **params)

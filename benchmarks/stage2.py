@@ -35,14 +35,13 @@ import labelled_clouds as lc  # noqa: E402
 from results import replace_section  # noqa: E402
 from scores import distance_to_surface, source_meshes  # noqa: E402
 
-from pymeshlab_ext import load, reference as ref  # noqa: E402
+from pymeshlab_ext import load, pipelines, reference as ref  # noqa: E402
 
 NOISES = (0.05, 0.1, 0.2, 0.3, 0.5)
 GUARDS = {"default": {},
-          "one scale, every point off the guard": {"plane_scales": 1, "min_deviation_sigmas": 0.0},
-          "fixed 0.02, one scale, every point": {"noise_guard_factor": 0.0, "plane_scales": 1,
-                                                 "min_deviation_sigmas": 0.0},
-          "paper (every point)": {"max_surface_variation": 1.0, "plane_scales": 1, "min_deviation_sigmas": 0.0}}
+          "one scale, every point off the guard": pipelines.ONE_PLANE_EVERY_POINT,
+          "fixed 0.02, one scale, every point": {"noise_guard_factor": 0.0, **pipelines.ONE_PLANE_EVERY_POINT},
+          "paper (every point)": pipelines.PAPER_PROJECTION}
 # Looked at while choosing the factor 3 (among 1.5, 2, 3), the three scales (among 1, 2, 3 and 5 of
 # 10 to 30) and the two sigmas (among 0, 2, 3): the bunny and the box, 30 000 samples, noise 0.05,
 # 0.1, 0.3 and 0.5. The plate and noise 0.2 were looked at once, to reject a single larger k and to

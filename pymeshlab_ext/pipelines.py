@@ -29,6 +29,10 @@ DENSITY_SCALE_NAMES = tuple(name.capitalize() for name in DENSITY_SCALES)
 
 MESH_DEPENDENT = ("use_viewpoint", "viewpoint")
 """Parameters whose default comes from the mesh (its camera)."""
+ONE_PLANE_EVERY_POINT = {"plane_scales": 1, "min_deviation_sigmas": 0.0}
+"""Stage 2 on one plane of k neighbours, moving every point the edge guard lets through (before the scales)."""
+PAPER_PROJECTION = {"max_surface_variation": 1.0, **ONE_PLANE_EVERY_POINT}
+"""Stage 2 as the paper has it: every point onto the plane of its k neighbours (Eq 5–7)."""
 
 OUTLIER_REASON = "outlier_reason"
 """Custom vertex attribute the filters write when they select outliers: why each one is (0 kept)."""

@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from pymeshlab_ext import reference as ref
+from pymeshlab_ext import pipelines, reference as ref
 
 
 def noisy_sphere(n, sigma, seed):
@@ -57,7 +57,7 @@ def test_projection_flattens_noise_and_keeps_planes():
     plane = np.c_[rng.random((2000, 2)), np.zeros(2000)]
     np.testing.assert_allclose(ref.project_to_local_planes(plane, 10), plane, atol=1e-12)
     noisy = plane + np.c_[np.zeros((2000, 2)), 0.003 * rng.normal(size=2000)]  # a seventh of the spacing
-    paper = ref.project_to_local_planes(noisy, 10, max_surface_variation=1.0, plane_scales=1, min_deviation_sigmas=0)
+    paper = ref.project_to_local_planes(noisy, 10, **pipelines.PAPER_PROJECTION)
     assert np.abs(paper[:, 2]).mean() < 0.5 * np.abs(noisy[:, 2]).mean()
     # The defaults move only the points beyond two of their neighbours' sigmas, each closer to the plane.
     default = ref.project_to_local_planes(noisy, 10)
