@@ -36,6 +36,27 @@ def _defaults_text() -> str | None:
                                                       else f"--{k.replace('_', '-')} {v}" for k, v in defaults.items())
 
 
+# The two-stage filter's parameters that the command line takes as --name-with-dashes. Defaults are the
+# filter's own (pipelines.two_stage_defaults): only what is given is passed on.
+FILTER_OPTIONS = (
+    ("k_neighbors", dict(type=int, help="stage 1 neighbours")),
+    ("prob_threshold", dict(type=float, help="δ in [0, 1]; 0 = automatic")),
+    ("density_scale", dict(choices=pipelines.DENSITY_SCALE_NAMES, help="distance scale of LD")),
+    ("min_component_size", dict(type=int, help="small detached blobs (closed, filling a volume) with fewer points "
+                                                "are removed; 0 = off")),
+    ("plane_k_neighbors", dict(type=int, help="stage 2 neighbours")),
+    ("max_surface_variation", dict(type=float, help="stage 2 edge guard; 1 (with --plane-scales 1 "
+                                                    "--min-deviation-sigmas 0) projects every point, as in the paper")),
+    ("noise_guard_factor", dict(type=float, help="the edge guard rises to this many times the cloud's median surface "
+                                                 "variation on noisy scans; 0 keeps it fixed")),
+    ("plane_scales", dict(type=int, help="stage 2 fits planes on k, 2k, ... this many times k neighbours and keeps "
+                                         "the flattest; 1 = k only, as in the paper")),
+    ("min_deviation_sigmas", dict(type=float, help="stage 2 moves a point only when it lies farther from its plane "
+                                                   "than this many of its neighbours' deviations; 0 moves every point "
+                                                   "the guard lets through")),
+)
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="pymeshlab-ext", description="Point-cloud outlier removal "
                                      "(Ning et al. 2018) and reconstruction with MeshLab's filters.")
@@ -53,25 +74,8 @@ def _parser() -> argparse.ArgumentParser:
         sub.add_argument("--no-report", dest="report", action="store_false", help="skip the per-file report")
         sub.add_argument("--quiet", action="store_true",
                          help="no progress on stderr (bars on a terminal, lines otherwise)")
-        # Defaults are the filter's own (pipelines.two_stage_defaults); only what is given is passed on.
-        sub.add_argument("--k-neighbors", type=int, help="stage 1 neighbours")
-        sub.add_argument("--prob-threshold", type=float, help="δ in [0, 1]; 0 = automatic")
-        sub.add_argument("--density-scale", choices=pipelines.DENSITY_SCALE_NAMES, help="distance scale of LD")
-        sub.add_argument("--min-component-size", type=int,
-                         help="small detached blobs (closed, filling a volume) with fewer points are removed; 0 = off")
-        sub.add_argument("--plane-k-neighbors", type=int, help="stage 2 neighbours")
-        sub.add_argument("--max-surface-variation", type=float,
-                         help="stage 2 edge guard; 1 (with --plane-scales 1 --min-deviation-sigmas 0) projects "
-                              "every point, as in the paper")
-        sub.add_argument("--noise-guard-factor", type=float,
-                         help="the edge guard rises to this many times the cloud's median surface variation on "
-                              "noisy scans; 0 keeps it fixed")
-        sub.add_argument("--plane-scales", type=int,
-                         help="stage 2 fits planes on k, 2k, ... this many times k neighbours and keeps the "
-                              "flattest; 1 = k only, as in the paper")
-        sub.add_argument("--min-deviation-sigmas", type=float,
-                         help="stage 2 moves a point only when it lies farther from its plane than this many of "
-                              "its neighbours' deviations; 0 moves every point the guard lets through")
+        for param, options in FILTER_OPTIONS:
+            sub.add_argument("--" + param.replace("_", "-"), **options)
         sub.add_argument("--no-project", dest="project", action="store_false", default=None, help="skip stage 2")
         sub.add_argument("--viewpoint", type=float, nargs=3, metavar=("X", "Y", "Z"),
                          help="the scanner position (one station): removes veil points too; a scan with a "
@@ -92,11 +96,9 @@ def _parser() -> argparse.ArgumentParser:
 
 def _given_clean_params(args) -> dict:
     """The stage parameters the user set; the others keep the filter's defaults."""
-    given = dict(k_neighbors=args.k_neighbors, prob_threshold=args.prob_threshold, density_scale=args.density_scale,
-                 min_component_size=args.min_component_size, plane_k_neighbors=args.plane_k_neighbors,
-                 max_surface_variation=args.max_surface_variation, noise_guard_factor=args.noise_guard_factor,
-                 plane_scales=args.plane_scales, min_deviation_sigmas=args.min_deviation_sigmas, project=args.project,
-                 use_viewpoint=True if args.viewpoint else args.use_viewpoint, viewpoint=args.viewpoint)
+    given = {param: getattr(args, param) for param, _ in FILTER_OPTIONS}
+    given.update(project=args.project, use_viewpoint=True if args.viewpoint else args.use_viewpoint,
+                 viewpoint=args.viewpoint)
     return {name: value for name, value in given.items() if value is not None}
 
 
