@@ -24,6 +24,26 @@ DensityParams withScale(DensityScale scale) {
     return params;
 }
 
+/// A scanner-like grid patch of nx × ny points \p step apart from (x0, y0) in the plane z = 0, with
+/// Gaussian noise of \p noise in z, and in x and y too when \p jitter_xy.
+void appendPatch(std::vector<double>& xyz, std::mt19937& rng, int nx, int ny, double x0, double y0, double step,
+                 double noise, bool jitter_xy) {
+    std::normal_distribution<double> jitter(0.0, noise);
+    for (int i = 0; i < nx; ++i)
+        for (int j = 0; j < ny; ++j) {
+            if (jitter_xy)
+                pco_test::append(xyz, x0 + step * i + jitter(rng), y0 + step * j + jitter(rng), jitter(rng));
+            else
+                pco_test::append(xyz, x0 + step * i, y0 + step * j, jitter(rng));
+        }
+}
+
+/// Stage 1 at its defaults and its automatic δ: each point's reason.
+std::vector<OutlierReason> defaultReasons(const std::vector<double>& xyz, DensityResult& result) {
+    result = localDensity(view(xyz), DensityParams{});
+    return outlierReasons(result, automaticThreshold(result.probability, DensityScale::Surroundings));
+}
+
 /// 2000 points on a noisy unit sphere, then 10 points well off it (indices 2000..2009).
 std::vector<double> sphereWithFarPoints() {
     auto xyz = pco_test::noisySphere(2000, 0.002, 3);
@@ -55,16 +75,13 @@ TEST(LocalDensity, SurroundingsFlagStraysAndKeepASparserSurfaceNearby) {
     // Scanner-like grids: a patch sampled at 0.02, one 8 times sparser 1.8 beside it (a farther
     // object), and 20 strays 0.3 above the dense patch, 0.25 apart.
     std::mt19937 rng(5);
-    std::normal_distribution<double> jitter(0.0, 0.002);
     std::vector<double> xyz;
-    for (int i = 0; i < 60; ++i)
-        for (int j = 0; j < 60; ++j) pco_test::append(xyz, 0.02 * i + jitter(rng), 0.02 * j + jitter(rng), jitter(rng));
-    for (int i = 0; i < 20; ++i)
-        for (int j = 0; j < 20; ++j) pco_test::append(xyz, 3.0 + 0.16 * i, 0.16 * j, 8 * jitter(rng));
+    appendPatch(xyz, rng, 60, 60, 0.0, 0.0, 0.02, 0.002, true);
+    appendPatch(xyz, rng, 20, 20, 3.0, 0.0, 0.16, 0.016, false);
     const std::size_t surface = xyz.size() / 3;
     for (int i = 0; i < 20; ++i) pco_test::append(xyz, 0.1 + 0.25 * (i % 5), 0.1 + 0.25 * (i / 5), 0.3);
-    const DensityResult result = localDensity(view(xyz), DensityParams{});
-    const auto reasons = outlierReasons(result, automaticThreshold(result.probability, DensityScale::Surroundings));
+    DensityResult result;
+    const auto reasons = defaultReasons(xyz, result);
     int surface_flagged = 0;
     for (std::size_t i = 0; i < surface; ++i) surface_flagged += reasons[i] != OutlierReason::Kept;
     EXPECT_EQ(surface_flagged, 0);
@@ -76,20 +93,17 @@ TEST(LocalDensity, SurroundingsKeepTheSparseSideOfADensityGradient) {
     // A patch sampled at 0.02 continued in its plane, with the same noise, by one sampled at 0.16: the
     // sparse rows next to the dense patch see it as their surroundings, but lie on its plane. Without
     // the dense-surface check (kDenseSurfaceCandidate above 1) they lose 28 of their 160 points, with it
-    // 20: the rows farther from the dense patch than its own extent still go, as its plane's tilt is
+    // 17: the rows farther from the dense patch than its own extent still go, as its plane's tilt is
     // uncertain there (README, "Limits").
     std::mt19937 rng(5);
-    std::normal_distribution<double> jitter(0.0, 0.002);
     std::vector<double> xyz;
-    for (int i = 0; i < 60; ++i)
-        for (int j = 0; j < 60; ++j) pco_test::append(xyz, 0.02 * i + jitter(rng), 0.02 * j + jitter(rng), jitter(rng));
+    appendPatch(xyz, rng, 60, 60, 0.0, 0.0, 0.02, 0.002, true);
     const std::size_t dense = xyz.size() / 3;
-    for (int i = 0; i < 8; ++i)
-        for (int j = 0; j < 20; ++j) pco_test::append(xyz, 0.16 * i, 1.34 + 0.16 * j, jitter(rng));
+    appendPatch(xyz, rng, 8, 20, 0.0, 1.34, 0.16, 0.002, false);
     const std::size_t surface = xyz.size() / 3;
     for (int i = 0; i < 3; ++i) pco_test::append(xyz, 0.3 + 0.6 * (i % 2), 1.8 + 1.2 * i, 0.8);  // strays above the sparse side
-    const DensityResult result = localDensity(view(xyz), DensityParams{});
-    const auto reasons = outlierReasons(result, automaticThreshold(result.probability, DensityScale::Surroundings));
+    DensityResult result;
+    const auto reasons = defaultReasons(xyz, result);
     int sparse_side_removed = 0, dense_removed = 0;
     for (std::size_t i = 0; i < dense; ++i) dense_removed += reasons[i] != OutlierReason::Kept;
     for (std::size_t i = dense; i < surface; ++i) sparse_side_removed += reasons[i] != OutlierReason::Kept;
