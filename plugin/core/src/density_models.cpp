@@ -90,6 +90,7 @@ class SurroundingsModel : public DensityModel {
 public:
     double statistic(const double* dist, int k) const override { return nearestSpacing(dist, k); }
     bool fromNeighbours() const override { return true; }
+    int measuredFrom(int k) const override { return std::min(k, kSpacingNeighbors); }
     int counted(int k) const override { return std::min(k, kSpacingNeighbors); }
     double probability(const double* dist, int k, double, double* around) const override {
         return probabilityFromDistances(dist, counted(k), denseScale(around, k));

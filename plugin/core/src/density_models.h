@@ -25,6 +25,8 @@ public:
     /// True when the score needs a value over the whole cloud first: a sweep of statistics, then reduce().
     virtual bool reducesOverCloud() const { return false; }
     virtual void reduce(const std::vector<double>&) {}
+    /// How many of the nearest neighbours the point's own statistic reads.
+    virtual int measuredFrom(int k) const { return k; }
     /// How many of the nearest neighbours Eq 2 averages over.
     virtual int counted(int k) const { return k; }
     /// pro from the distances to the counted(k) nearest neighbours, the point's own statistic and, when

@@ -102,16 +102,40 @@ double medianOf(std::vector<double>& values) {
     return 0.5 * (values[mid] + *std::max_element(values.begin(), values.begin() + mid));
 }
 
-/// Marks the points of the components that are detached from the largest one (see DensityResult).
+/// The small detached components (see DensityResult) and, in a window, which points' group test is exact.
+struct Components {
+    std::vector<std::uint8_t> detached;
+    std::vector<std::uint8_t> exact;  ///< in a window only
+    std::size_t largest = 0;          ///< points in the largest component
+};
+
+/// Finds the components of the neighbour graph and marks those detached from the largest one.
 /// Row i of \p neighbors (stride \p stored) starts with point i's first m neighbours; \p spacing
-/// is its distance to the m-th; \p input_index is its index in the caller's cloud.
-std::vector<std::uint8_t> detachedComponents(PointsView points, const std::vector<std::uint32_t>& neighbors,
-                                             int stored, int m, const std::vector<double>& spacing,
-                                             const std::vector<std::uint32_t>& input_index, int min_component_size,
-                                             int threads) {
+/// is its distance to the m-th (d̄_i if that is 0), \p mth_distance that distance as found;
+/// \p input_index is its index in the caller's cloud. \p margin (by position) is set in a window: a
+/// point's links are exact when its m neighbours' own m neighbours lie within its margin, a link is
+/// kept only when one of its ends is exact (so every kept link is one of the whole cloud's), a
+/// component of at least min_component_size points is then part of a large one, and a smaller one is
+/// exact when all its points are. The largest is not spared there (the cloud's may lie outside).
+Components detachedComponents(PointsView points, const std::vector<std::uint32_t>& neighbors, int stored, int m,
+                              const std::vector<double>& spacing, const std::vector<double>& mth_distance,
+                              const std::vector<std::uint32_t>& input_index, int min_component_size,
+                              const std::vector<double>& margin, int threads) {
     static_assert(kGraphNeighbors <= 8, "one bit per graph neighbour in a byte");
     const std::size_t n = points.size;
     const long long count = static_cast<long long>(n);
+    const bool window = !margin.empty();
+    std::vector<std::uint8_t> exact_links(window ? n : 0);
+    if (window) {
+#pragma omp parallel for num_threads(threads) schedule(static)
+        for (long long i = 0; i < count; ++i) {
+            const std::uint32_t* mine = &neighbors[static_cast<std::size_t>(i) * stored];
+            double reach = mth_distance[i];
+            for (int j = 0; j < m; ++j)
+                reach = std::max(reach, distance(points.point(i), points.point(mine[j])) + mth_distance[mine[j]]);
+            exact_links[i] = reach < margin[i];
+        }
+    }
     // Which of its first m neighbours each point links to: in parallel, as it dominates.
     std::vector<std::uint8_t> links(n, 0);
 #pragma omp parallel for num_threads(threads) schedule(static)
@@ -120,6 +144,7 @@ std::vector<std::uint8_t> detachedComponents(PointsView points, const std::vecto
         std::uint8_t bits = 0;
         for (int j = 0; j < m; ++j) {
             const std::uint32_t other = mine[j];
+            if (window && !exact_links[i] && !exact_links[other]) continue;
             const double d = distance(points.point(i), points.point(other));
             const std::uint32_t* theirs = &neighbors[static_cast<std::size_t>(other) * stored];
             const bool mutual = std::find(theirs, theirs + m, static_cast<std::uint32_t>(i)) != theirs + m;
@@ -163,19 +188,28 @@ std::vector<std::uint8_t> detachedComponents(PointsView points, const std::vecto
     // it) and fills a volume. A fragment of a surface that the links split off has neighbours in the
     // rest of the surface; a scan row seen at a grazing angle, a piece of wire or a far object's few
     // points lie on a line or a sheet: they stay.
-    std::vector<std::uint8_t> detached(n, 0);
+    Components out;
+    out.detached.assign(n, 0);
+    out.largest = start[largest + 1] - start[largest];
+    if (window) out.exact.assign(n, 1);
     for (std::size_t r = 0; r < n; ++r) {
         const std::size_t size = start[r + 1] - start[r];
-        if (size == 0 || r == largest || size >= static_cast<std::size_t>(min_component_size)) continue;
+        if (size == 0 || (r == largest && !window) || size >= static_cast<std::size_t>(min_component_size)) continue;
+        if (window) {
+            bool complete = true;
+            for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) complete = complete && exact_links[members[p]];
+            if (!complete)
+                for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.exact[members[p]] = 0;
+        }
         const int checked = static_cast<int>(std::min<std::size_t>(m, size - 1));
         std::size_t inside = 0;
         for (std::uint32_t p = start[r]; p < start[r + 1]; ++p)
             for (int j = 0; j < checked; ++j) inside += root[neighbors[members[p] * stored + j]] == r;
         if (inside < kClosedGroupShare * static_cast<double>(size * checked)) continue;
         if (size >= 4 && surfaceVariation(points, &members[start[r]], size) < kMinGroupScatter) continue;
-        for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) detached[members[p]] = 1;
+        for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.detached[members[p]] = 1;
     }
-    return detached;
+    return out;
 }
 
 /// What stage 1 computes from each point's neighbours: the model's statistic and score, the
@@ -190,31 +224,48 @@ class Stage1Visitor : public detail::NeighbourVisitor {
 
 public:
     Stage1Visitor(const DensityParams& params, PointsView points, detail::DensityModel& model, int stored,
-                  detail::Stage1Output& out)
+                  bool window, detail::Stage1Output& out)
         : params_(params), points_(points), model_(model), k_(params.k_neighbors),
           m_(std::min(params.k_neighbors, kGraphNeighbors)), stored_(stored), out_(out),
-          own(points.size, -1.0), spacing(points.size), seen(params.use_viewpoint ? points.size : 0) {}
+          own(points.size, -1.0), spacing(points.size), seen(params.use_viewpoint ? points.size : 0),
+          reach(window ? points.size : 0), statistic_reach(window ? points.size : 0),
+          mth_distance(window ? points.size : 0) {}
 
     /// Off during the sweep that only gathers the statistics for a cloud-wide reduction.
     bool scoring = true;
     std::vector<double> own;              // the model's statistic of each point; −1 until known
     std::vector<double> spacing;          // distance to the m-th neighbour (d̄_i if that is 0)
     std::vector<SeenFromScanner> seen;
+    // In a window: how far pro looked (its k neighbours and the neighbours their statistics read),
+    // how far the statistic looked, and the distance to the m-th neighbour as found.
+    std::vector<double> reach, statistic_reach, mth_distance;
 
     void visit(std::size_t s, const std::uint32_t* positions, const double* dist) override {
         own[s] = model_.statistic(dist, k_);
         spacing[s] = dist[m_ - 1] > 0.0 ? dist[m_ - 1] : meanDistance(dist, k_);
         if (params_.use_viewpoint) seen[s] = seenFromScanner(points_, s, positions, dist, k_, params_.viewpoint);
+        if (!reach.empty()) {
+            reach[s] = dist[k_ - 1];
+            statistic_reach[s] = dist[model_.measuredFrom(k_) - 1];
+            mth_distance[s] = dist[m_ - 1];
+        }
         std::copy(positions, positions + stored_, &out_.neighbors[s * stored_]);
         if (scoring && !model_.fromNeighbours()) out_.density.probability[s] = model_.probability(dist, k_, own[s], nullptr);
     }
     bool finishesFromNeighbours() const override { return scoring && model_.fromNeighbours(); }
     bool measured(std::size_t s) const override { return own[s] >= 0.0; }
-    void measure(std::size_t s, const double* dist) override { own[s] = model_.statistic(dist, k_); }
+    void measure(std::size_t s, const double* dist) override {
+        own[s] = model_.statistic(dist, k_);
+        if (!statistic_reach.empty()) statistic_reach[s] = dist[model_.measuredFrom(k_) - 1];
+    }
     void finish(std::size_t s, const std::uint32_t* positions, double* scratch) override {
         double* around = scratch;  // the neighbours' statistics
         double* dist = scratch + k_;
         for (int j = 0; j < k_; ++j) around[j] = own[positions[j]];
+        if (!reach.empty())
+            for (int j = 0; j < k_; ++j)
+                reach[s] = std::max(reach[s], distance(points_.point(s), points_.point(positions[j])) +
+                                                  statistic_reach[positions[j]]);
         const int counted = model_.counted(k_);
         for (int j = 0; j < counted; ++j) dist[j] = distance(points_.point(s), points_.point(positions[j]));
         double pro = model_.probability(dist, k_, own[s], around);
@@ -237,19 +288,21 @@ public:
 namespace detail {
 
 Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, const ProgressFn& progress,
-                       int progress_begin, int progress_end, std::size_t block_points) {
+                       int progress_begin, int progress_end, const double* margin, std::size_t block_points) {
     const PointsView points = index.orderedPoints();
     const std::size_t n = points.size;
     const int k = params.k_neighbors;
     const int m = std::min(k, kGraphNeighbors);
     const int threads = threadCount(params.num_threads);
     const std::unique_ptr<DensityModel> model = makeDensityModel(params.density_scale);
+    std::vector<double> margin_by_position(margin ? n : 0);
+    for (std::size_t s = 0; s < margin_by_position.size(); ++s) margin_by_position[s] = margin[index.spatialOrder()[s]];
 
     Stage1Output out;
     out.stored = std::min(k, std::max(stored, m));
     out.neighbors.resize(n * out.stored);
     out.density.probability.resize(n);
-    Stage1Visitor visitor(params, points, *model, out.stored, out);
+    Stage1Visitor visitor(params, points, *model, out.stored, margin != nullptr, out);
     // A model that reduces over the cloud needs every statistic before the first score: a first
     // sweep gathers them, a second one searches again and scores.
     const int sweeps = model->reducesOverCloud() ? 2 : 1;
@@ -261,10 +314,17 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
         pass.throwIfCancelled();
         if (!visitor.scoring) model->reduce(visitor.own);
     }
-    out.density.detached = params.min_component_size > 0
-                               ? detachedComponents(points, out.neighbors, out.stored, m, visitor.spacing,
-                                                    index.spatialOrder(), params.min_component_size, threads)
-                               : std::vector<std::uint8_t>(n, 0);
+    Components components;
+    if (params.min_component_size > 0)
+        components = detachedComponents(points, out.neighbors, out.stored, m, visitor.spacing, visitor.mth_distance,
+                                        index.spatialOrder(), params.min_component_size, margin_by_position, threads);
+    out.density.detached = params.min_component_size > 0 ? std::move(components.detached) : std::vector<std::uint8_t>(n, 0);
+    out.density.largest_component = components.largest;
+    if (margin) {
+        out.density.exact.resize(n);
+        for (std::size_t s = 0; s < n; ++s)
+            out.density.exact[s] = visitor.reach[s] < margin_by_position[s] && (components.exact.empty() || components.exact[s]);
+    }
     if (params.use_viewpoint) {
         // Serial, so that the step does not depend on the thread count.
         std::vector<double> spacings(n);
@@ -284,11 +344,12 @@ DensityResult localDensity(PointsView points, const DensityParams& params, const
     const std::size_t n = points.size;
     if (n == 0) return {};
     requireDensityParams("localDensity", params, n);
+    if (points.margin) requireLocalModel("localDensity", params);
     detail::report(progress, 0);
     const KnnIndex index(points);
     detail::report(progress, detail::kIndexPercent);
     const DensityResult by_position =
-        detail::runStage1(params, index, kGraphNeighbors, progress, detail::kIndexPercent, 100).density;
+        detail::runStage1(params, index, kGraphNeighbors, progress, detail::kIndexPercent, 100, points.margin).density;
     return detail::toCallerOrder(by_position, index);
 }
 
@@ -308,6 +369,12 @@ void requireThreshold(const char* function, double threshold) {
     if (!(threshold >= 0.0 && threshold <= 1.0))
         throw std::invalid_argument(std::string(function) + ": prob_threshold must be in [0, 1] (0 = automatic), got " +
                                     std::to_string(threshold));
+}
+
+void requireLocalModel(const char* function, const DensityParams& params) {
+    if (params.density_scale == DensityScale::Global || params.use_viewpoint)
+        throw std::invalid_argument(std::string(function) + ": a window of a larger cloud (tile) needs a local "
+                                    "density scale and no viewpoint (both are set over the whole cloud)");
 }
 
 void requireDensityParams(const char* function, const DensityParams& params, std::size_t n) {

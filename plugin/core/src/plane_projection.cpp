@@ -2,6 +2,8 @@
 // Copyright (C) 2026 The pymeshlab_ext authors
 #include "pco/plane_projection.h"
 
+#include <cmath>
+
 #include "detail.h"
 #include "pco/knn_index.h"
 #include "plane_fit.h"
@@ -25,6 +27,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     std::vector<double>& projected = result.xyz;
     projected.assign(points.data, points.data + 3 * n);
     std::vector<detail::PlaneFit> fits(n);  // by input index, as projected
+    if (points.margin) result.exact.resize(n);
     detail::Progress pass(progress, n, detail::kIndexPercent, 100);
 #pragma omp parallel num_threads(detail::threadCount(params.num_threads))
     {
@@ -38,11 +41,14 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
                                                         scratch_positions.data(), scratch_dist_sq.data());
             const std::size_t row = order[s];
             fits[row] = detail::fitAndProject(ordered, s, positions.data(), found, params, solver, &projected[3 * row]);
+            if (points.margin) result.exact[row] = std::sqrt(dist_sq[found - 1]) < points.margin[row];
         }
     }
     pass.throwIfCancelled();
     result.guard = detail::guardFor(params, fits);
     result.moved = detail::applyGuard(result.guard, fits, points.data, projected.data());
+    if (points.margin)
+        for (const detail::PlaneFit& fit : fits) result.variation.push_back(fit.variation);
     return result;
 }
 

@@ -24,9 +24,11 @@ struct Stage1Output {
 
 /// Runs stage 1 (parameters already validated) over \p index, reporting progress from
 /// \p progress_begin to \p progress_end percent. \p stored ≥ kGraphNeighbors neighbours are kept per point (fewer if
-/// k is smaller). \p block_points overrides blockPoints(n, k) (the tests' way to cross blocks).
+/// k is smaller). \p block_points overrides blockPoints(n, k) (the tests' way to cross blocks). \p margin,
+/// when not null, is PointsView::margin in the caller's order: the result then says which points are exact.
 Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, const ProgressFn& progress,
-                       int progress_begin, int progress_end, std::size_t block_points = 0);
+                       int progress_begin, int progress_end, const double* margin = nullptr,
+                       std::size_t block_points = 0);
 
 /// \p by_position reordered to the caller's indices.
 template <class T>
@@ -40,7 +42,8 @@ std::vector<T> toCallerOrder(const std::vector<T>& by_position, const KnnIndex& 
 /// Stage 1's per-point results reordered to the caller's indices.
 inline DensityResult toCallerOrder(const DensityResult& by_position, const KnnIndex& index) {
     return {toCallerOrder(by_position.probability, index), toCallerOrder(by_position.detached, index),
-            toCallerOrder(by_position.veil, index), by_position.angular_step};
+            toCallerOrder(by_position.veil, index), by_position.angular_step, by_position.largest_component,
+            toCallerOrder(by_position.exact, index)};
 }
 
 }  // namespace detail

@@ -43,6 +43,9 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     const char* const name = "removeOutliersTwoStage";
     requireDensityParams(name, density, n);
     requireThreshold(name, threshold);
+    if (points.margin)
+        throw std::invalid_argument(std::string(name) + ": a window of a larger cloud is cleaned stage by stage "
+                                    "(localDensity, then projectToLocalPlanes on the points all windows keep)");
     if (project) {
         detail::requireK(name, plane.k_neighbors, 3, n, "plane_k_neighbors");
         detail::requirePlaneGuards(name, plane);

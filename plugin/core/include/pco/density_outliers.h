@@ -20,6 +20,12 @@ struct DensityResult {
     /// estimated (radians); empty and 0 without.
     std::vector<std::uint8_t> veil;
     double angular_step = 0.0;
+    /// Points in the largest component of the neighbour graph; 0 when min_component_size is 0.
+    std::size_t largest_component = 0;
+    /// For a window of a larger cloud (PointsView::margin): 1 where the point's pro and its group test
+    /// are exactly the whole cloud's, because its neighbours, theirs, and the members of its small
+    /// component all lie within its margin. Empty for a whole cloud.
+    std::vector<std::uint8_t> exact;
 };
 
 /// Stage 1. LD(p_i) = 1/k Σ_j exp(−‖p_i − q_j‖ / d̄) over the k nearest neighbours q_j of p_i, with
@@ -28,6 +34,10 @@ struct DensityResult {
 /// \param points the cloud; all coordinates finite, else std::invalid_argument.
 /// \param params k in [1, n − 1] and min_component_size ≥ 0, else std::invalid_argument.
 /// \return empty vectors for an empty cloud. Independent of the thread count.
+/// In a window (\p points.margin set) the largest component is not spared the small-group test (the whole
+/// cloud's largest may lie outside), so the window's result is the whole cloud's where that one has at
+/// least min_component_size points; the scale must be local (not Global) and the viewpoint unused (its
+/// angular step is a median over the whole cloud), else std::invalid_argument.
 DensityResult localDensity(PointsView points, const DensityParams& params, const ProgressFn& progress = {});
 
 /// The δ used when the user asks for an automatic threshold. Under DensityScale::Surroundings it is
@@ -72,6 +82,10 @@ void requireThreshold(const char* function, double threshold);
 /// Throws std::invalid_argument unless k is in [1, n − 1], min_component_size ≥ 0 and the viewpoint,
 /// if used, finite, for \p n points.
 void requireDensityParams(const char* function, const DensityParams& params, std::size_t n);
+
+/// Throws std::invalid_argument unless the density scale is local (not Global) and no viewpoint is used: what
+/// a window of a larger cloud (PointsView::margin) can be judged by.
+void requireLocalModel(const char* function, const DensityParams& params);
 
 /// removedMask(outlierReasons(result, threshold)): 1 where probability ≥ \p threshold (Eq 4 negated)
 /// or the point is detached, else 0.

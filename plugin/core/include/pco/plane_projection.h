@@ -2,6 +2,7 @@
 // Copyright (C) 2026 The pymeshlab_ext authors
 #pragma once
 
+#include <cstdint>
 #include <vector>
 
 #include "pco/types.h"
@@ -13,6 +14,11 @@ struct Projection {
     std::vector<double> xyz;  ///< n×3 row-major; empty for an empty cloud
     double guard = 0.0;       ///< the surface-variation bound applied (PlaneParams)
     std::size_t moved = 0;    ///< points within it, moved onto their planes
+    /// For a window of a larger cloud (PointsView::margin), by input index: the surface variation of each
+    /// point's plane (NaN where none is defined), which the guard compares, and 1 where the plane is the
+    /// whole cloud's (its neighbours lie within the point's margin). Empty for a whole cloud.
+    std::vector<double> variation;
+    std::vector<std::uint8_t> exact;
 };
 
 /// Stage 2: moves points onto the least-squares plane of their k nearest neighbours (the point

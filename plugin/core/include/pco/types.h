@@ -16,6 +16,11 @@ namespace pco {
 struct PointsView {
     const double* data = nullptr;
     std::size_t size = 0;
+    /// Set when the points are a window of a larger cloud (a tile and a halo of its neighbours): each
+    /// point's distance to the edge of the window, beyond which the cloud goes on unseen (infinity
+    /// where the cloud ends too). Stages 1 and 2 then tell which points' results are exact, the ones
+    /// the whole cloud would give, because everything they depend on lies nearer than that.
+    const double* margin = nullptr;
 
     const double* point(std::size_t i) const { return data + 3 * i; }
 };

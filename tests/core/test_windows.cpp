@@ -1,0 +1,115 @@
+// SPDX-License-Identifier: GPL-3.0-or-later
+// Copyright (C) 2026 The pymeshlab_ext authors
+// A window of a larger cloud (PointsView::margin): the points it calls exact get the whole cloud's result.
+#include <cmath>
+#include <limits>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "pco/density_outliers.h"
+#include "pco/plane_projection.h"
+#include "pco/two_stage.h"
+#include "test_clouds.h"
+
+using namespace pco;
+using pco_test::append;
+using pco_test::view;
+
+namespace {
+
+/// A noisy unit plane, strays above it and tight blobs of 12 points, one of them across x = 0.6.
+std::vector<double> sceneWithStraysAndBlobs() {
+    std::vector<double> xyz = pco_test::noisyPlane(20000, 0.001, 7);
+    std::mt19937 rng(8);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int i = 0; i < 300; ++i) append(xyz, u(rng), u(rng), 0.05 + 0.5 * u(rng));
+    std::normal_distribution<double> g(0.0, 0.002);
+    for (double cx : {0.2, 0.45, 0.6, 0.8})
+        for (int i = 0; i < 12; ++i) append(xyz, cx + g(rng), 0.5 + g(rng), 0.3 + g(rng));
+    return xyz;
+}
+
+/// The points with x below \p edge, and each one's distance to that edge (the cloud ends on every other side).
+struct Window {
+    std::vector<double> xyz, margin;
+    std::vector<std::size_t> source;  // index in the whole cloud
+    PointsView view() const { return {xyz.data(), margin.size(), margin.data()}; }
+};
+
+Window windowBelow(const std::vector<double>& whole, double edge) {
+    Window w;
+    for (std::size_t i = 0; i < whole.size() / 3; ++i) {
+        if (!(whole[3 * i] < edge)) continue;
+        w.xyz.insert(w.xyz.end(), &whole[3 * i], &whole[3 * i] + 3);
+        w.margin.push_back(edge - whole[3 * i]);
+        w.source.push_back(i);
+    }
+    return w;
+}
+
+}  // namespace
+
+TEST(Window, ExactPointsGetTheWholeCloudsStage1) {
+    const std::vector<double> whole = sceneWithStraysAndBlobs();
+    const DensityResult full = localDensity(view(whole), DensityParams{});
+    const Window w = windowBelow(whole, 0.6);
+    const DensityResult part = localDensity(w.view(), DensityParams{});
+    ASSERT_EQ(part.exact.size(), w.source.size());
+    EXPECT_TRUE(full.exact.empty());
+    std::size_t exact = 0, inner = 0, inner_exact = 0, detached = 0;
+    for (std::size_t i = 0; i < w.source.size(); ++i) {
+        const std::size_t s = w.source[i];
+        const bool on_plane = whole[3 * s + 2] < 0.01;
+        if (on_plane && w.margin[i] > 0.1) inner_exact += part.exact[i], ++inner;
+        if (w.margin[i] < 0.005) EXPECT_FALSE(part.exact[i]) << "a point at the window's edge cannot see its neighbours";
+        if (!part.exact[i]) continue;
+        ++exact;
+        EXPECT_EQ(part.probability[i], full.probability[s]) << i;
+        EXPECT_EQ(part.detached[i], full.detached[s]) << i;
+        detached += part.detached[i];
+    }
+    EXPECT_EQ(inner_exact, inner) << "a tenth of the square from the edge, every surface point is exact";
+    EXPECT_GE(detached, 24u) << "the blobs at x = 0.2 and 0.45 are judged in the window, without its largest part";
+    EXPECT_GT(exact, w.source.size() * 8 / 10);
+    // The blob across the edge: its points in the window cannot tell their group's size.
+    for (std::size_t i = 0; i < w.source.size(); ++i)
+        if (std::abs(whole[3 * w.source[i]] - 0.6) < 0.01 && std::abs(whole[3 * w.source[i] + 2] - 0.3) < 0.01)
+            EXPECT_FALSE(part.exact[i]);
+    EXPECT_GT(part.largest_component, 5000u);
+}
+
+TEST(Window, ExactPointsGetTheWholeCloudsPlanes) {
+    const std::vector<double> whole = pco_test::noisyPlane(20000, 0.002, 3);
+    PlaneParams params;
+    params.max_surface_variation = 1.0;  // the unguarded projection, whose guard a tiled run applies after
+    params.noise_guard_factor = 0.0;
+    const Projection full = projectToLocalPlanes(view(whole), params);
+    const Window w = windowBelow(whole, 0.5);
+    const Projection part = projectToLocalPlanes(w.view(), params);
+    ASSERT_EQ(part.variation.size(), w.source.size());
+    ASSERT_EQ(part.exact.size(), w.source.size());
+    std::size_t exact = 0;
+    for (std::size_t i = 0; i < w.source.size(); ++i) {
+        if (w.margin[i] < 0.002) EXPECT_FALSE(part.exact[i]);
+        if (!part.exact[i]) continue;
+        ++exact;
+        const std::size_t s = w.source[i];
+        for (int c = 0; c < 3; ++c) EXPECT_EQ(part.xyz[3 * i + c], full.xyz[3 * s + c]);
+    }
+    EXPECT_GT(exact, w.source.size() * 9 / 10);
+    EXPECT_TRUE(full.variation.empty());
+}
+
+TEST(Window, RejectsWhatIsSetOverTheWholeCloud) {
+    const std::vector<double> whole = pco_test::noisyPlane(2000, 0.001, 5);
+    const Window w = windowBelow(whole, 0.5);
+    DensityParams global;
+    global.density_scale = DensityScale::Global;
+    EXPECT_THROW(localDensity(w.view(), global), std::invalid_argument);
+    DensityParams with_viewpoint;
+    with_viewpoint.use_viewpoint = true;
+    EXPECT_THROW(localDensity(w.view(), with_viewpoint), std::invalid_argument);
+    EXPECT_THROW(removeOutliersTwoStage(w.view(), DensityParams{}, 0.0, PlaneParams{}, true), std::invalid_argument);
+}
