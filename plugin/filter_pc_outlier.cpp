@@ -48,6 +48,18 @@ pco::DensityParams densityParams(const RichParameterList& parameters) {
 /// 1 sparse, 2 small group, 3 veil).
 const char* const kReasonAttribute = "outlier_reason";
 
+/// A per-vertex attribute pymeshlab_ext's tiled runner adds to a tile loaded with a halo of its neighbours'
+/// points: each vertex's distance to the edge of what was loaded (pco::PointsView::margin). The stage-1 and
+/// projection filters then write kExactAttribute (1 where the vertex's result is the whole cloud's), and the
+/// projection filter kVariationAttribute, the surface variation its guard compares; stage 1 also writes
+/// kReachAttribute, how far each vertex's result looked (so that a halo too narrow can be widened enough at once).
+const char* const kMarginAttribute = "tile_margin";
+const char* const kExactAttribute = "tile_exact";
+const char* const kReachAttribute = "tile_reach";
+const char* const kVariationAttribute = "plane_variation";
+
+std::vector<double> asDoubles(const std::vector<std::uint8_t>& flags) { return {flags.begin(), flags.end()}; }
+
 /// Stage 1's removals per reason, for the log and the filters' results.
 struct Stage1Summary {
     int sparse = 0;
@@ -357,19 +369,25 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const Ric
     const double requested = parameters.getFloat("prob_threshold");
     requireMemory(name, model, pco::estimatedWorkingBytes(model.cm.vn, params, pco::PlaneParams{}, false));
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
+    const std::vector<double> margin = mesh_bridge::readVertexAttribute(model.cm, kMarginAttribute);
     const pco::Stage1Selection stage1 = guarded(name, [&] {
-        return pco::selectOutliers({xyz.data(), xyz.size() / 3}, params, requested,
-                                   progressFor(cb, "Local density (stage 1)"));
+        return pco::selectOutliers({xyz.data(), xyz.size() / 3, margin.empty() ? nullptr : margin.data()}, params,
+                                   requested, progressFor(cb, "Local density (stage 1)"));
     });
     const Stage1Summary summary(stage1.reasons, stage1.density, stage1.threshold, requested);
 
     mesh_bridge::writeVertexQuality(model, pco::outlierScore(stage1.density, stage1.reasons));
     writeReasons(model.cm, stage1.reasons);
+    if (!margin.empty()) {
+        mesh_bridge::writeVertexAttribute(model.cm, kExactAttribute, asDoubles(pco::exactReasons(stage1.density, stage1.reasons)));
+        mesh_bridge::writeVertexAttribute(model.cm, kReachAttribute, stage1.density.reach);
+    }
     const int selected = mesh_bridge::selectVertices(model.cm, pco::removedMask(stage1.reasons));
     log("Selected %d of %d vertices as outliers (k = %d): %s (per-vertex attribute %s: 1 sparse, 2 small group, "
         "3 veil)",
         selected, model.cm.vn, params.k_neighbors, qUtf8Printable(summary.text()), kReasonAttribute);
-    std::map<std::string, QVariant> results{{"outlier_number", selected}};
+    std::map<std::string, QVariant> results{{"outlier_number", selected},
+                                            {"largest_group_number", static_cast<int>(stage1.density.largest_component)}};
     summary.addTo(results);
     return results;
 }
@@ -386,10 +404,16 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const R
     params.min_deviation_sigmas = parameters.getFloat("min_deviation_sigmas");
     requireMemory(name, model, pco::estimatedProjectionBytes(model.cm.vn));
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
+    const std::vector<double> margin = mesh_bridge::readVertexAttribute(model.cm, kMarginAttribute);
     const pco::Projection projection = guarded(name, [&] {
-        return pco::projectToLocalPlanes({xyz.data(), xyz.size() / 3}, params, progressFor(cb, "Plane projection"));
+        return pco::projectToLocalPlanes({xyz.data(), xyz.size() / 3, margin.empty() ? nullptr : margin.data()},
+                                         params, progressFor(cb, "Plane projection"));
     });
     mesh_bridge::setVertexCoordinates(model, projection.xyz);
+    if (!margin.empty()) {
+        mesh_bridge::writeVertexAttribute(model.cm, kExactAttribute, asDoubles(projection.exact));
+        mesh_bridge::writeVertexAttribute(model.cm, kVariationAttribute, projection.variation);
+    }
     const int moved = static_cast<int>(projection.moved);
     log("Projected %d of %d vertices onto their local planes (k = %d, %d scales, guard %.4f: the others lie within "
         "the noise or at edges and corners)",

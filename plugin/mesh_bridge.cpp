@@ -46,6 +46,14 @@ void writeVertexAttribute(CMeshO& mesh, const char* name, const std::vector<doub
     for (std::size_t i = 0; i < values.size(); ++i) attribute[i] = static_cast<Scalarm>(values[i]);
 }
 
+std::vector<double> readVertexAttribute(CMeshO& mesh, const char* name) {
+    auto attribute = vcg::tri::Allocator<CMeshO>::FindPerVertexAttribute<Scalarm>(mesh, name);
+    if (!vcg::tri::Allocator<CMeshO>::IsValidHandle(mesh, attribute)) return {};
+    std::vector<double> values(mesh.vert.size());
+    for (std::size_t i = 0; i < values.size(); ++i) values[i] = static_cast<double>(attribute[i]);
+    return values;
+}
+
 int selectVertices(CMeshO& mesh, const std::vector<std::uint8_t>& mask) {
     int selected = 0;
     for (std::size_t i = 0; i < mask.size(); ++i) {

@@ -23,6 +23,9 @@ void writeVertexQuality(MeshModel& model, const std::vector<double>& values);
 /// it with vertex_custom_scalar_attribute_array).
 void writeVertexAttribute(CMeshO& mesh, const char* name, const std::vector<double>& values);
 
+/// The per-vertex scalar attribute \p name of the (compact) mesh, or empty when it has none.
+std::vector<double> readVertexAttribute(CMeshO& mesh, const char* name);
+
 /// Selects exactly the vertices whose mask entry is 1; returns how many.
 int selectVertices(CMeshO& mesh, const std::vector<std::uint8_t>& mask);
 

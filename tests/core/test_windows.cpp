@@ -56,15 +56,16 @@ TEST(Window, ExactPointsGetTheWholeCloudsStage1) {
     const DensityResult full = localDensity(view(whole), DensityParams{});
     const Window w = windowBelow(whole, 0.6);
     const DensityResult part = localDensity(w.view(), DensityParams{});
-    ASSERT_EQ(part.exact.size(), w.source.size());
-    EXPECT_TRUE(full.exact.empty());
+    const std::vector<std::uint8_t> exact_reasons = exactReasons(part, outlierReasons(part, 1.0));
+    ASSERT_EQ(exact_reasons.size(), w.source.size());
+    EXPECT_TRUE(full.pro_exact.empty());
     std::size_t exact = 0, inner = 0, inner_exact = 0, detached = 0;
     for (std::size_t i = 0; i < w.source.size(); ++i) {
         const std::size_t s = w.source[i];
         const bool on_plane = whole[3 * s + 2] < 0.01;
-        if (on_plane && w.margin[i] > 0.1) inner_exact += part.exact[i], ++inner;
-        if (w.margin[i] < 0.005) EXPECT_FALSE(part.exact[i]) << "a point at the window's edge cannot see its neighbours";
-        if (!part.exact[i]) continue;
+        if (on_plane && w.margin[i] > 0.1) inner_exact += exact_reasons[i], ++inner;
+        if (w.margin[i] < 0.005) EXPECT_FALSE(exact_reasons[i]) << "a point at the window's edge cannot see its neighbours";
+        if (!exact_reasons[i]) continue;
         ++exact;
         EXPECT_EQ(part.probability[i], full.probability[s]) << i;
         EXPECT_EQ(part.detached[i], full.detached[s]) << i;
@@ -76,8 +77,20 @@ TEST(Window, ExactPointsGetTheWholeCloudsStage1) {
     // The blob across the edge: its points in the window cannot tell their group's size.
     for (std::size_t i = 0; i < w.source.size(); ++i)
         if (std::abs(whole[3 * w.source[i]] - 0.6) < 0.01 && std::abs(whole[3 * w.source[i] + 2] - 0.3) < 0.01)
-            EXPECT_FALSE(part.exact[i]);
+            EXPECT_FALSE(exact_reasons[i]);
     EXPECT_GT(part.largest_component, 5000u);
+    // With δ, the strays pro removes are exact whatever their groups: their reason does not depend on them.
+    const DensityParams defaults;
+    const double delta = automaticThreshold(part.probability, defaults.density_scale);
+    const std::vector<OutlierReason> reasons = outlierReasons(part, delta);
+    const std::vector<std::uint8_t> exact_with_delta = exactReasons(part, reasons);
+    const std::vector<OutlierReason> full_reasons = outlierReasons(full, delta);
+    std::size_t sparse_exact_only_so = 0;
+    for (std::size_t i = 0; i < reasons.size(); ++i) {
+        if (exact_with_delta[i]) EXPECT_EQ(reasons[i], full_reasons[w.source[i]]);
+        sparse_exact_only_so += reasons[i] == OutlierReason::Sparse && exact_with_delta[i] && !part.group_exact[i];
+    }
+    EXPECT_GT(sparse_exact_only_so, 0u);
 }
 
 TEST(Window, ExactPointsGetTheWholeCloudsPlanes) {

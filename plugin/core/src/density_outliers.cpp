@@ -106,6 +106,7 @@ double medianOf(std::vector<double>& values) {
 struct Components {
     std::vector<std::uint8_t> detached;
     std::vector<std::uint8_t> exact;  ///< in a window only
+    std::vector<double> link_reach;   ///< in a window only: how far each point's links looked
     std::size_t largest = 0;          ///< points in the largest component
 };
 
@@ -125,14 +126,17 @@ Components detachedComponents(PointsView points, const std::vector<std::uint32_t
     const std::size_t n = points.size;
     const long long count = static_cast<long long>(n);
     const bool window = !margin.empty();
+    Components out;
     std::vector<std::uint8_t> exact_links(window ? n : 0);
     if (window) {
+        out.link_reach.resize(n);
 #pragma omp parallel for num_threads(threads) schedule(static)
         for (long long i = 0; i < count; ++i) {
             const std::uint32_t* mine = &neighbors[static_cast<std::size_t>(i) * stored];
             double reach = mth_distance[i];
             for (int j = 0; j < m; ++j)
                 reach = std::max(reach, distance(points.point(i), points.point(mine[j])) + mth_distance[mine[j]]);
+            out.link_reach[i] = reach;
             exact_links[i] = reach < margin[i];
         }
     }
@@ -188,7 +192,6 @@ Components detachedComponents(PointsView points, const std::vector<std::uint32_t
     // it) and fills a volume. A fragment of a surface that the links split off has neighbours in the
     // rest of the surface; a scan row seen at a grazing angle, a piece of wire or a far object's few
     // points lie on a line or a sheet: they stay.
-    Components out;
     out.detached.assign(n, 0);
     out.largest = start[largest + 1] - start[largest];
     if (window) out.exact.assign(n, 1);
@@ -321,9 +324,15 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
     out.density.detached = params.min_component_size > 0 ? std::move(components.detached) : std::vector<std::uint8_t>(n, 0);
     out.density.largest_component = components.largest;
     if (margin) {
-        out.density.exact.resize(n);
-        for (std::size_t s = 0; s < n; ++s)
-            out.density.exact[s] = visitor.reach[s] < margin_by_position[s] && (components.exact.empty() || components.exact[s]);
+        out.density.pro_exact.resize(n);
+        out.density.group_exact.assign(n, 1);
+        out.density.reach = std::move(visitor.reach);
+        for (std::size_t s = 0; s < n; ++s) {
+            out.density.pro_exact[s] = out.density.reach[s] < margin_by_position[s];
+            if (components.link_reach.empty()) continue;
+            out.density.group_exact[s] = components.exact[s];
+            out.density.reach[s] = std::max(out.density.reach[s], components.link_reach[s]);
+        }
     }
     if (params.use_viewpoint) {
         // Serial, so that the step does not depend on the thread count.
@@ -410,6 +419,13 @@ std::vector<OutlierReason> outlierReasons(const DensityResult& result, double th
             reasons[i] = OutlierReason::SmallGroup;
     }
     return reasons;
+}
+
+std::vector<std::uint8_t> exactReasons(const DensityResult& result, const std::vector<OutlierReason>& reasons) {
+    std::vector<std::uint8_t> exact(result.pro_exact.size());
+    for (std::size_t i = 0; i < exact.size(); ++i)
+        exact[i] = result.pro_exact[i] && (result.group_exact[i] || reasons[i] == OutlierReason::Sparse);
+    return exact;
 }
 
 std::vector<std::uint8_t> removedMask(const std::vector<OutlierReason>& reasons) {

@@ -43,7 +43,8 @@ std::vector<T> toCallerOrder(const std::vector<T>& by_position, const KnnIndex& 
 inline DensityResult toCallerOrder(const DensityResult& by_position, const KnnIndex& index) {
     return {toCallerOrder(by_position.probability, index), toCallerOrder(by_position.detached, index),
             toCallerOrder(by_position.veil, index), by_position.angular_step, by_position.largest_component,
-            toCallerOrder(by_position.exact, index)};
+            toCallerOrder(by_position.pro_exact, index), toCallerOrder(by_position.group_exact, index),
+            toCallerOrder(by_position.reach, index)};
 }
 
 }  // namespace detail

@@ -22,10 +22,13 @@ struct DensityResult {
     double angular_step = 0.0;
     /// Points in the largest component of the neighbour graph; 0 when min_component_size is 0.
     std::size_t largest_component = 0;
-    /// For a window of a larger cloud (PointsView::margin): 1 where the point's pro and its group test
-    /// are exactly the whole cloud's, because its neighbours, theirs, and the members of its small
-    /// component all lie within its margin. Empty for a whole cloud.
-    std::vector<std::uint8_t> exact;
+    /// For a window of a larger cloud (PointsView::margin): 1 where the point's pro is exactly the whole
+    /// cloud's (its neighbours and the neighbours their statistics read lie within its margin), and 1
+    /// where its group test is (its links' ends and, in a small component, all its members' lie within
+    /// their margins). Empty for a whole cloud; see exactReasons.
+    std::vector<std::uint8_t> pro_exact, group_exact;
+    /// In a window: how far from each point its pro and its links looked, as far as the window let it see.
+    std::vector<double> reach;
 };
 
 /// Stage 1. LD(p_i) = 1/k Σ_j exp(−‖p_i − q_j‖ / d̄) over the k nearest neighbours q_j of p_i, with
@@ -56,6 +59,10 @@ enum class OutlierReason : std::uint8_t {
 
 /// The reason of each point: Sparse, else Veil, else SmallGroup.
 std::vector<OutlierReason> outlierReasons(const DensityResult& result, double threshold);
+
+/// In a window (DensityResult::pro_exact set): 1 where the point's reason is the whole cloud's: its pro is
+/// exact, and so is its group test unless pro alone removes it. Empty for a whole cloud.
+std::vector<std::uint8_t> exactReasons(const DensityResult& result, const std::vector<OutlierReason>& reasons);
 
 /// 1 where the reason is not Kept, else 0.
 std::vector<std::uint8_t> removedMask(const std::vector<OutlierReason>& reasons);

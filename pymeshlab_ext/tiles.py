@@ -1,0 +1,648 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+"""Clouds larger than one process: cleaned in tiles with halos, on Dask, with the one-process result.
+
+The cloud (one file or many, LAS/LAZ read in chunks) is cut into square tiles of ``tile_size`` in x
+and y, written to a work folder. Each tile is then cleaned together with a halo of its neighbours'
+points, and only its own points are kept:
+
+1. stage 1 (duplicates, then ``compute_selection_point_cloud_outliers_by_density``) on the tile and
+   its halo. Each point carries its distance to the edge of what was loaded (the ``tile_margin``
+   attribute); the filter says which points' results are the whole cloud's (``tile_exact``: their
+   neighbours, their neighbours' neighbours and their small group all lie nearer). The halo starts at
+   a few k-th neighbour distances of the tile's own points and doubles until every own point is exact.
+2. stage 2 (``apply_coord_point_cloud_plane_projection``) on the points every tile kept, the tile's
+   and its halo's, with the guard open, the same check on the planes' neighbours and halo doubling.
+3. the guard: the whole cloud's median surface variation, selected exactly from all tiles (radix
+   selection on the values' bits, 16 bits a round), then each tile's points move where their plane is
+   flat enough, and the tile is written.
+
+What is not local in the method is combined so: small groups are judged in the window that holds
+them whole (a window never spares its largest component, which the whole cloud would spare only if
+it were smaller than ``min_component_size``: checked, the run refuses such a cloud); the automatic δ
+of the Surroundings scale is the same for every cloud; the guard's median is selected across tiles.
+Scales whose δ or d̄ is a median or mean over the cloud (Global; automatic δ with the others) and the
+viewpoint test (its angular step is a median) are refused: give δ, or run in one process.
+
+Every file is written through a temporary one and renamed; a rerun with the same inputs and
+parameters skips what is already done; a task lost with its worker is recomputed by Dask.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import resource
+import shutil
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Callable, Iterable, Iterator
+
+import numpy as np
+
+from . import las_io
+from ._plugin import PLANE_PROJECTION, SELECT_BY_DENSITY
+
+LAS_CHUNK_POINTS = 2_000_000
+"""LAS/LAZ inputs are read this many points at a time, so no process holds a whole input."""
+HALO_NEIGHBOR_DISTANCES = 1.5
+"""The first halo is this many times the largest k-th neighbour distance of a sample of the tile's points
+(a point's pro reads its k neighbours and the nearest few of theirs)."""
+HALO_SAMPLE = 2000
+MARGIN_ATTRIBUTE, EXACT_ATTRIBUTE, REACH_ATTRIBUTE = "tile_margin", "tile_exact", "tile_reach"
+VARIATION_ATTRIBUTE = "plane_variation"
+LOADED_INDEX = "loaded_index"
+STAGE1_PARAMS = ("k_neighbors", "prob_threshold", "density_scale", "min_component_size")
+STAGE2_PARAMS = ("plane_k_neighbors", "plane_scales", "min_deviation_sigmas")
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Square tiles of ``size`` over the cloud's x–y bounds ``low`` to ``high``."""
+
+    low: tuple[float, float]
+    high: tuple[float, float]
+    size: float
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return tuple(max(1, math.ceil((h - l) / self.size)) for l, h in zip(self.low, self.high))
+
+    def tile_of(self, xy: np.ndarray) -> np.ndarray:
+        """Each point's tile as one number, ix * ny + iy."""
+        nx, ny = self.shape
+        ix = np.clip(((xy[:, 0] - self.low[0]) // self.size).astype(np.int64), 0, nx - 1)
+        iy = np.clip(((xy[:, 1] - self.low[1]) // self.size).astype(np.int64), 0, ny - 1)
+        return ix * ny + iy
+
+    def box(self, tile: int) -> tuple[float, float, float, float]:
+        """x0, x1, y0, y1 of a tile; the last row and column reach the cloud's bounds."""
+        nx, ny = self.shape
+        ix, iy = divmod(tile, ny)
+        x0, y0 = self.low[0] + ix * self.size, self.low[1] + iy * self.size
+        x1 = self.high[0] if ix == nx - 1 else x0 + self.size
+        y1 = self.high[1] if iy == ny - 1 else y0 + self.size
+        return x0, x1, y0, y1
+
+    def tiles_near(self, tile: int, halo: float) -> list[int]:
+        """The tiles that hold points within ``halo`` of ``tile`` (itself included)."""
+        nx, ny = self.shape
+        ix, iy = divmod(tile, ny)
+        reach = math.ceil(halo / self.size)
+        return [jx * ny + jy for jx in range(max(0, ix - reach), min(nx, ix + reach + 1))
+                for jy in range(max(0, iy - reach), min(ny, iy + reach + 1))]
+
+    def margins(self, tile: int, halo: float, xy: np.ndarray) -> np.ndarray:
+        """Each point's distance to the edge of the tile's box grown by ``halo``, where the cloud goes on
+        beyond it (infinity on the sides where the grown box holds the cloud's bounds)."""
+        x0, x1, y0, y1 = self.box(tile)
+        margin = np.full(len(xy), np.inf)
+        for value, edge, inward, open_side in ((xy[:, 0], x0 - halo, 1, x0 - halo <= self.low[0]),
+                                               (xy[:, 0], x1 + halo, -1, x1 + halo >= self.high[0]),
+                                               (xy[:, 1], y0 - halo, 1, y0 - halo <= self.low[1]),
+                                               (xy[:, 1], y1 + halo, -1, y1 + halo >= self.high[1])):
+            if not open_side:
+                np.minimum(margin, inward * (value - edge), out=margin)
+        return margin
+
+    def within(self, tile: int, halo: float, xy: np.ndarray) -> np.ndarray:
+        x0, x1, y0, y1 = self.box(tile)
+        return ((xy[:, 0] >= x0 - halo) & (xy[:, 0] <= x1 + halo) & (xy[:, 1] >= y0 - halo)
+                & (xy[:, 1] <= y1 + halo))
+
+
+@dataclass
+class TiledRun:
+    """What a tiled run did, for the report."""
+
+    inputs: list[str]
+    output: str
+    work: str
+    tile_size: float
+    tiles: int
+    points: int
+    kept: int
+    reasons: dict[str, int]
+    duplicates: int
+    projected: int
+    guard: float | None
+    halos: dict[str, list[float]]
+    reruns: dict[str, int]
+    seconds: dict[str, float]
+    peak_worker_bytes: int
+    outputs: list[str] = field(default_factory=list)
+
+    @property
+    def points_per_second(self) -> float:
+        return self.points / max(sum(self.seconds.values()), 1e-9)
+
+
+# -- files -------------------------------------------------------------------------------------------
+
+
+def _save(path: Path, **arrays) -> None:
+    """np.savez through a temporary file in the same folder, renamed when complete."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(temporary, "wb") as handle:
+        np.savez(handle, **arrays)
+    os.replace(temporary, path)
+
+
+def _tile_name(tile: int) -> str:
+    return f"tile{tile:06d}"
+
+
+def _own_points(work: Path, tile: int, fields=("xyz", "ids")) -> dict[str, np.ndarray]:
+    """A tile's points from all the fragments the split wrote, in the cloud's order."""
+    parts = sorted((work / "points" / _tile_name(tile)).glob("*.npz"))
+    loaded = [np.load(part) for part in parts]
+    out = {name: np.concatenate([part[name] for part in loaded]) if loaded else None for name in fields}
+    if out["ids"] is None:
+        return {"xyz": np.empty((0, 3)), "ids": np.empty(0, np.int64), **{n: None for n in fields[2:]}}
+    order = np.argsort(out["ids"], kind="stable")
+    return {name: values[order] for name, values in out.items()}
+
+
+# -- the split ---------------------------------------------------------------------------------------
+
+
+def _read_parts(path: Path) -> list[tuple[int, int]]:
+    """(start, count) chunks of one input: LAS/LAZ in chunks, other formats whole."""
+    if las_io.is_las(path):
+        import laspy
+
+        with laspy.open(str(path)) as reader:
+            n = reader.header.point_count
+        return [(start, min(LAS_CHUNK_POINTS, n - start)) for start in range(0, n, LAS_CHUNK_POINTS)] or [(0, 0)]
+    return [(0, -1)]
+
+
+def _read_chunk(path: Path, start: int, count: int):
+    """xyz (and the LAS records) of one chunk."""
+    if las_io.is_las(path):
+        import laspy
+
+        with laspy.open(str(path)) as reader:
+            reader.seek(start)
+            chunk = reader.read_points(count)
+        xyz = np.column_stack([np.asarray(chunk.x, dtype=np.float64), np.asarray(chunk.y, dtype=np.float64),
+                               np.asarray(chunk.z, dtype=np.float64)])
+        return xyz, chunk.array
+    import pymeshlab
+
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(path))
+    return ms.current_mesh().vertex_matrix(), None
+
+
+def _bounds_task(path: str, start: int, count: int) -> tuple[int, list[float], list[float]]:
+    xyz, _ = _read_chunk(Path(path), start, count)
+    if len(xyz) == 0:
+        return 0, [np.inf, np.inf], [-np.inf, -np.inf]
+    if not np.isfinite(xyz).all():
+        raise ValueError(f"{path}: non-finite coordinates")
+    return len(xyz), xyz[:, :2].min(axis=0).tolist(), xyz[:, :2].max(axis=0).tolist()
+
+
+def _split_task(path: str, start: int, count: int, first_id: int, part: int, grid: Grid, work: str) -> None:
+    xyz, records = _read_chunk(Path(path), start, count)
+    tiles = grid.tile_of(xyz)
+    ids = first_id + np.arange(len(xyz), dtype=np.int64)
+    order = np.argsort(tiles, kind="stable")
+    bounds = np.searchsorted(tiles[order], np.arange(grid.shape[0] * grid.shape[1] + 1))
+    for tile in np.flatnonzero(np.diff(bounds)):
+        rows = order[bounds[tile]:bounds[tile + 1]]
+        arrays = {"xyz": xyz[rows], "ids": ids[rows]}
+        if records is not None:
+            arrays["records"] = records[rows]
+        _save(Path(work) / "points" / _tile_name(int(tile)) / f"part{part:06d}.npz", **arrays)
+
+
+# -- the tile passes ---------------------------------------------------------------------------------
+
+
+def _peak_bytes() -> int:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+def _window(grid: Grid, tile: int, halo: float, load: Callable[[int], dict]) -> dict[str, np.ndarray]:
+    """The tile's points and those of its neighbours within ``halo``, in the cloud's order, with their
+    margins and which are the tile's own."""
+    xyz, ids, own = [], [], []
+    for other in grid.tiles_near(tile, halo):
+        points = load(other)
+        if points["ids"] is None or len(points["ids"]) == 0:
+            continue
+        inside = np.ones(len(points["ids"]), bool) if other == tile else grid.within(tile, halo, points["xyz"])
+        xyz.append(points["xyz"][inside])
+        ids.append(points["ids"][inside])
+        own.append(np.full(int(inside.sum()), other == tile))
+    xyz, ids, own = (np.concatenate(a) for a in (xyz, ids, own)) if xyz else (np.empty((0, 3)), np.empty(0, np.int64),
+                                                                             np.empty(0, bool))
+    order = np.argsort(ids, kind="stable")
+    xyz, ids, own = xyz[order], ids[order], own[order]
+    return {"xyz": xyz, "ids": ids, "own": own, "margin": grid.margins(tile, halo, xyz)}
+
+
+def _first_halo(xyz: np.ndarray, k: int, grid: Grid) -> float:
+    """A few k-th neighbour distances of a sample of the tile's own points."""
+    from scipy.spatial import cKDTree
+
+    if len(xyz) <= k:
+        return grid.size
+    rng = np.random.default_rng(0)
+    sample = xyz[rng.choice(len(xyz), min(HALO_SAMPLE, len(xyz)), replace=False)]
+    distance = cKDTree(xyz).query(sample, k=k + 1)[0][:, -1]
+    return float(HALO_NEIGHBOR_DISTANCES * distance.max())
+
+
+def _wider_halo(grid: Grid, tile: int, halo: float, xyz: np.ndarray, reach: np.ndarray) -> float:
+    """The halo that holds what the inexact points ``xyz`` looked at (``reach``, as far as this window
+    let them see), at least a quarter wider: points whose small group crossed the window's edge need
+    the widening alone."""
+    needed = np.max(reach - grid.margins(tile, 0.0, xyz[:, :2]), initial=0.0)
+    return float(max(1.1 * needed, 1.25 * halo))
+
+
+def _mesh_set(window: dict):
+    import pymeshlab
+
+    from ._plugin import load
+
+    load()
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=window["xyz"]))
+    mesh = ms.current_mesh()
+    mesh.add_vertex_custom_scalar_attribute(np.arange(len(window["xyz"]), dtype=np.float64), LOADED_INDEX)
+    mesh.add_vertex_custom_scalar_attribute(np.minimum(window["margin"], np.finfo(np.float64).max), MARGIN_ATTRIBUTE)
+    return ms
+
+
+def _whole_cloud(grid: Grid, halo: float) -> bool:
+    return halo >= max(grid.high[0] - grid.low[0], grid.high[1] - grid.low[1])
+
+
+def _stage1_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
+    """Duplicates and stage 1 on the tile and a halo wide enough that every own point is exact."""
+    work_path = Path(work)
+    target = work_path / "stage1" / f"{_tile_name(tile)}.npz"
+    own = _own_points(work_path, tile)
+    k = params["k_neighbors"]
+    halo = _first_halo(own["xyz"], k, grid)
+    reruns = 0
+    while True:
+        window = _window(grid, tile, halo, lambda t: own if t == tile else _own_points(work_path, t))
+        whole = _whole_cloud(grid, halo)
+        if len(window["ids"]) > k or whole:
+            ms = _mesh_set(window)
+            ms.apply_filter("meshing_remove_duplicate_vertices")
+            mesh = ms.current_mesh()
+            rows = mesh.vertex_custom_scalar_attribute_array(LOADED_INDEX).astype(np.int64)
+            if len(rows) > k:
+                result = ms.apply_filter(SELECT_BY_DENSITY, **params)
+                mine = window["own"][rows]
+                exact = mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0
+                if exact.all() or whole:
+                    break
+                halo = _wider_halo(grid, tile, halo, window["xyz"][rows[mine]][~exact],
+                                   mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact])
+                reruns += 1
+                continue
+            if whole:
+                raise ValueError(f"the cloud has {len(rows)} distinct points, not more than k_neighbors = {k}")
+        halo *= 2.0
+        reruns += 1
+    mine = window["own"][rows]
+    reason = np.zeros(len(own["ids"]), np.int8)
+    score = np.zeros(len(own["ids"]))
+    duplicate = np.ones(len(own["ids"]), bool)
+    position = np.searchsorted(own["ids"], window["ids"][rows[mine]])
+    duplicate[position] = False
+    reason[position] = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine].astype(np.int8)
+    score[position] = mesh.vertex_scalar_array()[mine]
+    _save(target, ids=own["ids"], reason=reason, score=score, duplicate=duplicate)
+    return {"tile": tile, "halo": halo, "reruns": reruns, "points": len(own["ids"]),
+            "largest_group": int(result["largest_group_number"]), "peak_bytes": _peak_bytes()}
+
+
+def _kept_points(work: Path, tile: int) -> dict[str, np.ndarray]:
+    points = _own_points(work, tile)
+    stage1 = np.load(work / "stage1" / f"{_tile_name(tile)}.npz")
+    kept = ~stage1["duplicate"] & (stage1["reason"] == 0)
+    return {"xyz": points["xyz"][kept], "ids": points["ids"][kept]}
+
+
+def _stage2_task(tile: int, grid: Grid, work: str, params: dict, first_halo: float) -> dict:
+    """The unguarded projection of the tile's kept points, with a halo of kept points wide enough that
+    every own plane is the whole cloud's, and each plane's surface variation."""
+    work_path = Path(work)
+    own = _kept_points(work_path, tile)
+    neighbours = params["plane_k_neighbors"] * params["plane_scales"]
+    halo, reruns = first_halo, 0
+    if len(own["ids"]):
+        while True:
+            window = _window(grid, tile, halo, lambda t: own if t == tile else _kept_points(work_path, t))
+            if len(window["ids"]) > neighbours + 1 or _whole_cloud(grid, halo):
+                ms = _mesh_set(window)
+                ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
+                                noise_guard_factor=0.0, plane_scales=params["plane_scales"],
+                                min_deviation_sigmas=params["min_deviation_sigmas"])
+                mesh = ms.current_mesh()
+                exact = mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[window["own"]] > 0
+                if exact.all() or _whole_cloud(grid, halo):
+                    break
+            halo *= 2.0
+            reruns += 1
+        projected = mesh.vertex_matrix()[window["own"]]
+        variation = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[window["own"]]
+    else:
+        projected, variation = np.empty((0, 3)), np.empty(0)
+    _save(work_path / "stage2" / f"{_tile_name(tile)}.npz", ids=own["ids"], xyz=projected, variation=variation)
+    return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes()}
+
+
+def _sortable(values: np.ndarray) -> np.ndarray:
+    """float64 → uint64 in the same order (negative values' bits flipped, positive ones' sign bit set)."""
+    bits = values.astype(np.float64).view(np.uint64)
+    return np.where(bits >> np.uint64(63), ~bits, bits | np.uint64(1 << 63))
+
+
+def _digit_counts_task(tile: int, work: str, prefix: int, shift: int) -> np.ndarray:
+    """How many of the tile's defined surface variations fall in each of the 65536 values of the 16 bits
+    below ``shift``, among those whose bits above it equal ``prefix``."""
+    variation = np.load(Path(work) / "stage2" / f"{_tile_name(tile)}.npz")["variation"]
+    keys = _sortable(variation[~np.isnan(variation)])
+    if shift < 48:
+        keys = keys[(keys >> np.uint64(shift + 16)) == np.uint64(prefix)]
+    return np.bincount(((keys >> np.uint64(shift)) & np.uint64(0xFFFF)).astype(np.int64), minlength=1 << 16)
+
+
+def _kth_defined_variation(run_tasks, tiles: list[int], work: str, rank: int) -> float:
+    """The ``rank``-th smallest (from 0) defined surface variation over all tiles, exactly."""
+    prefix = 0
+    for shift in (48, 32, 16, 0):
+        counts = sum(run_tasks(_digit_counts_task, [(tile, work, prefix, shift) for tile in tiles]))
+        cumulative = np.cumsum(counts)
+        digit = int(np.searchsorted(cumulative, rank, side="right"))
+        rank -= int(cumulative[digit - 1]) if digit else 0
+        prefix = (prefix << 16) | digit
+    key = np.uint64(prefix)
+    bits = key & ~np.uint64(1 << 63) if key >> np.uint64(63) else ~key
+    return float(np.array([bits], dtype=np.uint64).view(np.float64)[0])
+
+
+def _final_task(tile: int, work: str, guard: float | None, project: bool, output: str, las_header: str | None,
+                suffix: str) -> dict:
+    """The tile's kept points, moved where their plane passes the guard, written to the output."""
+    work_path = Path(work)
+    fields = ("xyz", "ids", "records") if las_header else ("xyz", "ids")
+    points = _own_points(work_path, tile, fields)
+    stage1 = np.load(work_path / "stage1" / f"{_tile_name(tile)}.npz")
+    kept = ~stage1["duplicate"] & (stage1["reason"] == 0)
+    xyz, ids = points["xyz"][kept], points["ids"][kept]
+    moved = 0
+    if project and len(ids):
+        stage2 = np.load(work_path / "stage2" / f"{_tile_name(tile)}.npz")
+        flat = stage2["variation"] <= guard  # the core's guard (pco::detail::applyGuard); False for NaN
+        moved_rows = flat & np.any(stage2["xyz"] != xyz, axis=1)
+        xyz = np.where(flat[:, None], stage2["xyz"], xyz)
+        moved = int(moved_rows.sum())
+    _save(work_path / "final" / f"{_tile_name(tile)}.npz", ids=ids, xyz=xyz)
+    target = Path(output) / f"{_tile_name(tile)}{suffix}"
+    if len(ids):
+        from .files import write_atomically
+
+        if las_header:
+            write_atomically(target, lambda path: _write_las_tile(path, las_header, points["records"][kept], xyz),
+                             overwrite=True)
+        else:
+            import pymeshlab
+
+            ms = pymeshlab.MeshSet()
+            ms.add_mesh(pymeshlab.Mesh(vertex_matrix=xyz))
+            write_atomically(target, ms.save_current_mesh, overwrite=True)
+    reasons = np.bincount(stage1["reason"][~stage1["duplicate"]].astype(np.int64), minlength=4)
+    return {"tile": tile, "kept": int(len(ids)), "moved": moved, "reasons": reasons.tolist(),
+            "duplicates": int(stage1["duplicate"].sum()), "output": str(target) if len(ids) else None,
+            "peak_bytes": _peak_bytes()}
+
+
+def _write_las_tile(path: str, header_source: str, records: np.ndarray, xyz: np.ndarray) -> None:
+    import laspy
+
+    with laspy.open(header_source) as reader:
+        header = reader.header
+    out = laspy.LasData(header, points=laspy.PackedPointRecord(records.copy(), header.point_format))
+    out.x, out.y, out.z = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    out.write(path)
+
+
+# -- running -----------------------------------------------------------------------------------------
+
+
+def _serial(function, argument_lists: Iterable[tuple]) -> Iterator:
+    for arguments in argument_lists:
+        yield function(*arguments)
+
+
+def _on_dask(client) -> Callable:
+    def run(function, argument_lists: Iterable[tuple]) -> Iterator:
+        from distributed import as_completed
+
+        futures = [client.submit(function, *arguments, pure=False, retries=2) for arguments in argument_lists]
+        for future in as_completed(futures):
+            yield future.result()
+    return run
+
+
+def _fingerprint(inputs: list[Path], tile_size: float, params: dict, project: bool) -> str:
+    described = [(str(p.resolve()), p.stat().st_size, p.stat().st_mtime_ns) for p in inputs]
+    text = json.dumps([described, tile_size, sorted(params.items()), project], default=str)
+    return hashlib.sha1(text.encode()).hexdigest()
+
+
+def check_params(params: dict) -> None:
+    """Refuses what a tiled run cannot combine across tiles (see the module's text)."""
+    from .pipelines import DENSITY_SCALE_NAMES
+
+    scale = params.get("density_scale", "Surroundings")
+    if scale == "Global":
+        raise ValueError("the Global density scale is a mean over the whole cloud: tiled runs need a local scale")
+    if scale != "Surroundings" and params.get("prob_threshold", 0.0) == 0.0:
+        raise ValueError(f"the automatic δ of the {scale} scale is a median over the whole cloud: give "
+                         "prob_threshold, or use the Surroundings scale, in a tiled run")
+    if params.get("use_viewpoint") or params.get("viewpoint") is not None:
+        raise ValueError("the viewpoint test's angular step is a median over the whole cloud: tiled runs take no "
+                         "viewpoint")
+    if scale not in DENSITY_SCALE_NAMES:
+        raise ValueError(f"density_scale must be one of {DENSITY_SCALE_NAMES}, got {scale!r}")
+
+
+def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile_size: float, client=None,
+                work: str | os.PathLike | None = None, project: bool = True,
+                progress: Callable[[str, int, int, float], None] | None = None, **params) -> TiledRun:
+    """Cleans the cloud made of ``inputs`` (one file, or tiles of one survey) in tiles of ``tile_size``,
+    writing each tile's kept points to ``output`` (a folder) as LAS/LAZ (with their attributes) when the
+    inputs are LAS/LAZ, else PLY. ``client``: a ``distributed.Client``, or None to run in this process.
+    ``params``: the two-stage filter's (see :func:`pipelines.two_stage_defaults`). ``progress(pass, done,
+    total, seconds)`` is called as tasks finish. The result equals :func:`pipelines.clean_pipeline`
+    on the whole cloud."""
+    from .pipelines import DENSITY_SCALE_NAMES, two_stage_defaults
+
+    start = time.perf_counter()
+    inputs = [Path(p) for p in inputs]
+    if not inputs:
+        raise ValueError("no inputs")
+    for path in inputs:
+        if not path.is_file():
+            raise FileNotFoundError(f"{path}: no such file")
+    if not tile_size > 0:
+        raise ValueError(f"tile_size must be > 0, got {tile_size}")
+    las = [las_io.is_las(p) for p in inputs]
+    if any(las) and not all(las):
+        raise ValueError("the inputs of one tiled run are all LAS/LAZ or none")
+    check_params(params)
+    defaults = two_stage_defaults()
+    unknown = set(params) - set(defaults)
+    if unknown:
+        raise TypeError(f"clean_tiled: unknown parameters {sorted(unknown)}")
+    values = {**defaults, **params}
+    stage1 = {name: values[name] for name in STAGE1_PARAMS}
+    stage1["density_scale"] = DENSITY_SCALE_NAMES.index(values["density_scale"])
+    stage2 = {name: values[name] for name in STAGE2_PARAMS}
+    project = bool(values.get("project", True)) and project
+
+    output = Path(output)
+    output.mkdir(parents=True, exist_ok=True)
+    work = Path(work) if work is not None else output / ".tiles-work"
+    fingerprint = _fingerprint(inputs, tile_size, values, project)
+    stamp = work / "fingerprint"
+    if work.exists() and (not stamp.exists() or stamp.read_text() != fingerprint):
+        shutil.rmtree(work)
+    work.mkdir(parents=True, exist_ok=True)
+    run_tasks = _on_dask(client) if client is not None else _serial
+    seconds: dict[str, float] = {}
+
+    def timed(name: str, function, argument_lists: list[tuple]) -> list:
+        began = time.perf_counter()
+        results = []
+        for result in run_tasks(function, argument_lists):
+            results.append(result)
+            if progress:
+                progress(name, len(results), len(argument_lists), time.perf_counter() - began)
+        seconds[name] = seconds.get(name, 0.0) + time.perf_counter() - began
+        return results
+
+    # The split: bounds and counts first (LAS headers hold them, but their bounds are rounded), then tiles.
+    parts = [(path, part_start, count) for path in inputs for part_start, count in _read_parts(path)]
+    layout_file = work / "layout.json"
+    if layout_file.exists():
+        layout = json.loads(layout_file.read_text())
+    else:
+        described = timed("bounds", _bounds_task, [(str(p), s, c) for p, s, c in parts])
+        counts = [n for n, _, _ in described]
+        low = np.min([lo for n, lo, _ in described if n], axis=0).tolist() if sum(counts) else [0.0, 0.0]
+        high = np.max([hi for n, _, hi in described if n], axis=0).tolist() if sum(counts) else [0.0, 0.0]
+        layout = {"counts": counts, "low": low, "high": high}
+    counts = layout["counts"]
+    total = int(sum(counts))
+    if total == 0:
+        raise ValueError("the inputs hold no points")
+    grid = Grid(tuple(layout["low"]), tuple(layout["high"]), float(tile_size))
+    if not layout_file.exists():
+        first_ids = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+        timed("split", _split_task, [(str(p), s, c, int(first_ids[i]), i, grid, str(work))
+                                     for i, (p, s, c) in enumerate(parts)])
+        layout_file.write_text(json.dumps(layout))
+    tiles = sorted(int(d.name[4:]) for d in (work / "points").iterdir() if d.is_dir())
+
+    def pending(stage: str) -> list[int]:
+        return [t for t in tiles if not (work / stage / f"{_tile_name(t)}.npz").exists()]
+
+    results = timed("stage 1", _stage1_task, [(t, grid, str(work), stage1) for t in pending("stage1")])
+    stage1_summary = _add_summaries(work, "stage1", results)
+    if stage1["min_component_size"] > 0 and max(s["largest_group"] for s in stage1_summary.values()) < stage1[
+            "min_component_size"]:
+        raise ValueError(f"no group of the cloud reaches min_component_size = {stage1['min_component_size']}; "
+                         "the whole cloud would keep its largest: clean it in one process")
+
+    guard = None
+    stage2_summary: dict = {}
+    if project:
+        first_halo = {t: s["halo"] for t, s in stage1_summary.items()}
+        results = timed("stage 2", _stage2_task, [(t, grid, str(work), stage2, first_halo[str(t)])
+                                                  for t in pending("stage2")])
+        stage2_summary = _add_summaries(work, "stage2", results)
+        guard = values["max_surface_variation"]
+        if values["noise_guard_factor"] > 0:
+            defined = sum(run_tasks(_defined_count_task, [(t, str(work)) for t in tiles]))
+            if defined:
+                median = _kth_defined_variation(run_tasks, tiles, str(work), defined // 2)  # as pco::detail::guardFor
+                guard = max(guard, values["noise_guard_factor"] * median)
+
+    suffix = inputs[0].suffix.lower() if all(las) else ".ply"
+    finals = timed("write", _final_task, [(t, str(work), guard, project, str(output),
+                                           str(inputs[0]) if all(las) else None, suffix) for t in tiles])
+    finals.sort(key=lambda r: r["tile"])
+    reasons = np.sum([r["reasons"] for r in finals], axis=0)
+    names = {0: "kept", 1: "sparse", 2: "small group", 3: "veil"}
+    run = TiledRun(
+        inputs=[str(p) for p in inputs], output=str(output), work=str(work), tile_size=float(tile_size),
+        tiles=len(tiles), points=total, kept=int(sum(r["kept"] for r in finals)),
+        reasons={names[i]: int(c) for i, c in enumerate(reasons) if i}, duplicates=int(sum(r["duplicates"] for r in finals)),
+        projected=int(sum(r["moved"] for r in finals)), guard=guard,
+        halos={"stage 1": [s["halo"] for s in stage1_summary.values()],
+               "stage 2": [s["halo"] for s in stage2_summary.values()]},
+        reruns={"stage 1": sum(s["reruns"] for s in stage1_summary.values()),
+                "stage 2": sum(s["reruns"] for s in stage2_summary.values())},
+        seconds={**seconds, "total": time.perf_counter() - start},
+        peak_worker_bytes=max([s["peak_bytes"] for s in (*stage1_summary.values(), *stage2_summary.values())]
+                              + [r["peak_bytes"] for r in finals]),
+        outputs=[r["output"] for r in finals if r["output"]])
+    run.seconds.pop("total")
+    write_report(run)
+    return run
+
+
+def _defined_count_task(tile: int, work: str) -> int:
+    return int((~np.isnan(np.load(Path(work) / "stage2" / f"{_tile_name(tile)}.npz")["variation"])).sum())
+
+
+def _add_summaries(work: Path, stage: str, results: list[dict]) -> dict:
+    """The per-tile summaries of a pass, those of earlier runs (tiles skipped) and these, by tile name."""
+    path = work / f"{stage}_summary.json"
+    summaries = json.loads(path.read_text()) if path.exists() else {}
+    summaries.update({str(r["tile"]): r for r in results})
+    path.write_text(json.dumps(summaries))
+    return summaries
+
+
+def write_report(run: TiledRun) -> Path:
+    """``tiles.report.json`` and ``tiles.report.md`` in the output folder."""
+    from .files import write_atomically
+
+    base = Path(run.output) / "tiles.report"
+    data = {**asdict(run), "points_per_second": run.points_per_second}
+    write_atomically(f"{base}.json", lambda p: Path(p).write_text(json.dumps(data, indent=1)), overwrite=True)
+    halo1 = run.halos["stage 1"]
+    lines = [
+        f"# Tiled cleaning of {', '.join(Path(p).name for p in run.inputs)}", "",
+        f"- {run.points} points in {run.tiles} tiles of {run.tile_size:g}; {run.kept} kept "
+        f"({100 * (1 - run.kept / run.points):.2f} % removed: " + ", ".join(f"{n} {c}" for n, c in run.reasons.items())
+        + f", {run.duplicates} duplicates)",
+        f"- stage 2: {run.projected} points projected" + (f", guard {run.guard:.4f}" if run.guard is not None else ""),
+        f"- halos (stage 1): {min(halo1):.4g} to {max(halo1):.4g}; tiles rerun with a wider halo: "
+        f"{run.reruns['stage 1']} (stage 1), {run.reruns['stage 2']} (stage 2)",
+        "- time: " + ", ".join(f"{n} {s:.1f} s" for n, s in run.seconds.items())
+        + f"; {run.points_per_second:,.0f} points/s; peak memory of a worker {run.peak_worker_bytes / 2**30:.2f} GiB",
+        f"- outputs: {len(run.outputs)} files in {run.output}", ""]
+    write_atomically(f"{base}.md", lambda p: Path(p).write_text("\n".join(lines)), overwrite=True)
+    return Path(f"{base}.md")
+
+
+def print_progress(stage: str, done: int, total: int, seconds: float) -> None:
+    print(f"  {stage}: {done}/{total} tiles, {seconds:.1f} s", file=sys.stderr, flush=True)
