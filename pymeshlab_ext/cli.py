@@ -15,6 +15,7 @@ outputs only with --overwrite, and always through a temporary file. Each output 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from dataclasses import replace
 from concurrent.futures import ProcessPoolExecutor
@@ -82,6 +83,19 @@ def _parser() -> argparse.ArgumentParser:
                               "camera (PLY range map) uses its own")
         sub.add_argument("--no-viewpoint", dest="use_viewpoint", action="store_false", default=None,
                          help="ignore the scan's camera")
+        if name == "clean":
+            tiled = sub.add_argument_group("tiled runs (clouds larger than one process; pymeshlab_ext.tiles)")
+            tiled.add_argument("--tile", type=float, metavar="SIZE",
+                               help="clean the inputs as one cloud, in square tiles of SIZE (x, y, in the cloud's "
+                                    "units) with halos, on Dask; outputs one file per tile in the output folder")
+            tiled.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                               help="local Dask worker processes (default: one per core)")
+            tiled.add_argument("--worker-memory", default="4GB", help="memory limit of each local worker")
+            tiled.add_argument("--scheduler", metavar="ADDRESS",
+                               help="a running Dask scheduler (tcp://host:8786) instead of local workers")
+            tiled.add_argument("--work", type=Path, help="folder for the tiles and the passes' results "
+                                                        "(default OUTPUT/.tiles-work; a rerun skips what is done)")
+            tiled.add_argument("--keep-work", action="store_true", help="keep the work folder after the run")
         if name == "reconstruct":
             sub.add_argument("--method", choices=("poisson", "ball_pivoting"), default="poisson")
             sub.add_argument("--normal-k", type=int, default=10, help="neighbours for the normals (default 10)")
@@ -248,11 +262,51 @@ def _process_safely(source: Path, target: Path, args) -> tuple[bool, str]:
         return False, f"pymeshlab-ext: {source}: {message}"
 
 
+def _tiled(args) -> int:
+    """One cloud from all inputs, cleaned in tiles on Dask (local workers or --scheduler)."""
+    from . import tiles
+
+    clean = _given_clean_params(args)
+    client = cluster = None
+    try:
+        from distributed import Client, LocalCluster
+
+        if args.scheduler:
+            client = Client(args.scheduler)
+        else:
+            import logging
+
+            cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, memory_limit=args.worker_memory,
+                                   dashboard_address=None, silence_logs=logging.ERROR)
+            client = Client(cluster)
+        run = tiles.clean_tiled(args.inputs, args.output, args.tile, client=client, work=args.work,
+                                keep_work=args.keep_work, progress=None if args.quiet else tiles.print_progress, **clean)
+    except Exception as error:  # noqa: BLE001 - any failure is reported, not raised at the user
+        print(f"pymeshlab-ext: {' '.join(str(error).split())}", file=sys.stderr)
+        return 1
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    print(f"{len(args.inputs)} input(s) -> {run.output}: {run.points} points in {run.tiles} tiles, {run.kept} kept, "
+          f"{run.points_per_second:,.0f} points/s; report {Path(run.output) / 'tiles.report.md'}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = _parser()
     args = parser.parse_args(argv)
     if args.jobs < 1:
         parser.error("--jobs must be at least 1")
+    if getattr(args, "tile", None) is not None:
+        if not args.tile > 0:
+            parser.error("--tile must be > 0")
+        if args.workers < 1:
+            parser.error("--workers must be at least 1")
+        if args.output.suffix and not args.output.is_dir():
+            parser.error("a tiled run writes one file per tile: -o must be a folder")
+        return _tiled(args)
     targets = _targets(args)
     folder = targets[0].parent
     try:

@@ -133,6 +133,7 @@ class TiledRun:
     reruns: dict[str, int]
     seconds: dict[str, float]
     peak_worker_bytes: int
+    worker_processes: int
     outputs: list[str] = field(default_factory=list)
 
     @property
@@ -326,7 +327,7 @@ def _stage1_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     score[position] = mesh.vertex_scalar_array()[mine]
     _save(target, ids=own["ids"], reason=reason, score=score, duplicate=duplicate)
     return {"tile": tile, "halo": halo, "reruns": reruns, "points": len(own["ids"]),
-            "largest_group": int(result["largest_group_number"]), "peak_bytes": _peak_bytes()}
+            "largest_group": int(result["largest_group_number"]), "peak_bytes": _peak_bytes(), "pid": os.getpid()}
 
 
 def _kept_points(work: Path, tile: int) -> dict[str, np.ndarray]:
@@ -362,7 +363,7 @@ def _stage2_task(tile: int, grid: Grid, work: str, params: dict, first_halo: flo
     else:
         projected, variation = np.empty((0, 3)), np.empty(0)
     _save(work_path / "stage2" / f"{_tile_name(tile)}.npz", ids=own["ids"], xyz=projected, variation=variation)
-    return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes()}
+    return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes(), "pid": os.getpid()}
 
 
 def _sortable(values: np.ndarray) -> np.ndarray:
@@ -483,7 +484,7 @@ def check_params(params: dict) -> None:
 
 
 def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile_size: float, client=None,
-                work: str | os.PathLike | None = None, project: bool = True,
+                work: str | os.PathLike | None = None, keep_work: bool = False, project: bool = True,
                 progress: Callable[[str, int, int, float], None] | None = None, **params) -> TiledRun:
     """Cleans the cloud made of ``inputs`` (one file, or tiles of one survey) in tiles of ``tile_size``,
     writing each tile's kept points to ``output`` (a folder) as LAS/LAZ (with their attributes) when the
@@ -521,9 +522,13 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     work = Path(work) if work is not None else output / ".tiles-work"
     fingerprint = _fingerprint(inputs, tile_size, values, project)
     stamp = work / "fingerprint"
-    if work.exists() and (not stamp.exists() or stamp.read_text() != fingerprint):
-        shutil.rmtree(work)
+    if work.exists() and any(work.iterdir()):
+        if not stamp.exists():
+            raise FileExistsError(f"{work} holds files that are not a tiled run's: give an empty or new work folder")
+        if stamp.read_text() != fingerprint:  # another cloud or other parameters: start over
+            shutil.rmtree(work)
     work.mkdir(parents=True, exist_ok=True)
+    stamp.write_text(fingerprint)
     run_tasks = _on_dask(client) if client is not None else _serial
     seconds: dict[str, float] = {}
 
@@ -602,9 +607,12 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
         seconds={**seconds, "total": time.perf_counter() - start},
         peak_worker_bytes=max([s["peak_bytes"] for s in (*stage1_summary.values(), *stage2_summary.values())]
                               + [r["peak_bytes"] for r in finals]),
+        worker_processes=len({s["pid"] for s in (*stage1_summary.values(), *stage2_summary.values())}),
         outputs=[r["output"] for r in finals if r["output"]])
     run.seconds.pop("total")
     write_report(run)
+    if not keep_work:
+        shutil.rmtree(work)
     return run
 
 
@@ -638,11 +646,15 @@ def write_report(run: TiledRun) -> Path:
         f"- halos (stage 1): {min(halo1):.4g} to {max(halo1):.4g}; tiles rerun with a wider halo: "
         f"{run.reruns['stage 1']} (stage 1), {run.reruns['stage 2']} (stage 2)",
         "- time: " + ", ".join(f"{n} {s:.1f} s" for n, s in run.seconds.items())
-        + f"; {run.points_per_second:,.0f} points/s; peak memory of a worker {run.peak_worker_bytes / 2**30:.2f} GiB",
+        + f"; {run.points_per_second:,.0f} points/s on {run.worker_processes} worker process(es); peak memory of "
+        f"a worker {run.peak_worker_bytes / 2**30:.2f} GiB",
         f"- outputs: {len(run.outputs)} files in {run.output}", ""]
     write_atomically(f"{base}.md", lambda p: Path(p).write_text("\n".join(lines)), overwrite=True)
     return Path(f"{base}.md")
 
 
 def print_progress(stage: str, done: int, total: int, seconds: float) -> None:
+    """A line on stderr about every tenth of a pass."""
+    if done != total and done % max(1, total // 10):
+        return
     print(f"  {stage}: {done}/{total} tiles, {seconds:.1f} s", file=sys.stderr, flush=True)

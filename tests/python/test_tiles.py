@@ -1,0 +1,199 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+"""Tiled cleaning (pymeshlab_ext.tiles): the same kept points and coordinates as one process, through
+Dask's real scheduler and workers too, reruns that skip what is done, and what it refuses."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pymeshlab
+import pytest
+
+from pymeshlab_ext import cli, pipelines, tiles
+
+
+def terrain_scene(n: int = 30000, seed: int = 1) -> np.ndarray:
+    """A wavy 60 × 60 ground, a wall across it, strays above, tight blobs and a few duplicates."""
+    rng = np.random.default_rng(seed)
+    xy = rng.uniform(0, 60, (n, 2))
+    ground = np.column_stack([xy, 0.5 * np.sin(xy[:, 0] / 7) + 0.3 * np.cos(xy[:, 1] / 5) + rng.normal(0, 0.02, n)])
+    wall = np.column_stack([rng.uniform(10, 50, 3000), 30 + rng.normal(0, 0.02, 3000), rng.uniform(0, 5, 3000)])
+    strays = np.column_stack([rng.uniform(0, 60, (200, 2)), rng.uniform(1, 10, 200)])
+    blobs = [np.column_stack([c + rng.normal(0, 0.05, (12, 2)), 6 + rng.normal(0, 0.05, 12)])
+             for c in rng.uniform(5, 55, (5, 2))]
+    return np.vstack([ground, wall, strays, *blobs, ground[:40]])
+
+
+@pytest.fixture(scope="module")
+def scene_file(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("scene") / "scene.ply"
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=terrain_scene()))
+    ms.save_current_mesh(str(path), binary=True)
+    return path
+
+
+@pytest.fixture(scope="module")
+def one_process(scene_file, plugin) -> tuple[np.ndarray, np.ndarray, float]:
+    """The kept input indices and coordinates of the one-process clean, and the cloud's size."""
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(scene_file))
+    size = ms.current_mesh().bounding_box().diagonal()
+    pipelines.tag_original_indices(ms)
+    pipelines.clean_pipeline().run(ms)
+    ids = pipelines.original_indices(ms)
+    order = np.argsort(ids)
+    return ids[order], ms.current_mesh().vertex_matrix()[order], size
+
+
+def tiled_result(run: tiles.TiledRun) -> tuple[np.ndarray, np.ndarray]:
+    final = [np.load(p) for p in sorted((Path(run.work) / "final").glob("*.npz"))]
+    ids = np.concatenate([f["ids"] for f in final])
+    xyz = np.concatenate([f["xyz"] for f in final])
+    order = np.argsort(ids)
+    return ids[order], xyz[order]
+
+
+def assert_same(run: tiles.TiledRun, one_process) -> None:
+    ids, xyz, size = one_process
+    tiled_ids, tiled_xyz = tiled_result(run)
+    np.testing.assert_array_equal(tiled_ids, ids)
+    assert np.abs(tiled_xyz - xyz).max() <= 1e-9 * size
+
+
+@pytest.mark.parametrize("tile_size", [15.0, 7.0])
+def test_tiled_equals_one_process(scene_file, one_process, tmp_path, tile_size):
+    run = tiles.clean_tiled([scene_file], tmp_path / "out", tile_size, keep_work=True)
+    assert run.tiles == (4 if tile_size == 15 else 9) ** 2
+    assert run.kept == len(one_process[0]) and run.reasons["sparse"] > 150 and run.reasons["small group"] >= 40
+    assert run.projected > 1000 and run.duplicates == 40
+    assert_same(run, one_process)
+    # The outputs hold the same points, and the report says what was done.
+    written = np.vstack([pymeshlab_vertices(p) for p in run.outputs])
+    assert len(written) == run.kept
+    np.testing.assert_allclose(np.sort(written[:, 0]), np.sort(one_process[1][:, 0]), rtol=0, atol=1e-6)
+    report = (tmp_path / "out" / "tiles.report.md").read_text()
+    assert f"{run.tiles} tiles" in report and "rerun with a wider halo" in report
+
+
+def pymeshlab_vertices(path: str) -> np.ndarray:
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(path)
+    return ms.current_mesh().vertex_matrix()
+
+
+def test_halos_too_narrow_are_widened_until_exact(scene_file, one_process, tmp_path, monkeypatch):
+    """A first halo of a tenth of what is needed: every tile reruns, and the result is still exact."""
+    monkeypatch.setattr(tiles, "HALO_NEIGHBOR_DISTANCES", 0.1)
+    run = tiles.clean_tiled([scene_file], tmp_path / "out", 15.0, keep_work=True)
+    assert run.reruns["stage 1"] >= run.tiles
+    assert_same(run, one_process)
+
+
+def test_rerun_skips_done_tiles_and_redoes_lost_ones(scene_file, one_process, tmp_path):
+    out = tmp_path / "out"
+    first = tiles.clean_tiled([scene_file], out, 15.0, keep_work=True)
+    stage1 = sorted((Path(first.work) / "stage1").glob("*.npz"))
+    lost = stage1[5]
+    lost.unlink()  # as if its worker had died before writing it
+    before = {p: p.stat().st_mtime_ns for p in stage1 if p != lost}
+    time.sleep(0.01)
+    second = tiles.clean_tiled([scene_file], out, 15.0, keep_work=True)
+    assert lost.exists()
+    assert {p: p.stat().st_mtime_ns for p in before} == before
+    assert_same(second, one_process)
+    # Other parameters start over.
+    third = tiles.clean_tiled([scene_file], out, 15.0, project=False)
+    assert third.projected == 0 and third.kept == second.kept
+    assert not Path(third.work).exists(), "the work folder goes once the run is done"
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "notes.txt").write_text("a user's file")
+    with pytest.raises(FileExistsError):
+        tiles.clean_tiled([scene_file], out, 15.0, work=tmp_path / "mine")
+    assert (tmp_path / "mine" / "notes.txt").exists()
+
+
+def test_dask_scheduler_and_two_workers(scene_file, one_process, tmp_path):
+    """A real `dask scheduler` and two `dask worker` processes; the command line sends the tiles there."""
+    bin_dir = Path(sys.executable).parent
+    scheduler_file = tmp_path / "scheduler.json"
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    processes = [subprocess.Popen([str(bin_dir / "dask"), "scheduler", "--scheduler-file", str(scheduler_file),
+                                   "--port", "0", "--no-dashboard"], env=env, stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)]
+    try:
+        for _ in range(300):
+            if scheduler_file.exists() and scheduler_file.stat().st_size:
+                break
+            time.sleep(0.1)
+        for _ in range(2):
+            processes.append(subprocess.Popen([str(bin_dir / "dask"), "worker", "--scheduler-file", str(scheduler_file),
+                                               "--nthreads", "1", "--memory-limit", "2GB", "--no-dashboard"],
+                                              env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        from distributed import Client
+
+        with Client(scheduler_file=str(scheduler_file), timeout=60) as client:
+            client.wait_for_workers(2, timeout=60)
+            address = client.scheduler.address
+            out = tmp_path / "out"
+            assert cli.main(["clean", str(scene_file), "-o", str(out), "--tile", "15", "--scheduler", address,
+                             "--keep-work", "--quiet"]) == 0
+        import json
+
+        report = json.loads((out / "tiles.report.json").read_text())
+        run = tiles.TiledRun(**{k: v for k, v in report.items() if k != "points_per_second"})
+        assert run.worker_processes == 2
+        assert_same(run, one_process)
+    finally:
+        for process in processes[::-1]:
+            process.terminate()
+        for process in processes:
+            process.wait(timeout=30)
+
+
+def test_las_tiles_keep_their_attributes(tmp_path, plugin):
+    import laspy
+
+    xyz = terrain_scene(12000, seed=2) + np.array([456000.0, 5234000.0, 100.0])
+    header = laspy.LasHeader(point_format=3, version="1.2")
+    header.offsets, header.scales = np.array([456000.0, 5234000.0, 100.0]), np.array([0.001] * 3)
+    las = laspy.LasData(header)
+    las.x, las.y, las.z = xyz.T
+    las.intensity = np.arange(len(xyz), dtype=np.uint16)  # each point's index
+    source = tmp_path / "survey.laz"
+    las.write(str(source))
+    original = laspy.read(str(source))
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.c_[original.x, original.y, original.z]))
+    pipelines.tag_original_indices(ms)
+    pipelines.clean_pipeline().run(ms)
+
+    run = tiles.clean_tiled([source], tmp_path / "out", 20.0)
+    assert all(p.endswith(".laz") for p in run.outputs) and len(run.outputs) == 9
+    cleaned = [laspy.read(p) for p in run.outputs]
+    np.testing.assert_allclose(cleaned[0].header.offsets, header.offsets)
+    kept = np.concatenate([np.asarray(c.intensity, dtype=np.int64) for c in cleaned])
+    np.testing.assert_array_equal(np.sort(kept), np.sort(pipelines.original_indices(ms)))
+
+
+@pytest.mark.parametrize("params, message", [
+    ({"density_scale": "Global"}, "local scale"),
+    ({"density_scale": "Point"}, "give prob_threshold"),
+    ({"use_viewpoint": True, "viewpoint": [0, 0, 0]}, "viewpoint"),
+])
+def test_refuses_what_is_set_over_the_whole_cloud(scene_file, tmp_path, params, message):
+    with pytest.raises(ValueError, match=message):
+        tiles.clean_tiled([scene_file], tmp_path / "out", 15.0, **params)
+
+
+@pytest.mark.parametrize("arguments", [["-o", "one.ply", "--tile", "15"], ["-o", "out", "--tile", "0"],
+                                       ["-o", "out", "--tile", "15", "--workers", "0"]])
+def test_command_line_usage_errors(scene_file, tmp_path, arguments):
+    with pytest.raises(SystemExit) as exit_code:
+        cli.main(["clean", str(scene_file), *[str(tmp_path / a) if a in ("one.ply", "out") else a for a in arguments]])
+    assert exit_code.value.code == 2
