@@ -54,11 +54,27 @@ const char* const kReasonAttribute = "outlier_reason";
 /// projection filter kVariationAttribute, the surface variation its guard compares; stage 1 also writes
 /// kReachAttribute, how far each vertex's result looked (so that a halo too narrow can be widened enough at once).
 const char* const kMarginAttribute = "tile_margin";
+/// 1 for the halo's vertices (pco::PointsView::context), which serve as neighbours only.
+const char* const kHaloAttribute = "tile_halo";
 const char* const kExactAttribute = "tile_exact";
 const char* const kReachAttribute = "tile_reach";
 const char* const kVariationAttribute = "plane_variation";
 
 std::vector<double> asDoubles(const std::vector<std::uint8_t>& flags) { return {flags.begin(), flags.end()}; }
+
+/// The window a tiled run loaded (kMarginAttribute, kHaloAttribute), as the view of \p xyz the core reads.
+struct Window {
+    std::vector<double> margin;
+    std::vector<std::uint8_t> context;
+
+    explicit Window(CMeshO& mesh) : margin(mesh_bridge::readVertexAttribute(mesh, kMarginAttribute)) {
+        for (double halo : mesh_bridge::readVertexAttribute(mesh, kHaloAttribute)) context.push_back(halo != 0.0);
+    }
+    pco::PointsView view(const std::vector<double>& xyz) const {
+        return {xyz.data(), xyz.size() / 3, margin.empty() ? nullptr : margin.data(),
+                context.size() == margin.size() && !margin.empty() ? context.data() : nullptr};
+    }
+};
 
 /// Stage 1's removals per reason, for the log and the filters' results.
 struct Stage1Summary {
@@ -369,16 +385,15 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const Ric
     const double requested = parameters.getFloat("prob_threshold");
     requireMemory(name, model, pco::estimatedWorkingBytes(model.cm.vn, params, pco::PlaneParams{}, false));
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
-    const std::vector<double> margin = mesh_bridge::readVertexAttribute(model.cm, kMarginAttribute);
+    const Window window(model.cm);
     const pco::Stage1Selection stage1 = guarded(name, [&] {
-        return pco::selectOutliers({xyz.data(), xyz.size() / 3, margin.empty() ? nullptr : margin.data()}, params,
-                                   requested, progressFor(cb, "Local density (stage 1)"));
+        return pco::selectOutliers(window.view(xyz), params, requested, progressFor(cb, "Local density (stage 1)"));
     });
     const Stage1Summary summary(stage1.reasons, stage1.density, stage1.threshold, requested);
 
     mesh_bridge::writeVertexQuality(model, pco::outlierScore(stage1.density, stage1.reasons));
     writeReasons(model.cm, stage1.reasons);
-    if (!margin.empty()) {
+    if (!window.margin.empty()) {
         mesh_bridge::writeVertexAttribute(model.cm, kExactAttribute, asDoubles(pco::exactReasons(stage1.density, stage1.reasons)));
         mesh_bridge::writeVertexAttribute(model.cm, kReachAttribute, stage1.density.reach);
     }
@@ -404,13 +419,12 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const R
     params.min_deviation_sigmas = parameters.getFloat("min_deviation_sigmas");
     requireMemory(name, model, pco::estimatedProjectionBytes(model.cm.vn));
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
-    const std::vector<double> margin = mesh_bridge::readVertexAttribute(model.cm, kMarginAttribute);
+    const Window window(model.cm);
     const pco::Projection projection = guarded(name, [&] {
-        return pco::projectToLocalPlanes({xyz.data(), xyz.size() / 3, margin.empty() ? nullptr : margin.data()},
-                                         params, progressFor(cb, "Plane projection"));
+        return pco::projectToLocalPlanes(window.view(xyz), params, progressFor(cb, "Plane projection"));
     });
     mesh_bridge::setVertexCoordinates(model, projection.xyz);
-    if (!margin.empty()) {
+    if (!window.margin.empty()) {
         mesh_bridge::writeVertexAttribute(model.cm, kExactAttribute, asDoubles(projection.exact));
         mesh_bridge::writeVertexAttribute(model.cm, kVariationAttribute, projection.variation);
     }

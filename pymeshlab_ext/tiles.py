@@ -48,11 +48,12 @@ from ._plugin import PLANE_PROJECTION, SELECT_BY_DENSITY
 
 LAS_CHUNK_POINTS = 2_000_000
 """LAS/LAZ inputs are read this many points at a time, so no process holds a whole input."""
-HALO_NEIGHBOR_DISTANCES = 1.5
+HALO_NEIGHBOR_DISTANCES = 3.0
 """The first halo is this many times the largest k-th neighbour distance of a sample of the tile's points
 (a point's pro reads its k neighbours and the nearest few of theirs)."""
 HALO_SAMPLE = 2000
-MARGIN_ATTRIBUTE, EXACT_ATTRIBUTE, REACH_ATTRIBUTE = "tile_margin", "tile_exact", "tile_reach"
+MARGIN_ATTRIBUTE, HALO_ATTRIBUTE = "tile_margin", "tile_halo"
+EXACT_ATTRIBUTE, REACH_ATTRIBUTE = "tile_exact", "tile_reach"
 VARIATION_ATTRIBUTE = "plane_variation"
 LOADED_INDEX = "loaded_index"
 STAGE1_PARAMS = ("k_neighbors", "prob_threshold", "density_scale", "min_component_size")
@@ -269,7 +270,7 @@ def _wider_halo(grid: Grid, tile: int, halo: float, xyz: np.ndarray, reach: np.n
     return float(max(1.1 * needed, 1.25 * halo))
 
 
-def _mesh_set(window: dict):
+def _mesh_set(window: dict, halo_as_context: bool = True):
     import pymeshlab
 
     from ._plugin import load
@@ -280,6 +281,8 @@ def _mesh_set(window: dict):
     mesh = ms.current_mesh()
     mesh.add_vertex_custom_scalar_attribute(np.arange(len(window["xyz"]), dtype=np.float64), LOADED_INDEX)
     mesh.add_vertex_custom_scalar_attribute(np.minimum(window["margin"], np.finfo(np.float64).max), MARGIN_ATTRIBUTE)
+    if halo_as_context:
+        mesh.add_vertex_custom_scalar_attribute((~window["own"]).astype(np.float64), HALO_ATTRIBUTE)
     return ms
 
 
@@ -293,13 +296,16 @@ def _stage1_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     target = work_path / "stage1" / f"{_tile_name(tile)}.npz"
     own = _own_points(work_path, tile)
     k = params["k_neighbors"]
-    halo = _first_halo(own["xyz"], k, grid)
+    halo = first_halo = _first_halo(own["xyz"], k, grid)
     reruns = 0
+    # The halo's points serve as neighbours only (cheap), unless a small group of the tile reaches into
+    # halo points no own point had as a neighbour: then the halo is computed too.
+    halo_as_context = True
     while True:
         window = _window(grid, tile, halo, lambda t: own if t == tile else _own_points(work_path, t))
         whole = _whole_cloud(grid, halo)
         if len(window["ids"]) > k or whole:
-            ms = _mesh_set(window)
+            ms = _mesh_set(window, halo_as_context)
             ms.apply_filter("meshing_remove_duplicate_vertices")
             mesh = ms.current_mesh()
             rows = mesh.vertex_custom_scalar_attribute_array(LOADED_INDEX).astype(np.int64)
@@ -307,10 +313,13 @@ def _stage1_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
                 result = ms.apply_filter(SELECT_BY_DENSITY, **params)
                 mine = window["own"][rows]
                 exact = mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0
-                if exact.all() or whole:
+                if exact.all() or (whole and not halo_as_context):
                     break
-                halo = _wider_halo(grid, tile, halo, window["xyz"][rows[mine]][~exact],
-                                   mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact])
+                reach = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
+                if halo_as_context and (reach < window["margin"][rows[mine]][~exact]).all():
+                    halo_as_context = False
+                else:
+                    halo = _wider_halo(grid, tile, halo, window["xyz"][rows[mine]][~exact], reach)
                 reruns += 1
                 continue
             if whole:
@@ -326,12 +335,14 @@ def _stage1_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     reason[position] = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine].astype(np.int8)
     score[position] = mesh.vertex_scalar_array()[mine]
     _save(target, ids=own["ids"], reason=reason, score=score, duplicate=duplicate)
-    return {"tile": tile, "halo": halo, "reruns": reruns, "points": len(own["ids"]),
+    return {"tile": tile, "first_halo": first_halo, "halo": halo, "reruns": reruns, "points": len(own["ids"]),
             "largest_group": int(result["largest_group_number"]), "peak_bytes": _peak_bytes(), "pid": os.getpid()}
 
 
 def _kept_points(work: Path, tile: int) -> dict[str, np.ndarray]:
     points = _own_points(work, tile)
+    if len(points["ids"]) == 0:  # a tile of the grid that holds no points
+        return points
     stage1 = np.load(work / "stage1" / f"{_tile_name(tile)}.npz")
     kept = ~stage1["duplicate"] & (stage1["reason"] == 0)
     return {"xyz": points["xyz"][kept], "ids": points["ids"][kept]}
@@ -343,7 +354,7 @@ def _stage2_task(tile: int, grid: Grid, work: str, params: dict, first_halo: flo
     work_path = Path(work)
     own = _kept_points(work_path, tile)
     neighbours = params["plane_k_neighbors"] * params["plane_scales"]
-    halo, reruns = first_halo, 0
+    halo, reruns = first_halo, 0  # stage 1's first: its k is larger than stage 2's
     if len(own["ids"]):
         while True:
             window = _window(grid, tile, halo, lambda t: own if t == tile else _kept_points(work_path, t))
@@ -578,8 +589,7 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     guard = None
     stage2_summary: dict = {}
     if project:
-        first_halo = {t: s["halo"] for t, s in stage1_summary.items()}
-        results = timed("stage 2", _stage2_task, [(t, grid, str(work), stage2, first_halo[str(t)])
+        results = timed("stage 2", _stage2_task, [(t, grid, str(work), stage2, stage1_summary[str(t)]["first_halo"])
                                                   for t in pending("stage2")])
         stage2_summary = _add_summaries(work, "stage2", results)
         guard = values["max_surface_variation"]

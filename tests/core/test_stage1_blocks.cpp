@@ -103,7 +103,7 @@ TEST(Stage1Blocks, ManySmallBlocksGiveTheDirectDefinition) {
         params.num_threads = 2;
         const auto expected = directProbability(xyz, params.k_neighbors, scale);
         for (std::size_t block : {std::size_t(97), std::size_t(1000), std::size_t(5000)}) {
-            const auto by_position = detail::runStage1(params, index, kGraphNeighbors, {}, 0, 100, nullptr, block);
+            const auto by_position = detail::runStage1(params, index, kGraphNeighbors, {}, 0, 100, nullptr, nullptr, block);
             const auto pro = detail::toCallerOrder(by_position.density.probability, index);
             for (std::size_t i = 0; i < expected.size(); ++i)
                 ASSERT_NEAR(pro[i], expected[i], 1e-12) << "point " << i << ", blocks of " << block << ", scale "
@@ -128,7 +128,7 @@ public:
     }
     bool finishesFromNeighbours() const override { return true; }
     bool measured(std::size_t s) const override { return statistic[s] >= 0.0; }
-    void measure(std::size_t s, const double* dist) override { statistic[s] = dist[k_ - 1]; }
+    void measure(std::size_t s, const std::uint32_t*, const double* dist) override { statistic[s] = dist[k_ - 1]; }
     void finish(std::size_t s, const std::uint32_t* positions, double*) override {
         ++finishes[s];
         for (int j = 0; j < k_; ++j)

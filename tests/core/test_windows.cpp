@@ -93,6 +93,40 @@ TEST(Window, ExactPointsGetTheWholeCloudsStage1) {
     EXPECT_GT(sparse_exact_only_so, 0u);
 }
 
+TEST(Window, ContextPointsServeAsNeighboursOnly) {
+    const std::vector<double> whole = sceneWithStraysAndBlobs();
+    const Window w = windowBelow(whole, 0.6);
+    std::vector<std::uint8_t> context(w.source.size());
+    for (std::size_t i = 0; i < context.size(); ++i) context[i] = whole[3 * w.source[i]] >= 0.5;
+    PointsView with_context = w.view();
+    with_context.context = context.data();
+    for (DensityScale scale : {DensityScale::Surroundings, DensityScale::Point}) {
+        DensityParams params;
+        params.density_scale = scale;
+        const double delta = scale == DensityScale::Point ? 0.6 : 0.0;
+        const Stage1Selection full = selectOutliers(view(whole), params, delta);
+        const Stage1Selection all = selectOutliers(w.view(), params, delta);
+        const Stage1Selection part = selectOutliers(with_context, params, delta);
+        const std::vector<std::uint8_t> exact_all = exactReasons(all.density, all.reasons);
+        const std::vector<std::uint8_t> exact_part = exactReasons(part.density, part.reasons);
+        std::size_t own = 0, exact = 0;
+        for (std::size_t i = 0; i < context.size(); ++i) {
+            if (context[i]) {
+                EXPECT_FALSE(exact_part[i]);
+                continue;
+            }
+            ++own;
+            EXPECT_EQ(exact_part[i], exact_all[i]) << "the context's points are measured where they are needed";
+            if (whole[3 * w.source[i] + 2] < 0.01) EXPECT_TRUE(exact_part[i]) << "the halo holds all a surface point needs";
+            if (!exact_part[i]) continue;
+            ++exact;
+            EXPECT_EQ(part.density.probability[i], full.density.probability[w.source[i]]);
+            EXPECT_EQ(part.reasons[i], full.reasons[w.source[i]]);
+        }
+        EXPECT_GT(exact, own * 95 / 100);
+    }
+}
+
 TEST(Window, ExactPointsGetTheWholeCloudsPlanes) {
     const std::vector<double> whole = pco_test::noisyPlane(20000, 0.002, 3);
     PlaneParams params;
@@ -113,6 +147,21 @@ TEST(Window, ExactPointsGetTheWholeCloudsPlanes) {
     }
     EXPECT_GT(exact, w.source.size() * 9 / 10);
     EXPECT_TRUE(full.variation.empty());
+    // Context points are not fitted; the others' planes stay the same.
+    std::vector<std::uint8_t> context(w.source.size());
+    for (std::size_t i = 0; i < context.size(); ++i) context[i] = w.margin[i] < 0.05;
+    PointsView with_context = w.view();
+    with_context.context = context.data();
+    const Projection fitted = projectToLocalPlanes(with_context, params);
+    for (std::size_t i = 0; i < context.size(); ++i) {
+        if (context[i]) {
+            EXPECT_TRUE(std::isnan(fitted.variation[i]) && !fitted.exact[i]);
+            for (int c = 0; c < 3; ++c) EXPECT_EQ(fitted.xyz[3 * i + c], w.xyz[3 * i + c]);
+        } else {
+            EXPECT_EQ(fitted.exact[i], part.exact[i]);
+            EXPECT_EQ(fitted.variation[i], part.variation[i]);
+        }
+    }
 }
 
 TEST(Window, RejectsWhatIsSetOverTheWholeCloud) {

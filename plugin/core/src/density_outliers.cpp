@@ -118,10 +118,13 @@ struct Components {
 /// kept only when one of its ends is exact (so every kept link is one of the whole cloud's), a
 /// component of at least min_component_size points is then part of a large one, and a smaller one is
 /// exact when all its points are. The largest is not spared there (the cloud's may lie outside).
+/// \p has_row (empty: all) tells which points' rows are known: a context point no visited point needed
+/// has none, and no links.
 Components detachedComponents(PointsView points, const std::vector<std::uint32_t>& neighbors, int stored, int m,
                               const std::vector<double>& spacing, const std::vector<double>& mth_distance,
                               const std::vector<std::uint32_t>& input_index, int min_component_size,
-                              const std::vector<double>& margin, int threads) {
+                              const std::vector<double>& margin, const std::vector<std::uint8_t>& has_row,
+                              int threads) {
     static_assert(kGraphNeighbors <= 8, "one bit per graph neighbour in a byte");
     const std::size_t n = points.size;
     const long long count = static_cast<long long>(n);
@@ -133,6 +136,10 @@ Components detachedComponents(PointsView points, const std::vector<std::uint32_t
 #pragma omp parallel for num_threads(threads) schedule(static)
         for (long long i = 0; i < count; ++i) {
             const std::uint32_t* mine = &neighbors[static_cast<std::size_t>(i) * stored];
+            if (!has_row.empty() && !has_row[i]) {
+                out.link_reach[i] = std::numeric_limits<double>::infinity();
+                continue;
+            }
             double reach = mth_distance[i];
             for (int j = 0; j < m; ++j)
                 reach = std::max(reach, distance(points.point(i), points.point(mine[j])) + mth_distance[mine[j]]);
@@ -146,9 +153,10 @@ Components detachedComponents(PointsView points, const std::vector<std::uint32_t
     for (long long i = 0; i < count; ++i) {
         const std::uint32_t* mine = &neighbors[static_cast<std::size_t>(i) * stored];
         std::uint8_t bits = 0;
-        for (int j = 0; j < m; ++j) {
+        for (int j = 0; j < m && (has_row.empty() || has_row[i]); ++j) {
             const std::uint32_t other = mine[j];
             if (window && !exact_links[i] && !exact_links[other]) continue;
+            if (!has_row.empty() && !has_row[other]) continue;
             const double d = distance(points.point(i), points.point(other));
             const std::uint32_t* theirs = &neighbors[static_cast<std::size_t>(other) * stored];
             const bool mutual = std::find(theirs, theirs + m, static_cast<std::uint32_t>(i)) != theirs + m;
@@ -226,13 +234,19 @@ class Stage1Visitor : public detail::NeighbourVisitor {
     detail::Stage1Output& out_;
 
 public:
+    /// \p context (by position; empty for none): the points that serve as neighbours only.
     Stage1Visitor(const DensityParams& params, PointsView points, detail::DensityModel& model, int stored,
-                  bool window, detail::Stage1Output& out)
+                  bool window, const std::vector<std::uint8_t>& context, detail::Stage1Output& out)
         : params_(params), points_(points), model_(model), k_(params.k_neighbors),
-          m_(std::min(params.k_neighbors, kGraphNeighbors)), stored_(stored), out_(out),
+          m_(std::min(params.k_neighbors, kGraphNeighbors)), stored_(stored), out_(out), context_(context),
           own(points.size, -1.0), spacing(points.size), seen(params.use_viewpoint ? points.size : 0),
           reach(window ? points.size : 0), statistic_reach(window ? points.size : 0),
-          mth_distance(window ? points.size : 0) {}
+          mth_distance(window ? points.size : 0, std::numeric_limits<double>::infinity()) {}
+
+private:
+    const std::vector<std::uint8_t>& context_;
+
+public:
 
     /// Off during the sweep that only gathers the statistics for a cloud-wide reduction.
     bool scoring = true;
@@ -255,13 +269,21 @@ public:
         std::copy(positions, positions + stored_, &out_.neighbors[s * stored_]);
         if (scoring && !model_.fromNeighbours()) out_.density.probability[s] = model_.probability(dist, k_, own[s], nullptr);
     }
-    bool finishesFromNeighbours() const override { return scoring && model_.fromNeighbours(); }
+    // With context points, their neighbour rows are kept when they are measured (the graph reads them).
+    bool finishesFromNeighbours() const override { return scoring && (model_.fromNeighbours() || !context_.empty()); }
+    bool wanted(std::size_t s) const override { return context_.empty() || !context_[s]; }
     bool measured(std::size_t s) const override { return own[s] >= 0.0; }
-    void measure(std::size_t s, const double* dist) override {
+    void measure(std::size_t s, const std::uint32_t* positions, const double* dist) override {
         own[s] = model_.statistic(dist, k_);
-        if (!statistic_reach.empty()) statistic_reach[s] = dist[model_.measuredFrom(k_) - 1];
+        if (statistic_reach.empty()) return;
+        statistic_reach[s] = dist[model_.measuredFrom(k_) - 1];
+        if (context_.empty()) return;
+        spacing[s] = dist[m_ - 1] > 0.0 ? dist[m_ - 1] : meanDistance(dist, k_);
+        mth_distance[s] = dist[m_ - 1];
+        std::copy(positions, positions + stored_, &out_.neighbors[s * stored_]);
     }
     void finish(std::size_t s, const std::uint32_t* positions, double* scratch) override {
+        if (!model_.fromNeighbours()) return;  // scored in visit; finished only for the context's rows
         double* around = scratch;  // the neighbours' statistics
         double* dist = scratch + k_;
         for (int j = 0; j < k_; ++j) around[j] = own[positions[j]];
@@ -291,7 +313,8 @@ public:
 namespace detail {
 
 Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, const ProgressFn& progress,
-                       int progress_begin, int progress_end, const double* margin, std::size_t block_points) {
+                       int progress_begin, int progress_end, const double* margin, const std::uint8_t* context,
+                       std::size_t block_points) {
     const PointsView points = index.orderedPoints();
     const std::size_t n = points.size;
     const int k = params.k_neighbors;
@@ -300,12 +323,14 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
     const std::unique_ptr<DensityModel> model = makeDensityModel(params.density_scale);
     std::vector<double> margin_by_position(margin ? n : 0);
     for (std::size_t s = 0; s < margin_by_position.size(); ++s) margin_by_position[s] = margin[index.spatialOrder()[s]];
+    std::vector<std::uint8_t> context_by_position(margin && context ? n : 0);
+    for (std::size_t s = 0; s < context_by_position.size(); ++s) context_by_position[s] = context[index.spatialOrder()[s]];
 
     Stage1Output out;
     out.stored = std::min(k, std::max(stored, m));
     out.neighbors.resize(n * out.stored);
     out.density.probability.resize(n);
-    Stage1Visitor visitor(params, points, *model, out.stored, margin != nullptr, out);
+    Stage1Visitor visitor(params, points, *model, out.stored, margin != nullptr, context_by_position, out);
     // A model that reduces over the cloud needs every statistic before the first score: a first
     // sweep gathers them, a second one searches again and scores.
     const int sweeps = model->reducesOverCloud() ? 2 : 1;
@@ -318,9 +343,12 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
         if (!visitor.scoring) model->reduce(visitor.own);
     }
     Components components;
+    std::vector<std::uint8_t> has_row(context_by_position.size());
+    for (std::size_t s = 0; s < has_row.size(); ++s) has_row[s] = visitor.measured(s);
     if (params.min_component_size > 0)
         components = detachedComponents(points, out.neighbors, out.stored, m, visitor.spacing, visitor.mth_distance,
-                                        index.spatialOrder(), params.min_component_size, margin_by_position, threads);
+                                        index.spatialOrder(), params.min_component_size, margin_by_position, has_row,
+                                        threads);
     out.density.detached = params.min_component_size > 0 ? std::move(components.detached) : std::vector<std::uint8_t>(n, 0);
     out.density.largest_component = components.largest;
     if (margin) {
@@ -328,6 +356,10 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
         out.density.group_exact.assign(n, 1);
         out.density.reach = std::move(visitor.reach);
         for (std::size_t s = 0; s < n; ++s) {
+            if (!context_by_position.empty() && context_by_position[s]) {
+                out.density.group_exact[s] = 0;
+                continue;
+            }
             out.density.pro_exact[s] = out.density.reach[s] < margin_by_position[s];
             if (components.link_reach.empty()) continue;
             out.density.group_exact[s] = components.exact[s];
@@ -358,7 +390,8 @@ DensityResult localDensity(PointsView points, const DensityParams& params, const
     const KnnIndex index(points);
     detail::report(progress, detail::kIndexPercent);
     const DensityResult by_position =
-        detail::runStage1(params, index, kGraphNeighbors, progress, detail::kIndexPercent, 100, points.margin).density;
+        detail::runStage1(params, index, kGraphNeighbors, progress, detail::kIndexPercent, 100, points.margin,
+                          points.context).density;
     return detail::toCallerOrder(by_position, index);
 }
 

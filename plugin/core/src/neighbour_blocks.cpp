@@ -48,7 +48,7 @@ void visitNeighbourBlocks(const KnnIndex& index, int k, std::size_t block_points
             buffers.ahead.clear();
 #pragma omp for schedule(dynamic, 256)
             for (long long s = static_cast<long long>(begin); s < end; ++s) {
-                if (!pass.advance()) continue;
+                if (!pass.advance() || !visitor.wanted(s)) continue;
                 std::uint32_t* positions = &block_positions[(s - begin) * k];
                 // Successive positions of a thread are mostly neighbours: the last one bounds the search.
                 const double bound_sq = buffers.last >= 0 ? kNearestBoundSq(points.point(s), points.point(buffers.last),
@@ -62,11 +62,12 @@ void visitNeighbourBlocks(const KnnIndex& index, int k, std::size_t block_points
                 visitor.visit(s, positions, buffers.dist.data());
                 if (from_neighbours)
                     for (int j = 0; j < k; ++j)
-                        if (positions[j] >= end && !visitor.measured(positions[j])) buffers.ahead.push_back(positions[j]);
+                        if ((positions[j] >= end || !visitor.wanted(positions[j])) && !visitor.measured(positions[j]))
+                            buffers.ahead.push_back(positions[j]);
             }
             if (!from_neighbours) continue;
             // The neighbours in blocks still to come (a few percent of the points, along the block's
-            // border), each measured once; their own block searches them again.
+            // border) and those not wanted, each measured once; their own block searches the first again.
 #pragma omp critical
             ahead.insert(ahead.end(), buffers.ahead.begin(), buffers.ahead.end());
 #pragma omp barrier
@@ -82,11 +83,11 @@ void visitNeighbourBlocks(const KnnIndex& index, int k, std::size_t block_points
                 index.neighborsOfPosition(position, k, buffers.early_positions.data(), buffers.dist_sq.data(),
                                           buffers.scratch_positions.data(), buffers.scratch_dist_sq.data());
                 buffers.takeRoots(k);
-                visitor.measure(position, buffers.dist.data());
+                visitor.measure(position, buffers.early_positions.data(), buffers.dist.data());
             }
 #pragma omp for schedule(dynamic, 256)
             for (long long s = static_cast<long long>(begin); s < end; ++s)
-                visitor.finish(s, &block_positions[(s - begin) * k], buffers.scratch.data());
+                if (visitor.wanted(s)) visitor.finish(s, &block_positions[(s - begin) * k], buffers.scratch.data());
 #pragma omp single
             ahead.clear();
         }

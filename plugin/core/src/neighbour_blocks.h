@@ -36,10 +36,13 @@ public:
     virtual void visit(std::size_t s, const std::uint32_t* positions, const double* dist) = 0;
     /// True when finish() reads its neighbours' statistics: those in later blocks are then measured early.
     virtual bool finishesFromNeighbours() const { return false; }
+    /// False for the points that serve only as neighbours: they are measured when a visited point needs
+    /// them, never visited nor finished.
+    virtual bool wanted(std::size_t) const { return true; }
     /// Whether the statistic of point \p s is known yet.
     virtual bool measured(std::size_t) const { return true; }
-    /// Point \p s of a later block, measured early from its k neighbour distances.
-    virtual void measure(std::size_t, const double*) {}
+    /// Point \p s of a later block (or not wanted), measured early from its k neighbours (positions, distances).
+    virtual void measure(std::size_t, const std::uint32_t*, const double*) {}
     /// Point \p s again once all its neighbours are measured; \p scratch holds 2k + 2 doubles of this
     /// thread's own.
     virtual void finish(std::size_t, const std::uint32_t*, double*) {}

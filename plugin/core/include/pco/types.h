@@ -21,6 +21,9 @@ struct PointsView {
     /// where the cloud ends too). Stages 1 and 2 then tell which points' results are exact, the ones
     /// the whole cloud would give, because everything they depend on lies nearer than that.
     const double* margin = nullptr;
+    /// With margin, optionally: 1 for the halo's points, which serve as neighbours only: their own
+    /// results are not computed (and not exact), which saves most of the halo's cost.
+    const std::uint8_t* context = nullptr;
 
     const double* point(std::size_t i) const { return data + 3 * i; }
 };

@@ -1,0 +1,146 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# Copyright (C) 2026 The pymeshlab_ext authors
+"""Tiled cleaning on Dask against one process: throughput per core and peak memory per worker.
+
+    .venv/bin/python benchmarks/tiled.py --tiles 50 --one-process-tiles 5 --workers 2 --worker-memory 4GB \
+        > benchmarks/tiled.md
+
+Generates survey tiles on disk (50 m × 50 m, 2 M points each by default: wavy ground, walls, a tree
+canopy volume, 0.2 % strays in the air, scanner noise), cleans ``--tiles`` of them as one cloud with
+``pymeshlab-ext clean --tile 50`` on a LocalCluster of ``--workers`` single-threaded workers, and
+``--one-process-tiles`` of them merged in one process (the two-stage filter on every core). Prints a
+Markdown table. Needs the disk for about 170 bytes per point.
+"""
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+TILE = 50.0
+
+
+def survey_tile(ix: int, iy: int, points: int, seed: int = 0) -> np.ndarray:
+    """One generated tile at (ix, iy): ground, two walls, a canopy, strays; noise of 1 cm."""
+    rng = np.random.default_rng([seed, ix, iy])
+    x0, y0 = ix * TILE, iy * TILE
+    n_ground, n_wall, n_tree, n_stray = (int(points * s) for s in (0.80, 0.12, 0.078, 0.002))
+
+    def ground_z(x, y):
+        return 2.0 * np.sin(x / 37.0) + 1.5 * np.cos(y / 23.0) + 0.3 * np.sin((x + y) / 5.0)
+
+    gx, gy = rng.uniform(x0, x0 + TILE, n_ground), rng.uniform(y0, y0 + TILE, n_ground)
+    parts = [np.column_stack([gx, gy, ground_z(gx, gy) + rng.normal(0, 0.01, n_ground)])]
+    for w in range(2):  # walls 30 m long, 8 m high, along x then along y
+        t, h = rng.uniform(0, 30, n_wall // 2), rng.uniform(0, 8, n_wall // 2)
+        fixed = (y0 + 10 + 25 * w) * np.ones_like(t) + rng.normal(0, 0.01, len(t))
+        wx, wy = (x0 + 10 + t, fixed) if w == 0 else (x0 + 10 + 25 * w + rng.normal(0, 0.01, len(t)), y0 + 10 + t)
+        parts.append(np.column_stack([wx, wy, ground_z(wx, wy) + h]))
+    centre = np.array([x0 + 35, y0 + 15])
+    direction = rng.normal(size=(n_tree, 3))
+    direction /= np.linalg.norm(direction, axis=1)[:, None]
+    radius = 4.0 * rng.uniform(0.6, 1.0, n_tree) ** (1 / 3)
+    tree = direction * radius[:, None] + [centre[0], centre[1], ground_z(*centre) + 9.0]
+    parts.append(tree)
+    sx, sy = rng.uniform(x0, x0 + TILE, n_stray), rng.uniform(y0, y0 + TILE, n_stray)
+    parts.append(np.column_stack([sx, sy, ground_z(sx, sy) + rng.uniform(1, 30, n_stray)]))
+    return np.vstack(parts)
+
+
+def write_tile(path: str, ix: int, iy: int, points: int) -> int:
+    import pymeshlab
+
+    xyz = survey_tile(ix, iy, points)
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=xyz))
+    ms.save_current_mesh(path, binary=True)
+    return len(xyz)
+
+
+def grid_positions(count: int) -> list[tuple[int, int]]:
+    side = int(np.ceil(np.sqrt(count)))
+    return [(i // side, i % side) for i in range(count)]
+
+
+def one_process(paths: list[Path]) -> tuple[int, float]:
+    """Loads and merges the tiles, then cleans them in this process; returns points and seconds."""
+    import pymeshlab
+
+    from pymeshlab_ext import pipelines
+
+    start = time.perf_counter()
+    xyz = []
+    for path in paths:
+        ms = pymeshlab.MeshSet()
+        ms.load_new_mesh(str(path))
+        xyz.append(ms.current_mesh().vertex_matrix())
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.vstack(xyz)))
+    points = ms.current_mesh().vertex_number()
+    del xyz
+    pipelines.clean_pipeline().run(ms)
+    return points, time.perf_counter() - start
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--tiles", type=int, default=50)
+    parser.add_argument("--tile-points", type=int, default=2_000_000)
+    parser.add_argument("--one-process-tiles", type=int, default=5)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--worker-memory", default="4GB")
+    parser.add_argument("--folder", type=Path, help="where to generate (default: a temporary folder, removed)")
+    args = parser.parse_args()
+
+    from distributed import Client, LocalCluster
+
+    from pymeshlab_ext import tiles
+
+    folder = args.folder or Path(tempfile.mkdtemp(prefix="pco-tiled-"))
+    inputs = folder / "survey"
+    inputs.mkdir(parents=True, exist_ok=True)
+    cores = os.cpu_count() or 1
+    with LocalCluster(n_workers=args.workers, threads_per_worker=1, memory_limit=args.worker_memory,
+                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+        positions = grid_positions(args.tiles)
+        paths = [inputs / f"survey_{ix:03d}_{iy:03d}.ply" for ix, iy in positions]
+        futures = [client.submit(write_tile, str(p), ix, iy, args.tile_points, pure=False)
+                   for p, (ix, iy) in zip(paths, positions) if not p.exists()]
+        client.gather(futures)
+        print(f"generated {len(paths)} tiles in {inputs}", file=sys.stderr)
+        out = folder / "cleaned"
+        shutil.rmtree(out, ignore_errors=True)
+        start = time.perf_counter()
+        run = tiles.clean_tiled(paths, out, TILE, client=client, progress=tiles.print_progress)
+        tiled_seconds = time.perf_counter() - start
+    points_one, seconds_one = one_process(paths[:args.one_process_tiles])
+    per_core_one = points_one / seconds_one / cores
+    per_core_tiled = run.points / tiled_seconds / args.workers
+    print("| run | points | cores | wall time | points/s per core | peak memory |")
+    print("|---|---|---|---|---|---|")
+    print(f"| one process (two-stage filter, {cores} threads) | {points_one / 1e6:.0f} M | {cores} | {seconds_one:.0f} s | "
+          f"{per_core_one:,.0f} | — |")
+    print(f"| tiled, {args.workers} Dask workers limited to {args.worker_memory} | {run.points / 1e6:.0f} M "
+          f"({run.tiles} tiles) | {args.workers} | {tiled_seconds:.0f} s | {per_core_tiled:,.0f} "
+          f"(**{per_core_tiled / per_core_one:.2f}×**) | {run.peak_worker_bytes / 2**30:.2f} GiB per worker |")
+    print()
+    print(f"Tiled passes: " + ", ".join(f"{name} {s:.0f} s" for name, s in run.seconds.items())
+          + f"; halos (stage 1) {min(run.halos['stage 1']):.2f}–{max(run.halos['stage 1']):.2f} m; tiles rerun "
+          f"with a wider halo: {run.reruns['stage 1']} (stage 1), {run.reruns['stage 2']} (stage 2); "
+          f"{run.kept / 1e6:.2f} M kept ({100 * (1 - run.kept / run.points):.2f} % removed).")
+    print()
+    print(f"Command: `{' '.join(['.venv/bin/python', *sys.argv])}` on {cores} cores.")
+    if args.folder is None:
+        shutil.rmtree(folder)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
