@@ -131,10 +131,10 @@ def main() -> int:
           f"({run.tiles} tiles) | {args.workers} | {tiled_seconds:.0f} s | {per_core_tiled:,.0f} "
           f"(**{per_core_tiled / per_core_one:.2f}×**) | {run.peak_worker_bytes / 2**30:.2f} GiB per worker |")
     print()
-    print(f"Tiled passes: " + ", ".join(f"{name} {s:.0f} s" for name, s in run.seconds.items())
-          + f"; halos (stage 1) {min(run.halos['stage 1']):.2f}–{max(run.halos['stage 1']):.2f} m; tiles rerun "
-          f"with a wider halo: {run.reruns['stage 1']} (stage 1), {run.reruns['stage 2']} (stage 2); "
-          f"{run.kept / 1e6:.2f} M kept ({100 * (1 - run.kept / run.points):.2f} % removed).")
+    print("Tiled passes: " + ", ".join(f"{name} {s:.0f} s" for name, s in run.seconds.items())
+          + f"; halos {min(run.halos):.2f}–{max(run.halos):.2f} m (scored bands {min(run.bands):.2f}–"
+          f"{max(run.bands):.2f} m); reruns {run.reruns}; {run.kept / 1e6:.2f} M kept "
+          f"({100 * (1 - run.kept / run.points):.2f} % removed).")
     print()
     print(f"Command: `{' '.join(['.venv/bin/python', *sys.argv])}` on {cores} cores.")
     if args.folder is None:

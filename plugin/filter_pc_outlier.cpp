@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <limits>
 
 #include <pco/density_outliers.h>
 #include <pco/plane_projection.h>
@@ -54,10 +55,13 @@ const char* const kReasonAttribute = "outlier_reason";
 /// projection filter kVariationAttribute, the surface variation its guard compares; stage 1 also writes
 /// kReachAttribute, how far each vertex's result looked (so that a halo too narrow can be widened enough at once).
 const char* const kMarginAttribute = "tile_margin";
-/// 1 for the halo's vertices (pco::PointsView::context), which serve as neighbours only.
+/// For the halo's vertices, what they are for (pco::WindowRole: 1 scored, 2 neighbour only); 0 for the tile's own.
 const char* const kHaloAttribute = "tile_halo";
 const char* const kExactAttribute = "tile_exact";
 const char* const kReachAttribute = "tile_reach";
+/// The two-stage filter's, see pco::TwoStageResult: its stage 2 is exact for a vertex where kPlaneExactAttribute is 1.
+const char* const kPlaneExactAttribute = "tile_plane_exact";
+const char* const kPlaneReachAttribute = "tile_plane_reach";
 const char* const kVariationAttribute = "plane_variation";
 
 std::vector<double> asDoubles(const std::vector<std::uint8_t>& flags) { return {flags.begin(), flags.end()}; }
@@ -65,14 +69,15 @@ std::vector<double> asDoubles(const std::vector<std::uint8_t>& flags) { return {
 /// The window a tiled run loaded (kMarginAttribute, kHaloAttribute), as the view of \p xyz the core reads.
 struct Window {
     std::vector<double> margin;
-    std::vector<std::uint8_t> context;
+    std::vector<std::uint8_t> role;
 
     explicit Window(CMeshO& mesh) : margin(mesh_bridge::readVertexAttribute(mesh, kMarginAttribute)) {
-        for (double halo : mesh_bridge::readVertexAttribute(mesh, kHaloAttribute)) context.push_back(halo != 0.0);
+        for (double halo : mesh_bridge::readVertexAttribute(mesh, kHaloAttribute))
+            role.push_back(halo >= 2.0 ? pco::kNeighbourPoint : halo >= 1.0 ? pco::kScoredPoint : pco::kOwnPoint);
     }
     pco::PointsView view(const std::vector<double>& xyz) const {
         return {xyz.data(), xyz.size() / 3, margin.empty() ? nullptr : margin.data(),
-                context.size() == margin.size() && !margin.empty() ? context.data() : nullptr};
+                role.size() == margin.size() && !margin.empty() ? role.data() : nullptr};
     }
 };
 
@@ -85,10 +90,12 @@ struct Stage1Summary {
     double threshold = 0.0;
     bool automatic = false;
     double angular_step = 0.0;  ///< radians, with a viewpoint
+    int largest_group = 0;      ///< points in the largest component of the neighbour graph
 
     Stage1Summary(const std::vector<pco::OutlierReason>& reasons, const pco::DensityResult& density,
                   double applied_threshold, double requested_threshold)
-        : threshold(applied_threshold), automatic(requested_threshold == 0.0), angular_step(density.angular_step) {
+        : threshold(applied_threshold), automatic(requested_threshold == 0.0), angular_step(density.angular_step),
+          largest_group(static_cast<int>(density.largest_component)) {
         for (pco::OutlierReason reason : reasons) {
             sparse += reason == pco::OutlierReason::Sparse;
             small_group += reason == pco::OutlierReason::SmallGroup;
@@ -111,6 +118,7 @@ struct Stage1Summary {
         results["detached_number"] = detached;
         results["prob_threshold"] = threshold;
         results["angular_step"] = angular_step;
+        results["largest_group_number"] = largest_group;
     }
 };
 
@@ -401,8 +409,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const Ric
     log("Selected %d of %d vertices as outliers (k = %d): %s (per-vertex attribute %s: 1 sparse, 2 small group, "
         "3 veil)",
         selected, model.cm.vn, params.k_neighbors, qUtf8Printable(summary.text()), kReasonAttribute);
-    std::map<std::string, QVariant> results{{"outlier_number", selected},
-                                            {"largest_group_number", static_cast<int>(stage1.density.largest_component)}};
+    std::map<std::string, QVariant> results{{"outlier_number", selected}};
     summary.addTo(results);
     return results;
 }
@@ -454,9 +461,13 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
 
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
     const int input_number = model.cm.vn;
+    const Window window(model.cm);
+    if (!window.margin.empty() && delete_outliers)
+        throw MLException(name + ": a tile (per-vertex attribute " + kMarginAttribute + ") keeps its outliers for "
+                          "the tiled run to delete: untick Delete the outliers");
     // The core runs both stages before the mesh is touched, so a failure leaves it as it was.
     const pco::TwoStageResult result = guarded(name, [&] {
-        return pco::removeOutliersTwoStage({xyz.data(), xyz.size() / 3}, params, requested, plane, project,
+        return pco::removeOutliersTwoStage(window.view(xyz), params, requested, plane, project,
                                            progressFor(cb, "Outlier removal"));
     });
     const Stage1Summary summary(result.reasons, result.density, result.threshold, requested);
@@ -471,6 +482,18 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     } else {
         writeReasons(model.cm, result.reasons);
         if (project) mesh_bridge::setVertexCoordinates(model, keptMovedInPlace(xyz, result.outliers, result.kept_xyz));
+        if (!window.margin.empty()) {
+            mesh_bridge::writeVertexAttribute(model.cm, kExactAttribute, asDoubles(result.exact));
+            mesh_bridge::writeVertexAttribute(model.cm, kReachAttribute, result.density.reach);
+            if (project) {
+                mesh_bridge::writeVertexAttribute(model.cm, kPlaneExactAttribute, asDoubles(result.plane_exact));
+                mesh_bridge::writeVertexAttribute(model.cm, kPlaneReachAttribute, result.plane_reach);
+            }
+            std::vector<double> variation(result.outliers.size(), std::numeric_limits<double>::quiet_NaN());
+            for (std::size_t i = 0, row = 0; i < variation.size() && !result.variation.empty(); ++i)
+                if (!result.outliers[i]) variation[i] = result.variation[row++];
+            mesh_bridge::writeVertexAttribute(model.cm, kVariationAttribute, variation);
+        }
     }
     const double seconds = secondsSince(start);
     const int stage1_number = input_number - outlier_number;

@@ -44,7 +44,7 @@ from typing import Callable, Iterable, Iterator
 import numpy as np
 
 from . import las_io
-from ._plugin import PLANE_PROJECTION, SELECT_BY_DENSITY
+from ._plugin import TWO_STAGE
 
 LAS_CHUNK_POINTS = 2_000_000
 """LAS/LAZ inputs are read this many points at a time, so no process holds a whole input."""
@@ -52,12 +52,12 @@ HALO_NEIGHBOR_DISTANCES = 3.0
 """The first halo is this many times the largest k-th neighbour distance of a sample of the tile's points
 (a point's pro reads its k neighbours and the nearest few of theirs)."""
 HALO_SAMPLE = 2000
+HALO_THINNED = 200_000
 MARGIN_ATTRIBUTE, HALO_ATTRIBUTE = "tile_margin", "tile_halo"
 EXACT_ATTRIBUTE, REACH_ATTRIBUTE = "tile_exact", "tile_reach"
+PLANE_EXACT_ATTRIBUTE, PLANE_REACH_ATTRIBUTE = "tile_plane_exact", "tile_plane_reach"
 VARIATION_ATTRIBUTE = "plane_variation"
 LOADED_INDEX = "loaded_index"
-STAGE1_PARAMS = ("k_neighbors", "prob_threshold", "density_scale", "min_component_size")
-STAGE2_PARAMS = ("plane_k_neighbors", "plane_scales", "min_deviation_sigmas")
 
 
 @dataclass(frozen=True)
@@ -130,8 +130,10 @@ class TiledRun:
     duplicates: int
     projected: int
     guard: float | None
-    halos: dict[str, list[float]]
-    reruns: dict[str, int]
+    halos: list[float]
+    bands: list[float]
+    reruns: int
+    late_planes: int  # kept points whose plane reached beyond their tile's band, fitted after every tile's stage 1
     seconds: dict[str, float]
     peak_worker_bytes: int
     worker_processes: int
@@ -165,8 +167,10 @@ def _own_points(work: Path, tile: int, fields=("xyz", "ids")) -> dict[str, np.nd
     out = {name: np.concatenate([part[name] for part in loaded]) if loaded else None for name in fields}
     if out["ids"] is None:
         return {"xyz": np.empty((0, 3)), "ids": np.empty(0, np.int64), **{n: None for n in fields[2:]}}
-    order = np.argsort(out["ids"], kind="stable")
-    return {name: values[order] for name, values in out.items()}
+    if np.any(np.diff(out["ids"]) < 0):  # the parts are written in the cloud's order: rarely needed
+        order = np.argsort(out["ids"], kind="stable")
+        out = {name: values[order] for name, values in out.items()}
+    return out
 
 
 # -- the split ---------------------------------------------------------------------------------------
@@ -250,27 +254,37 @@ def _window(grid: Grid, tile: int, halo: float, load: Callable[[int], dict]) -> 
     return {"xyz": xyz, "ids": ids, "own": own, "margin": grid.margins(tile, halo, xyz)}
 
 
-def _first_halo(xyz: np.ndarray, k: int, grid: Grid) -> float:
-    """A few k-th neighbour distances of a sample of the tile's own points."""
+def _first_halos(xyz: np.ndarray, k: int, plane_neighbours: int, grid: Grid) -> tuple[float, float]:
+    """The first halo and band of a tile, estimated on a sample of its points: the halo HALO_NEIGHBOR_DISTANCES
+    times their largest k-th neighbour distance (a point's pro reads its k neighbours and the nearest few
+    of theirs); the band, whose points stage 1 scores so that stage 2 knows which are kept, as many times
+    the 99.9th percentile of the distance to the neighbour the widest plane reads. In a tile of more than
+    HALO_THINNED points, the distances are those to the (k × share)-th neighbour among a random share of
+    HALO_THINNED of them: about the same, at a fraction of the cost. Estimates only: each tile's run
+    checks every point."""
     from scipy.spatial import cKDTree
 
-    if len(xyz) <= k:
-        return grid.size
     rng = np.random.default_rng(0)
-    sample = xyz[rng.choice(len(xyz), min(HALO_SAMPLE, len(xyz)), replace=False)]
-    distance = cKDTree(xyz).query(sample, k=k + 1)[0][:, -1]
-    return float(HALO_NEIGHBOR_DISTANCES * distance.max())
+    share = min(1.0, HALO_THINNED / max(len(xyz), 1))
+    thinned = xyz[rng.random(len(xyz)) < share] if share < 1 else xyz
+    ranks = [max(1, math.ceil(r * share)) for r in (k, plane_neighbours)]
+    if len(thinned) <= max(ranks):
+        return grid.size, grid.size
+    sample = thinned[rng.choice(len(thinned), min(HALO_SAMPLE, len(thinned)), replace=False)]
+    distance = cKDTree(thinned).query(sample, k=max(ranks) + 1)[0]
+    halo = HALO_NEIGHBOR_DISTANCES * distance[:, ranks[0]].max()
+    band = HALO_NEIGHBOR_DISTANCES * np.percentile(distance[:, ranks[1]], 99.9) if plane_neighbours else 0.0
+    return float(halo), float(min(halo, band))
 
 
 def _wider_halo(grid: Grid, tile: int, halo: float, xyz: np.ndarray, reach: np.ndarray) -> float:
     """The halo that holds what the inexact points ``xyz`` looked at (``reach``, as far as this window
-    let them see), at least a quarter wider: points whose small group crossed the window's edge need
-    the widening alone."""
+    let them see), at least a quarter wider."""
     needed = np.max(reach - grid.margins(tile, 0.0, xyz[:, :2]), initial=0.0)
     return float(max(1.1 * needed, 1.25 * halo))
 
 
-def _mesh_set(window: dict, halo_as_context: bool = True):
+def _mesh_set(window: dict, role: np.ndarray):
     import pymeshlab
 
     from ._plugin import load
@@ -281,8 +295,7 @@ def _mesh_set(window: dict, halo_as_context: bool = True):
     mesh = ms.current_mesh()
     mesh.add_vertex_custom_scalar_attribute(np.arange(len(window["xyz"]), dtype=np.float64), LOADED_INDEX)
     mesh.add_vertex_custom_scalar_attribute(np.minimum(window["margin"], np.finfo(np.float64).max), MARGIN_ATTRIBUTE)
-    if halo_as_context:
-        mesh.add_vertex_custom_scalar_attribute((~window["own"]).astype(np.float64), HALO_ATTRIBUTE)
+    mesh.add_vertex_custom_scalar_attribute(role.astype(np.float64), HALO_ATTRIBUTE)
     return ms
 
 
@@ -290,91 +303,140 @@ def _whole_cloud(grid: Grid, halo: float) -> bool:
     return halo >= max(grid.high[0] - grid.low[0], grid.high[1] - grid.low[1])
 
 
-def _stage1_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
-    """Duplicates and stage 1 on the tile and a halo wide enough that every own point is exact."""
+OWN, SCORED, NEIGHBOUR = 0, 1, 2
+"""What a window's point is for (the core's WindowRole): the tile's own; a halo point stage 1 scores
+(stage 2 reads whether it is kept); a neighbour only."""
+
+
+def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
+    """Duplicates, then both stages (``meshing_remove_point_cloud_outliers_two_stage``, outliers kept
+    selected, the guard left open) on the tile and a halo wide enough that every own point is exact.
+    Writes each own point's reason, and for the kept ones the projected position and its plane's
+    surface variation, which the guard compares once the whole cloud's median is known."""
+
     work_path = Path(work)
-    target = work_path / "stage1" / f"{_tile_name(tile)}.npz"
     own = _own_points(work_path, tile)
     k = params["k_neighbors"]
-    halo = first_halo = _first_halo(own["xyz"], k, grid)
+    plane_neighbours = params["plane_k_neighbors"] * params["plane_scales"] if params["project"] else 0
+    halo, band = _first_halos(own["xyz"], k, plane_neighbours, grid)
+    first_halo = halo
     reruns = 0
-    # The halo's points serve as neighbours only (cheap), unless a small group of the tile reaches into
-    # halo points no own point had as a neighbour: then the halo is computed too.
-    halo_as_context = True
+    # The halo's points beyond the band serve as neighbours only (cheap), unless a small group of the
+    # tile or a plane reaches into points that no own point had as a neighbour: then all are scored.
+    all_scored = False
     while True:
         window = _window(grid, tile, halo, lambda t: own if t == tile else _own_points(work_path, t))
         whole = _whole_cloud(grid, halo)
-        if len(window["ids"]) > k or whole:
-            ms = _mesh_set(window, halo_as_context)
+        role = np.where(window["own"], OWN, np.where(all_scored | grid.within(tile, band, window["xyz"]), SCORED,
+                                                     NEIGHBOUR))
+        if len(window["ids"]) > max(k, plane_neighbours) or whole:
+            ms = _mesh_set(window, role)
             ms.apply_filter("meshing_remove_duplicate_vertices")
             mesh = ms.current_mesh()
             rows = mesh.vertex_custom_scalar_attribute_array(LOADED_INDEX).astype(np.int64)
-            if len(rows) > k:
-                result = ms.apply_filter(SELECT_BY_DENSITY, **params)
+            if len(rows) > max(k, plane_neighbours):
+                result = ms.apply_filter(TWO_STAGE, **params, delete_outliers=False, use_viewpoint=False)
                 mine = window["own"][rows]
                 exact = mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0
-                if exact.all() or (whole and not halo_as_context):
+                if exact.all() or (whole and all_scored):
                     break
                 reach = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
-                if halo_as_context and (reach < window["margin"][rows[mine]][~exact]).all():
-                    halo_as_context = False
-                else:
+                if (reach >= window["margin"][rows[mine]][~exact]).any():  # stage 1 looked beyond the halo
                     halo = _wider_halo(grid, tile, halo, window["xyz"][rows[mine]][~exact], reach)
+                elif not all_scored:  # a small group reaches into the neighbours-only points
+                    all_scored = True
+                else:
+                    halo *= 1.5
                 reruns += 1
                 continue
             if whole:
-                raise ValueError(f"the cloud has {len(rows)} distinct points, not more than k_neighbors = {k}")
+                raise ValueError(f"the cloud has {len(rows)} distinct points, too few for k_neighbors = {k} "
+                                 f"and {plane_neighbours} plane neighbours")
         halo *= 2.0
         reruns += 1
     mine = window["own"][rows]
-    reason = np.zeros(len(own["ids"]), np.int8)
-    score = np.zeros(len(own["ids"]))
-    duplicate = np.ones(len(own["ids"]), bool)
     position = np.searchsorted(own["ids"], window["ids"][rows[mine]])
+    duplicate = np.ones(len(own["ids"]), bool)
     duplicate[position] = False
+    reason = np.zeros(len(own["ids"]), np.int8)
     reason[position] = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine].astype(np.int8)
-    score[position] = mesh.vertex_scalar_array()[mine]
-    _save(target, ids=own["ids"], reason=reason, score=score, duplicate=duplicate)
-    return {"tile": tile, "first_halo": first_halo, "halo": halo, "reruns": reruns, "points": len(own["ids"]),
-            "largest_group": int(result["largest_group_number"]), "peak_bytes": _peak_bytes(), "pid": os.getpid()}
+    moved = own["xyz"].copy()
+    moved[position] = mesh.vertex_matrix()[mine]
+    variation = np.full(len(own["ids"]), np.nan)
+    pending = np.zeros(len(own["ids"]), bool)  # kept points whose plane reached beyond the band
+    if params["project"]:
+        variation[position] = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[mine]
+        pending[position] = (reason[position] == 0) & (
+            mesh.vertex_custom_scalar_attribute_array(PLANE_EXACT_ATTRIBUTE)[mine] == 0)
+    _save(work_path / "tiles" / f"{_tile_name(tile)}.npz", ids=own["ids"], duplicate=duplicate, reason=reason,
+          moved=moved, variation=variation, pending=pending)
+    return {"tile": tile, "first_halo": first_halo, "halo": halo, "band": band, "reruns": reruns,
+            "pending": int(pending.sum()),
+            "points": len(own["ids"]), "largest_group": int(result["largest_group_number"]), "peak_bytes": _peak_bytes(),
+            "pid": os.getpid()}
 
 
-def _kept_points(work: Path, tile: int) -> dict[str, np.ndarray]:
+def _tile_result(work: Path, tile: int) -> dict[str, np.ndarray]:
+    """A tile's clean result, with the planes of its pending points (``_planes_task``) when done."""
+    result = dict(np.load(work / "tiles" / f"{_tile_name(tile)}.npz"))
+    planes = work / "planes" / f"{_tile_name(tile)}.npz"
+    if planes.exists():
+        patch = np.load(planes)
+        result["moved"][result["pending"]] = patch["moved"]
+        result["variation"][result["pending"]] = patch["variation"]
+    return result
+
+
+def _kept(work: Path, tile: int) -> dict[str, np.ndarray]:
     points = _own_points(work, tile)
     if len(points["ids"]) == 0:  # a tile of the grid that holds no points
         return points
-    stage1 = np.load(work / "stage1" / f"{_tile_name(tile)}.npz")
-    kept = ~stage1["duplicate"] & (stage1["reason"] == 0)
+    result = np.load(work / "tiles" / f"{_tile_name(tile)}.npz")
+    kept = ~result["duplicate"] & (result["reason"] == 0)
     return {"xyz": points["xyz"][kept], "ids": points["ids"][kept]}
 
 
-def _stage2_task(tile: int, grid: Grid, work: str, params: dict, first_halo: float) -> dict:
-    """The unguarded projection of the tile's kept points, with a halo of kept points wide enough that
-    every own plane is the whole cloud's, and each plane's surface variation."""
+def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) -> dict:
+    """The planes of a tile's pending points (kept points whose plane reached beyond the band its clean
+    scored), fitted once every tile's stage 1 is known: the standalone projection, guard open, on those
+    points and the kept points within ``halo`` of them (neighbours only), widened until all are exact."""
+    from scipy.spatial import cKDTree
+
+    from ._plugin import PLANE_PROJECTION
+
     work_path = Path(work)
-    own = _kept_points(work_path, tile)
-    neighbours = params["plane_k_neighbors"] * params["plane_scales"]
-    halo, reruns = first_halo, 0  # stage 1's first: its k is larger than stage 2's
-    if len(own["ids"]):
-        while True:
-            window = _window(grid, tile, halo, lambda t: own if t == tile else _kept_points(work_path, t))
-            if len(window["ids"]) > neighbours + 1 or _whole_cloud(grid, halo):
-                ms = _mesh_set(window)
-                ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
-                                noise_guard_factor=0.0, plane_scales=params["plane_scales"],
-                                min_deviation_sigmas=params["min_deviation_sigmas"])
-                mesh = ms.current_mesh()
-                exact = mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[window["own"]] > 0
-                if exact.all() or _whole_cloud(grid, halo):
-                    break
-            halo *= 2.0
-            reruns += 1
-        projected = mesh.vertex_matrix()[window["own"]]
-        variation = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[window["own"]]
-    else:
-        projected, variation = np.empty((0, 3)), np.empty(0)
-    _save(work_path / "stage2" / f"{_tile_name(tile)}.npz", ids=own["ids"], xyz=projected, variation=variation)
-    return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes(), "pid": os.getpid()}
+    result = np.load(work_path / "tiles" / f"{_tile_name(tile)}.npz")
+    pending_ids = result["ids"][result["pending"]]
+    pending_xyz = _own_points(work_path, tile)["xyz"][result["pending"]]
+    reruns = 0
+    while True:
+        low, high = pending_xyz.min(axis=0) - halo, pending_xyz.max(axis=0) + halo
+        kept = [_kept(work_path, t) for t in grid.tiles_near(tile, halo)]
+        boxed = [((k["xyz"] >= low) & (k["xyz"] <= high)).all(axis=1) for k in kept]
+        xyz = np.concatenate([k["xyz"][b] for k, b in zip(kept, boxed)])
+        ids = np.concatenate([k["ids"][b] for k, b in zip(kept, boxed)])
+        pending = np.isin(ids, pending_ids)
+        distance = cKDTree(xyz[pending]).query(xyz, distance_upper_bound=halo)[0]
+        near = distance <= halo
+        order = np.argsort(ids[near], kind="stable")
+        window = {"xyz": xyz[near][order], "ids": ids[near][order], "own": pending[near][order],
+                  "margin": (halo - distance[near])[order]}
+        whole = _whole_cloud(grid, halo)
+        if whole:
+            window["margin"][:] = np.inf
+        ms = _mesh_set(window, np.where(window["own"], OWN, NEIGHBOUR))
+        ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
+                        noise_guard_factor=0.0, plane_scales=params["plane_scales"],
+                        min_deviation_sigmas=params["min_deviation_sigmas"])
+        mesh = ms.current_mesh()
+        if (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[window["own"]] > 0).all() or whole:
+            break
+        halo *= 2.0
+        reruns += 1
+    assert np.array_equal(window["ids"][window["own"]], pending_ids)
+    _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=mesh.vertex_matrix()[window["own"]],
+          variation=mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[window["own"]])
+    return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes()}
 
 
 def _sortable(values: np.ndarray) -> np.ndarray:
@@ -386,7 +448,7 @@ def _sortable(values: np.ndarray) -> np.ndarray:
 def _digit_counts_task(tile: int, work: str, prefix: int, shift: int) -> np.ndarray:
     """How many of the tile's defined surface variations fall in each of the 65536 values of the 16 bits
     below ``shift``, among those whose bits above it equal ``prefix``."""
-    variation = np.load(Path(work) / "stage2" / f"{_tile_name(tile)}.npz")["variation"]
+    variation = _tile_result(Path(work), tile)["variation"]  # NaN for the points stage 1 removes
     keys = _sortable(variation[~np.isnan(variation)])
     if shift < 48:
         keys = keys[(keys >> np.uint64(shift + 16)) == np.uint64(prefix)]
@@ -407,22 +469,20 @@ def _kth_defined_variation(run_tasks, tiles: list[int], work: str, rank: int) ->
     return float(np.array([bits], dtype=np.uint64).view(np.float64)[0])
 
 
-def _final_task(tile: int, work: str, guard: float | None, project: bool, output: str, las_header: str | None,
+def _final_task(tile: int, work: str, guard: float | None, output: str, las_header: str | None,
                 suffix: str) -> dict:
     """The tile's kept points, moved where their plane passes the guard, written to the output."""
     work_path = Path(work)
-    fields = ("xyz", "ids", "records") if las_header else ("xyz", "ids")
-    points = _own_points(work_path, tile, fields)
-    stage1 = np.load(work_path / "stage1" / f"{_tile_name(tile)}.npz")
-    kept = ~stage1["duplicate"] & (stage1["reason"] == 0)
+    points = _own_points(work_path, tile, ("xyz", "ids", "records") if las_header else ("xyz", "ids"))
+    result = _tile_result(work_path, tile)
+    kept = ~result["duplicate"] & (result["reason"] == 0)
     xyz, ids = points["xyz"][kept], points["ids"][kept]
     moved = 0
-    if project and len(ids):
-        stage2 = np.load(work_path / "stage2" / f"{_tile_name(tile)}.npz")
-        flat = stage2["variation"] <= guard  # the core's guard (pco::detail::applyGuard); False for NaN
-        moved_rows = flat & np.any(stage2["xyz"] != xyz, axis=1)
-        xyz = np.where(flat[:, None], stage2["xyz"], xyz)
-        moved = int(moved_rows.sum())
+    if guard is not None and len(ids):
+        flat = result["variation"][kept] <= guard  # the core's guard (pco::detail::applyGuard); False for NaN
+        moves = flat & np.any(result["moved"][kept] != xyz, axis=1)
+        xyz = np.where(flat[:, None], result["moved"][kept], xyz)
+        moved = int(moves.sum())
     _save(work_path / "final" / f"{_tile_name(tile)}.npz", ids=ids, xyz=xyz)
     target = Path(output) / f"{_tile_name(tile)}{suffix}"
     if len(ids):
@@ -437,9 +497,9 @@ def _final_task(tile: int, work: str, guard: float | None, project: bool, output
             ms = pymeshlab.MeshSet()
             ms.add_mesh(pymeshlab.Mesh(vertex_matrix=xyz))
             write_atomically(target, ms.save_current_mesh, overwrite=True)
-    reasons = np.bincount(stage1["reason"][~stage1["duplicate"]].astype(np.int64), minlength=4)
+    reasons = np.bincount(result["reason"][~result["duplicate"]].astype(np.int64), minlength=4)
     return {"tile": tile, "kept": int(len(ids)), "moved": moved, "reasons": reasons.tolist(),
-            "duplicates": int(stage1["duplicate"].sum()), "output": str(target) if len(ids) else None,
+            "duplicates": int(result["duplicate"].sum()), "output": str(target) if len(ids) else None,
             "peak_bytes": _peak_bytes()}
 
 
@@ -523,10 +583,10 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     if unknown:
         raise TypeError(f"clean_tiled: unknown parameters {sorted(unknown)}")
     values = {**defaults, **params}
-    stage1 = {name: values[name] for name in STAGE1_PARAMS}
-    stage1["density_scale"] = DENSITY_SCALE_NAMES.index(values["density_scale"])
-    stage2 = {name: values[name] for name in STAGE2_PARAMS}
-    project = bool(values.get("project", True)) and project
+    values["project"] = project = bool(values["project"]) and project
+    filter_params = {name: value for name, value in values.items()
+                     if name not in ("use_viewpoint", "viewpoint", "delete_outliers")}
+    filter_params["density_scale"] = DENSITY_SCALE_NAMES.index(values["density_scale"])
 
     output = Path(output)
     output.mkdir(parents=True, exist_ok=True)
@@ -579,19 +639,18 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     def pending(stage: str) -> list[int]:
         return [t for t in tiles if not (work / stage / f"{_tile_name(t)}.npz").exists()]
 
-    results = timed("stage 1", _stage1_task, [(t, grid, str(work), stage1) for t in pending("stage1")])
-    stage1_summary = _add_summaries(work, "stage1", results)
-    if stage1["min_component_size"] > 0 and max(s["largest_group"] for s in stage1_summary.values()) < stage1[
-            "min_component_size"]:
-        raise ValueError(f"no group of the cloud reaches min_component_size = {stage1['min_component_size']}; "
-                         "the whole cloud would keep its largest: clean it in one process")
+    results = timed("clean", _clean_tile_task, [(t, grid, str(work), filter_params) for t in pending("tiles")])
+    summary = _add_summaries(work, "tiles", results)
+    with_pending = [t for t in pending("planes") if summary[str(t)]["pending"]]
+    timed("planes", _planes_task, [(t, grid, str(work), filter_params, 2.0 * summary[str(t)]["band"])
+                                   for t in with_pending])
+    size = values["min_component_size"]
+    if size > 0 and max(s["largest_group"] for s in summary.values()) < size:
+        raise ValueError(f"no group of the cloud reaches min_component_size = {size}; the whole cloud would keep "
+                         "its largest: clean it in one process")
 
     guard = None
-    stage2_summary: dict = {}
     if project:
-        results = timed("stage 2", _stage2_task, [(t, grid, str(work), stage2, stage1_summary[str(t)]["first_halo"])
-                                                  for t in pending("stage2")])
-        stage2_summary = _add_summaries(work, "stage2", results)
         guard = values["max_surface_variation"]
         if values["noise_guard_factor"] > 0:
             defined = sum(run_tasks(_defined_count_task, [(t, str(work)) for t in tiles]))
@@ -600,24 +659,21 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
                 guard = max(guard, values["noise_guard_factor"] * median)
 
     suffix = inputs[0].suffix.lower() if all(las) else ".ply"
-    finals = timed("write", _final_task, [(t, str(work), guard, project, str(output),
-                                           str(inputs[0]) if all(las) else None, suffix) for t in tiles])
+    finals = timed("write", _final_task, [(t, str(work), guard, str(output), str(inputs[0]) if all(las) else None,
+                                           suffix) for t in tiles])
     finals.sort(key=lambda r: r["tile"])
     reasons = np.sum([r["reasons"] for r in finals], axis=0)
-    names = {0: "kept", 1: "sparse", 2: "small group", 3: "veil"}
+    names = {1: "sparse", 2: "small group", 3: "veil"}
     run = TiledRun(
         inputs=[str(p) for p in inputs], output=str(output), work=str(work), tile_size=float(tile_size),
         tiles=len(tiles), points=total, kept=int(sum(r["kept"] for r in finals)),
         reasons={names[i]: int(c) for i, c in enumerate(reasons) if i}, duplicates=int(sum(r["duplicates"] for r in finals)),
         projected=int(sum(r["moved"] for r in finals)), guard=guard,
-        halos={"stage 1": [s["halo"] for s in stage1_summary.values()],
-               "stage 2": [s["halo"] for s in stage2_summary.values()]},
-        reruns={"stage 1": sum(s["reruns"] for s in stage1_summary.values()),
-                "stage 2": sum(s["reruns"] for s in stage2_summary.values())},
+        halos=[s["halo"] for s in summary.values()], bands=[s["band"] for s in summary.values()],
+        reruns=sum(s["reruns"] for s in summary.values()), late_planes=sum(s["pending"] for s in summary.values()),
         seconds={**seconds, "total": time.perf_counter() - start},
-        peak_worker_bytes=max([s["peak_bytes"] for s in (*stage1_summary.values(), *stage2_summary.values())]
-                              + [r["peak_bytes"] for r in finals]),
-        worker_processes=len({s["pid"] for s in (*stage1_summary.values(), *stage2_summary.values())}),
+        peak_worker_bytes=max([s["peak_bytes"] for s in summary.values()] + [r["peak_bytes"] for r in finals]),
+        worker_processes=len({s["pid"] for s in summary.values()}),
         outputs=[r["output"] for r in finals if r["output"]])
     run.seconds.pop("total")
     write_report(run)
@@ -627,7 +683,7 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
 
 
 def _defined_count_task(tile: int, work: str) -> int:
-    return int((~np.isnan(np.load(Path(work) / "stage2" / f"{_tile_name(tile)}.npz")["variation"])).sum())
+    return int((~np.isnan(_tile_result(Path(work), tile)["variation"])).sum())
 
 
 def _add_summaries(work: Path, stage: str, results: list[dict]) -> dict:
@@ -646,15 +702,15 @@ def write_report(run: TiledRun) -> Path:
     base = Path(run.output) / "tiles.report"
     data = {**asdict(run), "points_per_second": run.points_per_second}
     write_atomically(f"{base}.json", lambda p: Path(p).write_text(json.dumps(data, indent=1)), overwrite=True)
-    halo1 = run.halos["stage 1"]
     lines = [
         f"# Tiled cleaning of {', '.join(Path(p).name for p in run.inputs)}", "",
         f"- {run.points} points in {run.tiles} tiles of {run.tile_size:g}; {run.kept} kept "
         f"({100 * (1 - run.kept / run.points):.2f} % removed: " + ", ".join(f"{n} {c}" for n, c in run.reasons.items())
         + f", {run.duplicates} duplicates)",
         f"- stage 2: {run.projected} points projected" + (f", guard {run.guard:.4f}" if run.guard is not None else ""),
-        f"- halos (stage 1): {min(halo1):.4g} to {max(halo1):.4g}; tiles rerun with a wider halo: "
-        f"{run.reruns['stage 1']} (stage 1), {run.reruns['stage 2']} (stage 2)",
+        f"- halos {min(run.halos):.4g} to {max(run.halos):.4g}, of which stage 1 scored bands of {min(run.bands):.4g} to "
+        f"{max(run.bands):.4g}; reruns with a wider halo or more of it scored: {run.reruns}; planes fitted "
+        f"after the tiles (they reached beyond the band): {run.late_planes}",
         "- time: " + ", ".join(f"{n} {s:.1f} s" for n, s in run.seconds.items())
         + f"; {run.points_per_second:,.0f} points/s on {run.worker_processes} worker process(es); peak memory of "
         f"a worker {run.peak_worker_bytes / 2**30:.2f} GiB",

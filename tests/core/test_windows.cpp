@@ -97,9 +97,9 @@ TEST(Window, ContextPointsServeAsNeighboursOnly) {
     const std::vector<double> whole = sceneWithStraysAndBlobs();
     const Window w = windowBelow(whole, 0.6);
     std::vector<std::uint8_t> context(w.source.size());
-    for (std::size_t i = 0; i < context.size(); ++i) context[i] = whole[3 * w.source[i]] >= 0.5;
+    for (std::size_t i = 0; i < context.size(); ++i) context[i] = whole[3 * w.source[i]] >= 0.5 ? kNeighbourPoint : kOwnPoint;
     PointsView with_context = w.view();
-    with_context.context = context.data();
+    with_context.role = context.data();
     for (DensityScale scale : {DensityScale::Surroundings, DensityScale::Point}) {
         DensityParams params;
         params.density_scale = scale;
@@ -111,7 +111,7 @@ TEST(Window, ContextPointsServeAsNeighboursOnly) {
         const std::vector<std::uint8_t> exact_part = exactReasons(part.density, part.reasons);
         std::size_t own = 0, exact = 0;
         for (std::size_t i = 0; i < context.size(); ++i) {
-            if (context[i]) {
+            if (context[i] != kOwnPoint) {
                 EXPECT_FALSE(exact_part[i]);
                 continue;
             }
@@ -149,12 +149,12 @@ TEST(Window, ExactPointsGetTheWholeCloudsPlanes) {
     EXPECT_TRUE(full.variation.empty());
     // Context points are not fitted; the others' planes stay the same.
     std::vector<std::uint8_t> context(w.source.size());
-    for (std::size_t i = 0; i < context.size(); ++i) context[i] = w.margin[i] < 0.05;
+    for (std::size_t i = 0; i < context.size(); ++i) context[i] = w.margin[i] < 0.05 ? kScoredPoint : kOwnPoint;
     PointsView with_context = w.view();
-    with_context.context = context.data();
+    with_context.role = context.data();
     const Projection fitted = projectToLocalPlanes(with_context, params);
     for (std::size_t i = 0; i < context.size(); ++i) {
-        if (context[i]) {
+        if (context[i] != kOwnPoint) {
             EXPECT_TRUE(std::isnan(fitted.variation[i]) && !fitted.exact[i]);
             for (int c = 0; c < 3; ++c) EXPECT_EQ(fitted.xyz[3 * i + c], w.xyz[3 * i + c]);
         } else {
@@ -162,6 +162,50 @@ TEST(Window, ExactPointsGetTheWholeCloudsPlanes) {
             EXPECT_EQ(fitted.variation[i], part.variation[i]);
         }
     }
+}
+
+TEST(Window, BothStagesInOneWindowGiveTheWholeCloudsPointsAndPlanes) {
+    const std::vector<double> whole = sceneWithStraysAndBlobs();
+    PlaneParams open_guard;  // the window leaves the guard to its caller: compare with a guard that passes all
+    open_guard.max_surface_variation = 1.0;
+    open_guard.noise_guard_factor = 0.0;
+    const TwoStageResult full = removeOutliersTwoStage(view(whole), DensityParams{}, 0.0, open_guard, true);
+    std::vector<std::size_t> full_row(full.outliers.size());
+    for (std::size_t i = 0, row = 0; i < full.outliers.size(); ++i)
+        if (!full.outliers[i]) full_row[i] = row++;
+    Window w = windowBelow(whole, 0.6);
+    std::vector<std::uint8_t> role(w.source.size());
+    for (std::size_t i = 0; i < role.size(); ++i) {
+        const double x = whole[3 * w.source[i]];
+        role[i] = x < 0.5 ? kOwnPoint : x < 0.55 ? kScoredPoint : kNeighbourPoint;
+    }
+    PointsView window = w.view();
+    window.role = role.data();
+    const TwoStageResult part = removeOutliersTwoStage(window, DensityParams{}, 0.0, PlaneParams{}, true);
+    ASSERT_EQ(part.exact.size(), role.size());
+    ASSERT_EQ(part.variation.size(), part.kept_xyz.size() / 3);
+    EXPECT_TRUE(std::isinf(part.guard));
+    std::size_t own = 0, exact = 0, moved = 0;
+    for (std::size_t i = 0, row = 0; i < role.size(); ++i) {
+        const bool kept = !part.outliers[i];
+        const std::size_t my_row = row;
+        row += kept;
+        if (role[i] != kOwnPoint) {
+            if (role[i] == kNeighbourPoint) EXPECT_FALSE(part.exact[i]);
+            continue;
+        }
+        ++own;
+        if (!part.exact[i]) continue;
+        const std::size_t s = w.source[i];
+        ASSERT_EQ(part.reasons[i], full.reasons[s]) << i;
+        if (kept && !part.plane_exact[i]) continue;
+        ++exact;
+        if (!kept) continue;
+        for (int c = 0; c < 3; ++c) EXPECT_EQ(part.kept_xyz[3 * my_row + c], full.kept_xyz[3 * full_row[s] + c]);
+        moved += part.kept_xyz[3 * my_row + 2] != w.xyz[3 * i + 2];
+    }
+    EXPECT_GT(exact, own * 95 / 100);
+    EXPECT_GT(moved, 100u);
 }
 
 TEST(Window, RejectsWhatIsSetOverTheWholeCloud) {
@@ -173,5 +217,5 @@ TEST(Window, RejectsWhatIsSetOverTheWholeCloud) {
     DensityParams with_viewpoint;
     with_viewpoint.use_viewpoint = true;
     EXPECT_THROW(localDensity(w.view(), with_viewpoint), std::invalid_argument);
-    EXPECT_THROW(removeOutliersTwoStage(w.view(), DensityParams{}, 0.0, PlaneParams{}, true), std::invalid_argument);
+    EXPECT_THROW(removeOutliersTwoStage(w.view(), global, 0.0, PlaneParams{}, true), std::invalid_argument);
 }

@@ -78,7 +78,7 @@ def test_tiled_equals_one_process(scene_file, one_process, tmp_path, tile_size):
     assert len(written) == run.kept
     np.testing.assert_allclose(np.sort(written[:, 0]), np.sort(one_process[1][:, 0]), rtol=0, atol=1e-6)
     report = (tmp_path / "out" / "tiles.report.md").read_text()
-    assert f"{run.tiles} tiles" in report and "rerun with a wider halo" in report
+    assert f"{run.tiles} tiles" in report and f"reruns with a wider halo or more of it scored: {run.reruns}" in report
 
 
 def pymeshlab_vertices(path: str) -> np.ndarray:
@@ -91,17 +91,26 @@ def test_halos_too_narrow_are_widened_until_exact(scene_file, one_process, tmp_p
     """A first halo of a tenth of what is needed: every tile reruns, and the result is still exact."""
     monkeypatch.setattr(tiles, "HALO_NEIGHBOR_DISTANCES", 0.1)
     run = tiles.clean_tiled([scene_file], tmp_path / "out", 15.0, keep_work=True)
-    assert run.reruns["stage 1"] >= run.tiles
+    assert run.reruns >= run.tiles
+    assert_same(run, one_process)
+
+
+def test_planes_beyond_the_band_are_fitted_after_the_tiles(scene_file, one_process, tmp_path, monkeypatch):
+    """Bands a twentieth of the estimate: many planes reach beyond them, and are fitted afterwards."""
+    estimate = tiles._first_halos
+    monkeypatch.setattr(tiles, "_first_halos", lambda *a: (estimate(*a)[0], estimate(*a)[1] / 20))
+    run = tiles.clean_tiled([scene_file], tmp_path / "out", 15.0, keep_work=True)
+    assert run.late_planes > 50
     assert_same(run, one_process)
 
 
 def test_rerun_skips_done_tiles_and_redoes_lost_ones(scene_file, one_process, tmp_path):
     out = tmp_path / "out"
     first = tiles.clean_tiled([scene_file], out, 15.0, keep_work=True)
-    stage1 = sorted((Path(first.work) / "stage1").glob("*.npz"))
-    lost = stage1[5]
+    cleaned = sorted((Path(first.work) / "tiles").glob("*.npz"))
+    lost = cleaned[5]
     lost.unlink()  # as if its worker had died before writing it
-    before = {p: p.stat().st_mtime_ns for p in stage1 if p != lost}
+    before = {p: p.stat().st_mtime_ns for p in cleaned if p != lost}
     time.sleep(0.01)
     second = tiles.clean_tiled([scene_file], out, 15.0, keep_work=True)
     assert lost.exists()

@@ -234,17 +234,17 @@ class Stage1Visitor : public detail::NeighbourVisitor {
     detail::Stage1Output& out_;
 
 public:
-    /// \p context (by position; empty for none): the points that serve as neighbours only.
+    /// \p role (by position; empty: all own): WindowRole, kNeighbourPoint for the points that serve as neighbours only.
     Stage1Visitor(const DensityParams& params, PointsView points, detail::DensityModel& model, int stored,
-                  bool window, const std::vector<std::uint8_t>& context, detail::Stage1Output& out)
+                  bool window, const std::vector<std::uint8_t>& role, detail::Stage1Output& out)
         : params_(params), points_(points), model_(model), k_(params.k_neighbors),
-          m_(std::min(params.k_neighbors, kGraphNeighbors)), stored_(stored), out_(out), context_(context),
+          m_(std::min(params.k_neighbors, kGraphNeighbors)), stored_(stored), out_(out), role_(role),
           own(points.size, -1.0), spacing(points.size), seen(params.use_viewpoint ? points.size : 0),
           reach(window ? points.size : 0), statistic_reach(window ? points.size : 0),
           mth_distance(window ? points.size : 0, std::numeric_limits<double>::infinity()) {}
 
 private:
-    const std::vector<std::uint8_t>& context_;
+    const std::vector<std::uint8_t>& role_;
 
 public:
 
@@ -269,15 +269,15 @@ public:
         std::copy(positions, positions + stored_, &out_.neighbors[s * stored_]);
         if (scoring && !model_.fromNeighbours()) out_.density.probability[s] = model_.probability(dist, k_, own[s], nullptr);
     }
-    // With context points, their neighbour rows are kept when they are measured (the graph reads them).
-    bool finishesFromNeighbours() const override { return scoring && (model_.fromNeighbours() || !context_.empty()); }
-    bool wanted(std::size_t s) const override { return context_.empty() || !context_[s]; }
+    // With neighbour-only points, their rows are kept when they are measured (the graph reads them).
+    bool finishesFromNeighbours() const override { return scoring && (model_.fromNeighbours() || !role_.empty()); }
+    bool wanted(std::size_t s) const override { return role_.empty() || role_[s] != kNeighbourPoint; }
     bool measured(std::size_t s) const override { return own[s] >= 0.0; }
     void measure(std::size_t s, const std::uint32_t* positions, const double* dist) override {
         own[s] = model_.statistic(dist, k_);
         if (statistic_reach.empty()) return;
         statistic_reach[s] = dist[model_.measuredFrom(k_) - 1];
-        if (context_.empty()) return;
+        if (role_.empty()) return;
         spacing[s] = dist[m_ - 1] > 0.0 ? dist[m_ - 1] : meanDistance(dist, k_);
         mth_distance[s] = dist[m_ - 1];
         std::copy(positions, positions + stored_, &out_.neighbors[s * stored_]);
@@ -313,7 +313,7 @@ public:
 namespace detail {
 
 Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, const ProgressFn& progress,
-                       int progress_begin, int progress_end, const double* margin, const std::uint8_t* context,
+                       int progress_begin, int progress_end, const double* margin, const std::uint8_t* role,
                        std::size_t block_points) {
     const PointsView points = index.orderedPoints();
     const std::size_t n = points.size;
@@ -323,14 +323,14 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
     const std::unique_ptr<DensityModel> model = makeDensityModel(params.density_scale);
     std::vector<double> margin_by_position(margin ? n : 0);
     for (std::size_t s = 0; s < margin_by_position.size(); ++s) margin_by_position[s] = margin[index.spatialOrder()[s]];
-    std::vector<std::uint8_t> context_by_position(margin && context ? n : 0);
-    for (std::size_t s = 0; s < context_by_position.size(); ++s) context_by_position[s] = context[index.spatialOrder()[s]];
+    std::vector<std::uint8_t> role_by_position(margin && role ? n : 0);
+    for (std::size_t s = 0; s < role_by_position.size(); ++s) role_by_position[s] = role[index.spatialOrder()[s]];
 
     Stage1Output out;
     out.stored = std::min(k, std::max(stored, m));
     out.neighbors.resize(n * out.stored);
     out.density.probability.resize(n);
-    Stage1Visitor visitor(params, points, *model, out.stored, margin != nullptr, context_by_position, out);
+    Stage1Visitor visitor(params, points, *model, out.stored, margin != nullptr, role_by_position, out);
     // A model that reduces over the cloud needs every statistic before the first score: a first
     // sweep gathers them, a second one searches again and scores.
     const int sweeps = model->reducesOverCloud() ? 2 : 1;
@@ -343,7 +343,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
         if (!visitor.scoring) model->reduce(visitor.own);
     }
     Components components;
-    std::vector<std::uint8_t> has_row(context_by_position.size());
+    std::vector<std::uint8_t> has_row(role_by_position.size());
     for (std::size_t s = 0; s < has_row.size(); ++s) has_row[s] = visitor.measured(s);
     if (params.min_component_size > 0)
         components = detachedComponents(points, out.neighbors, out.stored, m, visitor.spacing, visitor.mth_distance,
@@ -356,7 +356,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
         out.density.group_exact.assign(n, 1);
         out.density.reach = std::move(visitor.reach);
         for (std::size_t s = 0; s < n; ++s) {
-            if (!context_by_position.empty() && context_by_position[s]) {
+            if (!role_by_position.empty() && role_by_position[s] == kNeighbourPoint) {
                 out.density.group_exact[s] = 0;
                 continue;
             }
@@ -391,7 +391,7 @@ DensityResult localDensity(PointsView points, const DensityParams& params, const
     detail::report(progress, detail::kIndexPercent);
     const DensityResult by_position =
         detail::runStage1(params, index, kGraphNeighbors, progress, detail::kIndexPercent, 100, points.margin,
-                          points.context).density;
+                          points.role).density;
     return detail::toCallerOrder(by_position, index);
 }
 

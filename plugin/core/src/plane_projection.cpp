@@ -36,7 +36,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
 #pragma omp for schedule(dynamic, 256)
         for (long long s = 0; s < count; ++s) {
-            if (!pass.advance() || (points.margin && points.context && points.context[order[s]])) continue;
+            if (!pass.advance() || (points.margin && points.role && points.role[order[s]] != kOwnPoint)) continue;
             const int found = index.neighborsOfPosition(s, k, positions.data(), dist_sq.data(),
                                                         scratch_positions.data(), scratch_dist_sq.data());
             const std::size_t row = order[s];

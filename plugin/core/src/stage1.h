@@ -25,11 +25,11 @@ struct Stage1Output {
 /// Runs stage 1 (parameters already validated) over \p index, reporting progress from
 /// \p progress_begin to \p progress_end percent. \p stored ≥ kGraphNeighbors neighbours are kept per point (fewer if
 /// k is smaller). \p block_points overrides blockPoints(n, k) (the tests' way to cross blocks). \p margin
-/// and \p context, when not null, are PointsView's, in the caller's order: the result then says which
-/// points are exact, and context points are only measured as neighbours.
+/// and \p role, when not null, are PointsView's, in the caller's order: the result then says which
+/// points are exact, and neighbour-only points are only measured as neighbours.
 Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, const ProgressFn& progress,
                        int progress_begin, int progress_end, const double* margin = nullptr,
-                       const std::uint8_t* context = nullptr, std::size_t block_points = 0);
+                       const std::uint8_t* role = nullptr, std::size_t block_points = 0);
 
 /// \p by_position reordered to the caller's indices.
 template <class T>

@@ -3,6 +3,7 @@
 #include "pco/two_stage.h"
 
 #include <algorithm>
+#include <limits>
 #include <string>
 
 #include "detail.h"
@@ -43,9 +44,8 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     const char* const name = "removeOutliersTwoStage";
     requireDensityParams(name, density, n);
     requireThreshold(name, threshold);
-    if (points.margin)
-        throw std::invalid_argument(std::string(name) + ": a window of a larger cloud is cleaned stage by stage "
-                                    "(localDensity, then projectToLocalPlanes on the points all windows keep)");
+    const bool window = points.margin != nullptr;
+    if (window) requireLocalModel(name, density);
     if (project) {
         detail::requireK(name, plane.k_neighbors, 3, n, "plane_k_neighbors");
         detail::requirePlaneGuards(name, plane);
@@ -57,10 +57,17 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     const PointsView ordered = index.orderedPoints();
     const std::vector<std::uint32_t>& order = index.spatialOrder();
     const int stored = project ? detail::planeNeighbours(plane, n) + kPlaneSpare : kGraphNeighbors;
-    detail::Stage1Output stage1 = detail::runStage1(density, index, stored, progress, detail::kIndexPercent, project ? 70 : 100);
+    detail::Stage1Output stage1 = detail::runStage1(density, index, stored, progress, detail::kIndexPercent,
+                                                    project ? 70 : 100, points.margin, points.role);
     result.threshold = threshold > 0.0 ? threshold : automaticThreshold(stage1.density.probability, density.density_scale);
     const std::vector<OutlierReason> reasons = outlierReasons(stage1.density, result.threshold);  // by position
     const std::vector<std::uint8_t> removed = removedMask(reasons);
+    // In a window: which points' stage 1 is exact, and which stage 2 fits (by position).
+    const std::vector<std::uint8_t> exact_stage1 = window ? exactReasons(stage1.density, reasons) : std::vector<std::uint8_t>();
+    std::vector<std::uint8_t> plane_exact(window ? n : 0, 0);
+    std::vector<double> plane_reach(window ? n : 0, 0.0);
+    std::vector<std::uint8_t> fitted(window ? n : 0, 1);
+    for (std::size_t s = 0; s < fitted.size(); ++s) fitted[s] = !points.role || points.role[order[s]] == kOwnPoint;
     result.reasons = detail::toCallerOrder(reasons, index);
     result.outliers = detail::toCallerOrder(removed, index);
 
@@ -94,10 +101,16 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                 if (!pass.advance() || removed[s]) continue;
                 // The k nearest kept points: the kept ones among stage 1's sorted neighbours, or, when
                 // too many of those were removed, among ever wider searches of the full cloud.
+                if (window && !fitted[s]) continue;
                 const std::uint32_t* row = &stage1.neighbors[s * stage1.stored];
+                // In a window, a point's plane is the whole cloud's when every point nearer than its k-th
+                // kept neighbour is one whose stage 1 is exact (so kept or not as in the whole cloud).
+                bool known = true;
                 int found = 0;
-                for (int j = 0; j < stage1.stored && found < k; ++j)
+                for (int j = 0; j < stage1.stored && found < k; ++j) {
+                    if (window) known = known && exact_stage1[row[j]];
                     if (!removed[row[j]]) chosen[found++] = row[j];
+                }
                 for (std::size_t wanted = 2 * stage1.stored; found < k; wanted *= 2) {
                     const int width = static_cast<int>(std::min(wanted, n - 1));
                     wide.resize(width);
@@ -107,18 +120,34 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                     const int got = index.neighborsOfPosition(s, width, wide.data(), wide_dist_sq.data(),
                                                               scratch.data(), scratch_dist_sq.data());
                     found = 0;
-                    for (int j = 0; j < got && found < k; ++j)
+                    known = true;
+                    for (int j = 0; j < got && found < k; ++j) {
+                        if (window) known = known && exact_stage1[wide[j]];
                         if (!removed[wide[j]]) chosen[found++] = wide[j];
+                    }
                 }
                 const std::size_t out_row = kept_row[order[s]];
                 fits[out_row] =
                     detail::fitAndProject(ordered, s, chosen.data(), k, plane, solver, &result.kept_xyz[3 * out_row]);
+                if (window) {
+                    const double reach = (Eigen::Map<const Eigen::Vector3d>(ordered.point(chosen[k - 1])) -
+                                          Eigen::Map<const Eigen::Vector3d>(ordered.point(s))).norm();
+                    plane_exact[s] = known && reach < points.margin[order[s]];
+                    plane_reach[s] = reach;
+                }
             }
         }
         pass.throwIfCancelled();
-        result.guard = detail::guardFor(plane, fits);
+        result.guard = window ? std::numeric_limits<double>::infinity() : detail::guardFor(plane, fits);
+        if (window)
+            for (const detail::PlaneFit& fit : fits) result.variation.push_back(fit.variation);
         result.projected =
             detail::applyGuard(result.guard, fits, points.data, result.kept_xyz.data(), kept_input.data());
+    }
+    if (window) {
+        result.exact = detail::toCallerOrder(exact_stage1, index);
+        result.plane_exact = detail::toCallerOrder(plane_exact, index);
+        result.plane_reach = detail::toCallerOrder(plane_reach, index);
     }
     result.density = detail::toCallerOrder(stage1.density, index);
     return result;

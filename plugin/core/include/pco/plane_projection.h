@@ -16,8 +16,8 @@ struct Projection {
     std::size_t moved = 0;    ///< points within it, moved onto their planes
     /// For a window of a larger cloud (PointsView::margin), by input index: the surface variation of each
     /// point's plane (NaN where none is defined), which the guard compares, and 1 where the plane is the
-    /// whole cloud's (its neighbours lie within the point's margin). Empty for a whole cloud. Context
-    /// points (PointsView::context) are not fitted: they stay, NaN, 0.
+    /// whole cloud's (its neighbours lie within the point's margin). Empty for a whole cloud. Only the
+    /// window's own points (PointsView::role) are fitted: the others stay, NaN, 0.
     std::vector<double> variation;
     std::vector<std::uint8_t> exact;
 };

@@ -20,6 +20,16 @@ struct TwoStageResult {
     std::vector<double> kept_xyz;
     std::size_t projected = 0;  ///< kept points stage 2 projected (the others sit at edges or corners)
     double guard = 0.0;         ///< the surface-variation bound stage 2 applied (PlaneParams)
+    /// For a window of a larger cloud (PointsView::margin), whose guard is the whole cloud's and so is
+    /// left to the caller (the kept points are moved whatever their plane's variation, guard is infinite):
+    /// by input index, exactReasons of stage 1, and 1 where the point's plane is the whole cloud's (every
+    /// point nearer than its k-th kept neighbour scored and exact; 0 where stage 2 fitted none); and by row
+    /// of kept_xyz, its plane's surface variation (NaN where stage 2 did not fit one). Empty otherwise.
+    std::vector<std::uint8_t> exact, plane_exact;
+    std::vector<double> variation;
+    /// In a window, by input index: the distance to the k-th kept neighbour stage 2 fitted the point's plane
+    /// to (0 for the points it did not fit), so that a band of scored points too narrow can be widened enough.
+    std::vector<double> plane_reach;
 };
 
 /// Stage 1 (localDensity, outlierMask), removal, then stage 2 on the kept points, on one kd-tree:
@@ -28,7 +38,9 @@ struct TwoStageResult {
 /// \param threshold δ in [0, 1]; 0 asks for automaticThreshold.
 /// \param project false stops after the removal.
 /// Throws std::invalid_argument for bad parameters, including plane.k_neighbors ≥ the number of
-/// points stage 1 keeps; empty input gives an empty result.
+/// points stage 1 keeps; empty input gives an empty result. In a window, stage 1 scores the own and the
+/// scored points (PointsView::role) and stage 2 fits the own ones only; the scale must be local and
+/// the viewpoint unused (see localDensity).
 TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& density, double threshold,
                                       const PlaneParams& plane, bool project, const ProgressFn& progress = {});
 

@@ -21,11 +21,19 @@ struct PointsView {
     /// where the cloud ends too). Stages 1 and 2 then tell which points' results are exact, the ones
     /// the whole cloud would give, because everything they depend on lies nearer than that.
     const double* margin = nullptr;
-    /// With margin, optionally: 1 for the halo's points, which serve as neighbours only: their own
-    /// results are not computed (and not exact), which saves most of the halo's cost.
-    const std::uint8_t* context = nullptr;
+    /// With margin, optionally: what each point is for (WindowRole); null: every point is the window's own.
+    const std::uint8_t* role = nullptr;
 
     const double* point(std::size_t i) const { return data + 3 * i; }
+};
+
+/// What a point of a window is for (PointsView::role). A halo's points are scored when the window's
+/// own points need to know whether stage 1 keeps them (stage 2 reads its kept neighbours), and else
+/// serve as neighbours only, measured where a scored point needs them: most of the halo then costs nothing.
+enum WindowRole : std::uint8_t {
+    kOwnPoint = 0,        ///< scored by stage 1 and projected by stage 2
+    kScoredPoint = 1,     ///< scored by stage 1 (its results exact or not), not projected
+    kNeighbourPoint = 2,  ///< a neighbour only: no results of its own (not exact)
 };
 
 /// Called on the calling thread with a percentage in [0, 100], at most about 100 times per pass.
