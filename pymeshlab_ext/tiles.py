@@ -53,6 +53,9 @@ HALO_NEIGHBOR_DISTANCES = 3.0
 (a point's pro reads its k neighbours and the nearest few of theirs)."""
 HALO_SAMPLE = 2000
 HALO_THINNED = 200_000
+LATE_SHARE = 0.01
+"""When at most this share of a tile's points reached beyond its halo (strays far from everything), they are
+judged in windows of their own rather than the tile again with a wider halo."""
 MARGIN_ATTRIBUTE, HALO_ATTRIBUTE = "tile_margin", "tile_halo"
 EXACT_ATTRIBUTE, REACH_ATTRIBUTE = "tile_exact", "tile_reach"
 PLANE_EXACT_ATTRIBUTE, PLANE_REACH_ATTRIBUTE = "tile_plane_exact", "tile_plane_reach"
@@ -133,6 +136,7 @@ class TiledRun:
     halos: list[float]
     bands: list[float]
     reruns: int
+    late_points: int  # points whose stage 1 reached beyond their tile's halo, judged in windows of their own
     late_planes: int  # kept points whose plane reached beyond their tile's band, fitted after every tile's stage 1
     seconds: dict[str, float]
     peak_worker_bytes: int
@@ -256,8 +260,8 @@ def _window(grid: Grid, tile: int, halo: float, load: Callable[[int], dict]) -> 
 
 def _first_halos(xyz: np.ndarray, k: int, plane_neighbours: int, grid: Grid) -> tuple[float, float]:
     """The first halo and band of a tile, estimated on a sample of its points: the halo HALO_NEIGHBOR_DISTANCES
-    times their largest k-th neighbour distance (a point's pro reads its k neighbours and the nearest few
-    of theirs); the band, whose points stage 1 scores so that stage 2 knows which are kept, as many times
+    times the 99th percentile of their k-th neighbour distances (a point's pro reads its k neighbours and
+    the nearest few of theirs; the strays beyond are judged late, ``_late_stage1``); the band, whose points stage 1 scores so that stage 2 knows which are kept, as many times
     the 99.9th percentile of the distance to the neighbour the widest plane reads. In a tile of more than
     HALO_THINNED points, the distances are those to the (k × share)-th neighbour among a random share of
     HALO_THINNED of them: about the same, at a fraction of the cost. Estimates only: each tile's run
@@ -272,7 +276,7 @@ def _first_halos(xyz: np.ndarray, k: int, plane_neighbours: int, grid: Grid) -> 
         return grid.size, grid.size
     sample = thinned[rng.choice(len(thinned), min(HALO_SAMPLE, len(thinned)), replace=False)]
     distance = cKDTree(thinned).query(sample, k=max(ranks) + 1)[0]
-    halo = HALO_NEIGHBOR_DISTANCES * distance[:, ranks[0]].max()
+    halo = HALO_NEIGHBOR_DISTANCES * np.percentile(distance[:, ranks[0]], 99)
     band = HALO_NEIGHBOR_DISTANCES * np.percentile(distance[:, ranks[1]], 99.9) if plane_neighbours else 0.0
     return float(halo), float(min(halo, band))
 
@@ -321,6 +325,7 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     halo, band = _first_halos(own["xyz"], k, plane_neighbours, grid)
     first_halo = halo
     reruns = 0
+    late = np.zeros(0, np.int64)  # own points whose stage 1 reached beyond the halo
     # The halo's points beyond the band serve as neighbours only (cheap), unless a small group of the
     # tile or a plane reaches into points that no own point had as a neighbour: then all are scored.
     all_scored = False
@@ -338,9 +343,18 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
                 result = ms.apply_filter(TWO_STAGE, **params, delete_outliers=False, use_viewpoint=False)
                 mine = window["own"][rows]
                 exact = mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0
-                if exact.all() or (whole and all_scored):
+                # Stage 2 reads fewer neighbours when fewer points are kept: only in the whole cloud.
+                enough_kept = result["stage1_vertex_number"] > plane_neighbours
+                if (exact.all() and (enough_kept or whole)) or (whole and all_scored):
                     break
+                if not enough_kept:
+                    halo *= 2.0
+                    reruns += 1
+                    continue
                 reach = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
+                if (~exact).sum() <= LATE_SHARE * len(exact):  # a few strays: judged in windows of their own
+                    late = np.searchsorted(own["ids"], window["ids"][rows[mine]][~exact])
+                    break
                 if (reach >= window["margin"][rows[mine]][~exact]).any():  # stage 1 looked beyond the halo
                     halo = _wider_halo(grid, tile, halo, window["xyz"][rows[mine]][~exact], reach)
                 elif not all_scored:  # a small group reaches into the neighbours-only points
@@ -368,12 +382,75 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
         variation[position] = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[mine]
         pending[position] = (reason[position] == 0) & (
             mesh.vertex_custom_scalar_attribute_array(PLANE_EXACT_ATTRIBUTE)[mine] == 0)
+    if len(late):
+        reason[late] = _late_stage1(grid, tile, work_path, own, late, 1.1 * float(reach.max()), params)
+        moved[late], variation[late] = own["xyz"][late], np.nan
+        pending[late] = params["project"] and reason[late] == 0
     _save(work_path / "tiles" / f"{_tile_name(tile)}.npz", ids=own["ids"], duplicate=duplicate, reason=reason,
           moved=moved, variation=variation, pending=pending)
     return {"tile": tile, "first_halo": first_halo, "halo": halo, "band": band, "reruns": reruns,
-            "pending": int(pending.sum()),
+            "pending": int(pending.sum()), "late": len(late),
             "points": len(own["ids"]), "largest_group": int(result["largest_group_number"]), "peak_bytes": _peak_bytes(),
             "pid": os.getpid()}
+
+
+def _late_stage1(grid: Grid, tile: int, work: Path, own: dict, late: np.ndarray, reach: float,
+                 params: dict) -> np.ndarray:
+    """Stage 1's reasons for the tile's ``late`` points (indices into ``own``), whose neighbourhoods
+    reached beyond the tile's halo: each judged with the points within ``reach`` of it (neighbours
+    only), widened until all are exact."""
+    from ._plugin import SELECT_BY_DENSITY
+
+    stage1 = {name: params[name] for name in ("k_neighbors", "prob_threshold", "density_scale", "min_component_size")}
+    ids = own["ids"][late]
+    all_scored = False
+    while True:
+        window = _near_points(grid, tile, work, own["xyz"][late], reach, lambda t: own if t == tile else
+                              _own_points(work, t), ids)
+        whole = _whole_cloud(grid, reach)
+        role = np.where(window["own"], OWN, SCORED if all_scored else NEIGHBOUR)
+        if len(window["ids"]) > params["k_neighbors"] or whole:
+            ms = _mesh_set(window, role)
+            ms.apply_filter("meshing_remove_duplicate_vertices")
+            mesh = ms.current_mesh()
+            rows = mesh.vertex_custom_scalar_attribute_array(LOADED_INDEX).astype(np.int64)
+            if len(rows) > params["k_neighbors"]:
+                ms.apply_filter(SELECT_BY_DENSITY, **stage1)
+                mine = window["own"][rows]
+                exact = mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0
+                if exact.all() or (whole and all_scored):
+                    assert np.array_equal(window["ids"][rows[mine]], ids)
+                    return mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine].astype(np.int8)
+                seen = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
+                if not all_scored and (seen < window["margin"][rows[mine]][~exact]).all():
+                    all_scored = True  # a small group reaches into the neighbours-only points
+                    continue
+        reach *= 2.0
+
+
+def _near_points(grid: Grid, tile: int, work: Path, centres: np.ndarray, radius: float, load: Callable[[int], dict],
+                 own_ids: np.ndarray) -> dict[str, np.ndarray]:
+    """The points within ``radius`` of any of ``centres`` (points of ``tile``, whose ids are ``own_ids``),
+    in the cloud's order, each with a margin: ``radius`` less its distance to the nearest centre (all that
+    lies nearer to it is loaded), infinite when the radius spans the cloud."""
+    from scipy.spatial import cKDTree
+
+    low, high = centres.min(axis=0) - radius, centres.max(axis=0) + radius
+    xyz, ids = [], []
+    for other in grid.tiles_near(tile, radius):
+        points = load(other)
+        if points["ids"] is None or len(points["ids"]) == 0:
+            continue
+        boxed = ((points["xyz"] >= low) & (points["xyz"] <= high)).all(axis=1)
+        xyz.append(points["xyz"][boxed])
+        ids.append(points["ids"][boxed])
+    xyz, ids = np.concatenate(xyz), np.concatenate(ids)
+    distance = cKDTree(centres).query(xyz, distance_upper_bound=radius)[0]
+    near = distance <= radius
+    order = np.argsort(ids[near], kind="stable")
+    margin = np.full(int(near.sum()), np.inf) if _whole_cloud(grid, radius) else (radius - distance[near])[order]
+    return {"xyz": xyz[near][order], "ids": ids[near][order], "own": np.isin(ids[near][order], own_ids),
+            "margin": margin}
 
 
 def _tile_result(work: Path, tile: int) -> dict[str, np.ndarray]:
@@ -400,8 +477,6 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
     """The planes of a tile's pending points (kept points whose plane reached beyond the band its clean
     scored), fitted once every tile's stage 1 is known: the standalone projection, guard open, on those
     points and the kept points within ``halo`` of them (neighbours only), widened until all are exact."""
-    from scipy.spatial import cKDTree
-
     from ._plugin import PLANE_PROJECTION
 
     work_path = Path(work)
@@ -410,20 +485,12 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
     pending_xyz = _own_points(work_path, tile)["xyz"][result["pending"]]
     reruns = 0
     while True:
-        low, high = pending_xyz.min(axis=0) - halo, pending_xyz.max(axis=0) + halo
-        kept = [_kept(work_path, t) for t in grid.tiles_near(tile, halo)]
-        boxed = [((k["xyz"] >= low) & (k["xyz"] <= high)).all(axis=1) for k in kept]
-        xyz = np.concatenate([k["xyz"][b] for k, b in zip(kept, boxed)])
-        ids = np.concatenate([k["ids"][b] for k, b in zip(kept, boxed)])
-        pending = np.isin(ids, pending_ids)
-        distance = cKDTree(xyz[pending]).query(xyz, distance_upper_bound=halo)[0]
-        near = distance <= halo
-        order = np.argsort(ids[near], kind="stable")
-        window = {"xyz": xyz[near][order], "ids": ids[near][order], "own": pending[near][order],
-                  "margin": (halo - distance[near])[order]}
+        window = _near_points(grid, tile, work_path, pending_xyz, halo, lambda t: _kept(work_path, t), pending_ids)
         whole = _whole_cloud(grid, halo)
-        if whole:
-            window["margin"][:] = np.inf
+        if not whole and len(window["ids"]) <= params["plane_k_neighbors"] * params["plane_scales"]:
+            halo *= 2.0  # the filter would read fewer neighbours than the whole cloud gives
+            reruns += 1
+            continue
         ms = _mesh_set(window, np.where(window["own"], OWN, NEIGHBOUR))
         ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
                         noise_guard_factor=0.0, plane_scales=params["plane_scales"],
@@ -670,7 +737,8 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
         reasons={names[i]: int(c) for i, c in enumerate(reasons) if i}, duplicates=int(sum(r["duplicates"] for r in finals)),
         projected=int(sum(r["moved"] for r in finals)), guard=guard,
         halos=[s["halo"] for s in summary.values()], bands=[s["band"] for s in summary.values()],
-        reruns=sum(s["reruns"] for s in summary.values()), late_planes=sum(s["pending"] for s in summary.values()),
+        reruns=sum(s["reruns"] for s in summary.values()), late_points=sum(s["late"] for s in summary.values()),
+        late_planes=sum(s["pending"] for s in summary.values()),
         seconds={**seconds, "total": time.perf_counter() - start},
         peak_worker_bytes=max([s["peak_bytes"] for s in summary.values()] + [r["peak_bytes"] for r in finals]),
         worker_processes=len({s["pid"] for s in summary.values()}),
@@ -709,8 +777,9 @@ def write_report(run: TiledRun) -> Path:
         + f", {run.duplicates} duplicates)",
         f"- stage 2: {run.projected} points projected" + (f", guard {run.guard:.4f}" if run.guard is not None else ""),
         f"- halos {min(run.halos):.4g} to {max(run.halos):.4g}, of which stage 1 scored bands of {min(run.bands):.4g} to "
-        f"{max(run.bands):.4g}; reruns with a wider halo or more of it scored: {run.reruns}; planes fitted "
-        f"after the tiles (they reached beyond the band): {run.late_planes}",
+        f"{max(run.bands):.4g}; reruns with a wider halo or more of it scored: {run.reruns}; points judged in "
+        f"windows of their own (they reached beyond the halo): {run.late_points}; planes fitted after the tiles "
+        f"(they reached beyond the band): {run.late_planes}",
         "- time: " + ", ".join(f"{n} {s:.1f} s" for n, s in run.seconds.items())
         + f"; {run.points_per_second:,.0f} points/s on {run.worker_processes} worker process(es); peak memory of "
         f"a worker {run.peak_worker_bytes / 2**30:.2f} GiB",

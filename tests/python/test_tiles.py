@@ -72,6 +72,7 @@ def test_tiled_equals_one_process(scene_file, one_process, tmp_path, tile_size):
     assert run.tiles == (4 if tile_size == 15 else 9) ** 2
     assert run.kept == len(one_process[0]) and run.reasons["sparse"] > 150 and run.reasons["small group"] >= 40
     assert run.projected > 1000 and run.duplicates == 40
+    assert run.late_points > 0, "strays beyond the halo are judged in windows of their own"
     assert_same(run, one_process)
     # The outputs hold the same points, and the report says what was done.
     written = np.vstack([pymeshlab_vertices(p) for p in run.outputs])
