@@ -6,15 +6,14 @@
         > benchmarks/tiled.md
 
 Generates survey tiles on disk (50 m × 50 m, 2 M points each by default: wavy ground, walls, a tree
-canopy volume, 0.2 % strays in the air, scanner noise), cleans ``--tiles`` of them as one cloud with
-``pymeshlab-ext clean --tile 50`` on a LocalCluster of ``--workers`` single-threaded workers, and
+canopy volume, 0.2 % strays in the air, scanner noise), cleans ``--tiles`` of them as one cloud in tiles
+of ``--tile-size`` (35 m: about 1 M points) on a LocalCluster of ``--workers`` single-threaded workers, and
 ``--one-process-tiles`` of them merged in one process (the two-stage filter on every core). Prints a
 Markdown table. Needs the disk for about 170 bytes per point.
 """
 from __future__ import annotations
 
 import argparse
-import logging
 import os
 import shutil
 import sys
@@ -60,7 +59,9 @@ def write_tile(path: str, ix: int, iy: int, points: int) -> int:
     xyz = survey_tile(ix, iy, points)
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=xyz))
-    ms.save_current_mesh(path, binary=True)
+    temporary = f"{path}.tmp.ply"  # renamed when complete: an interrupted run leaves no truncated tile
+    ms.save_current_mesh(temporary, binary=True)
+    os.replace(temporary, path)
     return len(xyz)
 
 
@@ -94,12 +95,13 @@ def main() -> int:
     parser.add_argument("--tiles", type=int, default=50)
     parser.add_argument("--tile-points", type=int, default=2_000_000)
     parser.add_argument("--one-process-tiles", type=int, default=5)
+    parser.add_argument("--tile-size", type=float, default=35.0, help="the tiled run's tiles (m)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--worker-memory", default="4GB")
     parser.add_argument("--folder", type=Path, help="where to generate (default: a temporary folder, removed)")
     args = parser.parse_args()
 
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     from pymeshlab_ext import tiles
 
@@ -107,8 +109,7 @@ def main() -> int:
     inputs = folder / "survey"
     inputs.mkdir(parents=True, exist_ok=True)
     cores = os.cpu_count() or 1
-    with LocalCluster(n_workers=args.workers, threads_per_worker=1, memory_limit=args.worker_memory,
-                      dashboard_address=None, silence_logs=logging.ERROR) as cluster, Client(cluster) as client:
+    with tiles.local_cluster(args.workers, args.worker_memory) as cluster, Client(cluster) as client:
         positions = grid_positions(args.tiles)
         paths = [inputs / f"survey_{ix:03d}_{iy:03d}.ply" for ix, iy in positions]
         futures = [client.submit(write_tile, str(p), ix, iy, args.tile_points, pure=False)
@@ -118,7 +119,7 @@ def main() -> int:
         out = folder / "cleaned"
         shutil.rmtree(out, ignore_errors=True)
         start = time.perf_counter()
-        run = tiles.clean_tiled(paths, out, TILE, client=client, progress=tiles.print_progress)
+        run = tiles.clean_tiled(paths, out, args.tile_size, client=client, progress=tiles.print_progress)
         tiled_seconds = time.perf_counter() - start
     points_one, seconds_one = one_process(paths[:args.one_process_tiles])
     per_core_one = points_one / seconds_one / cores
@@ -128,7 +129,7 @@ def main() -> int:
     print(f"| one process (two-stage filter, {cores} threads) | {points_one / 1e6:.0f} M | {cores} | {seconds_one:.0f} s | "
           f"{per_core_one:,.0f} | — |")
     print(f"| tiled, {args.workers} Dask workers limited to {args.worker_memory} | {run.points / 1e6:.0f} M "
-          f"({run.tiles} tiles) | {args.workers} | {tiled_seconds:.0f} s | {per_core_tiled:,.0f} "
+          f"({run.tiles} tiles of {args.tile_size:g} m) | {args.workers} | {tiled_seconds:.0f} s | {per_core_tiled:,.0f} "
           f"(**{per_core_tiled / per_core_one:.2f}×**) | {run.peak_worker_bytes / 2**30:.2f} GiB per worker |")
     print()
     print("Tiled passes: " + ", ".join(f"{name} {s:.0f} s" for name, s in run.seconds.items())

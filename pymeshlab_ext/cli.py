@@ -86,8 +86,9 @@ def _parser() -> argparse.ArgumentParser:
         if name == "clean":
             tiled = sub.add_argument_group("tiled runs (clouds larger than one process; pymeshlab_ext.tiles)")
             tiled.add_argument("--tile", type=float, metavar="SIZE",
-                               help="clean the inputs as one cloud, in square tiles of SIZE (x, y, in the cloud's "
-                                    "units) with halos, on Dask; outputs one file per tile in the output folder")
+                               help="clean the inputs (files, or folders of a survey's tiles) as one cloud, in "
+                                    "square tiles of SIZE (x, y, in the cloud's units) with halos, on Dask; "
+                                    "outputs one file per tile in the output folder")
             tiled.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                                help="local Dask worker processes (default: one per core)")
             tiled.add_argument("--worker-memory", default="4GB", help="memory limit of each local worker")
@@ -267,19 +268,20 @@ def _tiled(args) -> int:
     from . import tiles
 
     clean = _given_clean_params(args)
+    # A folder stands for the tiles of one survey in it.
+    inputs = [file for path in args.inputs
+              for file in (sorted(p for p in path.iterdir() if p.is_file() and not p.name.startswith("."))
+                           if path.is_dir() else [path])]
     client = cluster = None
     try:
-        from distributed import Client, LocalCluster
+        from distributed import Client
 
         if args.scheduler:
             client = Client(args.scheduler)
         else:
-            import logging
-
-            cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1, memory_limit=args.worker_memory,
-                                   dashboard_address=None, silence_logs=logging.ERROR)
+            cluster = tiles.local_cluster(args.workers, args.worker_memory)
             client = Client(cluster)
-        run = tiles.clean_tiled(args.inputs, args.output, args.tile, client=client, work=args.work,
+        run = tiles.clean_tiled(inputs, args.output, args.tile, client=client, work=args.work,
                                 keep_work=args.keep_work, progress=None if args.quiet else tiles.print_progress, **clean)
     except Exception as error:  # noqa: BLE001 - any failure is reported, not raised at the user
         print(f"pymeshlab-ext: {' '.join(str(error).split())}", file=sys.stderr)
@@ -289,7 +291,7 @@ def _tiled(args) -> int:
             client.close()
         if cluster is not None:
             cluster.close()
-    print(f"{len(args.inputs)} input(s) -> {run.output}: {run.points} points in {run.tiles} tiles, {run.kept} kept, "
+    print(f"{len(inputs)} input(s) -> {run.output}: {run.points} points in {run.tiles} tiles, {run.kept} kept, "
           f"{run.points_per_second:,.0f} points/s; report {Path(run.output) / 'tiles.report.md'}")
     return 0
 

@@ -583,6 +583,22 @@ def _write_las_tile(path: str, header_source: str, records: np.ndarray, xyz: np.
 # -- running -----------------------------------------------------------------------------------------
 
 
+def local_cluster(workers: int, memory_limit: str):
+    """A ``distributed.LocalCluster`` of single-threaded worker processes for tiled runs. A worker is killed
+    (and its task run again) above 95 % of ``memory_limit``; Dask's pausing and spilling at 80 % and 60 % are
+    off, as the tasks hold their tiles themselves, not in Dask's memory (a paused worker would only wait)."""
+    import logging
+
+    import dask
+    from distributed import LocalCluster
+
+    settings = {"distributed.worker.memory.target": False, "distributed.worker.memory.spill": False,
+                "distributed.worker.memory.pause": False}
+    with dask.config.set(settings):
+        return LocalCluster(n_workers=workers, threads_per_worker=1, memory_limit=memory_limit,
+                            dashboard_address=None, silence_logs=logging.ERROR)
+
+
 def _serial(function, argument_lists: Iterable[tuple]) -> Iterator:
     for arguments in argument_lists:
         yield function(*arguments)
@@ -628,7 +644,8 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     writing each tile's kept points to ``output`` (a folder) as LAS/LAZ (with their attributes) when the
     inputs are LAS/LAZ, else PLY. ``client``: a ``distributed.Client``, or None to run in this process.
     ``params``: the two-stage filter's (see :func:`pipelines.two_stage_defaults`). ``progress(pass, done,
-    total, seconds)`` is called as tasks finish. The result equals :func:`pipelines.clean_pipeline`
+    total, seconds, points)`` is called as tasks finish (points: those of the tiles done, where the pass
+    counts them). The result equals :func:`pipelines.clean_pipeline`
     on the whole cloud."""
     from .pipelines import DENSITY_SCALE_NAMES, two_stage_defaults
 
@@ -673,10 +690,12 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     def timed(name: str, function, argument_lists: list[tuple]) -> list:
         began = time.perf_counter()
         results = []
+        points = 0
         for result in run_tasks(function, argument_lists):
             results.append(result)
+            points += result.get("points", 0) if isinstance(result, dict) else 0
             if progress:
-                progress(name, len(results), len(argument_lists), time.perf_counter() - began)
+                progress(name, len(results), len(argument_lists), time.perf_counter() - began, points)
         seconds[name] = seconds.get(name, 0.0) + time.perf_counter() - began
         return results
 
@@ -788,8 +807,10 @@ def write_report(run: TiledRun) -> Path:
     return Path(f"{base}.md")
 
 
-def print_progress(stage: str, done: int, total: int, seconds: float) -> None:
-    """A line on stderr about every tenth of a pass."""
+def print_progress(stage: str, done: int, total: int, seconds: float, points: int) -> None:
+    """A line on stderr about every tenth of a pass: tasks done, time, and points per second where the
+    pass counts points."""
     if done != total and done % max(1, total // 10):
         return
-    print(f"  {stage}: {done}/{total} tiles, {seconds:.1f} s", file=sys.stderr, flush=True)
+    rate = f", {points / max(seconds, 1e-9):,.0f} points/s" if points else ""
+    print(f"  {stage}: {done}/{total} tiles, {seconds:.1f} s{rate}", file=sys.stderr, flush=True)

@@ -129,7 +129,7 @@ def test_rerun_skips_done_tiles_and_redoes_lost_ones(scene_file, one_process, tm
 
 
 def test_dask_scheduler_and_two_workers(scene_file, one_process, tmp_path):
-    """A real `dask scheduler` and two `dask worker` processes; the command line sends the tiles there."""
+    """A real `dask scheduler` and two `dask worker` processes; the command line sends a folder's tiles there."""
     bin_dir = Path(sys.executable).parent
     scheduler_file = tmp_path / "scheduler.json"
     env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
@@ -151,7 +151,8 @@ def test_dask_scheduler_and_two_workers(scene_file, one_process, tmp_path):
             client.wait_for_workers(2, timeout=60)
             address = client.scheduler.address
             out = tmp_path / "out"
-            assert cli.main(["clean", str(scene_file), "-o", str(out), "--tile", "15", "--scheduler", address,
+            # The scene's folder, as a survey's folder of tiles would be given.
+            assert cli.main(["clean", str(scene_file.parent), "-o", str(out), "--tile", "15", "--scheduler", address,
                              "--keep-work", "--quiet"]) == 0
         import json
 
