@@ -239,6 +239,19 @@ def _peak_bytes() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
+def _release_memory() -> None:
+    """Hands what earlier tasks freed back to the system, so that a long-lived worker's footprint does not
+    creep up tile after tile towards its memory limit."""
+    import ctypes
+    import gc
+
+    gc.collect()
+    try:
+        ctypes.CDLL("libc.so.6").malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc
+        pass
+
+
 def _window(grid: Grid, tile: int, halo: float, load: Callable[[int], dict]) -> dict[str, np.ndarray]:
     """The tile's points and those of its neighbours within ``halo``, in the cloud's order, with their
     margins and which are the tile's own."""
@@ -317,7 +330,7 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     selected, the guard left open) on the tile and a halo wide enough that every own point is exact.
     Writes each own point's reason, and for the kept ones the projected position and its plane's
     surface variation, which the guard compares once the whole cloud's median is known."""
-
+    _release_memory()
     work_path = Path(work)
     own = _own_points(work_path, tile)
     k = params["k_neighbors"]
@@ -479,6 +492,7 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
     points and the kept points within ``halo`` of them (neighbours only), widened until all are exact."""
     from ._plugin import PLANE_PROJECTION
 
+    _release_memory()
     work_path = Path(work)
     result = np.load(work_path / "tiles" / f"{_tile_name(tile)}.npz")
     pending_ids = result["ids"][result["pending"]]
@@ -539,6 +553,7 @@ def _kth_defined_variation(run_tasks, tiles: list[int], work: str, rank: int) ->
 def _final_task(tile: int, work: str, guard: float | None, output: str, las_header: str | None,
                 suffix: str) -> dict:
     """The tile's kept points, moved where their plane passes the guard, written to the output."""
+    _release_memory()
     work_path = Path(work)
     points = _own_points(work_path, tile, ("xyz", "ids", "records") if las_header else ("xyz", "ids"))
     result = _tile_result(work_path, tile)
