@@ -61,7 +61,6 @@ const char* const kExactAttribute = "tile_exact";
 const char* const kReachAttribute = "tile_reach";
 /// The two-stage filter's, see pco::TwoStageResult: its stage 2 is exact for a vertex where kPlaneExactAttribute is 1.
 const char* const kPlaneExactAttribute = "tile_plane_exact";
-const char* const kPlaneReachAttribute = "tile_plane_reach";
 const char* const kVariationAttribute = "plane_variation";
 
 std::vector<double> asDoubles(const std::vector<std::uint8_t>& flags) { return {flags.begin(), flags.end()}; }
@@ -485,10 +484,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
         if (!window.margin.empty()) {
             mesh_bridge::writeVertexAttribute(model.cm, kExactAttribute, asDoubles(result.exact));
             mesh_bridge::writeVertexAttribute(model.cm, kReachAttribute, result.density.reach);
-            if (project) {
-                mesh_bridge::writeVertexAttribute(model.cm, kPlaneExactAttribute, asDoubles(result.plane_exact));
-                mesh_bridge::writeVertexAttribute(model.cm, kPlaneReachAttribute, result.plane_reach);
-            }
+            if (project) mesh_bridge::writeVertexAttribute(model.cm, kPlaneExactAttribute, asDoubles(result.plane_exact));
             std::vector<double> variation(result.outliers.size(), std::numeric_limits<double>::quiet_NaN());
             for (std::size_t i = 0, row = 0; i < variation.size() && !result.variation.empty(); ++i)
                 if (!result.outliers[i]) variation[i] = result.variation[row++];

@@ -58,7 +58,7 @@ LATE_SHARE = 0.01
 judged in windows of their own rather than the tile again with a wider halo."""
 MARGIN_ATTRIBUTE, HALO_ATTRIBUTE = "tile_margin", "tile_halo"
 EXACT_ATTRIBUTE, REACH_ATTRIBUTE = "tile_exact", "tile_reach"
-PLANE_EXACT_ATTRIBUTE, PLANE_REACH_ATTRIBUTE = "tile_plane_exact", "tile_plane_reach"
+PLANE_EXACT_ATTRIBUTE = "tile_plane_exact"
 VARIATION_ATTRIBUTE = "plane_variation"
 LOADED_INDEX = "loaded_index"
 
@@ -336,7 +336,6 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     k = params["k_neighbors"]
     plane_neighbours = params["plane_k_neighbors"] * params["plane_scales"] if params["project"] else 0
     halo, band = _first_halos(own["xyz"], k, plane_neighbours, grid)
-    first_halo = halo
     reruns = 0
     late = np.zeros(0, np.int64)  # own points whose stage 1 reached beyond the halo
     # The halo's points beyond the band serve as neighbours only (cheap), unless a small group of the
@@ -401,7 +400,7 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
         pending[late] = params["project"] and reason[late] == 0
     _save(work_path / "tiles" / f"{_tile_name(tile)}.npz", ids=own["ids"], duplicate=duplicate, reason=reason,
           moved=moved, variation=variation, pending=pending)
-    return {"tile": tile, "first_halo": first_halo, "halo": halo, "band": band, "reruns": reruns,
+    return {"tile": tile, "halo": halo, "band": band, "reruns": reruns,
             "pending": int(pending.sum()), "late": len(late),
             "points": len(own["ids"]), "largest_group": int(result["largest_group_number"]), "peak_bytes": _peak_bytes(),
             "pid": os.getpid()}
@@ -477,12 +476,17 @@ def _tile_result(work: Path, tile: int) -> dict[str, np.ndarray]:
     return result
 
 
+def _kept_mask(result) -> np.ndarray:
+    """Which of a tile's points the clean keeps: neither a duplicate nor removed for a reason."""
+    return ~result["duplicate"] & (result["reason"] == 0)
+
+
 def _kept(work: Path, tile: int) -> dict[str, np.ndarray]:
     points = _own_points(work, tile)
     if len(points["ids"]) == 0:  # a tile of the grid that holds no points
         return points
     result = np.load(work / "tiles" / f"{_tile_name(tile)}.npz")
-    kept = ~result["duplicate"] & (result["reason"] == 0)
+    kept = _kept_mask(result)
     return {"xyz": points["xyz"][kept], "ids": points["ids"][kept]}
 
 
@@ -557,7 +561,7 @@ def _final_task(tile: int, work: str, guard: float | None, output: str, las_head
     work_path = Path(work)
     points = _own_points(work_path, tile, ("xyz", "ids", "records") if las_header else ("xyz", "ids"))
     result = _tile_result(work_path, tile)
-    kept = ~result["duplicate"] & (result["reason"] == 0)
+    kept = _kept_mask(result)
     xyz, ids = points["xyz"][kept], points["ids"][kept]
     moved = 0
     if guard is not None and len(ids):

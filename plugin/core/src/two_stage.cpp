@@ -65,7 +65,6 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     // In a window: which points' stage 1 is exact, and which stage 2 fits (by position).
     const std::vector<std::uint8_t> exact_stage1 = window ? exactReasons(stage1.density, reasons) : std::vector<std::uint8_t>();
     std::vector<std::uint8_t> plane_exact(window ? n : 0, 0);
-    std::vector<double> plane_reach(window ? n : 0, 0.0);
     std::vector<std::uint8_t> fitted(window ? n : 0, 1);
     for (std::size_t s = 0; s < fitted.size(); ++s) fitted[s] = !points.role || points.role[order[s]] == kOwnPoint;
     result.reasons = detail::toCallerOrder(reasons, index);
@@ -133,7 +132,6 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                     const double reach = (Eigen::Map<const Eigen::Vector3d>(ordered.point(chosen[k - 1])) -
                                           Eigen::Map<const Eigen::Vector3d>(ordered.point(s))).norm();
                     plane_exact[s] = known && reach < points.margin[order[s]];
-                    plane_reach[s] = reach;
                 }
             }
         }
@@ -147,7 +145,6 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     if (window) {
         result.exact = detail::toCallerOrder(exact_stage1, index);
         result.plane_exact = detail::toCallerOrder(plane_exact, index);
-        result.plane_reach = detail::toCallerOrder(plane_reach, index);
     }
     result.density = detail::toCallerOrder(stage1.density, index);
     return result;

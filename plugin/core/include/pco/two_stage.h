@@ -27,9 +27,6 @@ struct TwoStageResult {
     /// of kept_xyz, its plane's surface variation (NaN where stage 2 did not fit one). Empty otherwise.
     std::vector<std::uint8_t> exact, plane_exact;
     std::vector<double> variation;
-    /// In a window, by input index: the distance to the k-th kept neighbour stage 2 fitted the point's plane
-    /// to (0 for the points it did not fit), so that a band of scored points too narrow can be widened enough.
-    std::vector<double> plane_reach;
 };
 
 /// Stage 1 (localDensity, outlierMask), removal, then stage 2 on the kept points, on one kd-tree:
