@@ -7,15 +7,17 @@ true surface, in noise sigmas σ.
 
 Clouds from benchmarks/labelled_clouds.py (the benchmark's outliers; attached outliers 5–10 σ off the
 surface): the bunny (detailed, curved), the box (sharp edges and corners) and a thin plate (2.3
-spacings thick at 30 000 samples), noise 0.05–0.5 of the sample spacing, 5 000 to 300 000 samples.
+spacings thick at 30 000 samples), noise 0.05–0.5 of the sample spacing, 5 000 to 300 000 samples;
+and pymeshlab's cow (detailed), airplane (thin wings) and bone (smooth) at 30 000 samples.
 Settings: the default (planes on 10, 20 and 30 neighbours, the flattest kept; only points beyond two
 of their neighbours' sigmas move; the guard 0.02 raised to 3 × the cloud's median surface variation),
 the previous default (one scale of 10, every point within the guard moves), the fixed guard 0.02 of
-before that (noise_guard_factor 0) and the paper's projection of every point on its 10 neighbours.
+before that (noise_guard_factor 0), the paper's projection of every point on its 10 neighbours, and the
+quadric option (fit_quadrics with the guard's fixed part 0.002, pipelines.CURVED_SURFACES).
 Measures: the attached outliers' median distance; the inliers' 90th percentile; the mean over the
 inliers within two spacings of a sharp edge (box and plate); the plate's thickness (its top samples'
 mean height minus its bottom ones', over the true thickness); each before → after. Then the time of
-both filters at 1 M points (a noisy unit sphere), default against one scale moving every point.
+both filters at 1 M points (a noisy unit sphere): one scale moving every point, default, quadrics.
 Rewrites the stage2 section of benchmarks/RESULTS.md.
 """
 from __future__ import annotations
@@ -33,7 +35,7 @@ sys.path.insert(0, str(HERE))
 warnings.filterwarnings("ignore", message="the MeshLab plugin")
 import labelled_clouds as lc  # noqa: E402
 from results import replace_section  # noqa: E402
-from scores import distance_to_surface, source_meshes  # noqa: E402
+from scores import PYMESHLAB_SAMPLES, distance_to_surface, source_meshes  # noqa: E402
 
 from pymeshlab_ext import load, pipelines, reference as ref  # noqa: E402
 
@@ -41,22 +43,43 @@ NOISES = (0.05, 0.1, 0.2, 0.3, 0.5)
 GUARDS = {"default": {},
           "one scale, every point off the guard": pipelines.ONE_PLANE_EVERY_POINT,
           "fixed 0.02, one scale, every point": {"noise_guard_factor": 0.0, **pipelines.ONE_PLANE_EVERY_POINT},
-          "paper (every point)": pipelines.PAPER_PROJECTION}
+          "paper (every point)": pipelines.PAPER_PROJECTION,
+          "quadrics (pipelines.CURVED_SURFACES)": pipelines.CURVED_SURFACES}
 # Looked at while choosing the factor 3 (among 1.5, 2, 3), the three scales (among 1, 2, 3 and 5 of
 # 10 to 30) and the two sigmas (among 0, 2, 3): the bunny and the box, 30 000 samples, noise 0.05,
 # 0.1, 0.3 and 0.5. The plate and noise 0.2 were looked at once, to reject a single larger k and to
 # check the chosen setting, without changing it after; 5 000 and 300 000 samples were held out.
 TUNING = {(mesh, 30000, noise) for mesh in ("bunny", "box") for noise in (0.05, 0.1, 0.3, 0.5)}
+# The quadrics (least squares over the chosen plane; off both plane and quadric by two sigmas, each over its
+# degrees of freedom; the guard on the quadric's residual, its fixed part 0.002) were chosen among robust
+# reweighting, model selection by residual and a quadric at 10 neighbours only, looking at the tuning clouds
+# and, at 30 000 samples, the plate, the cow and the airplane; the bone and 5 000 and 300 000 samples were
+# held out.
+QUADRICS_SEEN = TUNING | {(mesh, 30000, noise) for mesh in ("plate", "cow", "airplane") for noise in NOISES}
 
 
 def configurations():
     for mesh in ("bunny", "box", "plate"):
         for noise in NOISES:
             yield mesh, 30000, noise
+    for mesh in ("cow", "airplane", "bone"):
+        for noise in (0.05, 0.2, 0.5):
+            yield mesh, 30000, noise
     for mesh in ("bunny", "box"):
         for n in (5000, 300000):
             for noise in (0.1, 0.3):
                 yield mesh, n, noise
+
+
+def pymeshlab_samples(*names) -> dict:
+    """More of pymeshlab's sample meshes by stem: the cow (detailed), the airplane (thin wings and tail),
+    the bone (smooth)."""
+    meshes = {}
+    for name in names:
+        ms = pymeshlab.MeshSet()
+        ms.load_new_mesh(str(PYMESHLAB_SAMPLES / name))
+        meshes[Path(name).stem] = (ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix())
+    return meshes
 
 
 def near_sharp_edge(true_points, size, within):
@@ -70,8 +93,8 @@ def speed(n: int = 1_000_000) -> list[str]:
     points /= np.linalg.norm(points, axis=1, keepdims=True)
     points *= 1 + 0.001 * rng.normal(size=(n, 1))
     lines = ["| setting | two-stage filter (s) | projection filter (s) |", "|---|---|---|"]
-    for name, params in (("one scale, every point off the guard", GUARDS["one scale, every point off the guard"]),
-                         ("default", {})):
+    for name in ("one scale, every point off the guard", "default", "quadrics (pipelines.CURVED_SURFACES)"):
+        params = GUARDS[name]
         cells = []
         for filter_name in ("meshing_remove_point_cloud_outliers_two_stage", "apply_coord_point_cloud_plane_projection"):
             times = []
@@ -102,7 +125,7 @@ def thickness_of(points, faces, size) -> float:
 
 def main() -> None:
     load()
-    meshes = {**source_meshes(), "plate": lc.box_mesh((1.0, 0.6, 0.015))}
+    meshes = {**source_meshes(), "plate": lc.box_mesh((1.0, 0.6, 0.015)), **pymeshlab_samples("cow.obj", "airplane.obj", "bone.ply")}
     lines = ["| mesh | samples | noise (spacings) | held out | guard | guard value | attached outliers median | "
              "inliers p90 | edge inliers mean | plate thickness |", "|---|---|---|---|---|---|---|---|---|---|"]
     for mesh, n, noise in configurations():
@@ -116,7 +139,7 @@ def main() -> None:
         keep = ~ref.outlier_mask(pro, detached, ref.automatic_threshold(pro))
         kept, kept_labels, kept_true = points[keep], labels[keep], true_points[keep]
         attached, inliers = kept_labels == lc.NON_ISOLATED, kept_labels == lc.INLIER
-        edge = inliers & near_sharp_edge(kept_true, v.max(axis=0), 2 * h) if mesh != "bunny" else None
+        edge = inliers & near_sharp_edge(kept_true, v.max(axis=0), 2 * h) if mesh in ("box", "plate") else None
         before = distance_to_surface(kept, v, f) / sigma
         faces = plate_faces(kept_true, inliers, v.max(axis=0)) if mesh == "plate" else None
         for guard, params in GUARDS.items():
@@ -128,7 +151,8 @@ def main() -> None:
             thickness = (f"{thickness_of(kept, faces, v.max(axis=0)):.2f} → "
                          f"{thickness_of(ms.current_mesh().vertex_matrix(), faces, v.max(axis=0)):.2f}"
                          if faces is not None else "–")
-            lines.append(f"| {mesh} | {n} | {noise:g} | {'no' if (mesh, n, noise) in TUNING else 'yes'} | {guard} | "
+            seen = QUADRICS_SEEN if params is pipelines.CURVED_SURFACES else TUNING
+            lines.append(f"| {mesh} | {n} | {noise:g} | {'no' if (mesh, n, noise) in seen else 'yes'} | {guard} | "
                          f"{result['surface_variation_guard']:.3f} | {np.median(before[attached]):.2f} → "
                          f"{np.median(after[attached]):.2f} | {np.percentile(before[inliers], 90):.2f} → "
                          f"{np.percentile(after[inliers], 90):.2f} | {edge_cell} | {thickness} |")

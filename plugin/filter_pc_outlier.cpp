@@ -45,6 +45,15 @@ pco::DensityParams densityParams(const RichParameterList& parameters) {
     return params;
 }
 
+/// Stage 2's guards, the same parameters in the projection and two-stage filters.
+void readPlaneGuards(const RichParameterList& parameters, pco::PlaneParams& params) {
+    params.max_surface_variation = parameters.getFloat("max_surface_variation");
+    params.noise_guard_factor = parameters.getFloat("noise_guard_factor");
+    params.plane_scales = parameters.getInt("plane_scales");
+    params.min_deviation_sigmas = parameters.getFloat("min_deviation_sigmas");
+    params.fit_quadrics = parameters.getBool("fit_quadrics");
+}
+
 /// The per-vertex attribute that keeps why stage 1 removed a vertex (pco::OutlierReason: 0 kept,
 /// 1 sparse, 2 small group, 3 veil).
 const char* const kReasonAttribute = "outlier_reason";
@@ -341,6 +350,12 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "deviations from that plane: vertices within the surface's noise stay where the scanner put them, "
             "attached outliers come back. 0 moves every vertex the edge guard lets through; with an edge guard "
             "of 1 and 1 plane scale that is the paper's projection."));
+        parameters.addParam(RichBool(
+            "fit_quadrics", pco::PlaneParams{}.fit_quadrics, "Fit quadrics (curved surfaces)",
+            "Also fits a quadric over each vertex's plane: a vertex moves onto it only when it lies off both, "
+            "and the edge guard reads the quadric's residual, which curvature does not raise. Better on curved, "
+            "detailed scans at every noise level (use it with an edge guard of 0.002); worse on sheets two "
+            "spacings thin and next to creases of low-noise scans, hence off."));
     };
     switch (ID(action)) {
     case FP_PC_DENSITY_SELECT: addStage1(); break;
@@ -419,10 +434,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const R
     requireVertices(model, 4, "plane projection needs at least 4");
     pco::PlaneParams params;
     params.k_neighbors = parameters.getInt("k_neighbors");
-    params.max_surface_variation = parameters.getFloat("max_surface_variation");
-    params.noise_guard_factor = parameters.getFloat("noise_guard_factor");
-    params.plane_scales = parameters.getInt("plane_scales");
-    params.min_deviation_sigmas = parameters.getFloat("min_deviation_sigmas");
+    readPlaneGuards(parameters, params);
     requireMemory(name, model, pco::estimatedProjectionBytes(model.cm.vn));
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);
     const Window window(model.cm);
@@ -452,10 +464,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     const bool delete_outliers = parameters.getBool("delete_outliers");
     pco::PlaneParams plane;
     plane.k_neighbors = parameters.getInt("plane_k_neighbors");
-    plane.max_surface_variation = parameters.getFloat("max_surface_variation");
-    plane.noise_guard_factor = parameters.getFloat("noise_guard_factor");
-    plane.plane_scales = parameters.getInt("plane_scales");
-    plane.min_deviation_sigmas = parameters.getFloat("min_deviation_sigmas");
+    readPlaneGuards(parameters, plane);
     requireMemory(name, model, pco::estimatedWorkingBytes(model.cm.vn, params, plane, project));
 
     std::vector<double> xyz = mesh_bridge::vertexCoordinates(model.cm);

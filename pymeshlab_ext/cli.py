@@ -55,6 +55,9 @@ FILTER_OPTIONS = (
     ("min_deviation_sigmas", dict(type=float, help="stage 2 moves a point only when it lies farther from its plane "
                                                    "than this many of its neighbours' deviations; 0 moves every point "
                                                    "the guard lets through")),
+    ("fit_quadrics", dict(action=argparse.BooleanOptionalAction, default=None,
+                          help="stage 2 also fits quadrics over the planes: better on curved, detailed scans (with "
+                               "--max-surface-variation 0.002), worse on sheets two spacings thin")),
 )
 
 

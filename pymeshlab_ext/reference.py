@@ -30,6 +30,7 @@ MIN_GROUP_SCATTER = 0.1
 AUTOMATIC_THRESHOLD_SIGMAS = 4.0
 _MIN_THRESHOLD_GAP = 0.05
 _MIN_PLANARITY = 1e-6
+MIN_QUADRIC_PIVOT = 1e-10  # kMinQuadricPivot: below it the footprints do not determine a quadric
 
 
 def _as_points(points) -> np.ndarray:
@@ -231,7 +232,7 @@ def outlier_score(pro, selected, prob_threshold: float) -> np.ndarray:
 
 def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation: float = 0.02,
                             noise_guard_factor: float = 3.0, plane_scales: int = 3,
-                            min_deviation_sigmas: float = 2.0) -> np.ndarray:
+                            min_deviation_sigmas: float = 2.0, fit_quadrics: bool = False) -> np.ndarray:
     """Each point moved onto a PCA plane of its nearest neighbours (Eq 5–7).
 
     The plane is the flattest (lowest surface variation λ0 / (λ0 + λ1 + λ2); the first on ties) of those
@@ -241,6 +242,12 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     plane, or when the plane's surface variation exceeds the guard, max(``max_surface_variation``,
     ``noise_guard_factor`` × the median surface variation over the points with a plane; the upper
     median): edges and corners for this cloud's noise.
+
+    With ``fit_quadrics`` (on at least 7 neighbours), a quadric height field is also least-squares fitted
+    over the chosen plane: the point moves, along the plane's normal onto the quadric, only when it lies
+    off both by more than ``min_deviation_sigmas`` of their residuals' standard deviations (over m − 3
+    and m − 6 degrees of freedom), and its surface variation is the quadric's residual variance over the
+    covariance's trace.
     """
     pts = _as_points(points)
     if len(pts) == 0:
@@ -258,6 +265,7 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     _, idx = neighbors(pts, widest)
     offsets = pts[idx] - pts[:, None, :]
     best = np.full(len(pts), np.inf)
+    best_count = np.zeros(len(pts), dtype=int)
     mean = np.zeros((len(pts), 3))
     normal = np.zeros((len(pts), 3))
     smallest = np.zeros(len(pts))
@@ -276,13 +284,56 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
         mean[flatter] = centre[flatter]
         normal[flatter] = eigenvectors[flatter, :, 0]
         smallest[flatter] = eigenvalues[flatter, 0]
+        best_count[flatter] = count
     defined = np.isfinite(best)
     deviation = np.einsum("ni,ni->n", -mean, normal)
+    off_plane = np.abs(deviation) > min_deviation_sigmas * np.sqrt(np.maximum(smallest, 0.0))
+    if fit_quadrics:
+        best, deviation, off_plane = _quadric_fits(offsets, best_count, mean, normal, smallest, best, deviation,
+                                                   off_plane, min_deviation_sigmas)
     projected = pts - deviation[:, None] * normal
     guard = max_surface_variation
     if noise_guard_factor > 0 and defined.any():
         guard = max(guard, noise_guard_factor * np.sort(best[defined])[defined.sum() // 2])
-    off_plane = np.abs(deviation) > min_deviation_sigmas * np.sqrt(np.maximum(smallest, 0.0))
     stay = ~defined | (best > guard) | ~off_plane
     projected[stay] = pts[stay]
     return projected
+
+
+def _quadric_fits(offsets, count, mean, normal, smallest, variation, deviation, off, sigmas):
+    """project_to_local_planes' quadric step: per point, on its chosen plane's ``count`` neighbours (where
+    more than 6, the plane is defined and the footprints determine a quadric), the surface variation, the
+    height above the quadric and whether the point lies off both plane and quadric."""
+    variation, deviation, off = variation.copy(), deviation.copy(), off.copy()
+    for m in np.unique(count[(count > 6) & np.isfinite(variation)]):
+        rows = np.flatnonzero((count == m) & np.isfinite(variation))
+        n = normal[rows]
+        axis_u = np.cross(n, np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
+        axis_u /= np.linalg.norm(axis_u, axis=1, keepdims=True)
+        axis_v = np.cross(n, axis_u)
+        local = offsets[rows, :m] - mean[rows, None, :]
+        point = -mean[rows]
+
+        def terms(u, v):
+            return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], axis=-1)
+
+        # Tangent coordinates in units of the neighbours' spread (√(λ1 + λ2)), as the plugin scales them.
+        spread = np.sqrt(np.maximum(np.einsum("nki,nki->n", local, local) / m - smallest[rows], 0.0))[:, None]
+        axis_u, axis_v = axis_u / spread, axis_v / spread
+        design = terms(np.einsum("nki,ni->nk", local, axis_u), np.einsum("nki,ni->nk", local, axis_v))
+        height = np.einsum("nki,ni->nk", local, n)
+        gram = np.einsum("nki,nkj->nij", design, design)
+        scale = np.linalg.eigvalsh(gram)
+        determined = scale[:, 0] > MIN_QUADRIC_PIVOT * scale[:, -1]
+        rows, local, point, n, axis_u, axis_v, design, height, gram = (
+            a[determined] for a in (rows, local, point, n, axis_u, axis_v, design, height, gram))
+        coefficients = np.linalg.solve(gram, np.einsum("nki,nk->ni", design, height)[..., None])[..., 0]
+        residual_variance = ((height - np.einsum("nki,ni->nk", design, coefficients)) ** 2).sum(axis=1) / (m - 6)
+        at_point = terms(np.einsum("ni,ni->n", point, axis_u), np.einsum("ni,ni->n", point, axis_v))
+        above = np.einsum("ni,ni->n", point, n) - (at_point * coefficients).sum(axis=1)
+        total = np.einsum("nki,nki->n", local, local) / m  # the covariance's trace
+        variation[rows] = residual_variance / total
+        plane_sigma_sq = np.maximum(smallest[rows], 0.0) * m / (m - 3)
+        off[rows] = (deviation[rows] ** 2 > sigmas ** 2 * plane_sigma_sq) & (above ** 2 > sigmas ** 2 * residual_variance)
+        deviation[rows] = above
+    return variation, deviation, off

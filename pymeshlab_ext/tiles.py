@@ -512,7 +512,7 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
         ms = _mesh_set(window, np.where(window["own"], OWN, NEIGHBOUR))
         ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
                         noise_guard_factor=0.0, plane_scales=params["plane_scales"],
-                        min_deviation_sigmas=params["min_deviation_sigmas"])
+                        min_deviation_sigmas=params["min_deviation_sigmas"], fit_quadrics=params["fit_quadrics"])
         mesh = ms.current_mesh()
         if (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[window["own"]] > 0).all() or whole:
             break

@@ -1,5 +1,6 @@
 // SPDX-License-Identifier: GPL-3.0-or-later
 // Copyright (C) 2026 The pymeshlab_ext authors
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -186,4 +187,61 @@ TEST(PlaneProjection, GuardFollowsTheNoiseSoAttachedOutliersComeBack) {
     }
     EXPECT_GT(fixed_after, 0.6 * before);     // the fixed guard leaves most lifted points where they are
     EXPECT_LT(adaptive_after, 0.3 * before);  // the defaults bring them back near the plane
+}
+
+namespace {
+
+double norm(const double* p) { return std::sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]); }
+
+/// Each point's distance to the unit sphere, over the noise.
+std::vector<double> sphereDistances(const std::vector<double>& xyz, double sigma) {
+    std::vector<double> d;
+    for (std::size_t i = 0; i < xyz.size(); i += 3)
+        d.push_back(std::abs(norm(&xyz[i]) - 1.0) / sigma);
+    return d;
+}
+
+double percentile(std::vector<double> values, double share) {
+    const std::size_t at = static_cast<std::size_t>(share * (values.size() - 1));
+    std::nth_element(values.begin(), values.begin() + at, values.end());
+    return values[at];
+}
+
+}  // namespace
+
+TEST(PlaneProjection, QuadricsPullOutliersOntoACurvedSurfaceWithoutBendingIt) {
+    // A small sphere for its sampling (spacing about 0.025, curvature bias of a 30-neighbour plane
+    // several sigmas), low noise, and every 50th point pushed 8 sigmas out.
+    const double sigma = 0.0005;
+    auto xyz = pco_test::noisySphere(20000, sigma, 3);
+    std::vector<std::size_t> pushed;
+    for (std::size_t i = 0; i < xyz.size() / 3; i += 50) {
+        pushed.push_back(i);
+        const double r = norm(&xyz[3 * i]);
+        for (int c = 0; c < 3; ++c) xyz[3 * i + c] *= (r + 8 * sigma) / r;
+    }
+    PlaneParams planes;
+    PlaneParams quadrics;
+    quadrics.fit_quadrics = true;
+    quadrics.max_surface_variation = 0.002;
+    const std::vector<double> before = sphereDistances(xyz, sigma);
+    const std::vector<double> with_planes = sphereDistances(projectToLocalPlanes(view(xyz), planes).xyz, sigma);
+    const std::vector<double> with_quadrics = sphereDistances(projectToLocalPlanes(view(xyz), quadrics).xyz, sigma);
+    std::vector<double> outliers_before, outliers_after;
+    for (const std::size_t i : pushed) {
+        outliers_before.push_back(before[i]);
+        outliers_after.push_back(with_quadrics[i]);
+    }
+    EXPECT_LT(percentile(outliers_after, 0.5), 1.5);
+    EXPECT_GT(percentile(outliers_before, 0.5), 7.5);
+    std::vector<double> inliers_before, inliers_planes, inliers_quadrics;
+    for (std::size_t i = 0; i < before.size(); ++i) {
+        if (i % 50 == 0) continue;
+        inliers_before.push_back(before[i]);
+        inliers_planes.push_back(with_planes[i]);
+        inliers_quadrics.push_back(with_quadrics[i]);
+    }
+    EXPECT_LE(percentile(inliers_quadrics, 0.9), percentile(inliers_before, 0.9));
+    // Planes cut the sphere's chords: what they move lands inside it by the curvature bias.
+    EXPECT_GT(percentile(inliers_planes, 0.9), percentile(inliers_quadrics, 0.9));
 }

@@ -15,11 +15,12 @@ EXPECTED_PARAMETERS = {
         "use_viewpoint": False},
     "apply_coord_point_cloud_plane_projection": {"k_neighbors": 10, "max_surface_variation": 0.02,
                                                  "noise_guard_factor": 3.0,
-                                                 "plane_scales": 3, "min_deviation_sigmas": 2.0},
+                                                 "plane_scales": 3, "min_deviation_sigmas": 2.0,
+                                                 "fit_quadrics": False},
     "meshing_remove_point_cloud_outliers_two_stage": {
         "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 3, "min_component_size": 30,
         "use_viewpoint": False, "plane_k_neighbors": 10, "max_surface_variation": 0.02, "noise_guard_factor": 3.0,
-        "plane_scales": 3, "min_deviation_sigmas": 2.0,
+        "plane_scales": 3, "min_deviation_sigmas": 2.0, "fit_quadrics": False,
         "project": True, "delete_outliers": True},
 }
 

@@ -8,7 +8,7 @@ cloud's size; the selected sets are identical.
 import numpy as np
 import pytest
 
-from pymeshlab_ext import reference as ref
+from pymeshlab_ext import pipelines, reference as ref
 from pymeshlab_ext.pipelines import DENSITY_SCALE_NAMES
 
 from conftest import SAMPLE_NAMES, load_sample, mesh_set
@@ -105,6 +105,17 @@ def test_plane_projection(plugin, name, variation):
         ms.apply_coord_point_cloud_plane_projection(k_neighbors=12, max_surface_variation=variation)
         # Float parameters reach the plugin as float32.
         expected = ref.project_to_local_planes(points, 12, float(np.float32(variation)))
+    size = np.ptp(points, axis=0).max()
+    np.testing.assert_allclose(ms.current_mesh().vertex_matrix(), expected, rtol=0, atol=1e-9 * size)
+
+
+@pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "sphere_with_duplicates", "grid_with_ties"])
+def test_quadric_projection(plugin, name):
+    points = cloud(name)
+    ms = mesh_set(points)
+    ms.apply_coord_point_cloud_plane_projection(**pipelines.CURVED_SURFACES)
+    curved = {**pipelines.CURVED_SURFACES, "max_surface_variation": float(np.float32(0.002))}
+    expected = ref.project_to_local_planes(points, **curved)
     size = np.ptp(points, axis=0).max()
     np.testing.assert_allclose(ms.current_mesh().vertex_matrix(), expected, rtol=0, atol=1e-9 * size)
 

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 
 #include "pco/types.h"
@@ -105,6 +106,69 @@ inline void projectOntoPlane(const double* p, const LocalPlane& plane, double* o
     moved = Eigen::Map<const Eigen::Vector3d>(p) - deviation * plane.normal;  // Eq 7
 }
 
+/// The height field h(u, v) = c0 + c1 u + c2 v + c3 u² + c4 uv + c5 v² over a plane's tangent axes.
+constexpr int kQuadricTerms = 6;
+
+/// Below this ratio of the smallest to the largest pivot of the (tangent coordinates scaled to the
+/// neighbours' spread) normal equations, the neighbours' footprints do not determine a quadric
+/// (duplicates, a few rows of a grid): the plane decides.
+constexpr double kMinQuadricPivot = 1e-10;
+
+/// A quadric height field least-squares fitted to a point's neighbours in the frame of their plane: the
+/// point's height above it, along the plane's normal, and the neighbours' residual variance about it
+/// (over count − 6 degrees of freedom); not \p defined where the footprints do not determine one.
+struct QuadricFit {
+    bool defined = false;
+    double deviation = 0.0;
+    double residual_variance = 0.0;
+};
+
+/// The quadric of point \p i's first \p count (> 6) \p neighbors over \p plane, their (defined) plane.
+inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count,
+                             const LocalPlane& plane) {
+    const Eigen::Vector3d& normal = plane.normal;
+    const double spread = std::sqrt(std::max(plane.eigenvalues(1) + plane.eigenvalues(2), 0.0));
+    const Eigen::Vector3d axis_u = normal.unitOrthogonal() / spread;
+    const Eigen::Vector3d axis_v = normal.cross(normal.unitOrthogonal()) / spread;
+    const Eigen::Vector3d origin = Eigen::Map<const Eigen::Vector3d>(points.point(i)) + plane.centroid_offset;
+    // The normal equations from moments: Σ u^a v^b (a + b ≤ 4), Σ h u^a v^b (a + b ≤ 2) and Σ h².
+    double uv[5][5] = {}, huv[3][3] = {}, height_sq = 0.0;
+    for (int j = 0; j < count; ++j) {
+        const Eigen::Vector3d offset = Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - origin;
+        const double u = offset.dot(axis_u), v = offset.dot(axis_v), h = offset.dot(normal);
+        const double pu[5] = {1.0, u, u * u, u * u * u, u * u * u * u};
+        const double pv[5] = {1.0, v, v * v, v * v * v, v * v * v * v};
+        for (int a = 0; a <= 4; ++a)
+            for (int b = 0; a + b <= 4; ++b) uv[a][b] += pu[a] * pv[b];
+        for (int a = 0; a <= 2; ++a)
+            for (int b = 0; a + b <= 2; ++b) huv[a][b] += h * pu[a] * pv[b];
+        height_sq += h * h;
+    }
+    // The terms 1, u, v, u², uv, v² as exponents of u and v.
+    constexpr int kPowerU[kQuadricTerms] = {0, 1, 0, 2, 1, 0};
+    constexpr int kPowerV[kQuadricTerms] = {0, 0, 1, 0, 1, 2};
+    Eigen::Matrix<double, kQuadricTerms, kQuadricTerms> normal_matrix;
+    Eigen::Matrix<double, kQuadricTerms, 1> rhs;
+    for (int r = 0; r < kQuadricTerms; ++r) {
+        rhs(r) = huv[kPowerU[r]][kPowerV[r]];
+        for (int c = 0; c < kQuadricTerms; ++c) normal_matrix(r, c) = uv[kPowerU[r] + kPowerU[c]][kPowerV[r] + kPowerV[c]];
+    }
+    const Eigen::LDLT<Eigen::Matrix<double, kQuadricTerms, kQuadricTerms>> solver(normal_matrix);
+    const auto pivots = solver.vectorD().cwiseAbs();
+    QuadricFit fit;
+    if (!(pivots.minCoeff() > kMinQuadricPivot * pivots.maxCoeff())) return fit;
+    const Eigen::Matrix<double, kQuadricTerms, 1> coefficients = solver.solve(rhs);
+    fit.defined = true;
+    // Σ r² = Σ h² − cᵀ(Aᵀh) at the least-squares solution.
+    fit.residual_variance = std::max(height_sq - coefficients.dot(rhs), 0.0) / (count - kQuadricTerms);
+    const Eigen::Vector3d point = -plane.centroid_offset;
+    const double u = point.dot(axis_u), v = point.dot(axis_v);
+    Eigen::Matrix<double, kQuadricTerms, 1> at_point;
+    at_point << 1.0, u, v, u * u, u * v, v * v;
+    fit.deviation = point.dot(normal) - coefficients.dot(at_point);
+    return fit;
+}
+
 /// What the per-point half of stage 2 found: the surface variation of the chosen plane (NaN where
 /// no plane is defined) and whether the point lies off it by more than min_deviation_sigmas.
 struct PlaneFit {
@@ -121,6 +185,7 @@ inline PlaneFit fitAndProject(PointsView points, std::size_t i, const std::uint3
     PlaneFit fit;
     LocalPlane best{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
     const int k = params.k_neighbors;
+    int best_count = 0;
     // One pass over the neighbours serves every scale.
     PlaneSums sums(points, i, centroidOffset(points, i, neighbors, std::min(k, count)));
     for (int scale = 1; scale <= params.plane_scales && (scale == 1 || scale * k <= count); ++scale) {
@@ -130,9 +195,25 @@ inline PlaneFit fitAndProject(PointsView points, std::size_t i, const std::uint3
         if (!std::isnan(variation) && !(variation >= fit.variation)) {  // the first flattest
             fit.variation = variation;
             best = plane;
+            best_count = sums.count();
         }
     }
     if (std::isnan(fit.variation)) return fit;
+    const QuadricFit quadric = params.fit_quadrics && best_count > kQuadricTerms
+                                   ? fitQuadric(points, i, neighbors, best_count, best) : QuadricFit{};
+    if (quadric.defined) {
+        const double plane_sigma_sq = std::max(best.eigenvalues(0), 0.0) * best_count / (best_count - 3);
+        const double deviation = std::abs(best.centroid_offset.dot(best.normal));
+        const double sigmas_sq = params.min_deviation_sigmas * params.min_deviation_sigmas;
+        fit.variation = quadric.residual_variance / best.eigenvalues.sum();
+        fit.off_plane = deviation * deviation > sigmas_sq * plane_sigma_sq &&
+                        quadric.deviation * quadric.deviation > sigmas_sq * quadric.residual_variance;
+        if (fit.off_plane) {
+            Eigen::Map<Eigen::Vector3d> moved(out);
+            moved = Eigen::Map<const Eigen::Vector3d>(points.point(i)) - quadric.deviation * best.normal;
+        }
+        return fit;
+    }
     const double deviation = std::abs(best.centroid_offset.dot(best.normal));
     fit.off_plane = deviation > params.min_deviation_sigmas * std::sqrt(std::max(best.eigenvalues(0), 0.0));
     if (fit.off_plane) projectOntoPlane(points.point(i), best, out);

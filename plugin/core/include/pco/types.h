@@ -145,6 +145,14 @@ struct PlaneParams {
     /// deviations from it (the square root of the smallest eigenvalue): a point already within the
     /// surface's noise stays where the scanner put it. 0 moves every point the guard lets through.
     double min_deviation_sigmas = 2.0;
+    /// On the chosen neighbourhood, also fit a quadric height field over the plane (at least 7 neighbours):
+    /// a point moves only when it lies off both the plane and the quadric by min_deviation_sigmas of their
+    /// residuals (each with its degrees of freedom), onto the quadric, and its surface variation is the
+    /// quadric's residual variance over the covariance's trace, which curvature does not inflate. On curved,
+    /// detailed surfaces it pulls attached outliers back at every noise level without bending the inliers;
+    /// on sheets two spacings thin and next to creases at low noise it does worse (benchmarks/RESULTS.md),
+    /// so it is off by default. Pair it with a low max_surface_variation (pipelines.CURVED_SURFACES).
+    bool fit_quadrics = false;
     int num_threads = 0;  ///< 0: OpenMP's default
 };
 
