@@ -9,15 +9,16 @@ Clouds from benchmarks/labelled_clouds.py (the benchmark's outliers; attached ou
 surface): the bunny (detailed, curved), the box (sharp edges and corners) and a thin plate (2.3
 spacings thick at 30 000 samples), noise 0.05–0.5 of the sample spacing, 5 000 to 300 000 samples;
 and pymeshlab's cow (detailed), airplane (thin wings) and bone (smooth) at 30 000 samples.
-Settings: the default (planes on 10, 20 and 30 neighbours, the flattest kept; only points beyond two
-of their neighbours' sigmas move; the guard 0.02 raised to 3 × the cloud's median surface variation),
-the previous default (one scale of 10, every point within the guard moves), the fixed guard 0.02 of
-before that (noise_guard_factor 0), the paper's projection of every point on its 10 neighbours, and the
-quadric option (fit_quadrics with the guard's fixed part 0.002, pipelines.CURVED_SURFACES).
+Settings: the default (planes on 10, 20 and 30 neighbours, the flattest kept, and a quadric over it;
+only points off both by two of their neighbours' sigmas move, onto the quadric; the guard 3 × the
+cloud's median quadric variation, at least 0.002), the default before quadrics (pipelines.PLANES: the
+same on planes alone, the guard at least 0.02), the one before that (one scale of 10, every point within
+the guard moves), the fixed guard 0.02 of before that (noise_guard_factor 0) and the paper's projection
+of every point on its 10 neighbours.
 Measures: the attached outliers' median distance; the inliers' 90th percentile; the mean over the
 inliers within two spacings of a sharp edge (box and plate); the plate's thickness (its top samples'
 mean height minus its bottom ones', over the true thickness); each before → after. Then the time of
-both filters at 1 M points (a noisy unit sphere): one scale moving every point, default, quadrics.
+both filters at 1 M points (a noisy unit sphere): one scale moving every point, planes, default.
 Rewrites the stage2 section of benchmarks/RESULTS.md.
 """
 from __future__ import annotations
@@ -41,10 +42,10 @@ from pymeshlab_ext import load, pipelines, reference as ref  # noqa: E402
 
 NOISES = (0.05, 0.1, 0.2, 0.3, 0.5)
 GUARDS = {"default": {},
+          "planes (pipelines.PLANES, the default before quadrics)": pipelines.PLANES,
           "one scale, every point off the guard": pipelines.ONE_PLANE_EVERY_POINT,
           "fixed 0.02, one scale, every point": {"noise_guard_factor": 0.0, **pipelines.ONE_PLANE_EVERY_POINT},
-          "paper (every point)": pipelines.PAPER_PROJECTION,
-          "quadrics (pipelines.CURVED_SURFACES)": pipelines.CURVED_SURFACES}
+          "paper (every point)": pipelines.PAPER_PROJECTION}
 # Looked at while choosing the factor 3 (among 1.5, 2, 3), the three scales (among 1, 2, 3 and 5 of
 # 10 to 30) and the two sigmas (among 0, 2, 3): the bunny and the box, 30 000 samples, noise 0.05,
 # 0.1, 0.3 and 0.5. The plate and noise 0.2 were looked at once, to reject a single larger k and to
@@ -93,7 +94,8 @@ def speed(n: int = 1_000_000) -> list[str]:
     points /= np.linalg.norm(points, axis=1, keepdims=True)
     points *= 1 + 0.001 * rng.normal(size=(n, 1))
     lines = ["| setting | two-stage filter (s) | projection filter (s) |", "|---|---|---|"]
-    for name in ("one scale, every point off the guard", "default", "quadrics (pipelines.CURVED_SURFACES)"):
+    for name in ("one scale, every point off the guard", "planes (pipelines.PLANES, the default before quadrics)",
+                 "default"):
         params = GUARDS[name]
         cells = []
         for filter_name in ("meshing_remove_point_cloud_outliers_two_stage", "apply_coord_point_cloud_plane_projection"):
@@ -151,7 +153,7 @@ def main() -> None:
             thickness = (f"{thickness_of(kept, faces, v.max(axis=0)):.2f} → "
                          f"{thickness_of(ms.current_mesh().vertex_matrix(), faces, v.max(axis=0)):.2f}"
                          if faces is not None else "–")
-            seen = QUADRICS_SEEN if params is pipelines.CURVED_SURFACES else TUNING
+            seen = QUADRICS_SEEN if guard == "default" else TUNING
             lines.append(f"| {mesh} | {n} | {noise:g} | {'no' if (mesh, n, noise) in seen else 'yes'} | {guard} | "
                          f"{result['surface_variation_guard']:.3f} | {np.median(before[attached]):.2f} → "
                          f"{np.median(after[attached]):.2f} | {np.percentile(before[inliers], 90):.2f} → "

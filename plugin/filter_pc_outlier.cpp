@@ -233,12 +233,15 @@ QString FilterPcOutlierPlugin::filterInfo(ActionIDType filter) const {
                kCitation;
     case FP_PC_PLANE_PROJECT:
         return QString(
-                   "Moves each vertex onto the least-squares plane (PCA) of its k nearest neighbours: points "
-                   "attached to the surface but off it (non-isolated outliers, scanner noise) are pulled back. "
-                   "Nothing is deleted. The guard: a vertex moves only where its neighbourhood is flat for this "
-                   "cloud's noise (the edge guard, raised to a multiple of the cloud's median surface variation "
-                   "on noisy scans), so edges and corners stay sharp; edge guard 1 projects every vertex, as in "
-                   "the paper. Vertices whose neighbourhood is a line or a single point stay put. "
+                   "Moves vertices attached to the surface but off it (non-isolated outliers) back onto it: the "
+                   "least-squares plane (PCA) of each vertex's k nearest neighbours, and by default a quadric "
+                   "over that plane, which follows curved surfaces. Nothing is deleted. Only vertices farther "
+                   "from both than twice the neighbours' own deviation move, so the surface keeps its scanner "
+                   "noise. The guard: a vertex moves only where its neighbourhood fits its surface well for this "
+                   "cloud's noise (the edge guard, raised to a multiple of the cloud's median), so edges and "
+                   "corners stay sharp; edge guard 1, 1 plane scale, 0 sigmas and no quadrics project every "
+                   "vertex onto its plane, as in the paper. Vertices whose neighbourhood is a line or a single "
+                   "point stay put. "
                    "Face normals are recomputed; point-cloud normals are left as they were.") +
                kCitation;
     case FP_PC_TWO_STAGE:
@@ -330,10 +333,10 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
     auto addGuards = [&parameters] {
         parameters.addParam(RichFloat(
             "max_surface_variation", pco::PlaneParams{}.max_surface_variation, "Edge guard (max surface variation)",
-            "A vertex moves onto its local plane only when its neighbourhood is flat: surface variation "
-            "l0 / (l0 + l1 + l2) of the neighbours' covariance (0 for a plane, 1/3 for a ball) at most this "
-            "value, raised with the scanner's noise (next parameter). Keeps edges and corners sharp. 1, with "
-            "1 plane scale and 0 sigmas below, projects every vertex, as in the paper."));
+            "A vertex moves only where its neighbourhood is smooth: the residual variance of its fit (the quadric's, "
+            "or the plane's l0 without quadrics) over the neighbours' spread l0 + l1 + l2 at most this value, "
+            "raised with the scanner's noise (next parameter). Keeps edges and corners sharp. 1, with 1 plane "
+            "scale, 0 sigmas and no quadrics below, projects every vertex, as in the paper."));
         parameters.addParam(RichFloat(
             "noise_guard_factor", pco::PlaneParams{}.noise_guard_factor, "Guard follows the noise (factor)",
             "The edge guard rises to this many times the cloud's median surface variation when the scanner's "
@@ -353,9 +356,9 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
         parameters.addParam(RichBool(
             "fit_quadrics", pco::PlaneParams{}.fit_quadrics, "Fit quadrics (curved surfaces)",
             "Also fits a quadric over each vertex's plane: a vertex moves onto it only when it lies off both, "
-            "and the edge guard reads the quadric's residual, which curvature does not raise. Better on curved, "
-            "detailed scans at every noise level (use it with an edge guard of 0.002); worse on sheets two "
-            "spacings thin and next to creases of low-noise scans, hence off."));
+            "and the edge guard reads the quadric's residual, which curvature does not raise, so attached "
+            "outliers come back on curved scans without the projection flattening them. Off: planes alone, as "
+            "in the paper (then an edge guard of 0.02 was the default)."));
     };
     switch (ID(action)) {
     case FP_PC_DENSITY_SELECT: addStage1(); break;
@@ -371,7 +374,7 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
                                     "Neighbours of the plane fit of stage 2 (at least 3; the paper uses 10)."));
         addGuards();
         parameters.addParam(RichBool("project", true, "Run stage 2 (projection)",
-                                     "Project the remaining points onto their local planes after deleting "
+                                     "Project the remaining points onto their local surfaces after deleting "
                                      "the outliers. Off: stage 1 only."));
         parameters.addParam(RichBool("delete_outliers", true, "Delete the outliers",
                                      "Off: the outliers stay, selected and unmoved, with pro as vertex quality and "
@@ -447,9 +450,10 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const R
         mesh_bridge::writeVertexAttribute(model.cm, kVariationAttribute, projection.variation);
     }
     const int moved = static_cast<int>(projection.moved);
-    log("Projected %d of %d vertices onto their local planes (k = %d, %d scales, guard %.4f: the others lie within "
+    log("Projected %d of %d vertices onto their local %s (k = %d, %d scales, guard %.4f: the others lie within "
         "the noise or at edges and corners)",
-        moved, model.cm.vn, params.k_neighbors, params.plane_scales, projection.guard);
+        moved, model.cm.vn, params.fit_quadrics ? "quadrics" : "planes", params.k_neighbors, params.plane_scales,
+        projection.guard);
     return {{"moved_number", moved}, {"surface_variation_guard", projection.guard}};
 }
 
@@ -512,9 +516,10 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
             "(per-vertex attribute %s)",
             params.k_neighbors, outlier_number, input_number, qUtf8Printable(summary.text()), kReasonAttribute);
     if (project)
-        log("Stage 2 (plane projection, k = %d, %d scales, guard %.4f): %d of %d vertices projected (the others "
-            "lie within the noise or at edges and corners)",
-            plane.k_neighbors, plane.plane_scales, result.guard, projected_number, stage1_number);
+        log("Stage 2 (projection onto %s, k = %d, %d scales, guard %.4f): %d of %d vertices projected (the "
+            "others lie within the noise or at edges and corners)",
+            plane.fit_quadrics ? "quadrics" : "planes", plane.k_neighbors, plane.plane_scales, result.guard,
+            projected_number, stage1_number);
     log("%s %.2f%% of the points in %.3f s", delete_outliers ? "Removed" : "Selected", removed_percentage, seconds);
     std::map<std::string, QVariant> results{{"input_vertex_number", input_number},
                                             {"outlier_number", outlier_number},

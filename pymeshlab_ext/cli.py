@@ -47,7 +47,8 @@ FILTER_OPTIONS = (
                                                 "are removed; 0 = off")),
     ("plane_k_neighbors", dict(type=int, help="stage 2 neighbours")),
     ("max_surface_variation", dict(type=float, help="stage 2 edge guard; 1 (with --plane-scales 1 "
-                                                    "--min-deviation-sigmas 0) projects every point, as in the paper")),
+                                                    "--min-deviation-sigmas 0 --no-fit-quadrics) projects every "
+                                                    "point, as in the paper")),
     ("noise_guard_factor", dict(type=float, help="the edge guard rises to this many times the cloud's median surface "
                                                  "variation on noisy scans; 0 keeps it fixed")),
     ("plane_scales", dict(type=int, help="stage 2 fits planes on k, 2k, ... this many times k neighbours and keeps "
@@ -56,8 +57,8 @@ FILTER_OPTIONS = (
                                                    "than this many of its neighbours' deviations; 0 moves every point "
                                                    "the guard lets through")),
     ("fit_quadrics", dict(action=argparse.BooleanOptionalAction, default=None,
-                          help="stage 2 also fits quadrics over the planes: better on curved, detailed scans (with "
-                               "--max-surface-variation 0.002), worse on sheets two spacings thin")),
+                          help="stage 2 fits a quadric over each plane, so that curved surfaces are not flattened; "
+                               "--no-fit-quadrics: planes alone, as in the paper")),
 )
 
 

@@ -29,13 +29,12 @@ DENSITY_SCALE_NAMES = tuple(name.capitalize() for name in DENSITY_SCALES)
 
 MESH_DEPENDENT = ("use_viewpoint", "viewpoint")
 """Parameters whose default comes from the mesh (its camera)."""
-ONE_PLANE_EVERY_POINT = {"plane_scales": 1, "min_deviation_sigmas": 0.0}
+PLANES = {"fit_quadrics": False, "max_surface_variation": 0.02}
+"""Stage 2 on planes alone, the guard's bound at 0.02 (the default before quadrics)."""
+ONE_PLANE_EVERY_POINT = {**PLANES, "plane_scales": 1, "min_deviation_sigmas": 0.0}
 """Stage 2 on one plane of k neighbours, moving every point the edge guard lets through (before the scales)."""
-PAPER_PROJECTION = {"max_surface_variation": 1.0, **ONE_PLANE_EVERY_POINT}
+PAPER_PROJECTION = {**ONE_PLANE_EVERY_POINT, "max_surface_variation": 1.0}
 """Stage 2 as the paper has it: every point onto the plane of its k neighbours (Eq 5–7)."""
-CURVED_SURFACES = {"fit_quadrics": True, "max_surface_variation": 0.002}
-"""Stage 2 with quadrics over the planes and the guard following the noise alone: for curved, detailed scans
-(attached outliers back within 1.5 σ at every noise level of benchmarks/stage2.py), not for thin sheets."""
 
 OUTLIER_REASON = "outlier_reason"
 """Custom vertex attribute the filters write when they select outliers: why each one is (0 kept)."""

@@ -230,9 +230,9 @@ def outlier_score(pro, selected, prob_threshold: float) -> np.ndarray:
     return np.where(np.asarray(selected, dtype=bool) & (pro < prob_threshold), 1.0, pro)
 
 
-def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation: float = 0.02,
+def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation: float = 0.002,
                             noise_guard_factor: float = 3.0, plane_scales: int = 3,
-                            min_deviation_sigmas: float = 2.0, fit_quadrics: bool = False) -> np.ndarray:
+                            min_deviation_sigmas: float = 2.0, fit_quadrics: bool = True) -> np.ndarray:
     """Each point moved onto a PCA plane of its nearest neighbours (Eq 5–7).
 
     The plane is the flattest (lowest surface variation λ0 / (λ0 + λ1 + λ2); the first on ties) of those

@@ -20,6 +20,15 @@ PlaneParams paperProjection() {
     params.max_surface_variation = 1.0;
     params.plane_scales = 1;
     params.min_deviation_sigmas = 0.0;
+    params.fit_quadrics = false;
+    return params;
+}
+
+/// The default before quadrics: planes alone, the guard at least 0.02.
+PlaneParams planesAlone() {
+    PlaneParams params;
+    params.fit_quadrics = false;
+    params.max_surface_variation = 0.02;
     return params;
 }
 
@@ -171,7 +180,7 @@ TEST(PlaneProjection, GuardFollowsTheNoiseSoAttachedOutliersComeBack) {
             if (lift) lifted.push_back(xyz.size() / 3);
             pco_test::append(xyz, i + jitter(rng), j + jitter(rng), lift ? 1.5 : noise(rng));
         }
-    PlaneParams fixed;  // the guard of before, on the paper's single neighbourhood
+    PlaneParams fixed = planesAlone();  // the guard of before, on the paper's single neighbourhood
     fixed.noise_guard_factor = 0.0;
     fixed.plane_scales = 1;
     const Projection kept_in_place = projectToLocalPlanes(view(xyz), fixed);
@@ -220,10 +229,8 @@ TEST(PlaneProjection, QuadricsPullOutliersOntoACurvedSurfaceWithoutBendingIt) {
         const double r = norm(&xyz[3 * i]);
         for (int c = 0; c < 3; ++c) xyz[3 * i + c] *= (r + 8 * sigma) / r;
     }
-    PlaneParams planes;
-    PlaneParams quadrics;
-    quadrics.fit_quadrics = true;
-    quadrics.max_surface_variation = 0.002;
+    const PlaneParams planes = planesAlone();
+    const PlaneParams quadrics;  // the default
     const std::vector<double> before = sphereDistances(xyz, sigma);
     const std::vector<double> with_planes = sphereDistances(projectToLocalPlanes(view(xyz), planes).xyz, sigma);
     const std::vector<double> with_quadrics = sphereDistances(projectToLocalPlanes(view(xyz), quadrics).xyz, sigma);

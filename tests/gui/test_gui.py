@@ -110,7 +110,7 @@ def test_projection_filter_runs_from_its_dialog(meshlab):
     meshlab.screenshot(SCREENSHOTS / "07_dialog_projection.png")
     meshlab.apply(dialog, PROJECT)
     assert meshlab.alive()
-    assert re.search(r"Projected \d+ of \d+ vertices onto their local planes", meshlab.log())
+    assert re.search(r"Projected \d+ of \d+ vertices onto their local quadrics", meshlab.log())
     no_error_windows(meshlab)
 
 

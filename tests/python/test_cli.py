@@ -144,11 +144,9 @@ def test_defaults_are_the_filters_own(plugin):
     assert cli._given_clean_params(args) == {"k_neighbors": 20, "project": False, "use_viewpoint": True,
                                              "viewpoint": [1.0, 2.0, 3.0]}
     args = cli._parser().parse_args(["clean", "in.ply", "-o", "out", "--max-surface-variation", "1",
-                                     "--plane-scales", "1", "--min-deviation-sigmas", "0"])  # the paper's stage 2
-    assert cli._given_clean_params(args) == {"max_surface_variation": 1.0, "plane_scales": 1,
-                                             "min_deviation_sigmas": 0.0}
-    args = cli._parser().parse_args(["clean", "in.ply", "-o", "out", "--fit-quadrics"])
-    assert cli._given_clean_params(args) == {"fit_quadrics": True}
+                                     "--plane-scales", "1", "--min-deviation-sigmas", "0",
+                                     "--no-fit-quadrics"])  # the paper's stage 2
+    assert cli._given_clean_params(args) == pipelines.PAPER_PROJECTION
     steps = pipelines.clean_pipeline(plane_k_neighbors=12).steps
     defaults = pipelines.two_stage_defaults()
     both_stages = next(s.params for s in steps if s.filter == plugin.TWO_STAGE)

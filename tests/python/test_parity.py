@@ -110,12 +110,11 @@ def test_plane_projection(plugin, name, variation):
 
 
 @pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "sphere_with_duplicates", "grid_with_ties"])
-def test_quadric_projection(plugin, name):
+def test_plane_projection_with_planes_alone(plugin, name):
     points = cloud(name)
     ms = mesh_set(points)
-    ms.apply_coord_point_cloud_plane_projection(**pipelines.CURVED_SURFACES)
-    curved = {**pipelines.CURVED_SURFACES, "max_surface_variation": float(np.float32(0.002))}
-    expected = ref.project_to_local_planes(points, **curved)
+    ms.apply_coord_point_cloud_plane_projection(**pipelines.PLANES)
+    expected = ref.project_to_local_planes(points, **{**pipelines.PLANES, "max_surface_variation": float(np.float32(0.02))})
     size = np.ptp(points, axis=0).max()
     np.testing.assert_allclose(ms.current_mesh().vertex_matrix(), expected, rtol=0, atol=1e-9 * size)
 

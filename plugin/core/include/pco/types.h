@@ -125,34 +125,35 @@ struct DensityParams {
 constexpr int kGraphNeighbors = 8;
 constexpr double kGraphLinkFactor = 2.0;
 
-/// Parameters of stage 2 (local plane projection, Eq 5–7).
+/// Parameters of stage 2 (local plane projection, Eq 5–7, with quadrics over the planes by default).
 struct PlaneParams {
     int k_neighbors = 10;  ///< k, the point itself excluded
-    /// A point moves onto its local plane when its neighbourhood is flat: surface variation
-    /// λ0 / (λ0 + λ1 + λ2) at most the guard (near edges and corners the plane would round the shape
-    /// off). The guard is this bound, in (0, 1] (1/3 or more projects every point, as in the paper),
-    /// raised to noise_guard_factor × the cloud's median surface variation where the scanner's noise
-    /// alone makes flat patches look less flat than the bound.
-    double max_surface_variation = 0.02;
-    /// ≥ 0; 0 keeps the guard at max_surface_variation whatever the noise. 3: at 0.3 spacings of noise
-    /// a flat patch scores about 0.05 and the guard becomes 0.15, which sharp edges still exceed.
+    /// A point moves only where its neighbourhood is smooth: its surface variation (with fit_quadrics the
+    /// quadric's residual variance over the covariance's trace λ0 + λ1 + λ2, else the plane's λ0 over it)
+    /// at most the guard (at edges and corners the fit would round the shape off). The guard is this bound,
+    /// in (0, 1], raised to noise_guard_factor × the cloud's median surface variation: the noise decides it
+    /// on any scan, the bound only on clouds with almost none. 1 (1/3 or more) lets every point through, as
+    /// in the paper; 0.02 was the bound for planes alone, which curvature lifts.
+    double max_surface_variation = 0.002;
+    /// ≥ 0; 0 keeps the guard at max_surface_variation whatever the noise. 3: a point moves where its
+    /// neighbourhood fits its surface no worse than three times the cloud's median does.
     double noise_guard_factor = 3.0;
-    /// ≥ 1. Each point's plane is the flattest (lowest surface variation) of those fitted to its k, 2k, …,
+    /// ≥ 1. Each point's plane is the flattest (lowest λ0 / (λ0 + λ1 + λ2)) of those fitted to its k, 2k, …,
     /// plane_scales × k nearest neighbours: on flat, noisy patches the larger neighbourhood averages the
     /// noise away, near edges, thin parts and curved detail the smaller one fits. 1: k only, as in the paper.
     int plane_scales = 3;
-    /// ≥ 0. A point moves only when it lies farther from its plane than this many of its neighbours' own
-    /// deviations from it (the square root of the smallest eigenvalue): a point already within the
-    /// surface's noise stays where the scanner put it. 0 moves every point the guard lets through.
+    /// ≥ 0. A point moves only when it lies farther from its plane (and with fit_quadrics its quadric) than
+    /// this many of the neighbours' own deviations from it (residual standard deviations; for planes alone
+    /// the square root of the smallest eigenvalue): a point already within the surface's noise stays where
+    /// the scanner put it. 0 moves every point the guard lets through.
     double min_deviation_sigmas = 2.0;
-    /// On the chosen neighbourhood, also fit a quadric height field over the plane (at least 7 neighbours):
-    /// a point moves only when it lies off both the plane and the quadric by min_deviation_sigmas of their
-    /// residuals (each with its degrees of freedom), onto the quadric, and its surface variation is the
-    /// quadric's residual variance over the covariance's trace, which curvature does not inflate. On curved,
-    /// detailed surfaces it pulls attached outliers back at every noise level without bending the inliers;
-    /// on sheets two spacings thin and next to creases at low noise it does worse (benchmarks/RESULTS.md),
-    /// so it is off by default. Pair it with a low max_surface_variation (pipelines.CURVED_SURFACES).
-    bool fit_quadrics = false;
+    /// On the chosen plane's neighbours (at least 7), also fit a quadric height field over the plane: a point
+    /// moves onto the quadric, along the plane's normal, when it lies off both plane and quadric (each
+    /// residual over its degrees of freedom, m − 3 and m − 6), and the guard reads the quadric's residual,
+    /// which curvature does not inflate: attached outliers come back on curved, detailed surfaces at every
+    /// noise level without the projection bending the inliers onto chords. Where the neighbours' footprints
+    /// do not determine a quadric the plane decides alone. false: planes alone (Eq 5–7).
+    bool fit_quadrics = true;
     int num_threads = 0;  ///< 0: OpenMP's default
 };
 
