@@ -82,14 +82,14 @@ def picture(name: str, points: np.ndarray, removed: dict[str, np.ndarray], verb:
 
 
 def stage2_moves(points: np.ndarray) -> dict:
-    """Both stages with the outliers left in place, with the previous stage 2 (one scale, every point
-    within the guard moves) and the default: the guard used and each point's displacement, in the
-    scan's median spacing."""
+    """Both stages with the outliers left in place, with the previous stage 2 (planes alone,
+    pipelines.PLANES) and the default (quadrics over them): the guard used and each point's displacement,
+    in the scan's median spacing."""
     from pymeshlab_ext import pipelines
 
     spacing = float(np.median(pipelines.local_spacing(points)))
     out = {}
-    for label, params in (("previous", pipelines.ONE_PLANE_EVERY_POINT), ("default", {})):
+    for label, params in (("planes", pipelines.PLANES), ("default", {})):
         ms = pymeshlab.MeshSet()
         ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
         result = ms.meshing_remove_point_cloud_outliers_two_stage(delete_outliers=False, **params)
@@ -107,7 +107,7 @@ def stage2_picture(name: str, points: np.ndarray, moves: dict) -> Path:
 def main() -> None:
     scans = {**cgal_scans(), "face000.ply (without its camera)": RANGE_MAP}
     lines = ["| scan | points | " + " | ".join(METHODS) + " |", "|---|---|" + "---|" * len(METHODS)]
-    moves = ["| scan | guard: previous → default | moved > 1 spacing: previous → default | 99th pct move (spacings) |",
+    moves = ["| scan | guard: planes → default | moved > 1 spacing: planes → default | 99th pct move (spacings) |",
              "|---|---|---|---|"]
     for name, path in scans.items():
         points = load(path)
@@ -127,9 +127,10 @@ def main() -> None:
             "(`benchmarks/real_<scan>.png`, the two widest axes of the box holding the central 99 % of the points, removed points in red). The CGAL scans were not "
             "looked at while choosing the method, except poste_france and radar, which chose the density-gradient "
             "rule; face000 was, while building the viewpoint mode.\n\n" + "\n".join(lines)
-            + "\n\nStage 2 with the outliers left in place, the previous setting (one scale of 10 neighbours, "
-            "every point within the guard moves) against the default (the flattest of 10, 20 and 30 neighbours, "
-            "only points beyond two sigmas move): the guard each way and how far points move, in the scan's "
+            + "\n\nStage 2 with the outliers left in place, the previous setting (planes alone, the flattest of "
+            "10, 20 and 30 neighbours, the guard at least 0.02) against the default (a quadric over that plane, "
+            "points off both by two sigmas move, the guard at least 0.002): the guard each way and how far points "
+            "move, in the scan's "
             "median local spacing; where either moves 0.1 % of the points by more than one spacing, "
             "`benchmarks/real_<scan>_stage2.png` shows those points in red.\n\n" + "\n".join(moves))
     replace_section(HERE / "RESULTS.md", "real scans", body, "`.venv/bin/python benchmarks/real_scans.py`.")
