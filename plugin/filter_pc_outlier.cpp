@@ -2,6 +2,7 @@
 // Copyright (C) 2026 The pymeshlab_ext authors
 #include "filter_pc_outlier.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <exception>
@@ -190,7 +191,7 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
 }  // namespace
 
 FilterPcOutlierPlugin::FilterPcOutlierPlugin() {
-    typeList = {FP_PC_DENSITY_SELECT, FP_PC_PLANE_PROJECT, FP_PC_TWO_STAGE};
+    typeList = {FP_PC_DENSITY_SELECT, FP_PC_PLANE_PROJECT, FP_PC_TWO_STAGE, FP_REMOVE_VERTEX_ATTRIBUTES};
     for (ActionIDType id : types()) actionList.push_back(new QAction(filterName(id), this));
 }
 
@@ -201,6 +202,7 @@ QString FilterPcOutlierPlugin::filterName(ActionIDType filter) const {
     case FP_PC_DENSITY_SELECT: return "Select Outliers by Local Density";
     case FP_PC_PLANE_PROJECT: return "Project Points onto Local Fitting Planes";
     case FP_PC_TWO_STAGE: return "Remove Outliers: Density then Plane Projection";
+    case FP_REMOVE_VERTEX_ATTRIBUTES: return "Remove Custom Vertex Attributes";
     default: assert(0); return QString();
     }
 }
@@ -210,6 +212,7 @@ QString FilterPcOutlierPlugin::pythonFilterName(ActionIDType filter) const {
     case FP_PC_DENSITY_SELECT: return "compute_selection_point_cloud_outliers_by_density";
     case FP_PC_PLANE_PROJECT: return "apply_coord_point_cloud_plane_projection";
     case FP_PC_TWO_STAGE: return "meshing_remove_point_cloud_outliers_two_stage";
+    case FP_REMOVE_VERTEX_ATTRIBUTES: return "meshing_remove_custom_vertex_attributes";
     default: assert(0); return QString();
     }
 }
@@ -253,6 +256,11 @@ QString FilterPcOutlierPlugin::filterInfo(ActionIDType filter) const {
                    "<i>Delete the outliers</i> (they stay selected, the rest is projected) and delete the "
                    "selection yourself.") +
                kCitation;
+    case FP_REMOVE_VERTEX_ATTRIBUTES:
+        return "Deletes custom per-vertex attributes (those pymeshlab adds and reads, such as the "
+               "<i>outlier_reason</i> the outlier filters write), freeing their memory: they are otherwise "
+               "saved with the mesh as extra PLY properties and, in MeshLab 2025.07, never freed, even when "
+               "the mesh is closed. Names separated by commas; empty deletes them all.";
     default: assert(0); return QString();
     }
 }
@@ -262,6 +270,7 @@ FilterPcOutlierPlugin::FilterClass FilterPcOutlierPlugin::getClass(const QAction
     case FP_PC_DENSITY_SELECT: return FilterClass(Selection + PointSet);
     case FP_PC_PLANE_PROJECT: return FilterClass(Smoothing + PointSet);
     case FP_PC_TWO_STAGE: return FilterClass(Cleaning + PointSet);
+    case FP_REMOVE_VERTEX_ATTRIBUTES: return FilterClass(Cleaning);
     default: assert(0); return Other;
     }
 }
@@ -279,6 +288,7 @@ int FilterPcOutlierPlugin::postCondition(const QAction* action) const {
     case FP_PC_DENSITY_SELECT: return MeshModel::MM_VERTFLAGSELECT | MeshModel::MM_VERTQUALITY;
     case FP_PC_PLANE_PROJECT: return MeshModel::MM_VERTCOORD | MeshModel::MM_FACENORMAL | MeshModel::MM_VERTNORMAL;
     case FP_PC_TWO_STAGE: return MeshModel::MM_GEOMETRY_AND_TOPOLOGY_CHANGE;
+    case FP_REMOVE_VERTEX_ATTRIBUTES: return MeshModel::MM_NONE;
     default: assert(0); return MeshModel::MM_NONE;
     }
 }
@@ -361,6 +371,11 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "in the paper (then an edge guard of 0.02 was the default)."));
     };
     switch (ID(action)) {
+    case FP_REMOVE_VERTEX_ATTRIBUTES:
+        parameters.addParam(RichString("attribute_names", "", "Attributes",
+                                       "Names of the custom per-vertex attributes to delete, separated by commas; "
+                                       "empty: all of them."));
+        break;
     case FP_PC_DENSITY_SELECT: addStage1(); break;
     case FP_PC_PLANE_PROJECT:
         parameters.addParam(RichInt("k_neighbors", pco::PlaneParams{}.k_neighbors, "Neighbours (k)",
@@ -397,6 +412,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::applyFilter(const QAction
     case FP_PC_DENSITY_SELECT: return selectByDensity(parameters, *model, cb);
     case FP_PC_PLANE_PROJECT: return projectOntoPlanes(parameters, *model, cb);
     case FP_PC_TWO_STAGE: return removeTwoStage(parameters, *model, cb);
+    case FP_REMOVE_VERTEX_ATTRIBUTES: return removeVertexAttributes(parameters, *model);
     default: wrongActionCalled(action);
     }
     return {};
@@ -535,3 +551,22 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
 }
 
 MESHLAB_PLUGIN_NAME_EXPORTER(FilterPcOutlierPlugin)
+
+std::map<std::string, QVariant> FilterPcOutlierPlugin::removeVertexAttributes(const RichParameterList& parameters,
+                                                                              MeshModel& model) {
+    const std::vector<std::string> present = mesh_bridge::vertexAttributeNames(model.cm);
+    std::vector<std::string> doomed;
+    for (QString name : parameters.getString("attribute_names").split(',', Qt::SkipEmptyParts)) {
+        name = name.trimmed();
+        if (name.isEmpty()) continue;
+        if (std::find(present.begin(), present.end(), name.toStdString()) == present.end())
+            throw MLException(QString("%1: the mesh has no custom per-vertex attribute named '%2'")
+                                  .arg(filterName(FP_REMOVE_VERTEX_ATTRIBUTES), name));
+        if (std::find(doomed.begin(), doomed.end(), name.toStdString()) == doomed.end())
+            doomed.push_back(name.toStdString());
+    }
+    if (doomed.empty()) doomed = present;
+    for (const std::string& name : doomed) mesh_bridge::deleteVertexAttribute(model.cm, name);
+    log("Removed %d custom per-vertex attributes", static_cast<int>(doomed.size()));
+    return {{"removed_number", static_cast<int>(doomed.size())}};
+}

@@ -11,7 +11,7 @@ class FilterPcOutlierPlugin : public QObject, public FilterPlugin {
     Q_INTERFACES(FilterPlugin)
 
 public:
-    enum { FP_PC_DENSITY_SELECT, FP_PC_PLANE_PROJECT, FP_PC_TWO_STAGE };
+    enum { FP_PC_DENSITY_SELECT, FP_PC_PLANE_PROJECT, FP_PC_TWO_STAGE, FP_REMOVE_VERTEX_ATTRIBUTES };
 
     FilterPcOutlierPlugin();
 
@@ -37,4 +37,5 @@ private:
                                                       vcg::CallBackPos* cb);
     std::map<std::string, QVariant> removeTwoStage(const RichParameterList& parameters, MeshModel& model,
                                                    vcg::CallBackPos* cb);
+    std::map<std::string, QVariant> removeVertexAttributes(const RichParameterList& parameters, MeshModel& model);
 };

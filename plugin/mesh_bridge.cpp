@@ -54,6 +54,17 @@ std::vector<double> readVertexAttribute(CMeshO& mesh, const char* name) {
     return values;
 }
 
+std::vector<std::string> vertexAttributeNames(const CMeshO& mesh) {
+    std::vector<std::string> names;
+    for (const auto& attribute : mesh.vert_attr)
+        if (!attribute._name.empty()) names.push_back(attribute._name);
+    return names;
+}
+
+void deleteVertexAttribute(CMeshO& mesh, const std::string& name) {
+    vcg::tri::Allocator<CMeshO>::DeletePerVertexAttribute(mesh, name);
+}
+
 int selectVertices(CMeshO& mesh, const std::vector<std::uint8_t>& mask) {
     int selected = 0;
     for (std::size_t i = 0; i < mask.size(); ++i) {

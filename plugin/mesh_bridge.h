@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <common/ml_document/mesh_model.h>
@@ -25,6 +26,13 @@ void writeVertexAttribute(CMeshO& mesh, const char* name, const std::vector<doub
 
 /// The per-vertex scalar attribute \p name of the (compact) mesh, or empty when it has none.
 std::vector<double> readVertexAttribute(CMeshO& mesh, const char* name);
+
+/// The names of the mesh's named per-vertex attributes (custom attributes), in the mesh's order.
+std::vector<std::string> vertexAttributeNames(const CMeshO& mesh);
+
+/// Deletes the per-vertex attribute \p name, freeing its storage (VCG's mesh destructor only empties
+/// it: every attribute a mesh ever had otherwise stays allocated for the life of the process).
+void deleteVertexAttribute(CMeshO& mesh, const std::string& name);
 
 /// Selects exactly the vertices whose mask entry is 1; returns how many.
 int selectVertices(CMeshO& mesh, const std::vector<std::uint8_t>& mask);

@@ -14,7 +14,8 @@ PLUGIN_ENV = "PYMESHLAB_EXT_PLUGIN"
 SELECT_BY_DENSITY = "compute_selection_point_cloud_outliers_by_density"
 PLANE_PROJECTION = "apply_coord_point_cloud_plane_projection"
 TWO_STAGE = "meshing_remove_point_cloud_outliers_two_stage"
-FILTER_NAMES = (SELECT_BY_DENSITY, PLANE_PROJECTION, TWO_STAGE)
+REMOVE_VERTEX_ATTRIBUTES = "meshing_remove_custom_vertex_attributes"
+FILTER_NAMES = (SELECT_BY_DENSITY, PLANE_PROJECTION, TWO_STAGE, REMOVE_VERTEX_ATTRIBUTES)
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 _loaded_from: Path | None = None

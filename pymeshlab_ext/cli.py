@@ -217,6 +217,7 @@ def _clean_e57(source: Path, target: Path, args, pymeshlab):
         reasons.append(why)
         kept.append(rows)
         xyz.append(ms.current_mesh().vertex_matrix())
+        pipelines.free_custom_attributes(ms)
     files.write_atomically(target, lambda path: e57_io.write_e57(path, scans, kept, xyz), args.overwrite)
     before = np.vstack([scan.to_file_frame(scan.xyz) for scan in scans])
     after = np.vstack([scan.to_file_frame(points) for scan, points in zip(scans, xyz)])
@@ -239,6 +240,7 @@ def process(source: Path, target: Path, args) -> str:
             files.write_atomically(target, lambda path: las_io.write_las(path, las, kept, after), args.overwrite)
         else:
             pipelines.save_atomically(ms, target, overwrite=args.overwrite)
+        pipelines.free_custom_attributes(ms)
     deltas = [s.result.get("prob_threshold") for s in steps if s.filter == pipelines.TWO_STAGE]
     delta = deltas[0] if deltas else None
     lines = [f"{source} -> {target}"]

@@ -20,7 +20,7 @@ from typing import Any, Callable
 import numpy as np
 import pymeshlab
 
-from ._plugin import TWO_STAGE, load
+from ._plugin import REMOVE_VERTEX_ATTRIBUTES, TWO_STAGE, load
 from .reference import DENSITY_SCALES
 from .files import write_atomically
 
@@ -324,6 +324,13 @@ def tag_original_indices(ms: pymeshlab.MeshSet) -> None:
     """Adds the :data:`ORIGINAL_INDEX` vertex attribute, which the filters carry along."""
     mesh = ms.current_mesh()
     mesh.add_vertex_custom_scalar_attribute(np.arange(mesh.vertex_number(), dtype=np.float64), ORIGINAL_INDEX)
+
+
+def free_custom_attributes(ms: pymeshlab.MeshSet) -> None:
+    """Deletes the current mesh's custom per-vertex attributes (:data:`ORIGINAL_INDEX`,
+    :data:`OUTLIER_REASON`, the tiled runner's) once they are read: MeshLab 2025.07 (VCG) never frees a
+    mesh's attributes, not even with the mesh, so a process that cleans many clouds would keep them all."""
+    ms.apply_filter(REMOVE_VERTEX_ATTRIBUTES)
 
 
 def original_indices(ms: pymeshlab.MeshSet) -> np.ndarray:

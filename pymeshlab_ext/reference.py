@@ -31,6 +31,7 @@ AUTOMATIC_THRESHOLD_SIGMAS = 4.0
 _MIN_THRESHOLD_GAP = 0.05
 _MIN_PLANARITY = 1e-6
 MIN_QUADRIC_PIVOT = 1e-10  # kMinQuadricPivot: below it the footprints do not determine a quadric
+QUADRIC_REACH_SPANS = 2.0  # kQuadricReachSpans
 
 
 def _as_points(points) -> np.ndarray:
@@ -302,8 +303,9 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
 
 def _quadric_fits(offsets, count, mean, normal, smallest, variation, deviation, off, sigmas):
     """project_to_local_planes' quadric step: per point, on its chosen plane's ``count`` neighbours (where
-    more than 6, the plane is defined and the footprints determine a quadric), the surface variation, the
-    height above the quadric and whether the point lies off both plane and quadric."""
+    more than 6, the plane is defined, the footprints determine a quadric and it passes the point's footprint
+    within the neighbours' heights give or take twice their span), the surface variation, the height above the quadric and whether the
+    point lies off both plane and quadric."""
     variation, deviation, off = variation.copy(), deviation.copy(), off.copy()
     for m in np.unique(count[(count > 6) & np.isfinite(variation)]):
         rows = np.flatnonzero((count == m) & np.isfinite(variation))
@@ -328,9 +330,17 @@ def _quadric_fits(offsets, count, mean, normal, smallest, variation, deviation, 
         rows, local, point, n, axis_u, axis_v, design, height, gram = (
             a[determined] for a in (rows, local, point, n, axis_u, axis_v, design, height, gram))
         coefficients = np.linalg.solve(gram, np.einsum("nki,nk->ni", design, height)[..., None])[..., 0]
-        residual_variance = ((height - np.einsum("nki,ni->nk", design, coefficients)) ** 2).sum(axis=1) / (m - 6)
         at_point = terms(np.einsum("ni,ni->n", point, axis_u), np.einsum("ni,ni->n", point, axis_v))
-        above = np.einsum("ni,ni->n", point, n) - (at_point * coefficients).sum(axis=1)
+        surface = (at_point * coefficients).sum(axis=1)
+        # A quadric passing the point's footprint farther outside its neighbours' heights than
+        # QUADRIC_REACH_SPANS of their span extrapolates: the plane decides.
+        lowest, highest = height.min(axis=1), height.max(axis=1)
+        slack = QUADRIC_REACH_SPANS * (highest - lowest)
+        inside = (surface >= lowest - slack) & (surface <= highest + slack)
+        rows, local, point, n, design, height, coefficients, surface = (
+            a[inside] for a in (rows, local, point, n, design, height, coefficients, surface))
+        residual_variance = ((height - np.einsum("nki,ni->nk", design, coefficients)) ** 2).sum(axis=1) / (m - 6)
+        above = np.einsum("ni,ni->n", point, n) - surface
         total = np.einsum("nki,nki->n", local, local) / m  # the covariance's trace
         variation[rows] = residual_variance / total
         plane_sigma_sq = np.maximum(smallest[rows], 0.0) * m / (m - 3)

@@ -316,6 +316,15 @@ def _mesh_set(window: dict, role: np.ndarray):
     return ms
 
 
+def _free_attributes(ms) -> None:
+    """A window mesh's attributes, once read (without, each window stays in the worker's memory: 0.1–0.2 GiB
+    a tile)."""
+    if ms is not None:
+        from .pipelines import free_custom_attributes
+
+        free_custom_attributes(ms)
+
+
 def _whole_cloud(grid: Grid, halo: float) -> bool:
     return halo >= max(grid.high[0] - grid.low[0], grid.high[1] - grid.low[1])
 
@@ -341,12 +350,14 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     # The halo's points beyond the band serve as neighbours only (cheap), unless a small group of the
     # tile or a plane reaches into points that no own point had as a neighbour: then all are scored.
     all_scored = False
+    ms = None
     while True:
         window = _window(grid, tile, halo, lambda t: own if t == tile else _own_points(work_path, t))
         whole = _whole_cloud(grid, halo)
         role = np.where(window["own"], OWN, np.where(all_scored | grid.within(tile, band, window["xyz"]), SCORED,
                                                      NEIGHBOUR))
         if len(window["ids"]) > max(k, plane_neighbours) or whole:
+            _free_attributes(ms)
             ms = _mesh_set(window, role)
             ms.apply_filter("meshing_remove_duplicate_vertices")
             mesh = ms.current_mesh()
@@ -394,6 +405,7 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
         variation[position] = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[mine]
         pending[position] = (reason[position] == 0) & (
             mesh.vertex_custom_scalar_attribute_array(PLANE_EXACT_ATTRIBUTE)[mine] == 0)
+    _free_attributes(ms)
     if len(late):
         reason[late] = _late_stage1(grid, tile, work_path, own, late, 1.1 * float(reach.max()), params)
         moved[late], variation[late] = own["xyz"][late], np.nan
@@ -416,12 +428,14 @@ def _late_stage1(grid: Grid, tile: int, work: Path, own: dict, late: np.ndarray,
     stage1 = {name: params[name] for name in ("k_neighbors", "prob_threshold", "density_scale", "min_component_size")}
     ids = own["ids"][late]
     all_scored = False
+    ms = None
     while True:
         window = _near_points(grid, tile, work, own["xyz"][late], reach, lambda t: own if t == tile else
                               _own_points(work, t), ids)
         whole = _whole_cloud(grid, reach)
         role = np.where(window["own"], OWN, SCORED if all_scored else NEIGHBOUR)
         if len(window["ids"]) > params["k_neighbors"] or whole:
+            _free_attributes(ms)
             ms = _mesh_set(window, role)
             ms.apply_filter("meshing_remove_duplicate_vertices")
             mesh = ms.current_mesh()
@@ -432,7 +446,9 @@ def _late_stage1(grid: Grid, tile: int, work: Path, own: dict, late: np.ndarray,
                 exact = mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0
                 if exact.all() or (whole and all_scored):
                     assert np.array_equal(window["ids"][rows[mine]], ids)
-                    return mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine].astype(np.int8)
+                    reasons = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine].astype(np.int8)
+                    _free_attributes(ms)
+                    return reasons
                 seen = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
                 if not all_scored and (seen < window["margin"][rows[mine]][~exact]).all():
                     all_scored = True  # a small group reaches into the neighbours-only points
@@ -502,6 +518,7 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
     pending_ids = result["ids"][result["pending"]]
     pending_xyz = _own_points(work_path, tile)["xyz"][result["pending"]]
     reruns = 0
+    ms = None
     while True:
         window = _near_points(grid, tile, work_path, pending_xyz, halo, lambda t: _kept(work_path, t), pending_ids)
         whole = _whole_cloud(grid, halo)
@@ -509,6 +526,7 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
             halo *= 2.0  # the filter would read fewer neighbours than the whole cloud gives
             reruns += 1
             continue
+        _free_attributes(ms)
         ms = _mesh_set(window, np.where(window["own"], OWN, NEIGHBOUR))
         ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
                         noise_guard_factor=0.0, plane_scales=params["plane_scales"],
@@ -521,6 +539,7 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
     assert np.array_equal(window["ids"][window["own"]], pending_ids)
     _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=mesh.vertex_matrix()[window["own"]],
           variation=mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[window["own"]])
+    _free_attributes(ms)
     return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes()}
 
 

@@ -3,6 +3,7 @@
 """The filters are registered under PyMeshLab-style names, with the documented parameters."""
 from pathlib import Path
 
+import numpy as np
 import pymeshlab
 import pytest
 
@@ -22,6 +23,7 @@ EXPECTED_PARAMETERS = {
         "use_viewpoint": False, "plane_k_neighbors": 10, "max_surface_variation": 0.002, "noise_guard_factor": 3.0,
         "plane_scales": 3, "min_deviation_sigmas": 2.0, "fit_quadrics": True,
         "project": True, "delete_outliers": True},
+    "meshing_remove_custom_vertex_attributes": {"attribute_names": ""},
 }
 
 
@@ -30,7 +32,7 @@ def test_filters_are_listed_beside_meshlabs_own_select_outliers(plugin):
     for name in plugin.FILTER_NAMES:
         assert name in names
     assert "compute_selection_point_cloud_outliers" in names  # the built-in LoOP filter is untouched
-    assert len(set(plugin.FILTER_NAMES)) == 3
+    assert len(set(plugin.FILTER_NAMES)) == 4
 
 
 @pytest.mark.parametrize("name", sorted(EXPECTED_PARAMETERS))
@@ -57,3 +59,21 @@ def test_a_range_map_with_a_camera_uses_it_by_default(plugin, name):
 def test_filters_are_bound_as_meshset_methods(plugin):
     for name in plugin.FILTER_NAMES:
         assert callable(getattr(pymeshlab.MeshSet, name))
+
+
+def test_custom_attributes_are_removed_by_name_or_all(plugin):
+    ms = pymeshlab.MeshSet()
+    ms.create_sphere_points()
+    mesh = ms.current_mesh()
+    for name in ("a", "b", "c"):
+        mesh.add_vertex_custom_scalar_attribute(np.arange(mesh.vertex_number(), dtype=float), name)
+    assert ms.meshing_remove_custom_vertex_attributes(attribute_names=" b, b ")["removed_number"] == 1
+    with pytest.raises(pymeshlab.PyMeshLabException):
+        ms.current_mesh().vertex_custom_scalar_attribute_array("b")
+    np.testing.assert_array_equal(ms.current_mesh().vertex_custom_scalar_attribute_array("c"),
+                                  np.arange(mesh.vertex_number()))
+    with pytest.raises(pymeshlab.PyMeshLabException, match="no custom per-vertex attribute named 'b'"):
+        ms.meshing_remove_custom_vertex_attributes(attribute_names="b")
+    assert ms.meshing_remove_custom_vertex_attributes()["removed_number"] == 2
+    with pytest.raises(pymeshlab.PyMeshLabException):
+        ms.current_mesh().vertex_custom_scalar_attribute_array("a")

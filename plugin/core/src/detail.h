@@ -58,7 +58,7 @@ public:
     }
 
 private:
-    const ProgressFn& fn_;
+    ProgressFn fn_;  // a copy: callers may pass a temporary
     std::size_t total_;
     int first_, span_;
     int last_reported_ = -1;

@@ -114,9 +114,15 @@ constexpr int kQuadricTerms = 6;
 /// (duplicates, a few rows of a grid): the plane decides.
 constexpr double kMinQuadricPivot = 1e-10;
 
+/// How far outside its neighbours' heights, in their span, the quadric may pass the point's footprint.
+constexpr double kQuadricReachSpans = 2.0;
+
 /// A quadric height field least-squares fitted to a point's neighbours in the frame of their plane: the
 /// point's height above it, along the plane's normal, and the neighbours' residual variance about it
-/// (over count − 6 degrees of freedom); not \p defined where the footprints do not determine one.
+/// (over count − 6 degrees of freedom); not \p defined where the footprints do not determine one, or
+/// where the quadric passes the point's footprint farther outside the neighbours' heights than
+/// kQuadricReachSpans of their span (it extrapolates: on nearly degenerate footprints it could send a
+/// point far away; a cap's apex, just above its neighbours, stays).
 struct QuadricFit {
     bool defined = false;
     double deviation = 0.0;
@@ -133,6 +139,7 @@ inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32
     const Eigen::Vector3d origin = Eigen::Map<const Eigen::Vector3d>(points.point(i)) + plane.centroid_offset;
     // The normal equations from moments: Σ u^a v^b (a + b ≤ 4), Σ h u^a v^b (a + b ≤ 2) and Σ h².
     double uv[5][5] = {}, huv[3][3] = {}, height_sq = 0.0;
+    double lowest = std::numeric_limits<double>::infinity(), highest = -lowest;
     for (int j = 0; j < count; ++j) {
         const Eigen::Vector3d offset = Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - origin;
         const double u = offset.dot(axis_u), v = offset.dot(axis_v), h = offset.dot(normal);
@@ -143,6 +150,8 @@ inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32
         for (int a = 0; a <= 2; ++a)
             for (int b = 0; a + b <= 2; ++b) huv[a][b] += h * pu[a] * pv[b];
         height_sq += h * h;
+        lowest = std::min(lowest, h);
+        highest = std::max(highest, h);
     }
     // The terms 1, u, v, u², uv, v² as exponents of u and v.
     constexpr int kPowerU[kQuadricTerms] = {0, 1, 0, 2, 1, 0};
@@ -158,14 +167,17 @@ inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32
     QuadricFit fit;
     if (!(pivots.minCoeff() > kMinQuadricPivot * pivots.maxCoeff())) return fit;
     const Eigen::Matrix<double, kQuadricTerms, 1> coefficients = solver.solve(rhs);
-    fit.defined = true;
-    // Σ r² = Σ h² − cᵀ(Aᵀh) at the least-squares solution.
-    fit.residual_variance = std::max(height_sq - coefficients.dot(rhs), 0.0) / (count - kQuadricTerms);
     const Eigen::Vector3d point = -plane.centroid_offset;
     const double u = point.dot(axis_u), v = point.dot(axis_v);
     Eigen::Matrix<double, kQuadricTerms, 1> at_point;
     at_point << 1.0, u, v, u * u, u * v, v * v;
-    fit.deviation = point.dot(normal) - coefficients.dot(at_point);
+    const double surface = coefficients.dot(at_point);
+    const double slack = kQuadricReachSpans * (highest - lowest);
+    if (!(surface >= lowest - slack && surface <= highest + slack)) return fit;
+    fit.defined = true;
+    // Σ r² = Σ h² − cᵀ(Aᵀh) at the least-squares solution.
+    fit.residual_variance = std::max(height_sq - coefficients.dot(rhs), 0.0) / (count - kQuadricTerms);
+    fit.deviation = point.dot(normal) - surface;
     return fit;
 }
 
