@@ -111,7 +111,7 @@ constexpr int kQuadricTerms = 6;
 
 /// Below this ratio of the smallest to the largest pivot of the (tangent coordinates scaled to the
 /// neighbours' spread) normal equations, the neighbours' footprints do not determine a quadric
-/// (duplicates, a few rows of a grid): the plane decides.
+/// (duplicates, footprints on two lines): the plane decides.
 constexpr double kMinQuadricPivot = 1e-10;
 
 /// How far outside its neighbours' heights, in their span, the quadric may pass the point's footprint.
@@ -134,8 +134,9 @@ inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32
                              const LocalPlane& plane) {
     const Eigen::Vector3d& normal = plane.normal;
     const double spread = std::sqrt(std::max(plane.eigenvalues(1) + plane.eigenvalues(2), 0.0));
-    const Eigen::Vector3d axis_u = normal.unitOrthogonal() / spread;
-    const Eigen::Vector3d axis_v = normal.cross(normal.unitOrthogonal()) / spread;
+    const Eigen::Vector3d tangent = normal.unitOrthogonal();
+    const Eigen::Vector3d axis_u = tangent / spread;
+    const Eigen::Vector3d axis_v = normal.cross(tangent) / spread;
     const Eigen::Vector3d origin = Eigen::Map<const Eigen::Vector3d>(points.point(i)) + plane.centroid_offset;
     // The normal equations from moments: Σ u^a v^b (a + b ≤ 4), Σ h u^a v^b (a + b ≤ 2) and Σ h².
     double uv[5][5] = {}, huv[3][3] = {}, height_sq = 0.0;
@@ -181,16 +182,18 @@ inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32
     return fit;
 }
 
-/// What the per-point half of stage 2 found: the surface variation of the chosen plane (NaN where
-/// no plane is defined) and whether the point lies off it by more than min_deviation_sigmas.
+/// What the per-point half of stage 2 found: the surface variation the guard compares (the chosen
+/// plane's, or its quadric's; NaN where no plane is defined) and whether the point lies off its surface
+/// by more than min_deviation_sigmas (off both plane and quadric where a quadric is fitted).
 struct PlaneFit {
     double variation = std::numeric_limits<double>::quiet_NaN();
     bool off_plane = false;
 };
 
 /// Fits point \p i's planes on its first k, 2k, … plane_scales × k of \p count sorted \p neighbors
-/// (the scales that \p count holds; at least k), keeps the flattest, and when the point lies off it
-/// writes its projection to \p out (else \p out is untouched): the per-point half of stage 2.
+/// (the scales that \p count holds; at least k), keeps the flattest, with fit_quadrics fits the quadric
+/// over it (fitQuadric), and when the point lies off its surface writes its projection to \p out (else
+/// \p out is untouched): the per-point half of stage 2.
 inline PlaneFit fitAndProject(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count,
                               const PlaneParams& params, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver,
                               double* out) {
