@@ -326,10 +326,11 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "min_component_size", pco::DensityParams{}.min_component_size, "Smallest kept group (points)",
             "Vertices are linked to those of their 8 nearest neighbours that are mutual neighbours and "
             "closer than twice the local spacing. A linked group other than the largest is selected when it "
-            "has fewer vertices than this, stands apart (its vertices' nearest neighbours lie in it) and fills "
-            "a volume rather than a line or a sheet: small blobs floating free (birds, insects) that look "
-            "dense to LD. Larger, linear or flat groups are kept however sparse or far they are. Free-standing "
-            "tree crowns seen from the air look like blobs: use 10 or 0 for airborne scans. 0 turns this off."));
+            "has fewer vertices than this, stands apart (its vertices' nearest neighbours lie in it), fills "
+            "a volume rather than a line or a sheet, and lies farther than 4 spacings from any part of the scene "
+            "that is kept (a tree crown a few spacings over the ground seen from the air stays): small blobs "
+            "floating free (birds, insects) that look dense to LD. Larger, linear or flat groups are kept "
+            "however sparse or far they are. 0 turns this off."));
         parameters.addParam(RichBool(
             "use_viewpoint", has_camera, "Use the scanner position",
             "For a scan from one station: a vertex whose 3 nearest neighbours differ from it in range, seen from "

@@ -43,8 +43,8 @@ FILTER_OPTIONS = (
     ("k_neighbors", dict(type=int, help="stage 1 neighbours")),
     ("prob_threshold", dict(type=float, help="δ in [0, 1]; 0 = automatic")),
     ("density_scale", dict(choices=pipelines.DENSITY_SCALE_NAMES, help="distance scale of LD")),
-    ("min_component_size", dict(type=int, help="small detached blobs (closed, filling a volume) with fewer points "
-                                                "are removed; 0 = off")),
+    ("min_component_size", dict(type=int, help="small detached blobs (closed, filling a volume, more than 4 "
+                                                "spacings from anything kept) with fewer points are removed; 0 = off")),
     ("plane_k_neighbors", dict(type=int, help="stage 2 neighbours")),
     ("max_surface_variation", dict(type=float, help="stage 2 edge guard; 1 (with --plane-scales 1 "
                                                     "--min-deviation-sigmas 0 --no-fit-quadrics) projects every "

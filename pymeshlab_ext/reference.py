@@ -17,6 +17,9 @@ DENSITY_SCALES = ("neighborhood", "global", "point", "surroundings")
 
 GRAPH_NEIGHBORS = 8
 GRAPH_LINK_FACTOR = 2.0
+GROUP_ATTACH_FACTOR = 4.0  # kGroupAttachFactor
+MIN_ATTACHED_GROUP = 4  # kMinAttachedGroup
+ATTACHED_SPACING_RATIO = 1.5  # kAttachedSpacingRatio
 SPACING_NEIGHBORS = 3
 SURROUNDINGS_RANK_DIVISOR = 5
 SURROUNDINGS_RATIO = 4.0
@@ -66,7 +69,7 @@ def neighbors(points, k_neighbors: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundings",
-                  min_component_size: int = 30) -> tuple[np.ndarray, np.ndarray]:
+                  min_component_size: int = 30, prob_threshold: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Stage 1: ``(pro, detached)`` per point.
 
     ``pro`` = 1 − LD (Eq 1–3) with d̄ chosen by ``density_scale``: ``"surroundings"``, LD over the
@@ -79,7 +82,13 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     than the largest that has fewer than ``min_component_size`` points, is closed (at least
     ``CLOSED_GROUP_SHARE`` of its points' first min(``GRAPH_NEIGHBORS``, size − 1) neighbours lie in it)
     and fills a volume (fewer than 4 points, or surface variation at least ``MIN_GROUP_SCATTER``;
-    coincident points count as 1/3). The graph links two points that are each among
+    coincident points count as 1/3), unless it lies near a kept part: a component of
+    at least ``MIN_ATTACHED_GROUP`` points whose point lies within ``GROUP_ATTACH_FACTOR`` times the smaller of
+    its and its nearest outside point's spacings of that point, when that point's spacing is at most
+    ``ATTACHED_SPACING_RATIO`` times its own and its pro is below the δ
+    ``prob_threshold`` (0: ``automatic_threshold``), is joined to that point's component (unless that has
+    fewer than ``MIN_ATTACHED_GROUP`` points), and a set so joined is kept when it holds a component of at
+    least ``min_component_size`` points or the largest. The graph links two points that are each among
     the other's first ``GRAPH_NEIGHBORS`` neighbours and lie within ``GRAPH_LINK_FACTOR`` times the
     smaller of their spacings (distance to the ``GRAPH_NEIGHBORS``-th neighbour, or d̄ where that is 0);
     coincident points are always linked.
@@ -116,7 +125,8 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
         pro = _eq2(dist_used, scale)
     if min_component_size == 0:
         return pro, np.zeros(len(pts), dtype=bool)
-    return pro, _detached_components(pts, dist, idx, mean_dist, min_component_size)
+    threshold = prob_threshold if prob_threshold > 0 else automatic_threshold(pro, density_scale)
+    return pro, _detached_components(pts, dist, idx, mean_dist, min_component_size, pro < threshold)
 
 
 def _eq2(dist, scale) -> np.ndarray:
@@ -147,7 +157,7 @@ def _on_dense_surface(pts, idx, spacing, scale, rank, candidates) -> np.ndarray:
     return out
 
 
-def _detached_components(pts, dist, idx, mean_dist, min_component_size) -> np.ndarray:
+def _detached_components(pts, dist, idx, mean_dist, min_component_size, dense) -> np.ndarray:
     n, k = idx.shape
     m = min(k, GRAPH_NEIGHBORS)
     spacing = np.where(dist[:, m - 1] > 0, dist[:, m - 1], mean_dist)
@@ -163,7 +173,7 @@ def _detached_components(pts, dist, idx, mean_dist, min_component_size) -> np.nd
     order = np.argsort(component, kind="stable")
     bounds = np.r_[0, np.cumsum(count)]
     largest = int(np.argmax(count))
-    detached = np.zeros(len(count), dtype=bool)
+    apart = np.zeros(len(count), dtype=bool)
     for c in np.flatnonzero(count < min_component_size):
         if c == largest:
             continue
@@ -179,8 +189,40 @@ def _detached_components(pts, dist, idx, mean_dist, min_component_size) -> np.nd
             variation = eigenvalues[0] / eigenvalues.sum() if eigenvalues.sum() > 0 else 1 / 3
             if variation < MIN_GROUP_SCATTER:
                 continue
-        detached[c] = True
-    return detached[component]
+        apart[c] = True
+    kept_anyway = count >= min_component_size
+    kept_anyway[largest] = True
+    return _unattached(pts, spacing, dense, component, count, order, bounds, apart, kept_anyway)[component]
+
+
+def _unattached(pts, spacing, dense, component, count, order, bounds, apart, kept_anyway) -> np.ndarray:
+    """Per component: an apart group that no chain of attachments joins to a component kept anyway."""
+    tree = cKDTree(pts)
+    parent = np.arange(len(count))
+
+    def find(c):
+        while parent[c] != c:
+            parent[c] = parent[parent[c]]
+            c = parent[c]
+        return c
+
+    for c in np.flatnonzero(apart & (count >= MIN_ATTACHED_GROUP) & (count < len(pts))):
+        members = order[bounds[c]:bounds[c + 1]]
+        dist, idx = tree.query(pts[members], k=count[c] + 1)  # the point itself, its group, an outside point
+        for member, row_dist, row_idx in zip(members, dist, idx):
+            first = np.flatnonzero(component[row_idx] != c)[0]
+            other, gap = row_idx[first], row_dist[first]
+            target = component[other]
+            if not dense[other] or count[target] < MIN_ATTACHED_GROUP:
+                continue
+            if (gap <= GROUP_ATTACH_FACTOR * min(spacing[member], spacing[other])
+                    and spacing[other] <= ATTACHED_SPACING_RATIO * spacing[member]):
+                a, b = find(c), find(target)
+                parent[max(a, b)] = min(a, b)
+    roots = np.array([find(c) for c in range(len(count))])
+    kept = np.zeros(len(count), dtype=bool)
+    kept[roots[kept_anyway]] = True
+    return apart & ~kept[roots]
 
 
 def veil_points(points, k_neighbors: int, viewpoint) -> tuple[np.ndarray, float]:

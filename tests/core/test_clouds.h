@@ -3,7 +3,7 @@
 // Seeded clouds shared by the core tests.
 #pragma once
 
-#include <cmath>
+#include <array>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -48,5 +48,25 @@ inline void append(std::vector<double>& xyz, double x, double y, double z) {
 }
 
 inline pco::PointsView view(const std::vector<double>& xyz) { return {xyz.data(), xyz.size() / 3}; }
+
+/// A jittered ground grid (points 0–1599, 0.1 apart over [0, 3.9]²) under a ball of 25 points 0.2 above it
+/// (1600–1624, at x = y = 1), a second ball by the first but too high over the ground on its own (1625–1649)
+/// and a like blob 2 up in the air (1650–1674): small groups that stand apart and fill a volume.
+inline std::vector<double> groundWithCrowns() {
+    std::mt19937 rng(21);
+    std::normal_distribution<double> jitter(0.0, 0.01), g(0.0, 1.0);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::vector<double> xyz;
+    for (int i = 0; i < 40; ++i)
+        for (int j = 0; j < 40; ++j) append(xyz, 0.1 * i + jitter(rng), 0.1 * j + jitter(rng), jitter(rng));
+    for (const auto& centre : {std::array<double, 3>{1.0, 1.0, 0.45}, std::array<double, 3>{1.0, 1.6, 0.85},
+                               std::array<double, 3>{3.0, 3.0, 2.0}})
+        for (int p = 0; p < 25; ++p) {
+            double v[3] = {g(rng), g(rng), g(rng)};
+            const double scale = 0.2 * std::cbrt(u(rng)) / std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            append(xyz, centre[0] + scale * v[0], centre[1] + scale * v[1], centre[2] + scale * v[2]);
+        }
+    return xyz;
+}
 
 }  // namespace pco_test

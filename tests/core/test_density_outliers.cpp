@@ -330,6 +330,21 @@ TEST(DetachedComponents, SmallGroupsOnALineOrASheetAreKept) {
     EXPECT_EQ(std::count(result.detached.begin(), result.detached.end(), 1), 0);
 }
 
+TEST(DetachedComponents, SmallGroupsNearAKeptPartStay) {
+    // Crowns over the ground seen from the air: apart, filling a volume, a few spacings off a kept part.
+    auto xyz = pco_test::groundWithCrowns();
+    const auto detached = localDensity(view(xyz), DensityParams{}).detached;
+    EXPECT_EQ(std::count(detached.begin(), detached.begin() + 1650, 1), 0);
+    EXPECT_EQ(std::count(detached.begin() + 1650, detached.end(), 1), 25) << "the blob in the air goes";
+    // Only what the δ keeps is a part to attach to: at 0.5 every ground point is sparse.
+    const Stage1Selection strict = selectOutliers(view(xyz), DensityParams{}, 0.5);
+    EXPECT_EQ(std::count(strict.density.detached.begin() + 1600, strict.density.detached.end(), 1), 75);
+    // The second crown stays through the first only.
+    xyz.erase(xyz.begin() + 3 * 1600, xyz.begin() + 3 * 1625);
+    const auto alone = localDensity(view(xyz), DensityParams{}).detached;
+    EXPECT_EQ(std::count(alone.begin() + 1600, alone.begin() + 1625, 1), 25);
+}
+
 TEST(DetachedComponents, AllIdenticalPointsAreOneComponentNotDetached) {
     std::vector<double> xyz;
     for (int i = 0; i < 30; ++i) pco_test::append(xyz, 1, 1, 1);

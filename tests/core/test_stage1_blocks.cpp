@@ -103,7 +103,7 @@ TEST(Stage1Blocks, ManySmallBlocksGiveTheDirectDefinition) {
         params.num_threads = 2;
         const auto expected = directProbability(xyz, params.k_neighbors, scale);
         for (std::size_t block : {std::size_t(97), std::size_t(1000), std::size_t(5000)}) {
-            const auto by_position = detail::runStage1(params, index, kGraphNeighbors, {}, 0, 100, nullptr, nullptr, block);
+            const auto by_position = detail::runStage1(params, index, kGraphNeighbors, 0.0, {}, 0, 100, nullptr, nullptr, block);
             const auto pro = detail::toCallerOrder(by_position.density.probability, index);
             for (std::size_t i = 0; i < expected.size(); ++i)
                 ASSERT_NEAR(pro[i], expected[i], 1e-12) << "point " << i << ", blocks of " << block << ", scale "

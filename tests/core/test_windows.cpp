@@ -93,6 +93,26 @@ TEST(Window, ExactPointsGetTheWholeCloudsStage1) {
     EXPECT_GT(sparse_exact_only_so, 0u);
 }
 
+TEST(Window, CrownsAttachedToTheGroundAreJudgedAsInTheWholeCloud) {
+    const std::vector<double> whole = pco_test::groundWithCrowns();
+    const DensityResult full = localDensity(view(whole), DensityParams{});
+    for (double edge : {2.6, 1.15}) {  // the crowns well inside; then the window's edge through them
+        const Window w = windowBelow(whole, edge);
+        const DensityResult part = localDensity(w.view(), DensityParams{});
+        const std::vector<std::uint8_t> exact = exactReasons(part, outlierReasons(part, 1.0 - std::exp(-kSurroundingsRatio)));
+        std::size_t crown_exact = 0, crowns = 0;
+        for (std::size_t i = 0; i < w.source.size(); ++i) {
+            const std::size_t s = w.source[i];
+            if (s < 1600 || s >= 1650) continue;
+            ++crowns;
+            crown_exact += exact[i];
+            if (exact[i]) EXPECT_EQ(part.detached[i], full.detached[s]) << s;
+        }
+        if (edge > 2.0) EXPECT_EQ(crown_exact, crowns) << "every crown point sees what it attaches to";
+        else EXPECT_LT(crown_exact, crowns) << "a crown cut by the edge cannot tell its group";
+    }
+}
+
 TEST(Window, ContextPointsServeAsNeighboursOnly) {
     const std::vector<double> whole = sceneWithStraysAndBlobs();
     const Window w = windowBelow(whole, 0.6);

@@ -36,3 +36,20 @@ def load_sample(name: str) -> tuple[pymeshlab.MeshSet, np.ndarray, np.ndarray]:
     points = ms.current_mesh().vertex_matrix()
     assert len(points) == len(labels)
     return ms, points, labels
+
+
+def ground_with_crowns() -> np.ndarray:
+    """A jittered ground grid (1600 points 0.1 apart) under a crown of 25 points 0.2 above it, a second
+    crown by the first but too high over the ground on its own, and a like blob 2.0 up in the air with
+    four strays of its own: small groups that stand apart and fill a volume, two of them attached."""
+    rng = np.random.default_rng(21)
+    g = np.arange(40) * 0.1
+    ground = np.array(np.meshgrid(g, g, [0.0])).reshape(3, -1).T + rng.normal(0, 0.01, (1600, 3))
+
+    def ball(centre):
+        d = rng.normal(size=(25, 3))
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
+        return centre + d * 0.2 * rng.random((25, 1)) ** (1 / 3)
+
+    high = ball([3.0, 3.0, 2.0])
+    return np.vstack([ground, ball([1.0, 1.0, 0.45]), ball([1.0, 1.6, 0.85]), high, high[:4] + [0.0, 0.0, 0.35]])

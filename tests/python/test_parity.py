@@ -11,7 +11,7 @@ import pytest
 from pymeshlab_ext import pipelines, reference as ref
 from pymeshlab_ext.pipelines import DENSITY_SCALE_NAMES
 
-from conftest import SAMPLE_NAMES, load_sample, mesh_set
+from conftest import SAMPLE_NAMES, ground_with_crowns, load_sample, mesh_set
 
 
 def random_clouds():
@@ -23,7 +23,8 @@ def random_clouds():
     g = np.arange(40) / 40.0
     grid = np.array(np.meshgrid(g, g, [0.0])).reshape(3, -1).T  # equal distances everywhere: ties
     grid = np.vstack([grid, [[0.5, 0.5, 0.3], [0.1, 0.9, -0.4]]])
-    return {"cube": cube, "sphere_with_duplicates": doubled, "grid_with_ties": grid}
+    return {"cube": cube, "sphere_with_duplicates": doubled, "grid_with_ties": grid,
+            "ground_with_crowns": ground_with_crowns()}
 
 
 CLOUDS = random_clouds()
@@ -91,6 +92,15 @@ def test_explicit_threshold_selects_pro_at_or_above_it(plugin, name):
     # δ travels as float32 through pymeshlab; the plugin applies the value it received.
     assert result["prob_threshold"] == pytest.approx(0.7, abs=1e-7)
     np.testing.assert_array_equal(selected, pro >= result["prob_threshold"])
+
+
+def test_small_groups_attach_to_what_the_threshold_keeps(plugin):
+    points = cloud("ground_with_crowns")
+    for threshold in (0.0, 0.5):  # at 0.5 every ground point is sparse: no crown has a part to attach to
+        _, selected, result = plugin_stage1(points, prob_threshold=threshold)
+        expected_pro, detached = ref.local_density(points, 50, prob_threshold=threshold)
+        np.testing.assert_array_equal(selected, ref.outlier_mask(expected_pro, detached, result["prob_threshold"]))
+        assert result["detached_number"] == detached.sum()
 
 
 @pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "sphere_with_duplicates", "grid_with_ties"])

@@ -6,6 +6,8 @@ import pytest
 
 from pymeshlab_ext import pipelines, reference as ref
 
+from conftest import ground_with_crowns
+
 
 def noisy_sphere(n, sigma, seed):
     rng = np.random.default_rng(seed)
@@ -78,3 +80,14 @@ def test_non_finite_points_are_rejected_with_their_count():
     pts[7, 0] = np.inf
     with pytest.raises(ValueError, match="2 coordinates"):
         ref.local_density(pts, 5)
+
+
+def test_small_groups_near_a_kept_part_stay():
+    points = ground_with_crowns()  # ground 0–1599, crowns 1600–1624 (low) and 1625–1649 (by it), blob 1650–1674
+    _, detached = ref.local_density(points)
+    assert not detached[:1650].any()
+    assert detached[1650:1675].all()  # its own strays (1675–1678) are no part to attach to
+    # Attached only to what the δ keeps: at 0.5 the whole ground is sparse.
+    assert ref.local_density(points, prob_threshold=0.5)[1][1600:1675].all()
+    # The second crown stays only through the first.
+    assert ref.local_density(np.delete(points, np.arange(1600, 1625), axis=0))[1][1600:1625].all()

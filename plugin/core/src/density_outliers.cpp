@@ -102,6 +102,111 @@ double medianOf(std::vector<double>& values) {
     return 0.5 * (values[mid] + *std::max_element(values.begin(), values.begin() + mid));
 }
 
+/// What the neighbour graph and the attachment of small groups read of each point, by position.
+struct PointFacts {
+    const std::vector<double>& spacing;       ///< as the links measure it
+    const std::vector<std::uint8_t>& dense;   ///< kept by its density (pro below the δ), 0 where not scored
+    const std::vector<std::uint8_t>& scored;  ///< has a pro (empty: every point)
+    const std::vector<double>& margin;        ///< empty for a whole cloud
+    const std::vector<double>& mth_distance;  ///< in a window: the distance to the m-th neighbour as found
+    const std::vector<double>& pro_reach;     ///< in a window: how far its pro looked
+};
+
+/// Components (by root) of a group's set.
+struct ComponentRoles {
+    const std::vector<std::uint8_t>& apart;        ///< small, standing apart, filling a volume
+    const std::vector<std::uint8_t>& kept_anyway;  ///< at least min_component_size points, or the largest
+    const std::vector<std::uint8_t>& complete;     ///< in a window: all its links seen
+};
+
+/// Which small groups lie near a kept part (kGroupAttachFactor), by sets of component roots.
+struct GroupAttachment {
+    DisjointSets sets;                    ///< roots joined by attachments
+    std::vector<std::uint8_t> set_kept;   ///< by set root: holds a component kept anyway
+    std::vector<std::uint8_t> set_exact;  ///< by set root, in a window: every decision in it is the whole cloud's
+    std::vector<double> reach;            ///< in a window: how far each point's attachment looked
+    explicit GroupAttachment(std::size_t n) : sets(n), set_kept(n, 0), set_exact(n, 1) {}
+};
+
+/// Joins each apart group of at least kMinAttachedGroup points (\p apart, roots) to the component of each of
+/// its points' nearest outside point when that point is dense, lies within kGroupAttachFactor times the
+/// smaller of the two spacings, is sampled about as densely (kAttachedSpacingRatio) and its component has at
+/// least kMinAttachedGroup points. A set so joined is
+/// kept when it holds a component kept anyway: the strays around a blob or a sparse stray next to it are no
+/// part of the scene to attach to. In a window a set is exact when every nearest outside point, its spacing
+/// and its pro were seen within the seeker's margin and every component in the set is complete.
+GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint32_t>& apart,
+                             const std::vector<std::uint32_t>& root, const std::vector<std::uint32_t>& start,
+                             const std::vector<std::uint32_t>& members, const PointFacts& in,
+                             const ComponentRoles& roles, int threads) {
+    const std::size_t n = root.size();
+    const bool window = !in.margin.empty();
+    GroupAttachment out(n);
+    if (window) out.reach.assign(n, 0.0);
+    auto size = [&](std::uint32_t r) { return static_cast<std::size_t>(start[r + 1] - start[r]); };
+    // The members that look for their nearest outside point, with their group's root.
+    std::vector<std::uint32_t> seekers, seeker_root;
+    for (std::uint32_t r : apart)
+        if (size(r) >= static_cast<std::size_t>(kMinAttachedGroup) && size(r) < n)
+            for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) {
+                seekers.push_back(members[p]);
+                seeker_root.push_back(r);
+            }
+    constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+    std::vector<std::uint32_t> outside(seekers.size(), kNone);
+    std::vector<double> gap(seekers.size(), 0.0);
+    const long long count = static_cast<long long>(seekers.size());
+#pragma omp parallel num_threads(threads)
+    {
+        std::vector<std::uint32_t> found, scratch;
+        std::vector<double> dist_sq, scratch_sq;
+#pragma omp for schedule(dynamic, 16)
+        for (long long q = 0; q < count; ++q) {
+            const std::uint32_t r = seeker_root[q];
+            const int k = static_cast<int>(size(r));  // its other members and at least one outside point
+            found.resize(k);
+            scratch.resize(k + 1);
+            dist_sq.resize(k);
+            scratch_sq.resize(k + 1);
+            const int got = index.neighborsOfPosition(seekers[q], k, found.data(), dist_sq.data(), scratch.data(),
+                                                      scratch_sq.data());
+            for (int j = 0; j < got; ++j)
+                if (root[found[j]] != r) {
+                    outside[q] = found[j];
+                    gap[q] = std::sqrt(dist_sq[j]);
+                    break;
+                }
+        }
+    }
+    for (std::size_t q = 0; q < seekers.size(); ++q) {
+        const std::uint32_t s = seekers[q], other = outside[q], group = seeker_root[q];
+        // What the decision reads, in this order and only as far as needed: the nearest outside point, its
+        // spacing, its pro (a neighbour-only point of a window has no pro, perhaps no spacing).
+        const bool near = other != kNone && gap[q] <= kGroupAttachFactor * in.spacing[s];
+        const bool scored = other != kNone && (in.scored.empty() || in.scored[other]);
+        const bool close = near && scored && gap[q] <= kGroupAttachFactor * in.spacing[other] &&
+                           in.spacing[other] <= kAttachedSpacingRatio * in.spacing[s];
+        if (window) {
+            double looked = gap[q];
+            if (near) looked += scored ? (close ? std::max(in.mth_distance[other], in.pro_reach[other]) : in.mth_distance[other]) : 0.0;
+            out.reach[s] = std::max(out.reach[s], looked);
+            if (other == kNone || (near && !scored) || !(looked < in.margin[s])) out.set_exact[group] = 0;
+        }
+        if (close && in.dense[other] && size(root[other]) >= static_cast<std::size_t>(kMinAttachedGroup))
+            out.sets.unite(group, root[other]);
+    }
+    // Per set: kept when it holds a component kept anyway, inexact when any of its pieces is.
+    std::vector<std::uint8_t> attachment_seen(out.set_exact);
+    std::fill(out.set_exact.begin(), out.set_exact.end(), 1);
+    for (std::uint32_t r = 0; r < n; ++r) {
+        if (size(r) == 0) continue;
+        const std::uint32_t set = out.sets.find(r);
+        if (roles.kept_anyway[r]) out.set_kept[set] = 1;
+        if (window && !(attachment_seen[r] && roles.complete[r])) out.set_exact[set] = 0;
+    }
+    return out;
+}
+
 /// The small detached components (see DensityResult) and, in a window, which points' group test is exact.
 struct Components {
     std::vector<std::uint8_t> detached;
@@ -120,15 +225,16 @@ struct Components {
 /// exact when all its points are. The largest is not spared there (the cloud's may lie outside).
 /// \p has_row (empty: all) tells which points' rows are known: a context point no visited point needed
 /// has none, and no links.
-Components detachedComponents(PointsView points, const std::vector<std::uint32_t>& neighbors, int stored, int m,
-                              const std::vector<double>& spacing, const std::vector<double>& mth_distance,
-                              const std::vector<std::uint32_t>& input_index, int min_component_size,
-                              const std::vector<double>& margin, const std::vector<std::uint8_t>& has_row,
-                              int threads) {
+Components detachedComponents(const KnnIndex& index, const std::vector<std::uint32_t>& neighbors, int stored, int m,
+                              const PointFacts& in, const std::vector<std::uint32_t>& input_index,
+                              int min_component_size, const std::vector<std::uint8_t>& has_row, int threads) {
     static_assert(kGraphNeighbors <= 8, "one bit per graph neighbour in a byte");
+    const PointsView points = index.orderedPoints();
     const std::size_t n = points.size;
     const long long count = static_cast<long long>(n);
-    const bool window = !margin.empty();
+    const bool window = !in.margin.empty();
+    const std::vector<double>& spacing = in.spacing;
+    const std::vector<double>& mth_distance = in.mth_distance;
     Components out;
     std::vector<std::uint8_t> exact_links(window ? n : 0);
     if (window) {
@@ -144,7 +250,7 @@ Components detachedComponents(PointsView points, const std::vector<std::uint32_t
             for (int j = 0; j < m; ++j)
                 reach = std::max(reach, distance(points.point(i), points.point(mine[j])) + mth_distance[mine[j]]);
             out.link_reach[i] = reach;
-            exact_links[i] = reach < margin[i];
+            exact_links[i] = reach < in.margin[i];
         }
     }
     // Which of its first m neighbours each point links to: in parallel, as it dominates.
@@ -203,13 +309,15 @@ Components detachedComponents(PointsView points, const std::vector<std::uint32_t
     out.detached.assign(n, 0);
     out.largest = start[largest + 1] - start[largest];
     if (window) out.exact.assign(n, 1);
+    std::vector<std::uint32_t> apart;          // roots of the small groups that stand apart and fill a volume
+    std::vector<std::uint8_t> is_apart(n, 0);  // by root
+    std::vector<std::uint8_t> complete(n, 1);  // by root, in a window: all the component's links seen
     for (std::size_t r = 0; r < n; ++r) {
         const std::size_t size = start[r + 1] - start[r];
         if (size == 0 || (r == largest && !window) || size >= static_cast<std::size_t>(min_component_size)) continue;
         if (window) {
-            bool complete = true;
-            for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) complete = complete && exact_links[members[p]];
-            if (!complete)
+            for (std::uint32_t p = start[r]; p < start[r + 1] && complete[r]; ++p) complete[r] = exact_links[members[p]];
+            if (!complete[r])
                 for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.exact[members[p]] = 0;
         }
         const int checked = static_cast<int>(std::min<std::size_t>(m, size - 1));
@@ -218,8 +326,23 @@ Components detachedComponents(PointsView points, const std::vector<std::uint32_t
             for (int j = 0; j < checked; ++j) inside += root[neighbors[members[p] * stored + j]] == r;
         if (inside < kClosedGroupShare * static_cast<double>(size * checked)) continue;
         if (size >= 4 && surfaceVariation(points, &members[start[r]], size) < kMinGroupScatter) continue;
+        apart.push_back(static_cast<std::uint32_t>(r));
+        is_apart[r] = 1;
+    }
+    std::vector<std::uint8_t> kept_anyway(n, 0);  // by root
+    for (std::size_t r = 0; r < n; ++r)
+        kept_anyway[r] = start[r + 1] - start[r] >= static_cast<std::size_t>(min_component_size) || (r == largest && !window);
+    GroupAttachment attachment =
+        attachGroups(index, apart, root, start, members, in, ComponentRoles{is_apart, kept_anyway, complete}, threads);
+    for (std::uint32_t r : apart) {
+        const std::uint32_t set = attachment.sets.find(r);
+        if (window && !attachment.set_exact[set])
+            for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.exact[members[p]] = 0;
+        if (attachment.set_kept[set]) continue;
         for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.detached[members[p]] = 1;
     }
+    if (window)
+        for (std::size_t s = 0; s < n; ++s) out.link_reach[s] = std::max(out.link_reach[s], attachment.reach[s]);
     return out;
 }
 
@@ -312,9 +435,9 @@ public:
 
 namespace detail {
 
-Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, const ProgressFn& progress,
-                       int progress_begin, int progress_end, const double* margin, const std::uint8_t* role,
-                       std::size_t block_points) {
+Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, double threshold,
+                       const ProgressFn& progress, int progress_begin, int progress_end, const double* margin,
+                       const std::uint8_t* role, std::size_t block_points) {
     const PointsView points = index.orderedPoints();
     const std::size_t n = points.size;
     const int k = params.k_neighbors;
@@ -342,13 +465,20 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
         pass.throwIfCancelled();
         if (!visitor.scoring) model->reduce(visitor.own);
     }
+    const std::vector<double>& pro = out.density.probability;
+    out.threshold = threshold > 0.0 ? threshold : automaticThreshold(pro, params.density_scale);
     Components components;
-    std::vector<std::uint8_t> has_row(role_by_position.size());
-    for (std::size_t s = 0; s < has_row.size(); ++s) has_row[s] = visitor.measured(s);
+    std::vector<std::uint8_t> has_row(role_by_position.size()), scored(role_by_position.size()), dense(n);
+    for (std::size_t s = 0; s < has_row.size(); ++s) {
+        has_row[s] = visitor.measured(s);
+        scored[s] = visitor.wanted(s);
+    }
+    for (std::size_t s = 0; s < n; ++s) dense[s] = (scored.empty() || scored[s]) && pro[s] < out.threshold;
     if (params.min_component_size > 0)
-        components = detachedComponents(points, out.neighbors, out.stored, m, visitor.spacing, visitor.mth_distance,
-                                        index.spatialOrder(), params.min_component_size, margin_by_position, has_row,
-                                        threads);
+        components = detachedComponents(index, out.neighbors, out.stored, m,
+                                        {visitor.spacing, dense, scored, margin_by_position, visitor.mth_distance,
+                                         visitor.reach},
+                                        index.spatialOrder(), params.min_component_size, has_row, threads);
     out.density.detached = params.min_component_size > 0 ? std::move(components.detached) : std::vector<std::uint8_t>(n, 0);
     out.density.largest_component = components.largest;
     if (margin) {
@@ -381,18 +511,27 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
 
 }  // namespace detail
 
-DensityResult localDensity(PointsView points, const DensityParams& params, const ProgressFn& progress) {
+namespace {
+
+/// Stage 1 over a whole cloud or a window, small groups attaching to what \p threshold keeps (0: automatic),
+/// in the caller's order.
+Stage1Selection selectOn(PointsView points, const DensityParams& params, double threshold, const ProgressFn& progress) {
     const std::size_t n = points.size;
-    if (n == 0) return {};
+    if (n == 0) return {{}, threshold > 0.0 ? threshold : automaticThreshold({}, params.density_scale), {}};
     requireDensityParams("localDensity", params, n);
     if (points.margin) requireLocalModel("localDensity", params);
     detail::report(progress, 0);
     const KnnIndex index(points);
     detail::report(progress, detail::kIndexPercent);
-    const DensityResult by_position =
-        detail::runStage1(params, index, kGraphNeighbors, progress, detail::kIndexPercent, 100, points.margin,
-                          points.role).density;
-    return detail::toCallerOrder(by_position, index);
+    const detail::Stage1Output by_position = detail::runStage1(params, index, kGraphNeighbors, threshold, progress,
+                                                               detail::kIndexPercent, 100, points.margin, points.role);
+    return {detail::toCallerOrder(by_position.density, index), by_position.threshold, {}};
+}
+
+}  // namespace
+
+DensityResult localDensity(PointsView points, const DensityParams& params, const ProgressFn& progress) {
+    return selectOn(points, params, 0.0, progress).density;
 }
 
 double automaticThreshold(const std::vector<double>& probabilities, DensityScale scale) {
@@ -432,10 +571,7 @@ void requireDensityParams(const char* function, const DensityParams& params, std
 Stage1Selection selectOutliers(PointsView points, const DensityParams& params, double requested_threshold,
                                const ProgressFn& progress) {
     requireThreshold("selectOutliers", requested_threshold);
-    Stage1Selection out;
-    out.density = localDensity(points, params, progress);
-    out.threshold = requested_threshold > 0.0 ? requested_threshold
-                                              : automaticThreshold(out.density.probability, params.density_scale);
+    Stage1Selection out = selectOn(points, params, requested_threshold, progress);
     out.reasons = outlierReasons(out.density, out.threshold);
     return out;
 }

@@ -20,16 +20,18 @@ struct Stage1Output {
     /// The first `stored` neighbours of each point (n × stored, sorted by distance).
     std::vector<std::uint32_t> neighbors;
     int stored = 0;
+    double threshold = 1.0;  ///< the δ applied: the one requested, else automaticThreshold
 };
 
-/// Runs stage 1 (parameters already validated) over \p index, reporting progress from
-/// \p progress_begin to \p progress_end percent. \p stored ≥ kGraphNeighbors neighbours are kept per point (fewer if
+/// Runs stage 1 (parameters already validated) over \p index with the δ \p threshold (0: automatic; small
+/// groups attach to the points it keeps), reporting progress from \p progress_begin to \p progress_end percent. \p stored ≥ kGraphNeighbors neighbours are kept per point (fewer if
 /// k is smaller). \p block_points overrides blockPoints(n, k) (the tests' way to cross blocks). \p margin
 /// and \p role, when not null, are PointsView's, in the caller's order: the result then says which
 /// points are exact, and neighbour-only points are only measured as neighbours.
-Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, const ProgressFn& progress,
-                       int progress_begin, int progress_end, const double* margin = nullptr,
-                       const std::uint8_t* role = nullptr, std::size_t block_points = 0);
+Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, double threshold,
+                       const ProgressFn& progress, int progress_begin, int progress_end,
+                       const double* margin = nullptr, const std::uint8_t* role = nullptr,
+                       std::size_t block_points = 0);
 
 /// \p by_position reordered to the caller's indices.
 template <class T>

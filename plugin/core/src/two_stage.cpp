@@ -57,9 +57,9 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     const PointsView ordered = index.orderedPoints();
     const std::vector<std::uint32_t>& order = index.spatialOrder();
     const int stored = project ? detail::planeNeighbours(plane, n) + kPlaneSpare : kGraphNeighbors;
-    detail::Stage1Output stage1 = detail::runStage1(density, index, stored, progress, detail::kIndexPercent,
+    detail::Stage1Output stage1 = detail::runStage1(density, index, stored, threshold, progress, detail::kIndexPercent,
                                                     project ? 70 : 100, points.margin, points.role);
-    result.threshold = threshold > 0.0 ? threshold : automaticThreshold(stage1.density.probability, density.density_scale);
+    result.threshold = stage1.threshold;
     const std::vector<OutlierReason> reasons = outlierReasons(stage1.density, result.threshold);  // by position
     const std::vector<std::uint8_t> removed = removedMask(reasons);
     // In a window: which points' stage 1 is exact, and which stage 2 fits (by position).

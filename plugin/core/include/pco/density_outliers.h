@@ -14,7 +14,10 @@ struct DensityResult {
     /// pro(p_i) = 1 − LD(p_i) (Eq 1–3), in [0, 1].
     std::vector<double> probability;
     /// 1 where the point's connected component of the neighbour graph (see kGraphNeighbors) is not the
-    /// largest and has fewer than min_component_size points; all 0 when min_component_size is 0.
+    /// largest, has fewer than min_component_size points, stands apart (its points' nearest neighbours lie in
+    /// it), fills a volume and is not attached to a kept part (kGroupAttachFactor): a part of at least
+    /// min_component_size points, or the largest, reached through points whose pro is below the δ. All 0
+    /// when min_component_size is 0.
     std::vector<std::uint8_t> detached;
     /// With a viewpoint: 1 for veil points (see DensityParams::viewpoint), and the angular step
     /// estimated (radians); empty and 0 without.
@@ -32,7 +35,8 @@ struct DensityResult {
 };
 
 /// Stage 1. LD(p_i) = 1/k Σ_j exp(−‖p_i − q_j‖ / d̄) over the k nearest neighbours q_j of p_i, with
-/// d̄ chosen by \p params.density_scale. Where d̄ is 0 (stacks of duplicates), coincident neighbours
+/// d̄ chosen by \p params.density_scale; small groups attach to what the automatic δ keeps (selectOutliers
+/// takes the δ). Where d̄ is 0 (stacks of duplicates), coincident neighbours
 /// count exp(0) = 1 and all others 0.
 /// \param points the cloud; all coordinates finite, else std::invalid_argument.
 /// \param params k in [1, n − 1] and min_component_size ≥ 0, else std::invalid_argument.
@@ -78,8 +82,8 @@ struct Stage1Selection {
     std::vector<OutlierReason> reasons;   ///< per input point
 };
 
-/// localDensity, then the δ: \p requested_threshold in [0, 1], 0 asking for automaticThreshold
-/// (else std::invalid_argument), then outlierReasons.
+/// localDensity with the δ \p requested_threshold in [0, 1], 0 asking for automaticThreshold (else
+/// std::invalid_argument), small groups attaching to the points it keeps, then outlierReasons.
 Stage1Selection selectOutliers(PointsView points, const DensityParams& params, double requested_threshold,
                                const ProgressFn& progress = {});
 

@@ -124,6 +124,24 @@ struct DensityParams {
 /// spacings (distance to the kGraphNeighbors-th neighbour); coincident points are always linked.
 constexpr int kGraphNeighbors = 8;
 constexpr double kGraphLinkFactor = 2.0;
+/// A small group that stands apart and fills a volume is still part of the scene when it lies near a
+/// kept part for the sampling on both sides: one of its points within kGroupAttachFactor times the
+/// smaller of its and its nearest outside point's spacings (as the graph's links measure them) of that
+/// point. Its links miss the rest only because each side's nearest neighbours are its own, as with a
+/// tree crown over the ground seen from the air or a crown's leaves seen apart from the rest of it;
+/// birds and blobs in free air lie tens of their spacings from anything. Groups of at least
+/// kMinAttachedGroup points attach, to parts of at least as many, directly or through other such groups
+/// (fewer points have no spacing of their own: a lone stray by a surface is judged by its density, the
+/// strays around a blob are no part to attach to). On the scanner benchmark (benchmarks/RESULTS.md) 2
+/// keeps some of the airborne crowns, 3 and 4 all of them and the same blobs; 4 also the last of the 20–28
+/// point crowns of the real airborne tile b9_training (3.2).
+constexpr double kGroupAttachFactor = 4.0;
+constexpr int kMinAttachedGroup = 4;
+/// The part a group attaches to is sampled about as densely as the group, or more: the outside point's
+/// spacing is at most kAttachedSpacingRatio times the group point's. A crown's ground measured 0.3–1.3
+/// times the crown's spacing; the sparse outliers around a blob, which the blob makes look dense, 2–4 times
+/// the blob's (the labelled benchmark's boxes with density falling ×10 and ×30).
+constexpr double kAttachedSpacingRatio = 1.5;
 
 /// Parameters of stage 2 (local plane projection, Eq 5–7, with quadrics over the planes by default).
 struct PlaneParams {
