@@ -2,12 +2,13 @@
 # Copyright (C) 2026 The pymeshlab_ext authors
 """Scanner benchmark: simulated scans (benchmarks/scanner_scenes.py), every filter at its defaults.
 
-    .venv/bin/python benchmarks/scanner.py            (about 10 minutes on 2 cores)
+    .venv/bin/python benchmarks/scanner.py            (about 20 minutes on 2 cores)
     .venv/bin/python benchmarks/scanner.py --runs tuning
 
 Rewrites the scanner section of benchmarks/RESULTS.md and the pictures benchmarks/scanner_*.png.
-Runs are (scene, setting, seed). The method was tuned on the TUNING runs only; every other run
-(the facade and airborne scenes, the coarse setting, seeds 2 and 3) was held out while tuning.
+Runs are (scene, setting, seed). The method was tuned on the TUNING runs only; every other run of seeds
+1-3 (the facade and airborne scenes, the coarse setting, seeds 2 and 3) was held out while tuning, except
+for the small groups' attachment, chosen on all of them; the FRESH seeds 4-6 were never looked at.
 Needs the benchmark extras: pip install -r benchmarks/requirements.txt, and Debian's pcl-tools.
 """
 from __future__ import annotations
@@ -27,6 +28,8 @@ from results import replace_section  # noqa: E402
 
 TUNING = [(scene, setting, 1) for scene in ("street", "objects") for setting in ("fine", "medium")]
 ALL = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (1, 2, 3)]
+# Seeds no one looked at while choosing anything (added when the small-group attachment was chosen on ALL).
+FRESH = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (4, 5, 6)]
 LOST = 0.5  # an object counts as lost when at least half its points are removed
 
 
@@ -81,7 +84,8 @@ def run(runs, names=None):
             removed, seconds = outcome
             s = scores(removed, scan)
             rows.append({"scene": scene, "setting": setting, "seed": seed, "method": name, "n": len(scan.points),
-                         "seconds": seconds, "held_out": (scene, setting, seed) not in TUNING, **s})
+                         "seconds": seconds, "held_out": (scene, setting, seed) not in TUNING,
+                         "fresh": (scene, setting, seed) in FRESH, **s})
             print(f"{scene:9s} {setting:7s} {seed} {name:24s} n={len(scan.points):7d} F1={s['f1']:.3f} "
                   f"surface loss={100 * s['surface_loss']:.2f}% max object={100 * s['max_object_loss']:.1f}% "
                   f"lost={s['objects_lost']} >2%={s['objects_over_2pct']} thin={100 * s['thin_loss']:.1f}%",
@@ -92,14 +96,15 @@ def run(runs, names=None):
     return rows
 
 
-def table(rows, held_out_only: bool) -> str:
+def table(rows, chosen) -> str:
+    """The summary over the rows \p chosen(row) picks."""
     keys = ["f1", "precision", "recall", "recall mixed pixel", "recall dust/rain", "recall sky", "recall blob",
             "surface_loss", "max_object_loss"]
     head = ("| method | runs | F1 | precision | recall | mixed | dust | sky | blob | surface loss | worst object "
             "| objects > 2 % | objects lost | worst thin |")
     lines = [head, "|" + "---|" * 14]
     for method in dict.fromkeys(r["method"] for r in rows):
-        mine = [r for r in rows if r["method"] == method and (r["held_out"] or not held_out_only)]
+        mine = [r for r in rows if r["method"] == method and chosen(r)]
         if not mine:
             continue
         mean = {k: np.nanmean([r[k] for r in mine]) for k in keys}
@@ -129,12 +134,14 @@ def per_scene(rows) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", choices=["all", "tuning"], default="all")
+    parser.add_argument("--runs", choices=["all", "tuning", "fresh"], default="all",
+                        help="all: seeds 1-3 and the fresh seeds 4-6")
     parser.add_argument("--method", action="append", help="only these methods (repeatable)")
     args = parser.parse_args()
-    rows = run(TUNING if args.runs == "tuning" else ALL, args.method)
+    rows = run({"all": ALL + FRESH, "tuning": TUNING, "fresh": FRESH}[args.runs], args.method)
     if args.runs != "all" or args.method:
         return
+    seeds_1_to_3 = [r for r in rows if not r["fresh"]]
     body = ("Simulated scans (`benchmarks/scanner_scenes.py`): scenes street (ground, objects at 6–70 m, poles, a "
             "wire, a tree), objects (no ground: every object its own component, 4–78 m, a railing), facade (a "
             "facade with framed windows at 18 m, a railing, a tree, a building at 60 m) and airborne (the street "
@@ -146,9 +153,12 @@ def main() -> None:
             f"An object is lost when ≥ {int(100 * LOST)} % of its points are removed; objects with fewer than 10 "
             "points are not judged.\n\n"
             "Tuning runs (looked at while choosing the method): street and objects, fine and medium, seed 1. "
-            "All other runs were held out.\n\n### Held-out runs only\n\n" + table(rows, True)
-            + "\n\n### All runs\n\n" + table(rows, False)
-            + "\n\n### Per run: F1 / surface loss / worst object's loss\n\n" + per_scene(rows))
+            "All other runs of seeds 1–3 were held out, except for the small groups' attachment "
+            "(kGroupAttachFactor), chosen looking at all of them; seeds 4–6 were never looked at.\n\n"
+            "### Fresh seeds 4–6 only\n\n" + table(rows, lambda r: r["fresh"])
+            + "\n\n### Held-out runs of seeds 1–3\n\n" + table(seeds_1_to_3, lambda r: r["held_out"])
+            + "\n\n### All runs of seeds 1–3\n\n" + table(seeds_1_to_3, lambda r: True)
+            + "\n\n### Per run of seeds 1–3: F1 / surface loss / worst object's loss\n\n" + per_scene(seeds_1_to_3))
     replace_section(HERE / "RESULTS.md", "scanner", body, "`.venv/bin/python benchmarks/scanner.py`.")
 
 
