@@ -8,13 +8,13 @@
 Rewrites the scanner section of benchmarks/RESULTS.md and the pictures benchmarks/scanner_*.png.
 Runs are (scene, setting, seed). The method was tuned on the TUNING runs only; every other run of seeds
 1-3 (the facade and airborne scenes, the coarse setting, seeds 2 and 3) was held out while tuning, except
-for the small groups' attachment, chosen on all of them; the FRESH seeds 4-6 were never looked at.
+for the small groups' attachment, chosen on all of them; of the FRESH seeds 4-6 only the SEEN runs were
+looked at (for the veil-sheet test).
 Needs the benchmark extras: pip install -r benchmarks/requirements.txt, and Debian's pcl-tools.
 """
 from __future__ import annotations
 
 import argparse
-import itertools
 import sys
 from pathlib import Path
 
@@ -30,6 +30,11 @@ TUNING = [(scene, setting, 1) for scene in ("street", "objects") for setting in 
 ALL = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (1, 2, 3)]
 # Seeds no one looked at while choosing anything (added when the small-group attachment was chosen on ALL).
 FRESH = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (4, 5, 6)]
+# Runs looked at besides TUNING while choosing the veil-sheet test (pco::kVeilSheet…): left out of the
+# held-out and fresh summaries.
+SEEN = [("facade", "medium", 1), ("facade", "fine", 4), ("facade", "medium", 5), ("facade", "coarse", 4),
+        ("street", "medium", 4), ("street", "medium", 5), ("street", "coarse", 6), ("street", "fine", 6),
+        ("objects", "coarse", 4)]
 LOST = 0.5  # an object counts as lost when at least half its points are removed
 
 
@@ -84,7 +89,7 @@ def run(runs, names=None):
             removed, seconds = outcome
             s = scores(removed, scan)
             rows.append({"scene": scene, "setting": setting, "seed": seed, "method": name, "n": len(scan.points),
-                         "seconds": seconds, "held_out": (scene, setting, seed) not in TUNING,
+                         "seconds": seconds, "held_out": (scene, setting, seed) not in TUNING + SEEN,
                          "fresh": (scene, setting, seed) in FRESH, **s})
             print(f"{scene:9s} {setting:7s} {seed} {name:24s} n={len(scan.points):7d} F1={s['f1']:.3f} "
                   f"surface loss={100 * s['surface_loss']:.2f}% max object={100 * s['max_object_loss']:.1f}% "
@@ -155,8 +160,12 @@ def main() -> None:
             "Tuning runs (looked at while choosing the method): street and objects, fine and medium, seed 1. "
             "All other runs of seeds 1–3 were held out, except for the small groups' attachment "
             "(kGroupAttachFactor), chosen looking at all of them; seeds 4–6 were never looked at.\n\n"
-            "### Fresh seeds 4–6 only\n\n" + table(rows, lambda r: r["fresh"])
-            + "\n\n### Held-out runs of seeds 1–3\n\n" + table(seeds_1_to_3, lambda r: r["held_out"])
+            "The veil-sheet test (with the viewpoint) was chosen on the tuning runs and on "
+            + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN) + ": these are left out of the two summaries "
+            "that follow.\n\n"
+            "### Fresh seeds 4–6, never looked at\n\n" + table(rows, lambda r: r["fresh"] and r["held_out"])
+            + "\n\n### Held-out runs of seeds 1–3 (the groups' attachment was chosen on all of them)\n\n"
+            + table(seeds_1_to_3, lambda r: r["held_out"])
             + "\n\n### All runs of seeds 1–3\n\n" + table(seeds_1_to_3, lambda r: True)
             + "\n\n### Per run of seeds 1–3: F1 / surface loss / worst object's loss\n\n" + per_scene(seeds_1_to_3))
     replace_section(HERE / "RESULTS.md", "scanner", body, "`.venv/bin/python benchmarks/scanner.py`.")

@@ -335,7 +335,8 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "use_viewpoint", has_camera, "Use the scanner position",
             "For a scan from one station: a vertex whose 3 nearest neighbours differ from it in range, seen from "
             "the viewpoint, by more than 3 angular steps (estimated from the cloud) times its range is selected "
-            "as a veil point: mixed pixels along depth edges, dust, sky returns. On by default when the mesh "
+            "as a veil point: mixed pixels along depth edges, dust, sky returns; from 2 steps on where its 10 "
+            "nearest neighbours lie on a sheet along the line of sight, as a veil does. On by default when the mesh "
             "carries a camera. Costs thin, sparsely hit structures (wires) some points; not for airborne or "
             "merged scans."));
         parameters.addParam(RichPosition("viewpoint", camera, "Scanner position",

@@ -24,6 +24,8 @@ SPACING_NEIGHBORS = 3
 SURROUNDINGS_RANK_DIVISOR = 5
 SURROUNDINGS_RATIO = 4.0
 VEIL_RATIO = 3.0
+VEIL_SHEET_NEIGHBORS, VEIL_SHEET_SPREAD, VEIL_SHEET_COSINE = 10, 0.2, 0.03  # kVeilSheet… in pco/types.h
+VEIL_SHEET_RATIO, VEIL_LINE_DEGREES = 2.0, 150.0
 DENSE_SURFACE_CANDIDATE = 1.0 - np.exp(-2.0)  # see kDenseSurfaceCandidate and the rest in pco/types.h
 DENSE_SURFACE_FLATNESS = 0.02
 DENSE_SURFACE_SIGMAS = 3.0
@@ -229,7 +231,10 @@ def veil_points(points, k_neighbors: int, viewpoint) -> tuple[np.ndarray, float]
     """``(veil, angular_step)``: the step is the median over the cloud of spacing / range from
     ``viewpoint`` (spacing: mean distance to the ``SPACING_NEIGHBORS`` nearest), and a point is a veil
     point when the mean range difference to those nearest, over its range, exceeds ``VEIL_RATIO``
-    times the step."""
+    times the step, or ``VEIL_SHEET_RATIO`` times it where its ``VEIL_SHEET_NEIGHBORS`` nearest and
+    itself lie on a sheet along its line of sight: the covariance's middle eigenvalue above
+    ``VEIL_SHEET_SPREAD`` times the largest, its normal within ``VEIL_SHEET_COSINE`` of square to the
+    line of sight, and its two nearest neighbours not more than ``VEIL_LINE_DEGREES`` apart seen from it."""
     pts = _as_points(points)
     viewpoint = np.asarray(viewpoint, dtype=np.float64)
     if not np.all(np.isfinite(viewpoint)):
@@ -244,7 +249,25 @@ def veil_points(points, k_neighbors: int, viewpoint) -> tuple[np.ndarray, float]
         angular = np.where(seen, spacing / distance, 0.0)
         radial = np.where(seen, gap / distance, 0.0)
     step = float(np.median(angular))
-    return radial > VEIL_RATIO * step, step
+    ratio = np.where(_on_sheet_along_sight(pts, idx, viewpoint, distance) & seen, VEIL_SHEET_RATIO, VEIL_RATIO)
+    return radial > ratio * step, step
+
+
+def _on_sheet_along_sight(pts, idx, viewpoint, distance) -> np.ndarray:
+    count = min(idx.shape[1], VEIL_SHEET_NEIGHBORS)
+    if count < 3:
+        return np.zeros(len(pts), dtype=bool)
+    offsets = pts[idx[:, :count]] - pts[:, None, :]
+    first, second = offsets[:, 0], offsets[:, 1]
+    opposite = np.einsum("ij,ij->i", first, second) < (np.cos(np.deg2rad(VEIL_LINE_DEGREES))
+                                                       * np.linalg.norm(first, axis=1) * np.linalg.norm(second, axis=1))
+    around = np.concatenate([np.zeros((len(pts), 1, 3)), offsets], axis=1)  # the point itself at the origin
+    centred = around - around.mean(axis=1, keepdims=True)
+    eigenvalues, eigenvectors = np.linalg.eigh(np.einsum("nki,nkj->nij", centred, centred))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        along = (pts - viewpoint) / distance[:, None]
+    square = np.abs(np.einsum("ni,ni->n", eigenvectors[:, :, 0], along)) < VEIL_SHEET_COSINE
+    return ~opposite & (eigenvalues[:, 1] > VEIL_SHEET_SPREAD * eigenvalues[:, 2]) & square
 
 
 def automatic_threshold(probabilities, density_scale: str = "surroundings") -> float:

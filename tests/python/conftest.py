@@ -53,3 +53,18 @@ def ground_with_crowns() -> np.ndarray:
 
     high = ball([3.0, 3.0, 2.0])
     return np.vstack([ground, ball([1.0, 1.0, 0.45]), ball([1.0, 1.6, 0.85]), high, high[:4] + [0.0, 0.0, 0.35]])
+
+
+def scan_with_veil() -> tuple[np.ndarray, np.ndarray]:
+    """``(points, mixed)``: rays from the origin 0.004 rad apart onto a wall 10 away, the half of the view
+    with azimuth ≥ 0 blocked by a plate 6 away, 2 mm of range noise; along the depth edge 80 % of the pixels
+    are mixed, at a random range between the plate and the wall: a veil along the line of sight."""
+    rng = np.random.default_rng(23)
+    azimuth, elevation = np.meshgrid(np.arange(-0.2, 0.2, 0.004), np.arange(-0.15, 0.15, 0.004))
+    rays = np.stack([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)],
+                    axis=-1)
+    near, far = 6.0 / rays[..., 0], 10.0 / rays[..., 0]
+    mixed = (np.abs(azimuth) < 0.004) & (rng.random(azimuth.shape) < 0.8)
+    t = np.where(mixed, near + rng.uniform(0.15, 0.85, azimuth.shape) * (far - near), np.where(azimuth >= 0, near, far))
+    t = t + rng.normal(0.0, 0.002, azimuth.shape)
+    return (rays * t[..., None]).reshape(-1, 3), mixed.ravel()

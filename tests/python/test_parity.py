@@ -11,7 +11,7 @@ import pytest
 from pymeshlab_ext import pipelines, reference as ref
 from pymeshlab_ext.pipelines import DENSITY_SCALE_NAMES
 
-from conftest import SAMPLE_NAMES, ground_with_crowns, load_sample, mesh_set
+from conftest import SAMPLE_NAMES, ground_with_crowns, load_sample, mesh_set, scan_with_veil
 
 
 def random_clouds():
@@ -24,7 +24,7 @@ def random_clouds():
     grid = np.array(np.meshgrid(g, g, [0.0])).reshape(3, -1).T  # equal distances everywhere: ties
     grid = np.vstack([grid, [[0.5, 0.5, 0.3], [0.1, 0.9, -0.4]]])
     return {"cube": cube, "sphere_with_duplicates": doubled, "grid_with_ties": grid,
-            "ground_with_crowns": ground_with_crowns()}
+            "ground_with_crowns": ground_with_crowns(), "scan_with_veil": scan_with_veil()[0]}
 
 
 CLOUDS = random_clouds()
@@ -67,11 +67,12 @@ def test_stage1_probabilities_and_selection(plugin, name, scale):
     assert result["detached_number"] == detached.sum()
 
 
-@pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube"])
+@pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "scan_with_veil"])
 def test_viewpoint_veil_points_and_reasons(plugin, name):
     points = cloud(name)
     # A position travels as float32 through pymeshlab, like δ: start from a float32 value.
-    viewpoint = (points.mean(axis=0) + 2 * np.ptp(points, axis=0)).astype(np.float32).astype(np.float64)
+    viewpoint = (np.zeros(3) if name == "scan_with_veil"
+                 else (points.mean(axis=0) + 2 * np.ptp(points, axis=0)).astype(np.float32).astype(np.float64))
     pro, selected, result = plugin_stage1(points, use_viewpoint=True, viewpoint=viewpoint)
     expected_pro, detached = ref.local_density(points, 50)
     veil, step = ref.veil_points(points, 50, viewpoint)

@@ -6,7 +6,7 @@ import pytest
 
 from pymeshlab_ext import pipelines, reference as ref
 
-from conftest import ground_with_crowns
+from conftest import ground_with_crowns, scan_with_veil
 
 
 def noisy_sphere(n, sigma, seed):
@@ -91,3 +91,12 @@ def test_small_groups_near_a_kept_part_stay():
     assert ref.local_density(points, prob_threshold=0.5)[1][1600:1675].all()
     # The second crown stays only through the first.
     assert ref.local_density(np.delete(points, np.arange(1600, 1625), axis=0))[1][1600:1625].all()
+
+
+def test_a_veil_along_the_line_of_sight_goes_from_fewer_steps(monkeypatch):
+    points, mixed = scan_with_veil()
+    veil, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
+    assert not veil[~mixed].any()  # the plate, the wall and the plate's edge stay
+    monkeypatch.setattr(ref, "VEIL_SHEET_RATIO", ref.VEIL_RATIO)  # as before the sheet test
+    before, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
+    assert veil[mixed].mean() >= before[mixed].mean() + 0.1  # 86 of 123 against 72

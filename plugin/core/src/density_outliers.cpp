@@ -42,11 +42,36 @@ double meanDistance(const double* dist, int k) {
 }
 
 /// What a point looks like from the scanner: its spacing and the mean range difference to its
-/// kSpacingNeighbors nearest, both over its range (radians; 0 at the viewpoint itself).
+/// kSpacingNeighbors nearest, both over its range (radians; 0 at the viewpoint itself), and whether its
+/// nearest neighbours lie on a sheet along its line of sight (kVeilSheetNeighbors).
 struct SeenFromScanner {
     double spacing = 0.0;
     double radial_gap = 0.0;
+    bool on_sheet = false;
 };
+
+/// Whether the \p count nearest neighbours of \p s (at least 3) and \p s lie on a sheet whose normal is
+/// nearly square to the line of sight \p along (unit), the two nearest not on opposite sides of \p s.
+bool onSheetAlongSight(PointsView points, std::size_t s, const std::uint32_t* nearest, int count,
+                       const Eigen::Vector3d& along) {
+    const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
+    const Eigen::Vector3d first = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[0])) - p;
+    const Eigen::Vector3d second = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[1])) - p;
+    constexpr double kPi = 3.14159265358979323846;
+    if (first.dot(second) < std::cos(kVeilLineDegrees * kPi / 180.0) * first.norm() * second.norm()) return false;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int j = 0; j < count; ++j) mean += Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - p;
+    mean /= count + 1;  // the point itself at the origin
+    Eigen::Matrix3d covariance = mean * mean.transpose();
+    for (int j = 0; j < count; ++j) {
+        const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - p - mean;
+        covariance.noalias() += d * d.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
+    const Eigen::Vector3d& eigenvalues = solver.eigenvalues();
+    return eigenvalues(1) > kVeilSheetSpread * eigenvalues(2) &&
+           std::abs(solver.eigenvectors().col(0).dot(along)) < kVeilSheetCosine;
+}
 
 SeenFromScanner seenFromScanner(PointsView points, std::size_t s, const std::uint32_t* nearest, const double* dist,
                                 int k, const std::array<double, 3>& viewpoint) {
@@ -55,7 +80,11 @@ SeenFromScanner seenFromScanner(PointsView points, std::size_t s, const std::uin
     const int count = std::min(k, kSpacingNeighbors);
     double gap = 0.0;
     for (int j = 0; j < count; ++j) gap += std::abs(distance(points.point(nearest[j]), viewpoint.data()) - range);
-    return {detail::nearestSpacing(dist, k) / range, gap / count / range};
+    const int sheet = std::min(k, kVeilSheetNeighbors);
+    const Eigen::Vector3d along = (Eigen::Map<const Eigen::Vector3d>(points.point(s)) -
+                                   Eigen::Map<const Eigen::Vector3d>(viewpoint.data())) / range;
+    return {detail::nearestSpacing(dist, k) / range, gap / count / range,
+            sheet >= 3 && onSheetAlongSight(points, s, nearest, sheet, along)};
 }
 
 /// Union-find with path halving; serial, so its result cannot depend on the thread count.
@@ -502,8 +531,10 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
         for (std::size_t s = 0; s < n; ++s) spacings[s] = visitor.seen[s].spacing;
         out.density.angular_step = medianOf(spacings);
         out.density.veil.resize(n);
-        for (std::size_t s = 0; s < n; ++s)
-            out.density.veil[s] = visitor.seen[s].radial_gap > kVeilRatio * out.density.angular_step;
+        for (std::size_t s = 0; s < n; ++s) {
+            const SeenFromScanner& seen = visitor.seen[s];
+            out.density.veil[s] = seen.radial_gap > (seen.on_sheet ? kVeilSheetRatio : kVeilRatio) * out.density.angular_step;
+        }
     }
     report(progress, progress_end);
     return out;

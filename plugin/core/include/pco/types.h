@@ -99,6 +99,22 @@ constexpr double kDenseSurfaceSlack = 0.1;
 /// neighbours exceeds this many steps (times its range) is a veil point (measured on the scanner
 /// benchmark's tuning runs: 2 removes tree canopy, 4 keeps more mixed pixels).
 constexpr double kVeilRatio = 3.0;
+/// A veil is a sheet along the line of sight: mixed pixels along a depth edge, each on its own ray at a
+/// random range between the two surfaces. A point whose kVeilSheetNeighbors nearest neighbours lie on a
+/// sheet (the middle eigenvalue of their covariance, with the point, above kVeilSheetSpread times the
+/// largest) whose normal is within kVeilSheetCosine of square to the line of sight (more than 88° from
+/// it) is a veil point from kVeilSheetRatio steps of mean range difference on, not kVeilRatio. A real
+/// surface seen that edge-on is sampled in rows 30 times farther apart than its points along them: its
+/// nearest neighbours lie on one row, not on a sheet. A wire's or an oblique row's two nearest neighbours
+/// lie on opposite sides of the point (more than kVeilLineDegrees apart, seen from it): those stay.
+/// Chosen on the scanner benchmark's tuning runs and nine others (benchmarks/RESULTS.md): F1 with the
+/// viewpoint up 0.02–0.06 on every scene with ground; a spread of 0.1 or a cosine of 0.05 cost the wire
+/// and the tree canopy more.
+constexpr int kVeilSheetNeighbors = 10;
+constexpr double kVeilSheetSpread = 0.2;
+constexpr double kVeilSheetCosine = 0.03;
+constexpr double kVeilSheetRatio = 2.0;
+constexpr double kVeilLineDegrees = 150.0;
 /// Under DensityScale::Surroundings the automatic δ is fixed: 1 − exp(−kSurroundingsRatio), reached by
 /// a point whose nearest neighbours lie this many surrounding spacings away.
 constexpr double kSurroundingsRatio = 4.0;
