@@ -159,7 +159,7 @@ def main() -> None:
             "points are not judged.\n\n"
             "Tuning runs (looked at while choosing the method): street and objects, fine and medium, seed 1. "
             "All other runs of seeds 1–3 were held out, except for the small groups' attachment "
-            "(kGroupAttachFactor), chosen looking at all of them; seeds 4–6 were never looked at.\n\n"
+            "(kGroupAttachFactor), chosen looking at all of them; seeds 4–6 were new, and looked at only as follows.\n\n"
             "The veil-sheet test (with the viewpoint) was chosen on the tuning runs and on "
             + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN) + ": these are left out of the two summaries "
             "that follow.\n\n"
