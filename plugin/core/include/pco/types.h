@@ -127,8 +127,9 @@ struct DensityParams {
     /// points outliers) when it has fewer points than this; 0 turns the component test off.
     int min_component_size = 30;
     /// The scanner position, used when use_viewpoint is set: a point whose nearest neighbours lie, on
-    /// average, more than kVeilRatio angular steps nearer or farther along the line of sight is removed
-    /// as a veil point (mixed pixels at depth edges, dust, sky returns). For one terrestrial station;
+    /// average, more than kVeilRatio angular steps (kVeilSheetRatio on a sheet along its line of sight)
+    /// nearer or farther along the line of sight is removed as a veil point (mixed pixels at depth edges,
+    /// dust, sky returns). For one terrestrial station;
     /// not for airborne or merged scans.
     bool use_viewpoint = false;
     std::array<double, 3> viewpoint{};
