@@ -99,7 +99,8 @@ TEST(Window, CrownsAttachedToTheGroundAreJudgedAsInTheWholeCloud) {
     for (double edge : {2.6, 1.15}) {  // the crowns well inside; then the window's edge through them
         const Window w = windowBelow(whole, edge);
         const DensityResult part = localDensity(w.view(), DensityParams{});
-        const std::vector<std::uint8_t> exact = exactReasons(part, outlierReasons(part, 1.0 - std::exp(-kSurroundingsRatio)));
+        const double threshold = automaticThreshold(part.probability, DensityScale::Surroundings);
+        const std::vector<std::uint8_t> exact = exactReasons(part, outlierReasons(part, threshold));
         std::size_t crown_exact = 0, crowns = 0;
         for (std::size_t i = 0; i < w.source.size(); ++i) {
             const std::size_t s = w.source[i];

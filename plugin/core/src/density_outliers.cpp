@@ -141,9 +141,8 @@ struct PointFacts {
     const std::vector<double>& pro_reach;     ///< in a window: how far its pro looked
 };
 
-/// Components (by root) of a group's set.
+/// What the attachment reads of each component, by root.
 struct ComponentRoles {
-    const std::vector<std::uint8_t>& apart;        ///< small, standing apart, filling a volume
     const std::vector<std::uint8_t>& kept_anyway;  ///< at least min_component_size points, or the largest
     const std::vector<std::uint8_t>& complete;     ///< in a window: all its links seen
 };
@@ -160,10 +159,10 @@ struct GroupAttachment {
 /// Joins each apart group of at least kMinAttachedGroup points (\p apart, roots) to the component of each of
 /// its points' nearest outside point when that point is dense, lies within kGroupAttachFactor times the
 /// smaller of the two spacings, is sampled about as densely (kAttachedSpacingRatio) and its component has at
-/// least kMinAttachedGroup points. A set so joined is
-/// kept when it holds a component kept anyway: the strays around a blob or a sparse stray next to it are no
-/// part of the scene to attach to. In a window a set is exact when every nearest outside point, its spacing
-/// and its pro were seen within the seeker's margin and every component in the set is complete.
+/// least kMinAttachedGroup points. A set so joined is kept when it holds a component kept anyway: the strays
+/// around a blob, or sparse outliers next to it, are no part of the scene to attach to. In a window a set is
+/// exact when what each decision read (nearest outside point, its spacing, its pro) lay within the seeker's
+/// margin and every component in the set is complete.
 GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint32_t>& apart,
                              const std::vector<std::uint32_t>& root, const std::vector<std::uint32_t>& start,
                              const std::vector<std::uint32_t>& members, const PointFacts& in,
@@ -217,7 +216,8 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
                            in.spacing[other] <= kAttachedSpacingRatio * in.spacing[s];
         if (window) {
             double looked = gap[q];
-            if (near) looked += scored ? (close ? std::max(in.mth_distance[other], in.pro_reach[other]) : in.mth_distance[other]) : 0.0;
+            if (near && scored)
+                looked += close ? std::max(in.mth_distance[other], in.pro_reach[other]) : in.mth_distance[other];
             out.reach[s] = std::max(out.reach[s], looked);
             if (other == kNone || (near && !scored) || !(looked < in.margin[s])) out.set_exact[group] = 0;
         }
@@ -253,7 +253,8 @@ struct Components {
 /// component of at least min_component_size points is then part of a large one, and a smaller one is
 /// exact when all its points are. The largest is not spared there (the cloud's may lie outside).
 /// \p has_row (empty: all) tells which points' rows are known: a context point no visited point needed
-/// has none, and no links.
+/// has none, and no links. A small group that stands apart and fills a volume is detached unless it is
+/// attached to a kept part (attachGroups).
 Components detachedComponents(const KnnIndex& index, const std::vector<std::uint32_t>& neighbors, int stored, int m,
                               const PointFacts& in, const std::vector<std::uint32_t>& input_index,
                               int min_component_size, const std::vector<std::uint8_t>& has_row, int threads) {
@@ -339,13 +340,13 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
     out.largest = start[largest + 1] - start[largest];
     if (window) out.exact.assign(n, 1);
     std::vector<std::uint32_t> apart;          // roots of the small groups that stand apart and fill a volume
-    std::vector<std::uint8_t> is_apart(n, 0);  // by root
     std::vector<std::uint8_t> complete(n, 1);  // by root, in a window: all the component's links seen
     for (std::size_t r = 0; r < n; ++r) {
         const std::size_t size = start[r + 1] - start[r];
         if (size == 0 || (r == largest && !window) || size >= static_cast<std::size_t>(min_component_size)) continue;
         if (window) {
-            for (std::uint32_t p = start[r]; p < start[r + 1] && complete[r]; ++p) complete[r] = exact_links[members[p]];
+            for (std::uint32_t p = start[r]; p < start[r + 1] && complete[r]; ++p)
+                complete[r] = exact_links[members[p]];
             if (!complete[r])
                 for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.exact[members[p]] = 0;
         }
@@ -356,13 +357,13 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
         if (inside < kClosedGroupShare * static_cast<double>(size * checked)) continue;
         if (size >= 4 && surfaceVariation(points, &members[start[r]], size) < kMinGroupScatter) continue;
         apart.push_back(static_cast<std::uint32_t>(r));
-        is_apart[r] = 1;
     }
     std::vector<std::uint8_t> kept_anyway(n, 0);  // by root
     for (std::size_t r = 0; r < n; ++r)
-        kept_anyway[r] = start[r + 1] - start[r] >= static_cast<std::size_t>(min_component_size) || (r == largest && !window);
+        kept_anyway[r] =
+            start[r + 1] - start[r] >= static_cast<std::size_t>(min_component_size) || (r == largest && !window);
     GroupAttachment attachment =
-        attachGroups(index, apart, root, start, members, in, ComponentRoles{is_apart, kept_anyway, complete}, threads);
+        attachGroups(index, apart, root, start, members, in, ComponentRoles{kept_anyway, complete}, threads);
     for (std::uint32_t r : apart) {
         const std::uint32_t set = attachment.sets.find(r);
         if (window && !attachment.set_exact[set])
@@ -533,7 +534,8 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
         out.density.veil.resize(n);
         for (std::size_t s = 0; s < n; ++s) {
             const SeenFromScanner& seen = visitor.seen[s];
-            out.density.veil[s] = seen.radial_gap > (seen.on_sheet ? kVeilSheetRatio : kVeilRatio) * out.density.angular_step;
+            const double steps = seen.on_sheet ? kVeilSheetRatio : kVeilRatio;
+            out.density.veil[s] = seen.radial_gap > steps * out.density.angular_step;
         }
     }
     report(progress, progress_end);
