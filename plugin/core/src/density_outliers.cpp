@@ -12,6 +12,7 @@
 #include "density_models.h"
 #include "detail.h"
 #include "neighbour_blocks.h"
+#include "plane_fit.h"
 #include "stage1.h"
 
 namespace pco {
@@ -54,23 +55,18 @@ struct SeenFromScanner {
 /// nearly square to the line of sight \p along (unit), the two nearest not on opposite sides of \p s.
 bool onSheetAlongSight(PointsView points, std::size_t s, const std::uint32_t* nearest, int count,
                        const Eigen::Vector3d& along) {
+    static const double opposite = std::cos(kVeilLineDegrees * 3.14159265358979323846 / 180.0);
     const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
     const Eigen::Vector3d first = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[0])) - p;
     const Eigen::Vector3d second = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[1])) - p;
-    constexpr double kPi = 3.14159265358979323846;
-    if (first.dot(second) < std::cos(kVeilLineDegrees * kPi / 180.0) * first.norm() * second.norm()) return false;
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (int j = 0; j < count; ++j) mean += Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - p;
-    mean /= count + 1;  // the point itself at the origin
-    Eigen::Matrix3d covariance = mean * mean.transpose();
-    for (int j = 0; j < count; ++j) {
-        const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - p - mean;
-        covariance.noalias() += d * d.transpose();
-    }
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
-    const Eigen::Vector3d& eigenvalues = solver.eigenvalues();
-    return eigenvalues(1) > kVeilSheetSpread * eigenvalues(2) &&
-           std::abs(solver.eigenvectors().col(0).dot(along)) < kVeilSheetCosine;
+    if (first.dot(second) < opposite * first.norm() * second.norm()) return false;
+    detail::PlaneSums sums(points, s, detail::centroidOffset(points, s, nearest, count));
+    sums.add(static_cast<std::uint32_t>(s));  // the point itself is on the sheet too
+    for (int j = 0; j < count; ++j) sums.add(nearest[j]);
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+    const detail::LocalPlane plane = sums.plane(solver);
+    return plane.eigenvalues(1) > kVeilSheetSpread * plane.eigenvalues(2) &&
+           std::abs(plane.normal.dot(along)) < kVeilSheetCosine;
 }
 
 SeenFromScanner seenFromScanner(PointsView points, std::size_t s, const std::uint32_t* nearest, const double* dist,
@@ -171,6 +167,7 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
     const bool window = !in.margin.empty();
     GroupAttachment out(n);
     if (window) out.reach.assign(n, 0.0);
+    std::vector<std::uint8_t> attachment_seen(window ? n : 0, 1);  // by group root: what it read lay within margins
     auto size = [&](std::uint32_t r) { return static_cast<std::size_t>(start[r + 1] - start[r]); };
     // The members that look for their nearest outside point, with their group's root.
     std::vector<std::uint32_t> seekers, seeker_root;
@@ -219,14 +216,12 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
             if (near && scored)
                 looked += close ? std::max(in.mth_distance[other], in.pro_reach[other]) : in.mth_distance[other];
             out.reach[s] = std::max(out.reach[s], looked);
-            if (other == kNone || (near && !scored) || !(looked < in.margin[s])) out.set_exact[group] = 0;
+            if (other == kNone || (near && !scored) || !(looked < in.margin[s])) attachment_seen[group] = 0;
         }
         if (close && in.dense[other] && size(root[other]) >= static_cast<std::size_t>(kMinAttachedGroup))
             out.sets.unite(group, root[other]);
     }
     // Per set: kept when it holds a component kept anyway, inexact when any of its pieces is.
-    std::vector<std::uint8_t> attachment_seen(out.set_exact);
-    std::fill(out.set_exact.begin(), out.set_exact.end(), 1);
     for (std::uint32_t r = 0; r < n; ++r) {
         if (size(r) == 0) continue;
         const std::uint32_t set = out.sets.find(r);
