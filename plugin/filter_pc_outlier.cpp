@@ -43,6 +43,7 @@ pco::DensityParams densityParams(const RichParameterList& parameters) {
     params.use_viewpoint = parameters.getBool("use_viewpoint");
     const Point3m viewpoint = parameters.getPoint3m("viewpoint");
     for (int c = 0; c < 3; ++c) params.viewpoint[c] = static_cast<double>(viewpoint[c]);
+    params.estimate_viewpoint = parameters.getBool("estimate_viewpoint");
     return params;
 }
 
@@ -100,11 +101,12 @@ struct Stage1Summary {
     bool automatic = false;
     double angular_step = 0.0;  ///< radians, with a viewpoint
     int largest_group = 0;      ///< points in the largest component of the neighbour graph
+    pco::ViewpointEstimate estimate;  ///< not found where not asked for or a viewpoint was given
 
     Stage1Summary(const std::vector<pco::OutlierReason>& reasons, const pco::DensityResult& density,
                   double applied_threshold, double requested_threshold)
         : threshold(applied_threshold), automatic(requested_threshold == 0.0), angular_step(density.angular_step),
-          largest_group(static_cast<int>(density.largest_component)) {
+          largest_group(static_cast<int>(density.largest_component)), estimate(density.viewpoint_estimate) {
         for (pco::OutlierReason reason : reasons) {
             sparse += reason == pco::OutlierReason::Sparse;
             small_group += reason == pco::OutlierReason::SmallGroup;
@@ -116,8 +118,21 @@ struct Stage1Summary {
     QString text() const {
         QString out = QString("%1 sparse (pro >= %2%3), ").arg(sparse).arg(threshold, 0, 'f', 4).arg(automatic ? " automatic" : "");
         if (angular_step > 0.0)
-            out += QString("%1 veil (viewpoint, angular step %2 deg), ").arg(veil).arg(angular_step * 180.0 / M_PI, 0, 'f', 3);
+            out += QString("%1 veil (%2viewpoint, angular step %3 deg), ")
+                       .arg(veil).arg(estimate.found ? "estimated " : "").arg(angular_step * 180.0 / M_PI, 0, 'f', 3);
         return out + QString("%1 in small detached groups").arg(small_group);
+    }
+
+    /// One line on the station estimate, or empty where none was attempted.
+    QString estimateText() const {
+        if (estimate.found)
+            return QString("Scanner position estimated at (%1, %2, %3): nearest gaps follow range within %4 %")
+                .arg(estimate.position[0], 0, 'g', 6).arg(estimate.position[1], 0, 'g', 6)
+                .arg(estimate.position[2], 0, 'g', 6).arg(100.0 * estimate.spread, 0, 'f', 1);
+        if (std::isfinite(estimate.spread))
+            return QString("No single scanner position explains the sampling (gaps off range by %1 %, ranges x%2): "
+                           "no veil test").arg(100.0 * estimate.spread, 0, 'f', 1).arg(estimate.range_ratio, 0, 'f', 1);
+        return {};
     }
 
     void addTo(std::map<std::string, QVariant>& results) const {
@@ -128,6 +143,9 @@ struct Stage1Summary {
         results["prob_threshold"] = threshold;
         results["angular_step"] = angular_step;
         results["largest_group_number"] = largest_group;
+        results["viewpoint_estimated"] = estimate.found;
+        results["estimated_viewpoint"] = QVariant::fromValue(
+            Point3m(Scalarm(estimate.position[0]), Scalarm(estimate.position[1]), Scalarm(estimate.position[2])));
     }
 };
 
@@ -341,6 +359,12 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "merged scans."));
         parameters.addParam(RichPosition("viewpoint", camera, "Scanner position",
                                          "Where the scanner stood (the mesh's camera when it has one)."));
+        parameters.addParam(RichBool(
+            "estimate_viewpoint", pco::DensityParams{}.estimate_viewpoint, "Estimate the scanner position",
+            "Without the scanner position: find it from the sampling (a scan from one station spaces its points "
+            "one angular step times their range apart) and, where one station explains the sampling within 5 %, "
+            "run the veil test from there. The log says what was found; airborne, merged and evenly sampled "
+            "clouds have no such station and are judged without the veil test."));
     };
     auto addGuards = [&parameters] {
         parameters.addParam(RichFloat(
@@ -441,6 +465,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const Ric
         mesh_bridge::writeVertexAttribute(model.cm, kReachAttribute, stage1.density.reach);
     }
     const int selected = mesh_bridge::selectVertices(model.cm, pco::removedMask(stage1.reasons));
+    if (!summary.estimateText().isEmpty()) log("%s", qUtf8Printable(summary.estimateText()));
     log("Selected %d of %d vertices as outliers (k = %d): %s (per-vertex attribute %s: 1 sparse, 2 small group, "
         "3 veil)",
         selected, model.cm.vn, params.k_neighbors, qUtf8Printable(summary.text()), kReasonAttribute);
@@ -526,6 +551,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
     const int stage1_number = input_number - outlier_number;
     const double removed_percentage = 100.0 * outlier_number / input_number;
 
+    if (!summary.estimateText().isEmpty()) log("%s", qUtf8Printable(summary.estimateText()));
     if (delete_outliers)
         log("Stage 1 (local density, k = %d): %d -> %d vertices (%s), %d faces deleted", params.k_neighbors,
             input_number, stage1_number, qUtf8Printable(summary.text()), deleted.faces);

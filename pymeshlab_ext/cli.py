@@ -56,6 +56,10 @@ FILTER_OPTIONS = (
     ("min_deviation_sigmas", dict(type=float, help="stage 2 moves a point only when it lies farther from its plane "
                                                    "than this many of its neighbours' deviations; 0 moves every point "
                                                    "the guard lets through")),
+    ("estimate_viewpoint", dict(action=argparse.BooleanOptionalAction, default=None,
+                                help="without --viewpoint, find the scanner position from the sampling (a scan "
+                                     "from one station) and remove veil points from there, where one station "
+                                     "explains it (on by default; the report says what was found)")),
     ("fit_quadrics", dict(action=argparse.BooleanOptionalAction, default=None,
                           help="stage 2 fits a quadric over each plane, so that curved surfaces are not flattened; "
                                "--no-fit-quadrics: planes alone, as in the paper")),

@@ -24,6 +24,12 @@ SPACING_NEIGHBORS = 3
 SURROUNDINGS_RANK_DIVISOR = 5
 SURROUNDINGS_RATIO = 4.0
 VEIL_RATIO = 3.0
+VIEWPOINT_SAMPLE_POINTS = 20000  # kViewpointSamplePoints and the rest in pco/types.h
+VIEWPOINT_MAX_SPREAD = 0.05
+VIEWPOINT_MIN_RANGE_RATIO = 2.0
+_VIEWPOINT_LINEAR_ITERATIONS = 20
+_VIEWPOINT_FIT_ITERATIONS = 30
+_VIEWPOINT_MAX_DISTANCE = 10.0
 VEIL_SHEET_NEIGHBORS, VEIL_SHEET_SPREAD, VEIL_SHEET_COSINE = 10, 0.2, 0.03  # kVeilSheet… in pco/types.h
 VEIL_SHEET_RATIO, VEIL_LINE_DEGREES = 2.0, 150.0
 DENSE_SURFACE_CANDIDATE = 1.0 - np.exp(-2.0)  # see kDenseSurfaceCandidate and the rest in pco/types.h
@@ -251,6 +257,100 @@ def veil_points(points, k_neighbors: int, viewpoint) -> tuple[np.ndarray, float]
     step = float(np.median(angular))
     ratio = np.where(_on_sheet_along_sight(pts, idx, viewpoint, distance) & seen, VEIL_SHEET_RATIO, VEIL_RATIO)
     return radial > ratio * step, step
+
+
+def estimate_viewpoint(points) -> dict:
+    """The station of a single-station scan, from its sampling: ``found``, ``position``, ``spread`` (median
+    absolute deviation of log(nearest gap / range)) and ``range_ratio`` (90th over 10th percentile of the
+    ranges). Fitted on ``VIEWPOINT_SAMPLE_POINTS`` points spread over the cloud's order: log gap = log Δ +
+    log ‖p − c‖ by Gauss–Newton with Huber weights (scale ``VIEWPOINT_MAX_SPREAD``) from the reweighted
+    linear fit ‖q‖² = α gap² + 2 q·c + β (rows over gap²), from the sample's centre and from a diagonal away
+    from it along each axis, keeping the smallest spread; found when the spread is at most
+    ``VIEWPOINT_MAX_SPREAD`` and the range ratio at least ``VIEWPOINT_MIN_RANGE_RATIO``."""
+    pts = _as_points(points)
+    none = {"found": False, "position": np.zeros(3), "spread": np.inf, "range_ratio": 0.0}
+    n = len(pts)
+    if n < 2:
+        return none
+    m = min(n, VIEWPOINT_SAMPLE_POINTS)
+    sample = pts[(np.arange(m) * n) // m]
+    gap = cKDTree(pts).query(sample, k=2)[0][:, 1]
+    usable = np.isfinite(gap) & (gap > 0)
+    sample, gap = sample[usable], gap[usable]
+    if len(sample) < 10:
+        return none
+    centre = sample.mean(axis=0)
+    q = sample - centre
+    diagonal = float(np.linalg.norm(np.ptp(q, axis=0)))
+    if not diagonal > 0:
+        return none
+    log_gap = np.log(gap)
+    starts = [] if (linear := _linear_station(q, gap)) is None else [linear]
+    starts += [np.zeros(3)] + [sign * diagonal * np.eye(3)[axis] for axis in range(3) for sign in (-1.0, 1.0)]
+    best, spread = None, np.inf
+    for start in starts:
+        station = _refined_station(q, log_gap, start, diagonal)
+        if station is None:
+            continue
+        residual = log_gap - np.log(np.linalg.norm(q - station, axis=1))
+        candidate = float(np.median(np.abs(residual - np.median(residual))))
+        if candidate < spread:
+            best, spread = station, candidate
+    if best is None:
+        return none
+    ordered = np.sort(np.linalg.norm(q - best, axis=1))
+    last = len(ordered) - 1
+    low = ordered[int(0.1 * last)]
+    ratio = float(ordered[int(0.9 * last)] / low) if low > 0 else 0.0
+    return {"found": spread <= VIEWPOINT_MAX_SPREAD and ratio >= VIEWPOINT_MIN_RANGE_RATIO,
+            "position": best + centre, "spread": spread, "range_ratio": ratio}
+
+
+def _linear_station(q, gap):
+    """The reweighted linear start of :func:`estimate_viewpoint` (relative to the sample's centre), or None."""
+    gap_sq = gap * gap
+    rows = np.c_[gap_sq, 2 * q, np.ones(len(q))] / gap_sq[:, None]
+    target = np.sum(q * q, axis=1) / gap_sq
+    weight = np.ones(len(q))
+    for _ in range(_VIEWPOINT_LINEAR_ITERATIONS):
+        try:
+            solution = np.linalg.solve((rows * weight[:, None]).T @ rows, (rows * weight[:, None]).T @ target)
+        except np.linalg.LinAlgError:  # gaps that do not vary: no station
+            return None
+        residual = np.abs(rows @ solution - target)
+        scale = 1.4826 * np.median(residual)
+        weight = 1.0 / np.maximum(1.0, residual / scale) if scale > 0 else np.ones(len(q))
+    station = solution[1:4]
+    diagonal = np.linalg.norm(np.ptp(q, axis=0))
+    if not (solution[0] > 0 and np.all(np.isfinite(station))) or np.linalg.norm(station) > _VIEWPOINT_MAX_DISTANCE * diagonal:
+        return None
+    return station
+
+
+def _refined_station(q, log_gap, station, diagonal):
+    """Gauss–Newton of :func:`estimate_viewpoint` from ``station``; None where it diverges."""
+    log_step = float(np.median(log_gap - np.log(np.linalg.norm(q - station, axis=1))))
+    for _ in range(_VIEWPOINT_FIT_ITERATIONS):
+        v = q - station
+        range_sq = np.sum(v * v, axis=1)
+        seen = range_sq > 0
+        v, range_sq = v[seen], range_sq[seen]
+        residual = log_gap[seen] - log_step - 0.5 * np.log(range_sq)
+        weight = 1.0 / np.maximum(1.0, np.abs(residual) / VIEWPOINT_MAX_SPREAD)
+        jacobian = np.c_[v / range_sq[:, None], -np.ones(len(v))]
+        try:
+            step = -np.linalg.solve((jacobian * weight[:, None]).T @ jacobian, (jacobian * weight[:, None]).T @ residual)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.all(np.isfinite(step)):
+            return None
+        station = station + step[:3]
+        log_step += step[3]
+        if np.linalg.norm(station) > _VIEWPOINT_MAX_DISTANCE * diagonal:
+            return None
+        if np.linalg.norm(step[:3]) < 1e-9 * diagonal:
+            break
+    return station
 
 
 def _on_sheet_along_sight(pts, idx, viewpoint, distance) -> np.ndarray:

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .files import write_atomically
+from ._plugin import TWO_STAGE
 from .pipelines import REASON_NAMES, StepReport
 
 
@@ -41,6 +42,9 @@ def write_report(base: Path, source: Path, output: Path, steps: list[StepReport]
         "steps": [{k: _plain(v) if not isinstance(v, dict) else {a: _plain(b) for a, b in v.items()}
                    for k, v in asdict(s).items()} for s in steps],
     }
+    stage1 = next((s.result for s in steps if s.filter == TWO_STAGE), {})
+    if stage1.get("viewpoint_estimated"):
+        summary["estimated_viewpoint"] = _plain(np.asarray(stage1["estimated_viewpoint"], dtype=float))
     coverage = steps[-1].result if steps else {}
     for key in ("cloud_off_mesh_share", "cloud_to_mesh_p99_spacings"):  # reconstructions: holes cut
         if key in coverage:
@@ -62,6 +66,10 @@ def write_report(base: Path, source: Path, output: Path, steps: list[StepReport]
     if summary["removed_by_reason"] is not None:
         page += ["Removed by stage 1, per reason: "
                  + ", ".join(f"{name} {count}" for name, count in summary["removed_by_reason"].items()) + ".", ""]
+    if "estimated_viewpoint" in summary:
+        page += ["Scanner position estimated from the sampling at ("
+                 + ", ".join(f"{c:.6g}" for c in summary["estimated_viewpoint"]) + "): veil points were judged from "
+                 "there (`--no-estimate-viewpoint` turns this off, `--viewpoint X Y Z` gives the position).", ""]
     page += [f"![{name}]({png.name})" for name, png in pictures.items()]
     write_atomically(Path(f"{base}.md"), lambda p: Path(p).write_text("\n".join(page) + "\n"), overwrite=True)
     return summary

@@ -22,7 +22,9 @@ them whole (a window never spares its largest component, which the whole cloud w
 it were smaller than ``min_component_size``: checked, the run refuses such a cloud); the automatic δ
 of the Surroundings scale is the same for every cloud; the guard's median is selected across tiles.
 Scales whose δ or d̄ is a median or mean over the cloud (Global; automatic δ with the others) and the
-viewpoint test (its angular step is a median) are refused: give δ, or run in one process.
+viewpoint test (its angular step is a median) are refused: give δ, or run in one process. The scanner
+position is not estimated either (a fit over the whole cloud): a tiled run equals the one-process run
+with ``estimate_viewpoint=False``.
 
 Every file is written through a temporary one and renamed; a rerun with the same inputs and
 parameters skips what is already done; a task lost with its worker is recomputed by Dask.
@@ -668,9 +670,9 @@ def check_params(params: dict) -> None:
     if scale != "Surroundings" and params.get("prob_threshold", 0.0) == 0.0:
         raise ValueError(f"the automatic δ of the {scale} scale is a median over the whole cloud: give "
                          "prob_threshold, or use the Surroundings scale, in a tiled run")
-    if params.get("use_viewpoint") or params.get("viewpoint") is not None:
+    if params.get("use_viewpoint") or params.get("viewpoint") is not None or params.get("estimate_viewpoint"):
         raise ValueError("the viewpoint test's angular step is a median over the whole cloud: tiled runs take no "
-                         "viewpoint")
+                         "viewpoint and estimate none")
     if scale not in DENSITY_SCALE_NAMES:
         raise ValueError(f"density_scale must be one of {DENSITY_SCALE_NAMES}, got {scale!r}")
 
@@ -683,7 +685,7 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     inputs are LAS/LAZ, else PLY. ``client``: a ``distributed.Client``, or None to run in this process.
     ``params``: the two-stage filter's (see :func:`pipelines.two_stage_defaults`). ``progress(pass, done,
     total, seconds, points)`` is called as tasks finish (points: those of the tiles done, where the pass
-    counts them). The result equals :func:`pipelines.clean_pipeline`
+    counts them). The result equals :func:`pipelines.clean_pipeline` with ``estimate_viewpoint=False``
     on the whole cloud."""
     from .pipelines import DENSITY_SCALE_NAMES, two_stage_defaults
 
@@ -708,6 +710,7 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     values["project"] = project = bool(values["project"]) and project
     filter_params = {name: value for name, value in values.items()
                      if name not in ("use_viewpoint", "viewpoint", "delete_outliers")}
+    filter_params["estimate_viewpoint"] = False
     filter_params["density_scale"] = DENSITY_SCALE_NAMES.index(values["density_scale"])
 
     output = Path(output)

@@ -17,6 +17,7 @@ add_library(pco_core STATIC
   src/neighbour_blocks.cpp
   src/density_models.cpp
   src/density_outliers.cpp
+  src/viewpoint_estimate.cpp
   src/plane_fit.cpp
   src/plane_projection.cpp
   src/two_stage.cpp)

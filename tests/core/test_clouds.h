@@ -69,4 +69,32 @@ inline std::vector<double> groundWithCrowns() {
     return xyz;
 }
 
+/// The angular step of stationScan, 0.2°.
+constexpr double kStationStep = 0.2 * 3.14159265358979 / 180;
+
+/// One station at \p station, kStationStep apart in azimuth and elevation: a wall 10 ahead (+x), a panel 5
+/// ahead in front of part of it, the ground 1.5 down at grazing angles out to 10, from the rays \p lowest_row
+/// steps down on (−40: 9.8, −150: 2.6), and 20 mixed pixels on the panel's edge rays, between the panel
+/// and the wall (1 in \p is_veil, if given).
+inline std::vector<double> stationScan(const std::array<double, 3>& station, std::vector<double>* is_veil = nullptr,
+                                       int lowest_row = -40) {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(0.2, 0.8);
+    std::vector<double> xyz;
+    for (int i = -60; i <= 60; ++i) {
+        for (int j = lowest_row; j <= 25; ++j) {
+            const double az = i * kStationStep, el = j * kStationStep;
+            const double dx = std::cos(el) * std::cos(az), dy = std::cos(el) * std::sin(az), dz = std::sin(el);
+            const bool on_panel = i >= 0 && i < 20 && j >= -5 && j < 15;
+            const bool mixed = i == 20 && j >= -5 && j < 15;
+            double t = (on_panel ? 5.0 : 10.0) / dx;
+            if (dz < 0 && -1.5 / dz < t) t = -1.5 / dz;  // the ground first
+            if (mixed) t = (5.0 + 5.0 * u(rng)) / dx;
+            append(xyz, station[0] + t * dx, station[1] + t * dy, station[2] + t * dz);
+            if (is_veil) is_veil->push_back(mixed ? 1.0 : 0.0);
+        }
+    }
+    return xyz;
+}
+
 }  // namespace pco_test

@@ -114,26 +114,9 @@ TEST(LocalDensity, SurroundingsKeepTheSparseSideOfADensityGradient) {
 }
 
 TEST(LocalDensity, WithAViewpointVeilPointsGoAndGrazingSurfacesStay) {
-    // One station at the origin, 0.2° steps: a wall at x = 10, a panel at x = 5 in front of part of it,
-    // the ground 1.5 m down seen at grazing angles out to 10 m, and 20 mixed pixels on the panel's edge
-    // rays, between the panel and the wall.
-    const double step = 0.2 * 3.14159265358979 / 180;
-    std::vector<double> xyz;
+    const double step = pco_test::kStationStep;
     std::vector<double> is_veil;  // 1 for the mixed pixels
-    std::mt19937 rng(7);
-    std::uniform_real_distribution<double> u(0.2, 0.8);
-    for (int i = -60; i <= 60; ++i) {
-        for (int j = -40; j <= 25; ++j) {
-            const double az = i * step, el = j * step;
-            const double dx = std::cos(el) * std::cos(az), dy = std::cos(el) * std::sin(az), dz = std::sin(el);
-            const bool on_panel = i >= 0 && i < 20 && j >= -5 && j < 15;
-            double t = (on_panel ? 5.0 : 10.0) / dx;
-            if (dz < 0 && -1.5 / dz < t) t = -1.5 / dz;  // the ground first
-            if (i == 20 && j >= -5 && j < 15) t = (5.0 + 5.0 * u(rng)) / dx;  // a mixed pixel
-            pco_test::append(xyz, t * dx, t * dy, t * dz);
-            is_veil.push_back(i == 20 && j >= -5 && j < 15 ? 1.0 : 0.0);
-        }
-    }
+    const std::vector<double> xyz = pco_test::stationScan({0.0, 0.0, 0.0}, &is_veil);
     DensityParams params;
     params.use_viewpoint = true;
     const DensityResult result = localDensity(view(xyz), params);
@@ -153,8 +136,9 @@ TEST(LocalDensity, WithAViewpointVeilPointsGoAndGrazingSurfacesStay) {
     EXPECT_EQ(veil_found, veil_total);
     EXPECT_EQ(surface_removed, 0);
     EXPECT_GT(by_veil_test, 0);  // some are found by the viewpoint alone
-    const auto without = localDensity(view(xyz), DensityParams{});
-    EXPECT_TRUE(without.veil.empty());
+    DensityParams without_viewpoint;
+    without_viewpoint.estimate_viewpoint = false;
+    EXPECT_TRUE(localDensity(view(xyz), without_viewpoint).veil.empty());
     params.viewpoint = {0.0, std::nan(""), 0.0};
     EXPECT_THROW(localDensity(view(xyz), params), std::invalid_argument);
 }

@@ -55,6 +55,26 @@ def ground_with_crowns() -> np.ndarray:
     return np.vstack([ground, ball([1.0, 1.0, 0.45]), ball([1.0, 1.6, 0.85]), high, high[:4] + [0.0, 0.0, 0.35]])
 
 
+def station_scan(station=(3.0, -2.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
+    """``(points, mixed)``: one station 0.2° steps apart in azimuth and elevation (±12°, −30° to +5°): a wall 10
+    ahead (+x), a panel 5 ahead before part of it, the ground 1.5 down from 2.6 out to 10, and mixed pixels on
+    the panel's edge rays, at random ranges between panel and wall (the core tests' stationScan)."""
+    rng = np.random.default_rng(7)
+    step = np.deg2rad(0.2)
+    i, j = np.meshgrid(np.arange(-60, 61), np.arange(-150, 26), indexing="ij")
+    azimuth, elevation = i * step, j * step
+    rays = np.stack([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)],
+                    axis=-1)
+    on_panel = (i >= 0) & (i < 20) & (j >= -5) & (j < 15)
+    mixed = (i == 20) & (j >= -5) & (j < 15)
+    t = np.where(on_panel, 5.0, 10.0) / rays[..., 0]
+    with np.errstate(divide="ignore"):
+        ground = np.where(rays[..., 2] < 0, -1.5 / rays[..., 2], np.inf)
+    t = np.minimum(t, ground)
+    t = np.where(mixed, (5.0 + 5.0 * rng.uniform(0.2, 0.8, t.shape)) / rays[..., 0], t)
+    return (np.asarray(station) + rays * t[..., None]).reshape(-1, 3), mixed.ravel()
+
+
 def scan_with_veil() -> tuple[np.ndarray, np.ndarray]:
     """``(points, mixed)``: rays from the origin 0.004 rad apart onto a wall 10 away, the half of the view
     with azimuth ≥ 0 blocked by a plate 6 away, 2 mm of range noise; along the depth edge 80 % of the pixels

@@ -9,7 +9,7 @@ import numpy as np
 import pymeshlab
 import pytest
 
-from conftest import REPO, SAMPLES
+from conftest import REPO, SAMPLES, mesh_set, station_scan
 
 
 def run(*args, cwd=REPO):
@@ -165,6 +165,21 @@ def test_clean_with_a_viewpoint_counts_veil_points(tmp_path):
     assert report["removed_by_reason"]["veil"] == stage1["result"]["veil_number"]
     page = (tmp_path / "box_noisy_clean.report.md").read_text()
     assert f"veil {stage1['result']['veil_number']}" in page
+
+
+def test_clean_estimates_the_station_of_a_scan_and_says_so(tmp_path):
+    scan = tmp_path / "scan.ply"
+    mesh_set(station_scan((3.0, -2.0, 1.0))[0]).save_current_mesh(str(scan))
+    result = run("clean", scan, "-o", tmp_path / "out")
+    assert result.returncode == 0, result.stderr
+    report = json.loads((tmp_path / "out" / "scan_clean.report.json").read_text())
+    assert np.linalg.norm(np.subtract(report["estimated_viewpoint"], [3.0, -2.0, 1.0])) < 1.0
+    assert report["removed_by_reason"]["veil"] > 0
+    assert "Scanner position estimated" in (tmp_path / "out" / "scan_clean.report.md").read_text()
+    result = run("clean", scan, "-o", tmp_path / "off", "--no-estimate-viewpoint")
+    assert result.returncode == 0, result.stderr
+    report = json.loads((tmp_path / "off" / "scan_clean.report.json").read_text())
+    assert "estimated_viewpoint" not in report and report["removed_by_reason"]["veil"] == 0
 
 
 def test_progress_bars_on_a_terminal_and_silence_when_quiet(tmp_path):

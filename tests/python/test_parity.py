@@ -11,7 +11,7 @@ import pytest
 from pymeshlab_ext import pipelines, reference as ref
 from pymeshlab_ext.pipelines import DENSITY_SCALE_NAMES
 
-from conftest import SAMPLE_NAMES, ground_with_crowns, load_sample, mesh_set, scan_with_veil
+from conftest import SAMPLE_NAMES, ground_with_crowns, load_sample, mesh_set, scan_with_veil, station_scan
 
 
 def random_clouds():
@@ -84,6 +84,21 @@ def test_viewpoint_veil_points_and_reasons(plugin, name):
     assert result["veil_number"] == (veil & ~sparse).sum()
     assert veil.any() == (name != "cube")  # the samples' sparse outliers are veil points seen from afar
     assert result["small_group_number"] == (detached & ~sparse & ~veil).sum()
+
+
+@pytest.mark.parametrize("name", ["station_scan", "cube", "bunny_noisy", "scan_with_veil"])
+def test_estimated_viewpoint_and_its_veil_points(plugin, name):
+    points = station_scan()[0] if name == "station_scan" else cloud(name)
+    pro, selected, result = plugin_stage1(points)
+    estimate = ref.estimate_viewpoint(points)
+    assert result["viewpoint_estimated"] == estimate["found"] == (name == "station_scan")
+    size = np.linalg.norm(np.ptp(points, axis=0))
+    np.testing.assert_allclose(np.asarray(result["estimated_viewpoint"]), estimate["position"], rtol=0, atol=1e-9 * size)
+    expected_pro, detached = ref.local_density(points, 50)
+    threshold = ref.automatic_threshold(expected_pro)
+    veil = ref.veil_points(points, 50, estimate["position"])[0] if estimate["found"] else None
+    np.testing.assert_array_equal(selected, ref.outlier_mask(expected_pro, detached, threshold, veil))
+    assert (result["veil_number"] > 0) == estimate["found"]
 
 
 @pytest.mark.parametrize("name", ["bunny_noisy", "cube"])

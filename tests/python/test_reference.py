@@ -6,7 +6,7 @@ import pytest
 
 from pymeshlab_ext import pipelines, reference as ref
 
-from conftest import ground_with_crowns, scan_with_veil
+from conftest import ground_with_crowns, scan_with_veil, station_scan
 
 
 def noisy_sphere(n, sigma, seed):
@@ -100,3 +100,20 @@ def test_a_veil_along_the_line_of_sight_goes_from_fewer_steps(monkeypatch):
     monkeypatch.setattr(ref, "VEIL_SHEET_RATIO", ref.VEIL_RATIO)  # as before the sheet test
     before, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
     assert veil[mixed].mean() >= before[mixed].mean() + 0.1  # 86 of 123 against 72
+
+
+def test_the_station_of_a_scan_is_estimated_and_evenly_sampled_clouds_have_none():
+    points, mixed = station_scan((3.0, -2.0, 1.0))
+    estimate = ref.estimate_viewpoint(points)
+    assert estimate["found"] and estimate["spread"] < 0.5 * ref.VIEWPOINT_MAX_SPREAD
+    # The ground's row gaps are a step times the range's horizontal part: the fit leans towards it.
+    assert np.linalg.norm(estimate["position"] - [3.0, -2.0, 1.0]) < 1.0
+    veil, _ = ref.veil_points(points, 50, estimate["position"])
+    truth, _ = ref.veil_points(points, 50, [3.0, -2.0, 1.0])
+    assert not veil[~mixed].any() and veil[mixed].sum() >= truth[mixed].sum() - 1
+    rng = np.random.default_rng(3)
+    for cloud in (rng.random((3000, 3)), rng.normal(size=(3000, 3))):
+        assert not ref.estimate_viewpoint(cloud)["found"]
+    # Seen from far off, the ranges hardly vary: the station is not placed.
+    far = ref.estimate_viewpoint(scan_with_veil()[0])
+    assert not far["found"] and far["range_ratio"] < ref.VIEWPOINT_MIN_RANGE_RATIO

@@ -45,7 +45,7 @@ def one_process(scene_file, plugin) -> tuple[np.ndarray, np.ndarray, float]:
     ms.load_new_mesh(str(scene_file))
     size = ms.current_mesh().bounding_box().diagonal()
     pipelines.tag_original_indices(ms)
-    pipelines.clean_pipeline().run(ms)
+    pipelines.clean_pipeline(estimate_viewpoint=False).run(ms)
     ids = pipelines.original_indices(ms)
     order = np.argsort(ids)
     return ids[order], ms.current_mesh().vertex_matrix()[order], size
@@ -182,7 +182,7 @@ def test_las_tiles_keep_their_attributes(tmp_path, plugin):
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=np.c_[original.x, original.y, original.z]))
     pipelines.tag_original_indices(ms)
-    pipelines.clean_pipeline().run(ms)
+    pipelines.clean_pipeline(estimate_viewpoint=False).run(ms)
 
     run = tiles.clean_tiled([source], tmp_path / "out", 20.0)
     assert all(p.endswith(".laz") for p in run.outputs) and len(run.outputs) == 9
@@ -196,6 +196,7 @@ def test_las_tiles_keep_their_attributes(tmp_path, plugin):
     ({"density_scale": "Global"}, "local scale"),
     ({"density_scale": "Point"}, "give prob_threshold"),
     ({"use_viewpoint": True, "viewpoint": [0, 0, 0]}, "viewpoint"),
+    ({"estimate_viewpoint": True}, "estimate none"),
 ])
 def test_refuses_what_is_set_over_the_whole_cloud(scene_file, tmp_path, params, message):
     with pytest.raises(ValueError, match=message):

@@ -120,13 +120,6 @@ double surfaceVariation(PointsView points, const std::uint32_t* members, std::si
     return sum > 0.0 ? eigenvalues(0) / sum : 1.0 / 3.0;
 }
 
-double medianOf(std::vector<double>& values) {
-    const std::size_t mid = values.size() / 2;
-    std::nth_element(values.begin(), values.begin() + mid, values.end());
-    if (values.size() % 2) return values[mid];
-    return 0.5 * (values[mid] + *std::max_element(values.begin(), values.begin() + mid));
-}
-
 /// What the neighbour graph and the attachment of small groups read of each point, by position.
 struct PointFacts {
     const std::vector<double>& spacing;       ///< as the links measure it
@@ -456,13 +449,47 @@ public:
     }
 };
 
+/// The station estimated from kViewpointSamplePoints of the index's points, spread evenly over the caller's
+/// order, and their nearest gaps.
+ViewpointEstimate estimateStation(const KnnIndex& index) {
+    const std::size_t n = index.size();
+    const std::size_t m = std::min<std::size_t>(n, kViewpointSamplePoints);
+    const std::vector<std::uint32_t>& order = index.spatialOrder();
+    std::vector<std::uint8_t> sampled(n);
+    for (std::size_t j = 0; j < m; ++j) sampled[j * n / m] = 1;
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> chosen;  // (caller index, position)
+    chosen.reserve(m);
+    for (std::size_t s = 0; s < n; ++s)
+        if (sampled[order[s]]) chosen.emplace_back(order[s], static_cast<std::uint32_t>(s));
+    std::sort(chosen.begin(), chosen.end());
+    const PointsView ordered = index.orderedPoints();
+    std::vector<double> xyz(3 * chosen.size()), gaps(chosen.size());
+    std::uint32_t nearest[2], scratch[2];
+    double dist_sq[2], scratch_dist[2];
+    for (std::size_t j = 0; j < chosen.size(); ++j) {
+        const std::uint32_t s = chosen[j].second;
+        std::copy(ordered.point(s), ordered.point(s) + 3, &xyz[3 * j]);
+        gaps[j] = index.neighborsOfPosition(s, 1, nearest, dist_sq, scratch, scratch_dist) > 0 ? std::sqrt(dist_sq[0]) : 0.0;
+    }
+    return estimateViewpoint({xyz.data(), chosen.size()}, gaps.data());
+}
+
 }  // namespace
 
 namespace detail {
 
-Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int stored, double threshold,
+Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, int stored, double threshold,
                        const ProgressFn& progress, int progress_begin, int progress_end, const double* margin,
                        const std::uint8_t* role, std::size_t block_points) {
+    Stage1Output out;
+    DensityParams params = requested;  // with the estimated station, when one is found
+    if (!margin && !params.use_viewpoint && params.estimate_viewpoint && index.size() > 1) {
+        out.density.viewpoint_estimate = estimateStation(index);
+        if (out.density.viewpoint_estimate.found) {
+            params.use_viewpoint = true;
+            params.viewpoint = out.density.viewpoint_estimate.position;
+        }
+    }
     const PointsView points = index.orderedPoints();
     const std::size_t n = points.size;
     const int k = params.k_neighbors;
@@ -474,7 +501,6 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
     std::vector<std::uint8_t> role_by_position(margin && role ? n : 0);
     for (std::size_t s = 0; s < role_by_position.size(); ++s) role_by_position[s] = role[index.spatialOrder()[s]];
 
-    Stage1Output out;
     out.stored = std::min(k, std::max(stored, m));
     out.neighbors.resize(n * out.stored);
     out.density.probability.resize(n);
@@ -525,7 +551,7 @@ Stage1Output runStage1(const DensityParams& params, const KnnIndex& index, int s
         // Serial, so that the step does not depend on the thread count.
         std::vector<double> spacings(n);
         for (std::size_t s = 0; s < n; ++s) spacings[s] = visitor.seen[s].spacing;
-        out.density.angular_step = medianOf(spacings);
+        out.density.angular_step = detail::medianOf(spacings);
         out.density.veil.resize(n);
         for (std::size_t s = 0; s < n; ++s) {
             const SeenFromScanner& seen = visitor.seen[s];
@@ -566,11 +592,11 @@ double automaticThreshold(const std::vector<double>& probabilities, DensityScale
     if (scale == DensityScale::Surroundings) return 1.0 - std::exp(-kSurroundingsRatio);
     if (probabilities.empty()) return 1.0;
     std::vector<double> values(probabilities);
-    const double center = medianOf(values);
+    const double center = detail::medianOf(values);
     std::vector<double> deviation(probabilities.size());
     for (std::size_t i = 0; i < probabilities.size(); ++i) deviation[i] = std::abs(probabilities[i] - center);
     // The floor keeps clouds with little spread (regular meshes, MAD 0) from losing their tail.
-    const double spread = std::max(kAutomaticThresholdSigmas * 1.4826 * medianOf(deviation), kMinThresholdGap);
+    const double spread = std::max(kAutomaticThresholdSigmas * 1.4826 * detail::medianOf(deviation), kMinThresholdGap);
     return std::min(1.0, center + spread);
 }
 

@@ -3,9 +3,11 @@
 // Argument checks and the progress/cancel plumbing shared by both stages (private).
 #pragma once
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include <omp.h>
 
@@ -21,6 +23,15 @@ inline void requireK(const char* function, int k, int min_k, std::size_t n, cons
                                     "] for " + std::to_string(n) + " points, got " +
                                     std::to_string(k));
     }
+}
+
+/// The median of \p values (the mean of the two middle ones for an even count), reordering them; empty: 0.
+inline double medianOf(std::vector<double>& values) {
+    if (values.empty()) return 0.0;
+    const std::size_t mid = values.size() / 2;
+    std::nth_element(values.begin(), values.begin() + mid, values.end());
+    if (values.size() % 2) return values[mid];
+    return 0.5 * (values[mid] + *std::max_element(values.begin(), values.begin() + mid));
 }
 
 inline int threadCount(int requested) { return requested > 0 ? requested : omp_get_max_threads(); }

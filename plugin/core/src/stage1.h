@@ -47,7 +47,7 @@ inline DensityResult toCallerOrder(const DensityResult& by_position, const KnnIn
     return {toCallerOrder(by_position.probability, index), toCallerOrder(by_position.detached, index),
             toCallerOrder(by_position.veil, index), by_position.angular_step, by_position.largest_component,
             toCallerOrder(by_position.pro_exact, index), toCallerOrder(by_position.group_exact, index),
-            toCallerOrder(by_position.reach, index)};
+            toCallerOrder(by_position.reach, index), by_position.viewpoint_estimate};
 }
 
 }  // namespace detail

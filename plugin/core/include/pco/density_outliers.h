@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "pco/types.h"
+#include "pco/viewpoint_estimate.h"
 
 namespace pco {
 
@@ -32,6 +33,9 @@ struct DensityResult {
     std::vector<std::uint8_t> pro_exact, group_exact;
     /// In a window: how far from each point its pro and its links looked, as far as the window let it see.
     std::vector<double> reach;
+    /// With estimate_viewpoint and no viewpoint given (whole clouds only): what the estimate found; when
+    /// found, the veil test above ran from its position.
+    ViewpointEstimate viewpoint_estimate;
 };
 
 /// Stage 1. LD(p_i) = 1/k Σ_j exp(−‖p_i − q_j‖ / d̄) over the k nearest neighbours q_j of p_i, with
@@ -44,7 +48,7 @@ struct DensityResult {
 /// In a window (\p points.margin set) the largest component is not spared the small-group test (the whole
 /// cloud's largest may lie outside), so the window's result is the whole cloud's where that one has at
 /// least min_component_size points; the scale must be local (not Global) and the viewpoint unused (its
-/// angular step is a median over the whole cloud), else std::invalid_argument.
+/// angular step is a median over the whole cloud), else std::invalid_argument; nor is it estimated there.
 DensityResult localDensity(PointsView points, const DensityParams& params, const ProgressFn& progress = {});
 
 /// The δ used when the user asks for an automatic threshold. Under DensityScale::Surroundings it is

@@ -115,6 +115,18 @@ constexpr double kVeilSheetSpread = 0.2;
 constexpr double kVeilSheetCosine = 0.03;
 constexpr double kVeilSheetRatio = 2.0;
 constexpr double kVeilLineDegrees = 150.0;
+/// A scan from one station samples by angle: a point's nearest neighbour lies one angular step Δ times its
+/// range away, whatever the surface, its range or its incidence (along a row on the ground, across rows on
+/// a wall). The station is then the position c for which log(gap / ‖p − c‖) is nearly constant: it is found by a
+/// robust least-squares fit over kViewpointSamplePoints points spread over the cloud's order, and taken for
+/// the viewpoint only when that spread (the median absolute deviation) is at most kViewpointMaxSpread and
+/// the ranges from it vary enough to place it (90th over 10th percentile at least kViewpointMinRangeRatio).
+/// Measured (benchmarks/RESULTS.md): single-station simulated scans 0.008–0.02, found within 0.2–1 m of the
+/// station; an airborne pass, merged and randomly sampled clouds and the CGAL scans at 0.01–0.8 with range
+/// ratios of 1.0–1.1, or at 0.08–0.8: none taken. kViewpointMaxSpread is also the fit's Huber scale.
+constexpr int kViewpointSamplePoints = 20000;
+constexpr double kViewpointMaxSpread = 0.05;
+constexpr double kViewpointMinRangeRatio = 2.0;
 /// Under DensityScale::Surroundings the automatic δ is fixed: 1 − exp(−kSurroundingsRatio), reached by
 /// a point whose nearest neighbours lie this many surrounding spacings away.
 constexpr double kSurroundingsRatio = 4.0;
@@ -133,6 +145,9 @@ struct DensityParams {
     /// not for airborne or merged scans.
     bool use_viewpoint = false;
     std::array<double, 3> viewpoint{};
+    /// Without use_viewpoint: estimate the station from the sampling (kViewpointSamplePoints) and, where one
+    /// station explains it, judge veil points from there. Off in a window of a larger cloud.
+    bool estimate_viewpoint = true;
     int num_threads = 0;  ///< 0: OpenMP's default
 };
 
