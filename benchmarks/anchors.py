@@ -31,11 +31,16 @@ def _mesh_set(points) -> pymeshlab.MeshSet:
 
 
 def ours(points, **params):
+    return ours_with_result(points, **params)[:2]
+
+
+def ours_with_result(points, **params):
+    """``(removed, seconds, the filter's result dict)``."""
     ms = _mesh_set(points)
     start = time.perf_counter()
-    ms.compute_selection_point_cloud_outliers_by_density(**params)
+    result = ms.compute_selection_point_cloud_outliers_by_density(**params)
     seconds = time.perf_counter() - start
-    return ms.current_mesh().vertex_selection_array().astype(bool), seconds
+    return ms.current_mesh().vertex_selection_array().astype(bool), seconds, result
 
 
 def meshlab_loop(points, knearest=32, propthreshold=0.8):

@@ -124,6 +124,15 @@ def main() -> None:
         lines.append(f"| {row} | {mean['precision']:.3f} | {mean['recall']:.3f} | {mean['recall_sparse']:.3f} | "
                      f"{mean['recall_cluster']:.3f} | {mean['removed_non_isolated']:.3f} | {mean['inlier_loss']:.2%} |")
 
+    lines += ["", "### The scanner position: none in clouds sampled by area", "",
+              "Spread of log(nearest gap / range) from the best-fitting station (a station is used at 5 % or "
+              "less, with ranges varying at least ×2; pymeshlab_ext.reference.estimate_viewpoint, which the "
+              "filter matches):", "", "| cloud | station estimated | spread | range ratio |", "|---|---|---|---|"]
+    for name, ratio, points, *_ in data:
+        estimate = ref.estimate_viewpoint(points)
+        lines.append(f"| {name} ×{ratio} | {'yes' if estimate['found'] else 'no'} | {100 * estimate['spread']:.1f} % | "
+                     f"{estimate['range_ratio']:.2f} |")
+
     lines += stage2_and_pipeline(data, best)
     figure(data, f1, rows)
     replace_section(HERE / "RESULTS.md", "quality", "\n".join(lines),

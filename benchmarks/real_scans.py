@@ -26,6 +26,7 @@ import pymeshlab  # noqa: E402
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import anchors  # noqa: E402
+from pymeshlab_ext import reference as ref  # noqa: E402
 from results import replace_section  # noqa: E402
 
 CACHE = Path.home() / ".cache" / "pymeshlab_ext" / "cgal-demo"
@@ -109,6 +110,7 @@ def main() -> None:
     lines = ["| scan | points | " + " | ".join(METHODS) + " |", "|---|---|" + "---|" * len(METHODS)]
     moves = ["| scan | guard: planes → default | moved > 1 spacing: planes → default | 99th pct move (spacings) |",
              "|---|---|---|---|"]
+    stations = ["| scan | station estimated | spread | range ratio |", "|---|---|---|---|"]
     for name, path in scans.items():
         points = load(path)
         removed = {method: run(points) for method, run in METHODS.items()}
@@ -116,6 +118,10 @@ def main() -> None:
         lines.append(f"| {name} | {len(points)} | "
                      + " | ".join(f"{mask.sum()} ({100 * mask.mean():.2f} %)" for mask in removed.values()) + " |")
         print(lines[-1], flush=True)
+        estimate = ref.estimate_viewpoint(points)
+        stations.append(f"| {name} | {'yes' if estimate['found'] else 'no'} | "
+                        + (f"{100 * estimate['spread']:.1f} %" if np.isfinite(estimate["spread"]) else "no fit")
+                        + f" | {estimate['range_ratio']:.2f} |")
         stage2 = stage2_moves(points)
         (previous, previous_moved), (default, default_moved) = stage2.values()
         if max(np.mean(previous_moved > 1), np.mean(default_moved > 1)) >= 0.001:
@@ -127,6 +133,10 @@ def main() -> None:
             "(`benchmarks/real_<scan>.png`, the two widest axes of the box holding the central 99 % of the points, removed points in red). The CGAL scans were not "
             "looked at while choosing the method, except poste_france and radar, which chose the density-gradient "
             "rule; face000 was, while building the viewpoint mode.\n\n" + "\n".join(lines)
+            + "\n\nThe scanner position each scan's sampling gives (pymeshlab_ext.reference.estimate_viewpoint, "
+            "which the filter matches): the spread of log(nearest gap / range) from the fitted station and the "
+            "90th over the 10th percentile of the ranges. A station is used when the spread is at most 5 % and "
+            "the ratio at least 2.\n\n" + "\n".join(stations)
             + "\n\nStage 2 with the outliers left in place, the previous setting (planes alone, the flattest of "
             "10, 20 and 30 neighbours, the guard at least 0.02) against the default (a quadric over that plane, "
             "points off both by two sigmas move, the guard at least 0.002): the guard each way and how far points "

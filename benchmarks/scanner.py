@@ -9,7 +9,7 @@ Rewrites the scanner section of benchmarks/RESULTS.md and the pictures benchmark
 Runs are (scene, setting, seed). The method was tuned on the TUNING runs only; every other run of seeds
 1-3 (the facade and airborne scenes, the coarse setting, seeds 2 and 3) was held out while tuning, except
 for the small groups' attachment, chosen on all of them; of the FRESH seeds 4-6 only the SEEN runs were
-looked at (for the veil-sheet test).
+looked at (for the veil-sheet test and the scanner position's estimate).
 Needs the benchmark extras: pip install -r benchmarks/requirements.txt, and Debian's pcl-tools.
 """
 from __future__ import annotations
@@ -30,18 +30,20 @@ TUNING = [(scene, setting, 1) for scene in ("street", "objects") for setting in 
 ALL = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (1, 2, 3)]
 # Seeds no one looked at while choosing anything (added when the small-group attachment was chosen on ALL).
 FRESH = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (4, 5, 6)]
-# Runs looked at besides TUNING while choosing the veil-sheet test (pco::kVeilSheet…): left out of the
-# held-out and fresh summaries.
-SEEN = [("facade", "medium", 1), ("facade", "fine", 4), ("facade", "medium", 5), ("facade", "coarse", 4),
-        ("street", "medium", 4), ("street", "medium", 5), ("street", "coarse", 6), ("street", "fine", 6),
-        ("objects", "coarse", 4)]
+# Runs looked at besides TUNING, left out of the held-out and fresh summaries: while choosing the veil-sheet test
+# (pco::kVeilSheet…), and while building the scanner position's estimate (F1 with it against the true position).
+SEEN_VEIL = [("facade", "medium", 1), ("facade", "fine", 4), ("facade", "medium", 5), ("facade", "coarse", 4),
+             ("street", "medium", 4), ("street", "medium", 5), ("street", "coarse", 6), ("street", "fine", 6),
+             ("objects", "coarse", 4)]
+SEEN_ESTIMATE = [("street", "fine", 4), ("facade", "coarse", 5), ("objects", "fine", 6), ("street", "coarse", 5)]
+SEEN = SEEN_VEIL + SEEN_ESTIMATE
 LOST = 0.5  # an object counts as lost when at least half its points are removed
 
 
 # name -> function(scan) -> (removed, seconds), each at the settings users start from; None where a
 # method does not apply (one scanner position for an airborne pass).
 METHODS = {
-    "ours": lambda scan: anchors.ours(scan.points),
+    "ours": lambda scan: anchors.ours_with_result(scan.points),
     "ours + viewpoint": lambda scan: None if scan.airborne else anchors.ours(
         scan.points, use_viewpoint=True, viewpoint=list(map(float, scan.viewpoint))),
     "pcl_sor (50, 1.0)": lambda scan: anchors.pcl_sor(scan.points, 50, 1.0),
@@ -76,6 +78,29 @@ def scores(removed: np.ndarray, scan: ss.Scan) -> dict:
     return out
 
 
+def estimate(result, scan) -> dict:
+    """Whether the filter estimated the scanner position (where its result says) and how far off it was."""
+    if not result or "viewpoint_estimated" not in result[0]:
+        return {}
+    found = bool(result[0]["viewpoint_estimated"])
+    off = np.linalg.norm(np.asarray(result[0]["estimated_viewpoint"]) - scan.viewpoint) if found else np.nan
+    return {"estimated": found, "estimate_error": off}
+
+
+def estimates(rows) -> str:
+    """Per scene: how often `ours` estimated the station, how far off, and F1 against the true position."""
+    lines = ["| scene | runs | station estimated | off by (m) | F1 estimated | F1 true position |", "|" + "---|" * 6]
+    for scene in dict.fromkeys(r["scene"] for r in rows):
+        mine = [r for r in rows if r["scene"] == scene and r["method"] == "ours"]
+        true = [r for r in rows if r["scene"] == scene and r["method"] == "ours + viewpoint"]
+        off = [r["estimate_error"] for r in mine if r["estimated"]]
+        lines.append(f"| {scene} | {len(mine)} | {len(off)} | "
+                     + (f"{min(off):.2f}–{max(off):.2f}" if off else "—")
+                     + f" | {np.mean([r['f1'] for r in mine]):.3f} | "
+                     + (f"{np.mean([r['f1'] for r in true]):.3f}" if true else "—") + " |")
+    return "\n".join(lines)
+
+
 def run(runs, names=None):
     rows = []
     for scene, setting, seed in runs:
@@ -86,11 +111,11 @@ def run(runs, names=None):
             outcome = method(scan)
             if outcome is None:
                 continue
-            removed, seconds = outcome
+            removed, seconds, *result = outcome
             s = scores(removed, scan)
             rows.append({"scene": scene, "setting": setting, "seed": seed, "method": name, "n": len(scan.points),
                          "seconds": seconds, "held_out": (scene, setting, seed) not in TUNING + SEEN,
-                         "fresh": (scene, setting, seed) in FRESH, **s})
+                         "fresh": (scene, setting, seed) in FRESH, **s, **estimate(result, scan)})
             print(f"{scene:9s} {setting:7s} {seed} {name:24s} n={len(scan.points):7d} F1={s['f1']:.3f} "
                   f"surface loss={100 * s['surface_loss']:.2f}% max object={100 * s['max_object_loss']:.1f}% "
                   f"lost={s['objects_lost']} >2%={s['objects_over_2pct']} thin={100 * s['thin_loss']:.1f}%",
@@ -153,20 +178,23 @@ def main() -> None:
             "seen from 120 m along a flight line); settings fine (0.12°, σ = 2 mm + 0.1 mm/m), medium (0.2°, "
             "4 mm + 0.2 mm/m), coarse (0.3°, 6 mm + 0.4 mm/m); seeds 1–3. Outliers: mixed pixels at depth "
             "edges, dust/rain in front of surfaces, sky returns, blobs of 5–30 points in the air. "
-            "Every method at its documented defaults; `ours + viewpoint` adds the scanner position (terrestrial "
-            "scenes only). "
+            "Every method at its documented defaults; `ours` estimates the scanner position from the sampling "
+            "(pco::kViewpointSamplePoints) and judges veil points from it where one station explains the "
+            "sampling; `ours + viewpoint` is given the true position (terrestrial scenes only). "
             f"An object is lost when ≥ {int(100 * LOST)} % of its points are removed; objects with fewer than 10 "
             "points are not judged.\n\n"
             "Tuning runs (looked at while choosing the method): street and objects, fine and medium, seed 1. "
             "All other runs of seeds 1–3 were held out, except for the small groups' attachment "
             "(kGroupAttachFactor), chosen looking at all of them; seeds 4–6 were new, and looked at only as follows.\n\n"
             "The veil-sheet test (with the viewpoint) was chosen on the tuning runs and on "
-            + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN) + ": these are left out of the two summaries "
-            "that follow.\n\n"
+            + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_VEIL) + "; the scanner position's estimate was checked "
+            "on " + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_ESTIMATE) + " (F1; its error on every run): "
+            "the runs named are left out of the two summaries that follow.\n\n"
             "### Fresh seeds 4–6, never looked at\n\n" + table(rows, lambda r: r["fresh"] and r["held_out"])
             + "\n\n### Held-out runs of seeds 1–3 (the groups' attachment was chosen on all of them)\n\n"
             + table(seeds_1_to_3, lambda r: r["held_out"])
             + "\n\n### All runs of seeds 1–3\n\n" + table(seeds_1_to_3, lambda r: True)
+            + "\n\n### The scanner position estimated, all runs of seeds 1–6\n\n" + estimates(rows)
             + "\n\n### Per run of seeds 1–3: F1 / surface loss / worst object's loss\n\n" + per_scene(seeds_1_to_3))
     replace_section(HERE / "RESULTS.md", "scanner", body, "`.venv/bin/python benchmarks/scanner.py`.")
 

@@ -114,6 +114,9 @@ def test_the_station_of_a_scan_is_estimated_and_evenly_sampled_clouds_have_none(
     rng = np.random.default_rng(3)
     for cloud in (rng.random((3000, 3)), rng.normal(size=(3000, 3))):
         assert not ref.estimate_viewpoint(cloud)["found"]
+    # Two stations 2.2 apart, merged: the gaps follow neither.
+    merged = np.vstack([points, station_scan((5.0, -1.0, 1.0))[0]])
+    assert not ref.estimate_viewpoint(merged)["found"]
     # Seen from far off, the ranges hardly vary: the station is not placed.
     far = ref.estimate_viewpoint(scan_with_veil()[0])
     assert not far["found"] and far["range_ratio"] < ref.VIEWPOINT_MIN_RANGE_RATIO

@@ -451,7 +451,7 @@ public:
 
 /// The station estimated from kViewpointSamplePoints of the index's points, spread evenly over the caller's
 /// order, and their nearest gaps.
-ViewpointEstimate estimateStation(const KnnIndex& index) {
+ViewpointEstimate estimateStation(const KnnIndex& index, int threads) {
     const std::size_t n = index.size();
     const std::size_t m = std::min<std::size_t>(n, kViewpointSamplePoints);
     const std::vector<std::uint32_t>& order = index.spatialOrder();
@@ -471,7 +471,7 @@ ViewpointEstimate estimateStation(const KnnIndex& index) {
         std::copy(ordered.point(s), ordered.point(s) + 3, &xyz[3 * j]);
         gaps[j] = index.neighborsOfPosition(s, 1, nearest, dist_sq, scratch, scratch_dist) > 0 ? std::sqrt(dist_sq[0]) : 0.0;
     }
-    return estimateViewpoint({xyz.data(), chosen.size()}, gaps.data());
+    return estimateViewpoint({xyz.data(), chosen.size()}, gaps.data(), threads);
 }
 
 }  // namespace
@@ -484,7 +484,7 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
     Stage1Output out;
     DensityParams params = requested;  // with the estimated station, when one is found
     if (!margin && !params.use_viewpoint && params.estimate_viewpoint && index.size() > 1) {
-        out.density.viewpoint_estimate = estimateStation(index);
+        out.density.viewpoint_estimate = estimateStation(index, detail::threadCount(params.num_threads));
         if (out.density.viewpoint_estimate.found) {
             params.use_viewpoint = true;
             params.viewpoint = out.density.viewpoint_estimate.position;

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -132,7 +133,7 @@ double spreadAt(const Sample& s, const Eigen::Vector3d& station) {
 
 }  // namespace
 
-ViewpointEstimate estimateViewpoint(PointsView points, const double* nearest_gap) {
+ViewpointEstimate estimateViewpoint(PointsView points, const double* nearest_gap, int num_threads) {
     ViewpointEstimate out;
     const Sample sample = usable(points, nearest_gap);
     if (sample.offset.size() < static_cast<std::size_t>(kMinFitPoints) || !(sample.diagonal > 0.0)) return out;
@@ -144,15 +145,18 @@ ViewpointEstimate estimateViewpoint(PointsView points, const double* nearest_gap
     starts.push_back(Eigen::Vector3d::Zero());
     for (int axis = 0; axis < 3; ++axis)
         for (double sign : {-1.0, 1.0}) starts.push_back(sign * sample.diagonal * Eigen::Vector3d::Unit(axis));
+    std::vector<Eigen::Vector3d> stations(starts);
+    std::vector<double> spreads(starts.size(), std::numeric_limits<double>::infinity());
+    // Each start on its own thread; the first of the smallest spreads wins whatever the thread count.
+#pragma omp parallel for schedule(dynamic) num_threads(detail::threadCount(num_threads))
+    for (int i = 0; i < static_cast<int>(starts.size()); ++i)
+        if (refine(sample, stations[i])) spreads[i] = spreadAt(sample, stations[i]);
     Eigen::Vector3d best = Eigen::Vector3d::Zero();
-    for (Eigen::Vector3d station : starts) {
-        if (!refine(sample, station)) continue;
-        const double spread = spreadAt(sample, station);
-        if (spread < out.spread) {
-            out.spread = spread;
-            best = station;
+    for (std::size_t i = 0; i < starts.size(); ++i)
+        if (spreads[i] < out.spread) {
+            out.spread = spreads[i];
+            best = stations[i];
         }
-    }
     if (!std::isfinite(out.spread)) return out;
     std::vector<double> ranges(sample.offset.size());
     for (std::size_t i = 0; i < ranges.size(); ++i) ranges[i] = (sample.offset[i] - best).norm();

@@ -121,10 +121,13 @@ constexpr double kVeilLineDegrees = 150.0;
 /// robust least-squares fit over kViewpointSamplePoints points spread over the cloud's order, and taken for
 /// the viewpoint only when that spread (the median absolute deviation) is at most kViewpointMaxSpread and
 /// the ranges from it vary enough to place it (90th over 10th percentile at least kViewpointMinRangeRatio).
-/// Measured (benchmarks/RESULTS.md): single-station simulated scans 0.008–0.02, found within 0.2–1 m of the
-/// station; an airborne pass, merged and randomly sampled clouds and the CGAL scans at 0.01–0.8 with range
-/// ratios of 1.0–1.1, or at 0.08–0.8: none taken. kViewpointMaxSpread is also the fit's Huber scale.
-constexpr int kViewpointSamplePoints = 20000;
+/// Measured (benchmarks/RESULTS.md): the 54 simulated terrestrial scans spread 0.011–0.020 with range ratios
+/// of 6.6–11 and are placed 0.4–1.1 m from the station (the gaps along a row are a step times the range's
+/// horizontal part: the fit leans towards the ground; the veil test scores about the same with the true
+/// station moved by 1 m); airborne passes (ratios ≤ 1.02), clouds sampled by area (0.33–0.37), two stations merged,
+/// the CGAL scans and face000 (0.02–0.11 at ratios ≤ 1.34, or ≥ 0.27): none taken. kViewpointMaxSpread is
+/// also the fit's Huber scale.
+constexpr int kViewpointSamplePoints = 10000;
 constexpr double kViewpointMaxSpread = 0.05;
 constexpr double kViewpointMinRangeRatio = 2.0;
 /// Under DensityScale::Surroundings the automatic δ is fixed: 1 − exp(−kSurroundingsRatio), reached by

@@ -22,8 +22,9 @@ struct ViewpointEstimate {
 /// Fits the station to \p points.size points and \p nearest_gap, each point's distance to its nearest
 /// other point (0 for duplicates, which are left out): log gap = log Δ + log ‖p − c‖ by Gauss–Newton with
 /// Huber weights (scale kViewpointMaxSpread), from a linear start (‖p − c‖² = α gap², reweighted), from the
-/// points' centre and from a diagonal away from it along each axis; the smallest spread wins. Serial and
-/// deterministic. Fewer than 10 usable points: not found.
-ViewpointEstimate estimateViewpoint(PointsView points, const double* nearest_gap);
+/// points' centre and from a diagonal away from it along each axis; the smallest spread wins. The starts run
+/// on \p num_threads threads (0: OpenMP's default); the result does not depend on their number. Fewer than
+/// 10 usable points: not found.
+ViewpointEstimate estimateViewpoint(PointsView points, const double* nearest_gap, int num_threads = 0);
 
 }  // namespace pco
