@@ -124,9 +124,9 @@ constexpr double kVeilLineDegrees = 150.0;
 /// Measured (benchmarks/RESULTS.md): the 54 simulated terrestrial scans spread 0.011–0.020 with range ratios
 /// of 6.6–11 and are placed 0.4–1.1 m from the station (the gaps along a row are a step times the range's
 /// horizontal part: the fit leans towards the ground; the veil test scores about the same with the true
-/// station moved by 1 m); airborne passes (ratios ≤ 1.02), clouds sampled by area (0.33–0.37), two stations merged,
-/// the CGAL scans and face000 (0.02–0.11 at ratios ≤ 1.34, or ≥ 0.27): none taken. kViewpointMaxSpread is
-/// also the fit's Huber scale.
+/// station moved by 1 m); airborne passes (ratios ≤ 1.02), clouds sampled by area (0.36–0.41), two stations
+/// merged, the CGAL scans and face000 (0.02–0.11 at ratios ≤ 1.35, or ≥ 0.27): none taken.
+/// kViewpointMaxSpread is also the fit's Huber scale.
 constexpr int kViewpointSamplePoints = 10000;
 constexpr double kViewpointMaxSpread = 0.05;
 constexpr double kViewpointMinRangeRatio = 2.0;
