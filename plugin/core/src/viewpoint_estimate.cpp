@@ -55,28 +55,29 @@ Sample usable(PointsView points, const double* nearest_gap) {
 /// its gap² (ranges grow with the gaps) and reweighted by Huber's rule on its residual's robust scale.
 /// Returns false where α is not positive (the gaps do not grow with distance from any point).
 bool linearStart(const Sample& s, Eigen::Vector3d& station) {
+    using Vector5d = Eigen::Matrix<double, 5, 1>;
+    const auto row = [&s](std::size_t i) {  // (α, c, β) ↦ α gap² + 2 q·c + β
+        Vector5d out;
+        out << s.gap_sq[i], 2.0 * s.offset[i], 1.0;
+        return out;
+    };
     const std::size_t m = s.offset.size();
     std::vector<double> weight(m, 1.0), residual(m);
-    Eigen::Matrix<double, 5, 1> solution = Eigen::Matrix<double, 5, 1>::Zero();
+    Vector5d solution = Vector5d::Zero();
     for (int iteration = 0; iteration < kLinearIterations; ++iteration) {
         Eigen::Matrix<double, 5, 5> normal = Eigen::Matrix<double, 5, 5>::Zero();
-        Eigen::Matrix<double, 5, 1> rhs = Eigen::Matrix<double, 5, 1>::Zero();
+        Vector5d rhs = Vector5d::Zero();
         for (std::size_t i = 0; i < m; ++i) {
             const double scale = 1.0 / s.gap_sq[i];
-            Eigen::Matrix<double, 5, 1> row;
-            row << s.gap_sq[i], 2.0 * s.offset[i], 1.0;
-            row *= scale;
-            normal.noalias() += weight[i] * row * row.transpose();
-            rhs.noalias() += weight[i] * s.offset[i].squaredNorm() * scale * row;
+            const Vector5d scaled = row(i) * scale;
+            normal.noalias() += weight[i] * scaled * scaled.transpose();
+            rhs.noalias() += weight[i] * s.offset[i].squaredNorm() * scale * scaled;
         }
         const Eigen::LDLT<Eigen::Matrix<double, 5, 5>> solver(normal);
         if (solver.info() != Eigen::Success || !solver.isPositive()) return false;
         solution = solver.solve(rhs);
-        for (std::size_t i = 0; i < m; ++i) {
-            Eigen::Matrix<double, 5, 1> row;
-            row << s.gap_sq[i], 2.0 * s.offset[i], 1.0;
-            residual[i] = std::abs(row.dot(solution) - s.offset[i].squaredNorm()) / s.gap_sq[i];
-        }
+        for (std::size_t i = 0; i < m; ++i)
+            residual[i] = std::abs(row(i).dot(solution) - s.offset[i].squaredNorm()) / s.gap_sq[i];
         std::vector<double> copy(residual);
         const double robust_scale = 1.4826 * detail::medianOf(copy);
         for (std::size_t i = 0; i < m; ++i)
@@ -86,16 +87,16 @@ bool linearStart(const Sample& s, Eigen::Vector3d& station) {
     return solution(0) > 0.0 && station.allFinite();
 }
 
-/// log gap − log Δ − log ‖q − c‖ for every sample point.
-std::vector<double> logResiduals(const Sample& s, const Eigen::Vector3d& station, double log_step) {
+/// log gap − log ‖q − c‖ for every sample point: log Δ plus the misfit.
+std::vector<double> logResiduals(const Sample& s, const Eigen::Vector3d& station) {
     std::vector<double> e(s.offset.size());
-    for (std::size_t i = 0; i < e.size(); ++i) e[i] = s.log_gap[i] - log_step - std::log((s.offset[i] - station).norm());
+    for (std::size_t i = 0; i < e.size(); ++i) e[i] = s.log_gap[i] - std::log((s.offset[i] - station).norm());
     return e;
 }
 
 /// Gauss–Newton on the log residuals, Huber-weighted at kViewpointMaxSpread. Returns false if it diverged.
 bool refine(const Sample& s, Eigen::Vector3d& station) {
-    std::vector<double> e = logResiduals(s, station, 0.0);
+    std::vector<double> e = logResiduals(s, station);
     double log_step = detail::medianOf(e);
     for (int iteration = 0; iteration < kFitIterations; ++iteration) {
         Eigen::Matrix4d normal = Eigen::Matrix4d::Zero();
@@ -125,7 +126,7 @@ bool refine(const Sample& s, Eigen::Vector3d& station) {
 
 /// Median absolute deviation of the log residuals around their median.
 double spreadAt(const Sample& s, const Eigen::Vector3d& station) {
-    std::vector<double> e = logResiduals(s, station, 0.0);
+    std::vector<double> e = logResiduals(s, station);
     const double center = detail::medianOf(e);
     for (double& value : e) value = std::abs(value - center);
     return detail::medianOf(e);
