@@ -1,12 +1,15 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # Copyright (C) 2026 The pymeshlab_ext authors
-"""Regenerates the labelled noisy clouds of sample_meshes/ from pymeshlab's sample meshes.
+"""Regenerates the labelled noisy clouds of sample_meshes/ from pymeshlab's sample meshes, and the
+simulated terrestrial scan street_scan.ply.
 
-    python benchmarks/make_samples.py
+    python benchmarks/make_samples.py      (the scan needs the benchmark extras: open3d)
 
 Each ``NAME.ply`` (binary, vertices only) has ``NAME.labels.npy`` beside it: one int8 per vertex,
 0 inlier, 1 sparse outlier, 2 isolated-cluster outlier, 3 non-isolated outlier (see
-labelled_clouds.py). Seeded: the same files every run.
+labelled_clouds.py). The scan (benchmarks/scanner_scenes.py: the street scene, coarse setting, seed 7,
+one station at (0, 0, 1.5)) has ``street_scan.classes.npy``: 0 surface, 1 mixed pixel, 2 dust, 3 sky,
+4 blob. Seeded: the same files every run.
 """
 from __future__ import annotations
 
@@ -46,6 +49,20 @@ def main() -> None:
         np.save(SAMPLES / f"{name}.labels.npy", labels)
         counts = {lc.LABEL_NAMES[k]: int((labels == k).sum()) for k in lc.LABEL_NAMES}
         print(f"{name}: {len(points)} points {counts}")
+    write_scan()
+
+
+def write_scan() -> None:
+    import scanner_scenes as ss
+
+    scan = ss.scan("street", ss.SETTINGS["coarse"], 7)
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=scan.points))
+    ms.save_current_mesh(str(SAMPLES / "street_scan.ply"), binary=True, save_vertex_normal=False,
+                         save_vertex_color=False, save_vertex_quality=False)
+    np.save(SAMPLES / "street_scan.classes.npy", scan.labels.astype(np.int8))
+    counts = {name: int((scan.labels == k).sum()) for k, name in ss.CLASS_NAMES.items()}
+    print(f"street_scan: {len(scan.points)} points {counts}")
 
 
 if __name__ == "__main__":

@@ -252,6 +252,9 @@ def process(source: Path, target: Path, args) -> str:
               + (f" {s.faces_after} faces" if s.faces_after else "") + (" (skipped)" if s.skipped else "")
               for s in steps]
     lines.append(f"  delta {delta:.4f}, {sum(s.seconds for s in steps):.2f} s" if delta is not None else "")
+    for stage1 in (s.result for s in steps if s.filter == pipelines.TWO_STAGE and s.result.get("viewpoint_estimated")):
+        lines.append("  scanner position estimated at (" + ", ".join(f"{c:.6g}" for c in stage1["estimated_viewpoint"])
+                     + "): veil points judged from there")
     coverage = steps[-1].result
     if "cloud_off_mesh_share" in coverage:
         lines.append(f"  {100 * coverage['cloud_off_mesh_share']:.2f} % of the cleaned points lie more than 3 local "

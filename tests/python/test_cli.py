@@ -176,6 +176,7 @@ def test_clean_estimates_the_station_of_a_scan_and_says_so(tmp_path):
     assert np.linalg.norm(np.subtract(report["estimated_viewpoint"], [3.0, -2.0, 1.0])) < 1.0
     assert report["removed_by_reason"]["veil"] > 0
     assert "Scanner position estimated" in (tmp_path / "out" / "scan_clean.report.md").read_text()
+    assert "scanner position estimated at (" in result.stdout
     result = run("clean", scan, "-o", tmp_path / "off", "--no-estimate-viewpoint")
     assert result.returncode == 0, result.stderr
     report = json.loads((tmp_path / "off" / "scan_clean.report.json").read_text())

@@ -2,9 +2,10 @@
 # Copyright (C) 2026 The pymeshlab_ext authors
 """With default parameters the labelled sample clouds lose their detached outliers, not their surface."""
 import numpy as np
+import pymeshlab
 import pytest
 
-from conftest import SAMPLE_NAMES, load_sample
+from conftest import SAMPLE_NAMES, SAMPLES, load_sample
 
 INLIER, SPARSE, CLUSTER, NON_ISOLATED = 0, 1, 2, 3
 
@@ -63,3 +64,22 @@ def test_projection_brings_non_isolated_outliers_back(plugin):
     inliers = labels == INLIER
     assert np.percentile(distance_to_box(moved[inliers]), 90) <= np.percentile(distance_to_box(points[inliers]), 90)
     assert np.mean(np.any(moved[inliers] != points[inliers], axis=1)) < 0.25
+
+
+def test_the_sample_scan_gets_its_station_and_loses_its_veils_not_its_surface(plugin):
+    """sample_meshes/street_scan.ply, one station at (0, 0, 1.5): the estimate finds it and the veil test
+    from there removes mixed pixels and dust that density alone keeps, and no more surface."""
+    classes = np.load(SAMPLES / "street_scan.classes.npy")
+    surface, mixed, dust = classes == 0, classes == 1, classes == 2
+    selected, results = {}, {}
+    for estimate in (True, False):
+        ms = pymeshlab.MeshSet()
+        ms.load_new_mesh(str(SAMPLES / "street_scan.ply"))
+        results[estimate] = ms.compute_selection_point_cloud_outliers_by_density(estimate_viewpoint=estimate)
+        selected[estimate] = ms.current_mesh().vertex_selection_array()
+    assert results[True]["viewpoint_estimated"] and not results[False]["viewpoint_estimated"]
+    assert np.linalg.norm(np.subtract(results[True]["estimated_viewpoint"], [0.0, 0.0, 1.5])) < 1.5
+    assert selected[True][mixed].mean() >= selected[False][mixed].mean() + 0.1  # 0.42 against 0.27
+    assert selected[True][dust].mean() >= 0.9
+    assert selected[True][surface].sum() <= selected[False][surface].sum() + 5
+    assert selected[True][surface].mean() <= 0.001
