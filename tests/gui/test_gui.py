@@ -178,6 +178,8 @@ def progress_fill(session) -> int:
 def test_progress_bar_moves_while_two_stage_runs_on_10m_points(meshlab_10m):
     assert meshlab_10m.alive()
     dialog = meshlab_10m.open_filter(TWO_STAGE)
+    meshlab_10m.xdo("windowmove", dialog, str(gui.DIALOG_AT[0]), "0")  # off the status bar's progress bar
+    time.sleep(0.5)
     meshlab_10m.focus(dialog)
     meshlab_10m.keys("Return")
     fills, shot = [], False
