@@ -24,6 +24,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import anchors  # noqa: E402
 import scanner_scenes as ss  # noqa: E402
+from pymeshlab_ext import reference as ref  # noqa: E402
 from results import replace_section  # noqa: E402
 
 TUNING = [(scene, setting, 1) for scene in ("street", "objects") for setting in ("fine", "medium")]
@@ -79,23 +80,32 @@ def scores(removed: np.ndarray, scan: ss.Scan) -> dict:
 
 
 def estimate(result, scan) -> dict:
-    """Whether the filter estimated the scanner position (where its result says) and how far off it was."""
+    """Whether the filter estimated the scanner position (where its result says), how far off it was, and
+    the fit's spread and range ratio (pymeshlab_ext.reference.estimate_viewpoint, which the filter matches)."""
     if not result or "viewpoint_estimated" not in result[0]:
         return {}
     found = bool(result[0]["viewpoint_estimated"])
     off = np.linalg.norm(np.asarray(result[0]["estimated_viewpoint"]) - scan.viewpoint) if found else np.nan
-    return {"estimated": found, "estimate_error": off}
+    fit = ref.estimate_viewpoint(scan.points)
+    return {"estimated": found, "estimate_error": off, "estimate_spread": fit["spread"],
+            "estimate_range_ratio": fit["range_ratio"]}
 
 
 def estimates(rows) -> str:
     """Per scene: how often `ours` estimated the station, how far off, and F1 against the true position."""
-    lines = ["| scene | runs | station estimated | off by (m) | F1 estimated | F1 true position |", "|" + "---|" * 6]
+    lines = ["| scene | runs | station estimated | off by (m) | spread | range ratio | F1 estimated | F1 true position |",
+             "|" + "---|" * 8]
     for scene in dict.fromkeys(r["scene"] for r in rows):
         mine = [r for r in rows if r["scene"] == scene and r["method"] == "ours"]
         true = [r for r in rows if r["scene"] == scene and r["method"] == "ours + viewpoint"]
         off = [r["estimate_error"] for r in mine if r["estimated"]]
+        spreads = [100 * r["estimate_spread"] for r in mine if np.isfinite(r["estimate_spread"])]
+        unfitted = len(mine) - len(spreads)
+        ratios = [r["estimate_range_ratio"] for r in mine if np.isfinite(r["estimate_spread"])]
+        fitted = (f"{min(spreads):.1f}–{max(spreads):.1f} % | {min(ratios):.2f}–{max(ratios):.2f}" if spreads
+                  else "— | —") + (f" ({unfitted} without a fit)" if unfitted else "")
         lines.append(f"| {scene} | {len(mine)} | {len(off)} | "
-                     + (f"{min(off):.2f}–{max(off):.2f}" if off else "—")
+                     + (f"{min(off):.2f}–{max(off):.2f}" if off else "—") + f" | {fitted}"
                      + f" | {np.mean([r['f1'] for r in mine]):.3f} | "
                      + (f"{np.mean([r['f1'] for r in true]):.3f}" if true else "—") + " |")
     return "\n".join(lines)

@@ -122,7 +122,7 @@ constexpr double kVeilLineDegrees = 150.0;
 /// the viewpoint only when that spread (the median absolute deviation) is at most kViewpointMaxSpread and
 /// the ranges from it vary enough to place it (90th over 10th percentile at least kViewpointMinRangeRatio).
 /// Measured (benchmarks/RESULTS.md): the 54 simulated terrestrial scans spread 0.011–0.020 with range ratios
-/// of 6.6–11 and are placed 0.4–1.1 m from the station (the gaps along a row are a step times the range's
+/// of 6.5–10.8 and are placed 0.4–1.1 m from the station (the gaps along a row are a step times the range's
 /// horizontal part: the fit leans towards the ground; the veil test scores about the same with the true
 /// station moved by 1 m); airborne passes (ratios ≤ 1.02), clouds sampled by area (0.36–0.41), two stations
 /// merged, the CGAL scans and face000 (0.02–0.11 at ratios ≤ 1.35, or ≥ 0.27): none taken.
