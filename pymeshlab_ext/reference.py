@@ -285,7 +285,7 @@ def estimate_viewpoint(points) -> dict:
     if not diagonal > 0:
         return none
     log_gap = np.log(gap)
-    starts = [] if (linear := _linear_station(q, gap)) is None else [linear]
+    starts = [] if (linear := _linear_station(q, gap, diagonal)) is None else [linear]
     starts += [np.zeros(3)] + [sign * diagonal * np.eye(3)[axis] for axis in range(3) for sign in (-1.0, 1.0)]
     best, spread = None, np.inf
     for start in starts:
@@ -306,7 +306,7 @@ def estimate_viewpoint(points) -> dict:
             "position": best + centre, "spread": spread, "range_ratio": ratio}
 
 
-def _linear_station(q, gap):
+def _linear_station(q, gap, diagonal):
     """The reweighted linear start of :func:`estimate_viewpoint` (relative to the sample's centre), or None."""
     gap_sq = gap * gap
     rows = np.c_[gap_sq, 2 * q, np.ones(len(q))] / gap_sq[:, None]
@@ -321,7 +321,6 @@ def _linear_station(q, gap):
         scale = 1.4826 * np.median(residual)
         weight = 1.0 / np.maximum(1.0, residual / scale) if scale > 0 else np.ones(len(q))
     station = solution[1:4]
-    diagonal = np.linalg.norm(np.ptp(q, axis=0))
     if not (solution[0] > 0 and np.all(np.isfinite(station))) or np.linalg.norm(station) > _VIEWPOINT_MAX_DISTANCE * diagonal:
         return None
     return station
