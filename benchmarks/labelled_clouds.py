@@ -43,6 +43,11 @@ def box_mesh(size=(1.0, 0.6, 0.4)) -> tuple[np.ndarray, np.ndarray]:
     return v, np.array(faces)
 
 
+def plate_mesh() -> tuple[np.ndarray, np.ndarray]:
+    """A thin plate: a box 1 × 0.6 × 0.015, 2.3 spacings thick at 30 000 samples."""
+    return box_mesh((1.0, 0.6, 0.015))
+
+
 def _sample_triangles(vertices, faces, n, rng, density_ratio):
     tri = vertices[faces]
     cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
@@ -93,7 +98,9 @@ def labelled_cloud(vertices, faces, spec: CloudSpec = CloudSpec()) -> tuple[np.n
     # uniform planar sample is sqrt(8 / π) h.
     local_h = surface_tree.query(surface, k=9)[0][:, 8] / np.sqrt(8 / np.pi)
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)
-    margin = 0.1 * (hi - lo)
+    # Detached outliers fill the bounding box grown by a tenth of each extent, and by at least 3 % of
+    # the largest: a thin plate's would otherwise all lie in its own slab, a sparser rim of the plate.
+    margin = 0.1 * np.maximum(hi - lo, 0.3 * (hi - lo).max())
 
     def far_from_surface(candidates, min_spacings):
         distance, nearest = surface_tree.query(candidates)

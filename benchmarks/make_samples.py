@@ -19,10 +19,9 @@ import numpy as np
 import pymeshlab
 
 import labelled_clouds as lc
+from scores import pymeshlab_samples
 
 SAMPLES = Path(__file__).resolve().parent.parent / "sample_meshes"
-
-PYMESHLAB_SAMPLES = Path(pymeshlab.__file__).parent / "tests" / "sample_meshes"
 
 CLOUDS = {
     "bunny_noisy": ("bunny.obj", lc.CloudSpec(n_surface=30000, seed=1)),
@@ -32,11 +31,7 @@ CLOUDS = {
 
 
 def source_mesh(name: str) -> tuple[np.ndarray, np.ndarray]:
-    if name == "box":
-        return lc.box_mesh()
-    ms = pymeshlab.MeshSet()
-    ms.load_new_mesh(str(PYMESHLAB_SAMPLES / name))
-    return ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()
+    return lc.box_mesh() if name == "box" else pymeshlab_samples(name)[Path(name).stem]
 
 
 def main() -> None:

@@ -8,11 +8,14 @@ against the true surface, in noise sigmas σ.
 
 Clouds (30 000 surface samples, σ = 0.1 spacing, the benchmark's outliers): the bunny and the box
 with sampling density falling ×1, ×10 and ×30 along x, an open scan (the bunny's upper half only:
-one side seen) and a thin plate (2.3 spacings thick). Accuracy: mesh → truth p99 and max (100 000
-samples of the mesh); completeness: truth → mesh p99 and the share of the true surface (the seen
-part, for the open scan) within 3 σ of the mesh. Trims: none; the 5 % lowest Poisson density (the
-old default); and the support gap (vertices farther than g local spacings from the cleaned cloud,
-pipelines.support_gap). --tuning runs the tuning clouds with several g only. Rewrites the
+one side seen), a thin plate (2.3 spacings thick) and pymeshlab's airplane (thin wings and tail).
+Accuracy: mesh → truth p99 and max (100 000 samples of the mesh); completeness: truth → mesh p99 and
+the share of the true surface (the seen part, for the open scan) within 3 σ of the mesh. Trims: none;
+the 5 % lowest Poisson density (the old default); and the support gap (vertices farther than g local
+spacings from the cleaned cloud, pipelines.support_gap). Our cleaned cloud is reconstructed with the
+normals oriented along each sheet (the default) and, for Poisson, with MeshLab's orientation alone
+("ours, MeshLab's orientation"). The floor: ball pivoting, as in the pipeline, through the inliers'
+noise-free positions, what a mesh through samples that far apart misses anyway. --tuning runs the tuning clouds with several g only. Rewrites the
 reconstruction section of benchmarks/RESULTS.md and benchmarks/reconstruction.png.
 """
 from __future__ import annotations
@@ -31,7 +34,7 @@ warnings.filterwarnings("ignore", message="the MeshLab plugin")
 import anchors  # noqa: E402
 import labelled_clouds as lc  # noqa: E402
 from results import replace_section  # noqa: E402
-from scores import distance_to_surface, source_meshes, surface_sample  # noqa: E402
+from scores import distance_to_surface, pymeshlab_samples, source_meshes, surface_sample  # noqa: E402
 
 from pymeshlab_ext import pipelines  # noqa: E402
 
@@ -39,7 +42,11 @@ N_SURFACE = 30000
 TUNING = ("box ×1", "box ×10", "bunny ×1")
 TUNING_GAPS = (1.5, 2.0, 3.0, 4.0, 6.0)
 CHOSEN_GAP = 4.0  # the default of pipelines.reconstruct_pipeline
-PICTURED = ("bunny open (upper half seen)", "box ×30", "bunny ×30")  # held out
+PICTURED = ("bunny open (upper half seen)", "box ×30", "thin plate", "airplane")  # held out
+MESHLAB_ORIENTATION = "ours, MeshLab's orientation"
+NOISE_FREE = "noise-free inliers (floor)"
+INPUTS = {"poisson": ("raw", "PCL SOR", "ours", MESHLAB_ORIENTATION), "ball_pivoting": ("ours", NOISE_FREE)}
+"""The clouds each method reconstructs."""
 
 
 def clouds() -> dict:
@@ -55,7 +62,9 @@ def clouds() -> dict:
     middle = 0.5 * (v[:, 1].min() + v[:, 1].max())
     out["bunny open (upper half seen)"] = (v, f, lc.CloudSpec(n_surface=N_SURFACE, seed=3100),
                                            lambda p: p[:, 1] > middle)
-    out["thin plate"] = (*lc.box_mesh((1.0, 0.6, 0.015)), lc.CloudSpec(n_surface=N_SURFACE, seed=3200), None)
+    out["thin plate"] = (*lc.plate_mesh(), lc.CloudSpec(n_surface=N_SURFACE, seed=3200), None)
+    out["airplane"] = (*pymeshlab_samples("airplane.obj")["airplane"], lc.CloudSpec(n_surface=N_SURFACE, seed=3300),
+                       None)
     return out
 
 
@@ -66,22 +75,24 @@ def noise_sigma(vertices, faces, spec) -> float:
 
 
 def make_cloud(vertices, faces, spec, seen):
+    """The cloud, and the noise-free positions of its inliers."""
     points, labels, true_points = lc.labelled_cloud(vertices, faces, spec)
     if seen is not None:  # unseen surface points were never scanned; outliers stay
         on_surface = ~np.isnan(true_points[:, 0])
         keep = ~on_surface
         keep[on_surface] = seen(true_points[on_surface])
-        points = points[keep]
-    return points
+        points, labels, true_points = points[keep], labels[keep], true_points[keep]
+    return points, true_points[labels == lc.INLIER]
 
 
-def surface_mesh(points: np.ndarray, method: str) -> pymeshlab.MeshSet:
+def surface_mesh(points: np.ndarray, method: str, orient_sheets: bool = True) -> pymeshlab.MeshSet:
     """The reconstruction steps of reconstruct_pipeline, without cleaning and without a trim: the
     surface is the current mesh."""
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
     skip = {s.label for s in pipelines.clean_pipeline().steps}
-    steps = [s for s in pipelines.reconstruct_pipeline(method, max_gap=0).steps if s.label not in skip and s.when is None]
+    steps = [s for s in pipelines.reconstruct_pipeline(method, max_gap=0, orient_sheets=orient_sheets).steps
+             if s.label not in skip and s.when is None]
     pipelines.Pipeline("surface only", steps).run(ms)
     return ms
 
@@ -125,7 +136,7 @@ def run(names, gaps, methods=("poisson", "ball_pivoting"), pictured=None) -> lis
             continue
         v, f = np.asarray(v, float), np.asarray(f, np.int32)
         sigma = noise_sigma(v, f, spec)
-        points = make_cloud(v, f, spec, seen)
+        points, exact = make_cloud(v, f, spec, seen)
         truth = surface_sample(v, f, 100000, seed=spec.seed + 1)
         if seen is not None:
             truth = truth[seen(truth)]
@@ -133,12 +144,14 @@ def run(names, gaps, methods=("poisson", "ball_pivoting"), pictured=None) -> lis
         ours.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
         pipelines.clean_pipeline().run(ours)
         removed, _ = anchors.pcl_sor(points)
-        inputs = {"raw": points, "PCL SOR": points[~removed], "ours": ours.current_mesh().vertex_matrix()}
+        cleaned = ours.current_mesh().vertex_matrix()
+        inputs = {"raw": points, "PCL SOR": points[~removed], "ours": cleaned, MESHLAB_ORIENTATION: cleaned,
+                  NOISE_FREE: exact}
         for method in methods:
             for label, cloud in inputs.items():
-                if method == "ball_pivoting" and label != "ours":
+                if label not in INPUTS[method]:
                     continue
-                ms = surface_mesh(cloud, method)
+                ms = surface_mesh(cloud, method, orient_sheets=label != MESHLAB_ORIENTATION)
                 if label == "ours" and method == "poisson" and name in PICTURED:
                     pictured[name] = (ms.current_mesh().vertex_matrix().copy(),
                                       pipelines.supported_gap(cloud, ms.current_mesh().vertex_matrix(),
@@ -172,8 +185,9 @@ def picture(pictured: dict) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(pictured), figsize=(6 * len(pictured), 5.5))
-    for ax, (name, (vertices, removed)) in zip(np.atleast_1d(axes), pictured.items()):
+    rows = (len(pictured) + 1) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(12, 5.5 * rows))
+    for ax, (name, (vertices, removed)) in zip(np.ravel(axes), pictured.items()):
         a, b = np.argsort(np.ptp(vertices, axis=0))[::-1][:2]
         ax.scatter(vertices[~removed, a], vertices[~removed, b], s=0.1, c="0.6", linewidths=0, rasterized=True)
         ax.scatter(vertices[removed, a], vertices[removed, b], s=0.5, c="red", linewidths=0, rasterized=True)

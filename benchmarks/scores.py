@@ -13,12 +13,20 @@ import labelled_clouds as lc
 PYMESHLAB_SAMPLES = Path(pymeshlab.__file__).parent / "tests" / "sample_meshes"
 
 
+def pymeshlab_samples(*names) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """pymeshlab's sample meshes by stem (vertices, faces): the bunny; the cow (detailed), the
+    airplane (thin wings and tail), the bone (smooth)."""
+    meshes = {}
+    for name in names:
+        ms = pymeshlab.MeshSet()
+        ms.load_new_mesh(str(PYMESHLAB_SAMPLES / name))
+        meshes[Path(name).stem] = (ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix())
+    return meshes
+
+
 def source_meshes() -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """The surfaces sampled: the Stanford bunny (pymeshlab's sample) and a sharp-edged box."""
-    ms = pymeshlab.MeshSet()
-    ms.load_new_mesh(str(PYMESHLAB_SAMPLES / "bunny.obj"))
-    return {"bunny": (ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix()),
-            "box": lc.box_mesh()}
+    return {**pymeshlab_samples("bunny.obj"), "box": lc.box_mesh()}
 
 
 def removal_scores(removed: np.ndarray, labels: np.ndarray) -> dict[str, float]:

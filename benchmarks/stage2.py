@@ -36,7 +36,7 @@ sys.path.insert(0, str(HERE))
 warnings.filterwarnings("ignore", message="the MeshLab plugin")
 import labelled_clouds as lc  # noqa: E402
 from results import replace_section  # noqa: E402
-from scores import PYMESHLAB_SAMPLES, distance_to_surface, source_meshes  # noqa: E402
+from scores import distance_to_surface, pymeshlab_samples, source_meshes  # noqa: E402
 
 from pymeshlab_ext import load, pipelines, reference as ref  # noqa: E402
 
@@ -70,17 +70,6 @@ def configurations():
         for n in (5000, 300000):
             for noise in (0.1, 0.3):
                 yield mesh, n, noise
-
-
-def pymeshlab_samples(*names) -> dict:
-    """More of pymeshlab's sample meshes by stem: the cow (detailed), the airplane (thin wings and tail),
-    the bone (smooth)."""
-    meshes = {}
-    for name in names:
-        ms = pymeshlab.MeshSet()
-        ms.load_new_mesh(str(PYMESHLAB_SAMPLES / name))
-        meshes[Path(name).stem] = (ms.current_mesh().vertex_matrix(), ms.current_mesh().face_matrix())
-    return meshes
 
 
 def near_sharp_edge(true_points, size, within):
@@ -127,7 +116,7 @@ def thickness_of(points, faces, size) -> float:
 
 def main() -> None:
     load()
-    meshes = {**source_meshes(), "plate": lc.box_mesh((1.0, 0.6, 0.015)), **pymeshlab_samples("cow.obj", "airplane.obj", "bone.ply")}
+    meshes = {**source_meshes(), "plate": lc.plate_mesh(), **pymeshlab_samples("cow.obj", "airplane.obj", "bone.ply")}
     lines = ["| mesh | samples | noise (spacings) | held out | guard | guard value | attached outliers median | "
              "inliers p90 | edge inliers mean | plate thickness |", "|---|---|---|---|---|---|---|---|---|---|"]
     for mesh, n, noise in configurations():

@@ -23,6 +23,7 @@ import pymeshlab
 from ._plugin import REMOVE_VERTEX_ATTRIBUTES, TWO_STAGE, load
 from .reference import DENSITY_SCALES
 from .files import write_atomically
+from .orientation import consistent_signs
 
 DENSITY_SCALE_NAMES = tuple(name.capitalize() for name in DENSITY_SCALES)
 """The plugin's ``density_scale`` choices by name (the core's ``densityScaleName``), in its order."""
@@ -208,6 +209,18 @@ def add_support_gap(ms: pymeshlab.MeshSet, max_gap: float, min_piece_points: int
     mesh.add_vertex_custom_scalar_attribute(np.minimum(gap, np.finfo(np.float64).max), SUPPORT)
 
 
+NORMAL_SIGN = "normal_sign"
+"""Vertex attribute of a cloud with normals: ±1, the flip that orients its normal consistently with
+its neighbours' across thin parts (see :func:`.orientation.consistent_signs`)."""
+
+
+def add_normal_signs(ms: pymeshlab.MeshSet, k: int) -> None:
+    """Adds :data:`NORMAL_SIGN` to the current mesh, a cloud with normals."""
+    mesh = ms.current_mesh()
+    signs = consistent_signs(mesh.vertex_matrix(), mesh.vertex_normal_matrix(), k)
+    mesh.add_vertex_custom_scalar_attribute(signs, NORMAL_SIGN)
+
+
 def cloud_coverage(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, far: float = 3.0) -> dict:
     """What a reconstruction leaves out, measured without a truth: the share of the cloud's points
     farther than ``far`` local spacings from the mesh (a hole cut or not closed where there were
@@ -278,11 +291,13 @@ def clean_pipeline(**params) -> Pipeline:
 
 
 def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, max_gap: float = 4.0,
-                         min_piece_points: int = MIN_PIECE_POINTS, **clean_params) -> Pipeline:
-    """clean, normals for point sets (orientation propagated over the neighbour graph), then Screened
-    Poisson (depth fitted to the cloud) or ball pivoting, then the removal of what the data do not
-    support, whatever the sampling density (:func:`supported_gap`): the mesh's vertices farther than
-    ``max_gap`` local spacings from the cleaned cloud, and separate pieces fewer than
+                         min_piece_points: int = MIN_PIECE_POINTS, orient_sheets: bool = True,
+                         **clean_params) -> Pipeline:
+    """clean, normals for point sets (orientation propagated over the neighbour graph), their
+    orientation made consistent across thin parts (``orient_sheets``, :mod:`.orientation`), then
+    Screened Poisson (depth fitted to the cloud) or ball pivoting, then the removal of what the data
+    do not support, whatever the sampling density (:func:`supported_gap`): the mesh's vertices
+    farther than ``max_gap`` local spacings from the cleaned cloud, and separate pieces fewer than
     ``min_piece_points`` cloud points are nearest to (``max_gap`` 0 keeps everything)."""
     if method not in ("poisson", "ball_pivoting"):
         raise ValueError(f"method must be 'poisson' or 'ball_pivoting', got {method!r}")
@@ -293,6 +308,11 @@ def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, max_gap: f
     steps = list(clean_pipeline(**clean_params).steps)
     steps.append(Step("compute_normal_for_point_clouds", {"k": normal_k, "smoothiter": 0},
                       label="normals for point sets"))
+    if orient_sheets:
+        steps.append(Step("compute_normal_by_function_per_vertex",
+                          {axis: f"n{axis}*{NORMAL_SIGN}" for axis in "xyz"},
+                          label="orient the normals along each sheet",
+                          prepare=lambda ms: add_normal_signs(ms, normal_k)))
     if method == "poisson":
         steps.append(Step("generate_surface_reconstruction_screened_poisson", {"depth": poisson_depth, "preclean": True},
                           label="Screened Poisson"))
