@@ -17,6 +17,13 @@ normals oriented along each sheet (the default) and, for Poisson, with MeshLab's
 ("ours, MeshLab's orientation"). The floor: ball pivoting, as in the pipeline, through the inliers'
 noise-free positions, what a mesh through samples that far apart misses anyway. --tuning runs the tuning clouds with several g only. Rewrites the
 reconstruction section of benchmarks/RESULTS.md and benchmarks/reconstruction.png.
+
+Scans (benchmarks/scanner_scenes.py, one station each: a street, a facade and objects without ground):
+distances in the range noise σ at each point's range (2–60 mm); completeness over the scan's own
+surface returns, which are noisy (about 99.7 % lie within 3 σ of a perfect mesh). Poisson on the
+raw, PCL-SOR-cleaned and our cleaned scan at the depth of pipelines.poisson_depth, and on ours at
+⌈log2 √N⌉ (the rule before); ball pivoting on ours. The depth rule was chosen on the street scan;
+the facade and the objects were held out.
 """
 from __future__ import annotations
 
@@ -42,11 +49,19 @@ N_SURFACE = 30000
 TUNING = ("box ×1", "box ×10", "bunny ×1")
 TUNING_GAPS = (1.5, 2.0, 3.0, 4.0, 6.0)
 CHOSEN_GAP = 4.0  # the default of pipelines.reconstruct_pipeline
-PICTURED = ("bunny open (upper half seen)", "box ×30", "thin plate", "airplane")  # held out
+PICTURED = ("box ×30", "thin plate", "airplane")  # held out
 MESHLAB_ORIENTATION = "ours, MeshLab's orientation"
 NOISE_FREE = "noise-free inliers (floor)"
 INPUTS = {"poisson": ("raw", "PCL SOR", "ours", MESHLAB_ORIENTATION), "ball_pivoting": ("ours", NOISE_FREE)}
 """The clouds each method reconstructs."""
+POISSON = "generate_surface_reconstruction_screened_poisson"
+SCANS = {"street, coarse, seed 4": ("street", "coarse", 4), "facade, coarse, seed 5": ("facade", "coarse", 5),
+         "objects, medium, seed 6": ("objects", "medium", 6)}
+"""Scans of benchmarks/scanner_scenes.py, one station each."""
+SCAN_TUNING = ("street, coarse, seed 4",)
+"""Looked at while choosing pipelines.poisson_depth (depths 8, 11 and 13 tried)."""
+OLD_DEPTH = "ours, depth ⌈log2 √N⌉"
+PICTURED_SCAN = "facade, coarse, seed 5"
 
 
 def clouds() -> dict:
@@ -85,15 +100,18 @@ def make_cloud(vertices, faces, spec, seen):
     return points, true_points[labels == lc.INLIER]
 
 
-def surface_mesh(points: np.ndarray, method: str, orient_sheets: bool = True) -> pymeshlab.MeshSet:
-    """The reconstruction steps of reconstruct_pipeline, without cleaning and without a trim: the
-    surface is the current mesh."""
+def surface_mesh(points: np.ndarray, method: str, orient_sheets: bool = True, depth=None) -> pymeshlab.MeshSet:
+    """The reconstruction steps of reconstruct_pipeline, without cleaning and without a trim (and
+    Poisson at ``depth``, if given): the surface is the current mesh."""
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
     skip = {s.label for s in pipelines.clean_pipeline().steps}
     steps = [s for s in pipelines.reconstruct_pipeline(method, max_gap=0, orient_sheets=orient_sheets).steps
              if s.label not in skip and s.when is None]
-    pipelines.Pipeline("surface only", steps).run(ms)
+    surface = pipelines.Pipeline("surface only", steps)
+    if depth is not None:
+        surface = surface.with_params(POISSON, depth=depth)
+    surface.run(ms)
     return ms
 
 
@@ -113,15 +131,17 @@ def trimmed(ms: pymeshlab.MeshSet, cloud: np.ndarray, trim) -> tuple[np.ndarray,
     return vertices, faces[keep_face]
 
 
-def measures(vertices, faces, truth_v, truth_f, truth_sample, sigma, seed) -> dict:
+def measures(vertices, faces, truth_v, truth_f, truth_sample, sigma, distance=distance_to_surface) -> dict:
+    """Distances in noise σ: a number, or a function of the points (a scan's σ grows with range)."""
     if len(faces) == 0:
         return {"out_p99": np.inf, "out_max": np.inf, "back_p99": np.inf, "within_3": 0.0}
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=vertices, face_matrix=faces))
     ms.generate_sampling_montecarlo(samplenum=100000)
     on_mesh = np.vstack([ms.current_mesh().vertex_matrix(), vertices[np.unique(faces)]])
-    out = distance_to_surface(on_mesh, truth_v, truth_f) / sigma
-    back = distance_to_surface(truth_sample, vertices, faces) / sigma
+    scale = sigma if callable(sigma) else (lambda points: sigma)
+    out = distance(on_mesh, truth_v, truth_f) / scale(on_mesh)
+    back = distance(truth_sample, vertices, faces) / scale(truth_sample)
     return {"out_p99": float(np.percentile(out, 99)), "out_max": float(out.max()),
             "back_p99": float(np.percentile(back, 99)), "within_3": float(np.mean(back <= 3.0))}
 
@@ -161,20 +181,66 @@ def run(names, gaps, methods=("poisson", "ball_pivoting"), pictured=None) -> lis
                 for trim in trims:
                     row = {"cloud": name, "held_out": name not in TUNING, "method": method, "input": label,
                            "trim": "none" if trim is None else f"{trim[0]} {trim[1]:g}",
-                           **measures(*trimmed(ms, cloud, trim), v, f, truth, sigma, spec.seed)}
+                           **measures(*trimmed(ms, cloud, trim), v, f, truth, sigma)}
                     rows.append(row)
                     print(" | ".join(f"{row[k]:.2f}" if isinstance(row[k], float) else str(row[k])
                                      for k in row), file=sys.stderr, flush=True)
     return rows
 
 
-def table(rows) -> str:
-    lines = ["| cloud | held out | method | input | trim | mesh → truth p99 | max | truth → mesh p99 | "
-             "truth within 3 σ |", "|---|---|---|---|---|---|---|---|---|"]
+def default_depth(points: np.ndarray) -> int:
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
+    return pipelines.poisson_depth(ms)
+
+
+def run_scans(pictured) -> list[dict]:
+    """Rows for the SCANS: distances in the scan's range noise σ at each point's range; completeness
+    over the scan's own surface returns (noisy: about 99.7 % lie within 3 σ of a perfect mesh)."""
+    import scanner_scenes as ss
+
+    rows = []
+    for name, (scene, setting_name, seed) in SCANS.items():
+        scan = ss.scan(scene, ss.SETTINGS[setting_name], seed)
+        truth_v, truth_f = ss.truth_mesh(scene, seed)
+        setting = ss.SETTINGS[setting_name]
+        sigma = lambda q: setting.noise_m + setting.noise_per_m * np.linalg.norm(q - scan.viewpoint, axis=1)  # noqa: E731
+        returns = scan.points[scan.labels == ss.SURFACE]
+        ours = pymeshlab.MeshSet()
+        ours.add_mesh(pymeshlab.Mesh(vertex_matrix=scan.points))
+        pipelines.clean_pipeline().run(ours)
+        cleaned = ours.current_mesh().vertex_matrix()
+        removed, _ = anchors.pcl_sor(scan.points)
+        old_depth = int(min(11, max(6, np.ceil(np.log2(np.sqrt(len(cleaned)))))))
+        runs = [("poisson", "raw", scan.points, None), ("poisson", "PCL SOR", scan.points[~removed], None),
+                ("poisson", "ours", cleaned, None), ("poisson", OLD_DEPTH, cleaned, old_depth),
+                ("ball_pivoting", "ours", cleaned, None)]
+        for method, label, cloud, depth in runs:
+            ms = surface_mesh(cloud, method, depth=depth)
+            if name == PICTURED_SCAN and method == "poisson" and label == "ours":
+                vertices = ms.current_mesh().vertex_matrix().copy()
+                pictured[name] = (vertices, pipelines.supported_gap(
+                    cloud, vertices, ms.current_mesh().face_matrix(), CHOSEN_GAP, pipelines.MIN_PIECE_POINTS) > CHOSEN_GAP)
+            used = depth if depth is not None else default_depth(cloud) if method == "poisson" else "–"
+            for trim in (None, ("gap", CHOSEN_GAP)):
+                row = {"cloud": name, "held_out": name not in SCAN_TUNING, "method": method, "input": label,
+                       "depth": used, "trim": "none" if trim is None else f"{trim[0]} {trim[1]:g}",
+                       **measures(*trimmed(ms, cloud, trim), truth_v, truth_f, returns, sigma, ss.distance_to_mesh)}
+                rows.append(row)
+                print(" | ".join(str(row[k]) for k in row), file=sys.stderr, flush=True)
+    return rows
+
+
+def table(rows, kind: str = "cloud") -> str:
+    """The rows as a Markdown table; scans (``kind`` "scan") also give Poisson's depth."""
+    scans = kind == "scan"
+    sample = "returns" if scans else "truth"
+    lines = [f"| {kind} | held out | method | input | {'depth | ' if scans else ''}trim | mesh → truth p99 | max | "
+             f"{sample} → mesh p99 | {sample} within 3 σ |", "|---" * (10 if scans else 9) + "|"]
     for r in rows:
         lines.append(f"| {r['cloud']} | {'yes' if r['held_out'] else 'no'} | {r['method']} | {r['input']} | "
-                     f"{r['trim']} | {r['out_p99']:.1f} | {r['out_max']:.1f} | {r['back_p99']:.1f} | "
-                     f"{100 * r['within_3']:.1f} % |")
+                     + (f"{r['depth']} | " if scans else "") + f"{r['trim']} | {r['out_p99']:.1f} | {r['out_max']:.1f} | "
+                     f"{r['back_p99']:.1f} | {100 * r['within_3']:.1f} % |")
     return "\n".join(lines)
 
 
@@ -187,6 +253,8 @@ def picture(pictured: dict) -> None:
 
     rows = (len(pictured) + 1) // 2
     fig, axes = plt.subplots(rows, 2, figsize=(12, 5.5 * rows))
+    for ax in np.ravel(axes)[len(pictured):]:
+        ax.set_axis_off()
     for ax, (name, (vertices, removed)) in zip(np.ravel(axes), pictured.items()):
         a, b = np.argsort(np.ptp(vertices, axis=0))[::-1][:2]
         ax.scatter(vertices[~removed, a], vertices[~removed, b], s=0.1, c="0.6", linewidths=0, rasterized=True)
@@ -209,10 +277,12 @@ def main() -> None:
         return
     pictured = {}
     rows = run([name for name in clouds()], (CHOSEN_GAP,), pictured=pictured)
+    scan_rows = run_scans(pictured)
     picture(pictured)
     body = (f"{__doc__.split(chr(10) + chr(10))[2]}\n\nTuning clouds (looked at while choosing the gap "
             f"{CHOSEN_GAP:g} among {', '.join(f'{g:g}' for g in TUNING_GAPS)}): {', '.join(TUNING)}; the others "
-            "were held out. Distances in σ.\n\n" + table(rows))
+            "were held out. Distances in σ.\n\n" + table(rows)
+            + f"\n\n### Scans\n\n{__doc__.split(chr(10) + chr(10))[3]}\n\n" + table(scan_rows, "scan"))
     replace_section(HERE / "RESULTS.md", "reconstruction", body,
                     "Regenerate with `.venv/bin/python benchmarks/reconstruction.py`.")
 

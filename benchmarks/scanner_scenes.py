@@ -10,6 +10,7 @@ and rain returns in front of surfaces, returns from the empty sky, small blobs i
 insects).
 
     scan(scene_name, setting, seed) -> Scan
+    truth_mesh(scene_name, seed) -> (vertices, faces)
 """
 from __future__ import annotations
 
@@ -208,12 +209,35 @@ def _directions(setting: Setting, azimuth_deg, elevation_deg):
 
 
 
+def _objects_of(scene_name: str, rng):
+    return _scene_objects("street" if scene_name == "airborne" else scene_name, rng)
+
+
+def truth_mesh(scene_name: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The scene scan(scene_name, ·, seed) casts its rays at, as one mesh (vertices, faces)."""
+    vertices, faces, count = [], [], 0
+    for _, mesh, _ in _objects_of(scene_name, np.random.default_rng(seed)):
+        vertices.append(np.asarray(mesh.vertices))
+        faces.append(np.asarray(mesh.triangles) + count)
+        count += len(vertices[-1])
+    return np.vstack(vertices), np.vstack(faces).astype(np.int32)
+
+
+def distance_to_mesh(points, vertices, faces) -> np.ndarray:
+    """Unsigned distance of each point to a triangle mesh (Open3D's BVH, in float32: exact to about
+    1e-7 of the coordinates, micrometres here), fast however far the points lie from it."""
+    o3d = _o3d()
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(np.asarray(vertices, np.float32)), o3d.core.Tensor(np.asarray(faces, np.uint32)))
+    return scene.compute_distance(o3d.core.Tensor(np.asarray(points, np.float32))).numpy().astype(np.float64)
+
+
 def scan(scene_name: str, setting: Setting, seed: int) -> Scan:
     o3d = _o3d()
     rng = np.random.default_rng(seed)
     scene = o3d.t.geometry.RaycastingScene()
     names, thin, ids = {}, set(), {}
-    for name, mesh, is_thin in _scene_objects("street" if scene_name == "airborne" else scene_name, rng):
+    for name, mesh, is_thin in _objects_of(scene_name, rng):
         gid = scene.add_triangles(o3d.t.geometry.TriangleMesh.from_legacy(mesh))
         ids[gid] = len(names)
         names[len(names)] = name

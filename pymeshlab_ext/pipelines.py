@@ -128,9 +128,22 @@ def has_faces(ms: pymeshlab.MeshSet) -> bool:
     return ms.current_mesh().face_number() > 0
 
 
+POISSON_DEPTHS = (6, 12)
+"""The range of Screened Poisson's octree depth; 12 cells of 1/4096 of the diagonal."""
+
+
 def poisson_depth(ms: pymeshlab.MeshSet) -> int:
-    """An octree depth that fits the cloud: about one cell per point spacing, in [6, 11]."""
-    return int(min(11, max(6, math.ceil(math.log2(math.sqrt(ms.current_mesh().vertex_number()))))))
+    """An octree depth with about one cell per median local spacing along the cloud's bounding-box
+    diagonal, in :data:`POISSON_DEPTHS`. A scan, dense near the scanner and spread over tens of metres,
+    gets the depth its near field needs; ⌈log2 √N⌉, the rule before, gave it 8–10 (a third of a
+    street scan's points ended farther than 3 noise σ from the mesh)."""
+    mesh = ms.current_mesh()
+    diagonal = mesh.bounding_box().diagonal()
+    lowest, highest = POISSON_DEPTHS
+    if not diagonal > 0 or mesh.vertex_number() <= SPACING_NEIGHBORS:
+        return lowest
+    spacing = max(float(np.median(local_spacing(mesh.vertex_matrix()))), diagonal * 2.0 ** -highest)
+    return int(min(highest, max(lowest, math.ceil(math.log2(diagonal / spacing)))))
 
 
 SUPPORT = "support_gap"

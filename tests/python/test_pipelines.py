@@ -169,3 +169,15 @@ def test_trim_keeps_a_sparse_part_and_cuts_what_closes_an_unseen_side(plugin):
     check.compute_scalar_by_distance_from_another_mesh_per_vertex(measuremesh=2, refmesh=1, signeddist=False,
                                                                   maxdist=pymeshlab.PureValue(10.0))
     assert np.percentile(check.mesh(2).vertex_scalar_array(), 99) < 0.05
+
+
+def test_poisson_depth_follows_the_spacing_not_the_point_count():
+    """One octree cell per median spacing along the diagonal: a patch 100 spacings wide gets 7
+    (2^7 cells over its 141-spacing diagonal); the same patch with a few points 100 m off (a scan's
+    far returns) needs 2^13 cells and gets the highest depth, 12; a handful of points the lowest."""
+    g = np.arange(100) * 0.01
+    patch = np.array(np.meshgrid(g, g, [0.0])).reshape(3, -1).T
+    assert pipelines.poisson_depth(mesh_set(patch)) == 7
+    far = np.vstack([patch, np.array([[100.0, 0, 0]]) + np.random.default_rng(0).random((10, 3))])
+    assert pipelines.poisson_depth(mesh_set(far)) == pipelines.POISSON_DEPTHS[1] == 12
+    assert pipelines.poisson_depth(mesh_set(patch[:5])) == pipelines.POISSON_DEPTHS[0]
