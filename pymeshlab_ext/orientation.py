@@ -58,8 +58,7 @@ def consistent_signs(points: np.ndarray, normals: np.ndarray, k: int = NORMAL_NE
     forest = coo_matrix((np.ones(len(ta) + parts), (np.concatenate([ta, np.full(parts, n)]),
                                                     np.concatenate([tb, first]))), shape=(n + 1, n + 1))
     _, parent = breadth_first_order(forest.tocsr(), n, directed=False, return_predecessors=True)
-    parent[n] = n
-    parent[first] = n
+    parent[n] = n  # the root's own (the traversal gives it none); each part's first point hangs on it
     step = np.ones(n + 1)
     real = np.flatnonzero(parent[:n] != n)
     step[real] = np.where(np.einsum("ij,ij->i", normals[real], normals[parent[real]]) < 0, -1.0, 1.0)

@@ -10,6 +10,7 @@ a MeshLab ``.mlx`` script (see :func:`save_filter_script`).
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import time
@@ -142,7 +143,7 @@ def poisson_depth(ms: pymeshlab.MeshSet) -> int:
     lowest, highest = POISSON_DEPTHS
     if not diagonal > 0 or mesh.vertex_number() <= SPACING_NEIGHBORS:
         return lowest
-    spacing = max(float(np.median(local_spacing(mesh.vertex_matrix()))), diagonal * 2.0 ** -highest)
+    spacing = max(float(np.median(current_spacing(ms))), diagonal * 2.0 ** -highest)
     return int(min(highest, max(lowest, math.ceil(math.log2(diagonal / spacing)))))
 
 
@@ -252,19 +253,25 @@ def cloud_coverage(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray, 
 BALL_SPACING_PERCENTILES = (50, 90)
 
 
-def ball_radius(percentile: float) -> Callable[[pymeshlab.MeshSet], pymeshlab.PureValue]:
-    """Twice the ``percentile`` of the current cloud's local spacings, as ball pivoting's radius.
-    The passes of one reconstruction share one spacing computation (the cloud does not change)."""
-    def radius(ms: pymeshlab.MeshSet) -> pymeshlab.PureValue:
-        mesh = ms.current_mesh()
-        key = (id(ms), ms.current_mesh_id(), mesh.vertex_number())
-        if _last_spacing.get("key") != key:
-            _last_spacing.update(key=key, spacing=local_spacing(mesh.vertex_matrix()))
-        return pymeshlab.PureValue(float(2.0 * np.percentile(_last_spacing["spacing"], percentile)))
-    return radius
+def current_spacing(ms: pymeshlab.MeshSet) -> np.ndarray:
+    """:func:`local_spacing` of the current mesh's vertices, computed once per cloud (ball pivoting's
+    passes read the same one). Keyed by the coordinates themselves, so another cloud of the same size,
+    in a MeshSet that reuses a freed one's id, never reads a stale spacing."""
+    points = ms.current_mesh().vertex_matrix()
+    key = hashlib.blake2b(np.ascontiguousarray(points).tobytes(), digest_size=16).digest()
+    if _last_spacing.get("key") != key:
+        _last_spacing.update(key=key, spacing=local_spacing(points))
+    return _last_spacing["spacing"]
 
 
 _last_spacing: dict = {}
+
+
+def ball_radius(percentile: float) -> Callable[[pymeshlab.MeshSet], pymeshlab.PureValue]:
+    """Twice the ``percentile`` of the current cloud's local spacings, as ball pivoting's radius."""
+    def radius(ms: pymeshlab.MeshSet) -> pymeshlab.PureValue:
+        return pymeshlab.PureValue(float(2.0 * np.percentile(current_spacing(ms), percentile)))
+    return radius
 
 
 def two_stage_defaults() -> dict:
