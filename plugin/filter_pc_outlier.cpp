@@ -97,6 +97,7 @@ struct Stage1Summary {
     int small_group = 0;
     int veil = 0;
     int detached = 0;  ///< detached points, whatever their reason
+    int structure = 0;  ///< kept on a line or in a volume, which the density or the veil test alone would remove
     double threshold = 0.0;
     bool automatic = false;
     double angular_step = 0.0;  ///< radians, with a viewpoint
@@ -113,6 +114,7 @@ struct Stage1Summary {
             veil += reason == pco::OutlierReason::Veil;
         }
         for (std::uint8_t flag : density.detached) detached += flag;
+        for (std::uint8_t flag : density.structure) structure += flag;
     }
 
     QString text() const {
@@ -120,7 +122,8 @@ struct Stage1Summary {
         if (angular_step > 0.0)
             out += QString("%1 veil (%2viewpoint, angular step %3 deg), ")
                        .arg(veil).arg(estimate.found ? "estimated " : "").arg(angular_step * 180.0 / M_PI, 0, 'f', 3);
-        return out + QString("%1 in small detached groups").arg(small_group);
+        out += QString("%1 in small detached groups").arg(small_group);
+        return structure ? out + QString("; %1 kept on lines or in volumes (wires, canopies)").arg(structure) : out;
     }
 
     /// One line on the station estimate, or empty where none was attempted.
@@ -140,6 +143,7 @@ struct Stage1Summary {
         results["small_group_number"] = small_group;
         results["veil_number"] = veil;
         results["detached_number"] = detached;
+        results["structure_number"] = structure;
         results["prob_threshold"] = threshold;
         results["angular_step"] = angular_step;
         results["largest_group_number"] = largest_group;

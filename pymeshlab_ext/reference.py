@@ -32,6 +32,8 @@ _VIEWPOINT_FIT_ITERATIONS = 30
 _VIEWPOINT_MAX_DISTANCE = 10.0
 VEIL_SHEET_NEIGHBORS, VEIL_SHEET_SPREAD, VEIL_SHEET_COSINE = 10, 0.2, 0.03  # kVeilSheet… in pco/types.h
 VEIL_SHEET_RATIO, VEIL_LINE_DEGREES = 2.0, 150.0
+LINE_NEIGHBORS, LINE_DEGREES, LINE_SIDE_MEMBERS, LINE_SIGHT_DEGREES = 10, 5.0, 2, 20.0  # kLine… in pco/types.h
+VOLUME_VARIATION, VOLUME_REMOVED_SHARE = 0.1, 0.1  # kVolume…
 DENSE_SURFACE_CANDIDATE = 1.0 - np.exp(-2.0)  # see kDenseSurfaceCandidate and the rest in pco/types.h
 DENSE_SURFACE_FLATNESS = 0.02
 DENSE_SURFACE_SIGMAS = 3.0
@@ -77,7 +79,8 @@ def neighbors(points, k_neighbors: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundings",
-                  min_component_size: int = 30, prob_threshold: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                  min_component_size: int = 30, prob_threshold: float = 0.0,
+                  viewpoint=None) -> tuple[np.ndarray, np.ndarray]:
     """Stage 1: ``(pro, detached)`` per point.
 
     ``pro`` = 1 − LD (Eq 1–3) with d̄ chosen by ``density_scale``: ``"surroundings"``, LD over the
@@ -99,7 +102,8 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     least ``min_component_size`` points or the largest. The graph links two points that are each among
     the other's first ``GRAPH_NEIGHBORS`` neighbours and lie within ``GRAPH_LINK_FACTOR`` times the
     smaller of their spacings (distance to the ``GRAPH_NEIGHBORS``-th neighbour, or d̄ where that is 0);
-    coincident points are always linked.
+    coincident points are always linked. Under the surroundings scale, points that pro removes but that lie
+    on a line (structure_points, with the line of sight from ``viewpoint`` when given) count as below the δ.
     ``min_component_size=0`` turns the test off.
     """
     pts = _as_points(points)
@@ -134,7 +138,70 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     if min_component_size == 0:
         return pro, np.zeros(len(pts), dtype=bool)
     threshold = prob_threshold if prob_threshold > 0 else automatic_threshold(pro, density_scale)
-    return pro, _detached_components(pts, dist, idx, mean_dist, min_component_size, pro < threshold)
+    sparse = pro >= threshold
+    dense = ~sparse
+    if density_scale == "surroundings":
+        dense[sparse] = _on_line(pts, idx[sparse, :min(k_neighbors, LINE_NEIGHBORS)], np.flatnonzero(sparse), viewpoint)
+    return pro, _detached_components(pts, dist, idx, mean_dist, min_component_size, dense)
+
+
+def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, veil=None,
+                     viewpoint=None) -> np.ndarray:
+    """True where a point that pro ≥ ``prob_threshold`` or (given) the ``veil`` test removes is kept as part of
+    a structure: it lies on a line through at least half of its ``LINE_NEIGHBORS`` nearest neighbours, at
+    least ``LINE_SIDE_MEMBERS`` on each side, each within ``LINE_DEGREES`` of the line seen from it (the line
+    through one of them, more than ``LINE_SIGHT_DEGREES`` from the line of sight from ``viewpoint`` when
+    given); or it is a veil point below the δ whose k nearest neighbours and itself fill a volume (surface
+    variation above ``VOLUME_VARIATION``) in which fewer than ``VOLUME_REMOVED_SHARE`` of them are removed."""
+    pts = _as_points(points)
+    pro = np.asarray(pro, dtype=np.float64)
+    veil = np.zeros(len(pts), dtype=bool) if veil is None else np.asarray(veil, dtype=bool)
+    removed = (pro >= prob_threshold) | veil
+    structure = np.zeros(len(pts), dtype=bool)
+    if not removed.any():
+        return structure
+    line = min(k_neighbors, LINE_NEIGHBORS)
+    _, idx = neighbors(pts, max(k_neighbors, line) if veil.any() else line)
+    chosen = np.flatnonzero(removed)
+    structure[chosen] = _on_line(pts, idx[chosen, :line], chosen, viewpoint)
+    volume = np.flatnonzero(veil & (pro < prob_threshold) & ~structure)
+    if len(volume):
+        around = idx[volume, :k_neighbors]
+        few_removed = removed[around].sum(axis=1) < VOLUME_REMOVED_SHARE * k_neighbors
+        members = np.concatenate([pts[volume][:, None, :], pts[around]], axis=1)
+        centred = members - members.mean(axis=1, keepdims=True)
+        eigenvalues = np.linalg.eigvalsh(np.einsum("nki,nkj->nij", centred, centred))
+        total = eigenvalues.sum(axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            variation = np.where(total > 0, eigenvalues[:, 0] / total, 1.0 / 3.0)
+        structure[volume] = few_removed & (variation > VOLUME_VARIATION)
+    return structure
+
+
+def _on_line(pts, idx, chosen, viewpoint) -> np.ndarray:
+    """For the points ``chosen`` with their nearest neighbours ``idx`` (one row each): the line test of
+    structure_points."""
+    offsets = pts[idx] - pts[chosen][:, None, :]
+    count = idx.shape[1]
+    tan_sq = np.tan(np.deg2rad(LINE_DEGREES)) ** 2
+    if viewpoint is not None:
+        sight = pts[chosen] - np.asarray(viewpoint, dtype=np.float64)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            sight = sight / np.linalg.norm(sight, axis=1, keepdims=True)
+        sight = np.nan_to_num(sight)
+    found = np.zeros(len(chosen), dtype=bool)
+    for c in range(count):
+        length = np.linalg.norm(offsets[:, c], axis=1)
+        usable = length > 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = offsets[:, c] / length[:, None]
+        if viewpoint is not None:
+            usable &= np.abs(np.einsum("ni,ni->n", u, sight)) <= np.cos(np.deg2rad(LINE_SIGHT_DEGREES))
+        along = np.einsum("nki,ni->nk", offsets, np.nan_to_num(u))
+        member = (offsets ** 2).sum(axis=2) - along ** 2 <= tan_sq * along ** 2
+        sides = np.minimum((member & (along > 0)).sum(axis=1), (member & (along < 0)).sum(axis=1))
+        found |= usable & (2 * member.sum(axis=1) >= count) & (sides >= LINE_SIDE_MEMBERS)
+    return found
 
 
 def _eq2(dist, scale) -> np.ndarray:
@@ -382,10 +449,28 @@ def automatic_threshold(probabilities, density_scale: str = "surroundings") -> f
     return float(min(1.0, center + spread))
 
 
-def outlier_mask(pro, detached, prob_threshold: float, veil=None) -> np.ndarray:
-    """True where pro ≥ δ (Eq 4 negated), the point is detached or (given) a veil point."""
+def select_outliers(points, k_neighbors: int = 50, density_scale: str = "surroundings", min_component_size: int = 30,
+                    prob_threshold: float = 0.0, viewpoint=None) -> dict:
+    """Stage 1 and its decision as the filters apply it (pco::selectOutliers): ``pro``, ``detached``, ``veil`` (None
+    without a ``viewpoint``), ``angular_step``, ``structure`` (under the surroundings scale only), the δ applied as ``threshold`` (``prob_threshold``,
+    0: automatic), ``reasons`` (0 kept, 1 sparse, 2 small group, 3 veil) and ``selected``."""
+    pro, detached = local_density(points, k_neighbors, density_scale, min_component_size, prob_threshold, viewpoint)
+    threshold = prob_threshold if prob_threshold > 0 else automatic_threshold(pro, density_scale)
+    veil, step = veil_points(points, k_neighbors, viewpoint) if viewpoint is not None else (None, 0.0)
+    structure = (structure_points(points, pro, threshold, k_neighbors, veil, viewpoint)
+                 if density_scale == "surroundings" else np.zeros(len(pro), dtype=bool))
+    reasons = np.select([structure, pro >= threshold, np.zeros_like(structure) if veil is None else veil, detached],
+                        [0, 1, 3, 2], 0)
+    return {"pro": pro, "detached": detached, "veil": veil, "angular_step": step, "structure": structure,
+            "threshold": threshold, "reasons": reasons, "selected": reasons != 0}
+
+
+def outlier_mask(pro, detached, prob_threshold: float, veil=None, structure=None) -> np.ndarray:
+    """True where pro ≥ δ (Eq 4 negated), the point is detached or (given) a veil point, unless (given) it is
+    kept on a ``structure`` (structure_points)."""
     mask = (np.asarray(pro) >= prob_threshold) | np.asarray(detached, dtype=bool)
-    return mask if veil is None else mask | np.asarray(veil, dtype=bool)
+    mask = mask if veil is None else mask | np.asarray(veil, dtype=bool)
+    return mask if structure is None else mask & ~np.asarray(structure, dtype=bool)
 
 
 def outlier_score(pro, selected, prob_threshold: float) -> np.ndarray:

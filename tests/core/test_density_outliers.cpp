@@ -5,6 +5,7 @@
 #include <limits>
 #include <random>
 
+#include <Eigen/Core>
 #include <gtest/gtest.h>
 
 #include "pco/density_outliers.h"
@@ -399,4 +400,84 @@ TEST(DetachedComponents, RejectsNegativeMinimumSize) {
     params.k_neighbors = 5;
     params.min_component_size = -1;
     EXPECT_THROW(localDensity(view(xyz), params), std::invalid_argument);
+}
+
+TEST(LocalDensity, ADashedWireStaysThoughItsDensityAloneWouldRemoveIt) {
+    // A plane sampled 0.01 apart, a wire 0.3 above it hit every 0.06 (a scanner's rows crossing a thin
+    // wire), and a lone stray at the wire's height off its line.
+    std::mt19937 rng(5);
+    std::vector<double> xyz;
+    appendPatch(xyz, rng, 80, 80, 0.0, 0.0, 0.01, 0.0005, false);
+    const std::size_t wire_begin = xyz.size() / 3;
+    std::normal_distribution<double> noise(0.0, 0.001);
+    for (int d = 0; d < 12; ++d) pco_test::append(xyz, 0.07 + 0.06 * d, 0.4 + noise(rng), 0.3 + noise(rng));
+    const std::size_t stray = xyz.size() / 3;
+    pco_test::append(xyz, 0.4, 0.1, 0.3);
+    const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
+    int sparse_by_density = 0;
+    for (std::size_t i = wire_begin; i < stray; ++i) {
+        sparse_by_density += selection.density.probability[i] >= selection.threshold;
+        // Two of its points or more on each side (kLineSideMembers): all but the last two at each end.
+        const bool inner = i >= wire_begin + 2 && i + 2 < stray;
+        EXPECT_EQ(selection.reasons[i] == OutlierReason::Kept, inner) << i - wire_begin;
+    }
+    EXPECT_EQ(sparse_by_density, 12) << "the wire is sparse for the plane under it";
+    EXPECT_EQ(selection.reasons[stray], OutlierReason::Sparse);
+    EXPECT_EQ(selection.density.structure[stray], 0);
+}
+
+TEST(LocalDensity, WithAViewpointACanopysLeavesStay) {
+    // A station 0.2° apart in azimuth and elevation: a wall 15 ahead, and before it a crown of 3000 small
+    // leaves (discs of radius 0.04, randomly turned) filling a ball of radius 1 at 10: a volume, some of
+    // whose leaves, seen edge-on or alone between others at other ranges, the range test reads as veil points.
+    const double step = pco_test::kStationStep;
+    std::mt19937 rng(11);
+    std::normal_distribution<double> g(0.0, 1.0);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    struct Leaf { Eigen::Vector3d centre, normal; };
+    std::vector<Leaf> leaves;
+    for (int l = 0; l < 3000; ++l) {
+        Eigen::Vector3d v(g(rng), g(rng), g(rng)), n(g(rng), g(rng), g(rng));
+        leaves.push_back({Eigen::Vector3d(10.0, 0.0, 0.0) + v.normalized() * std::cbrt(u(rng)), n.normalized()});
+    }
+    std::vector<double> xyz;
+    std::vector<std::uint8_t> on_leaf;
+    for (int i = -60; i <= 60; ++i)
+        for (int j = -40; j <= 40; ++j) {
+            const double az = i * step, el = j * step;
+            const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+            double t = 15.0 / d.x();
+            bool leaf_hit = false;
+            for (const Leaf& leaf : leaves) {
+                const double along = leaf.normal.dot(d);
+                if (std::abs(along) < 1e-9) continue;
+                const double at = leaf.normal.dot(leaf.centre) / along;
+                if (at > 0.0 && at < t && (at * d - leaf.centre).norm() <= 0.04) {
+                    t = at;
+                    leaf_hit = true;
+                }
+            }
+            pco_test::append(xyz, t * d.x(), t * d.y(), t * d.z());
+            on_leaf.push_back(leaf_hit);
+        }
+    DensityParams params;
+    params.use_viewpoint = true;
+    const Stage1Selection selection = selectOutliers(view(xyz), params, 0.0);
+    std::size_t leaf_points = 0, leaf_removed = 0, leaf_veil = 0, leaf_veil_kept = 0, wall_removed = 0;
+    for (std::size_t i = 0; i < on_leaf.size(); ++i) {
+        const bool removed = selection.reasons[i] != OutlierReason::Kept;
+        if (!on_leaf[i]) {
+            wall_removed += removed;
+            continue;
+        }
+        ++leaf_points;
+        leaf_removed += removed;
+        const bool veil_dense = selection.density.veil[i] && selection.density.probability[i] < selection.threshold;
+        leaf_veil += veil_dense;
+        leaf_veil_kept += veil_dense && !removed;
+    }
+    EXPECT_EQ(wall_removed, 0u);
+    EXPECT_GE(leaf_veil, 20u) << "of " << leaf_points;  // 27 of 2255
+    EXPECT_GE(4 * leaf_veil_kept, 3 * leaf_veil) << leaf_veil_kept << " of " << leaf_veil << " kept in the volume";
+    EXPECT_LE(100 * leaf_removed, leaf_points) << leaf_removed << " of " << leaf_points;
 }

@@ -55,16 +55,16 @@ def test_stage1_probabilities_and_selection(plugin, name, scale):
     points = cloud(name)
     k = 30 if name == "grid_with_ties" else 50
     pro, selected, result = plugin_stage1(points, k_neighbors=k, density_scale=scale)
-    expected_pro, detached = ref.local_density(points, k, ref.DENSITY_SCALES[scale])
-    threshold = ref.automatic_threshold(expected_pro, ref.DENSITY_SCALES[scale])
+    expected = ref.select_outliers(points, k, ref.DENSITY_SCALES[scale])
+    threshold = expected["threshold"]
     assert result["prob_threshold"] == pytest.approx(threshold, rel=1e-9)
-    expected_selection = ref.outlier_mask(expected_pro, detached, threshold)
-    np.testing.assert_array_equal(selected, expected_selection)
+    np.testing.assert_array_equal(selected, expected["selected"])
     # Quality is pro, and 1 for the detached points pro alone would keep.
-    np.testing.assert_allclose(pro, ref.outlier_score(expected_pro, expected_selection, threshold), rtol=1e-9,
+    np.testing.assert_allclose(pro, ref.outlier_score(expected["pro"], expected["selected"], threshold), rtol=1e-9,
                                atol=1e-12)
     assert result["outlier_number"] == selected.sum()
-    assert result["detached_number"] == detached.sum()
+    assert result["detached_number"] == expected["detached"].sum()
+    assert result["structure_number"] == expected["structure"].sum()
 
 
 @pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "scan_with_veil"])
@@ -74,16 +74,13 @@ def test_viewpoint_veil_points_and_reasons(plugin, name):
     viewpoint = (np.zeros(3) if name == "scan_with_veil"
                  else (points.mean(axis=0) + 2 * np.ptp(points, axis=0)).astype(np.float32).astype(np.float64))
     pro, selected, result = plugin_stage1(points, use_viewpoint=True, viewpoint=viewpoint)
-    expected_pro, detached = ref.local_density(points, 50)
-    veil, step = ref.veil_points(points, 50, viewpoint)
-    threshold = ref.automatic_threshold(expected_pro)
-    assert result["angular_step"] == pytest.approx(step, rel=1e-9)
-    np.testing.assert_array_equal(selected, ref.outlier_mask(expected_pro, detached, threshold, veil))
-    sparse = expected_pro >= threshold
-    assert result["sparse_number"] == sparse.sum()
-    assert result["veil_number"] == (veil & ~sparse).sum()
-    assert veil.any() == (name != "cube")  # the samples' sparse outliers are veil points seen from afar
-    assert result["small_group_number"] == (detached & ~sparse & ~veil).sum()
+    expected = ref.select_outliers(points, 50, viewpoint=viewpoint)
+    assert result["angular_step"] == pytest.approx(expected["angular_step"], rel=1e-9)
+    np.testing.assert_array_equal(selected, expected["selected"])
+    for code, key in ((1, "sparse_number"), (2, "small_group_number"), (3, "veil_number")):
+        assert result[key] == (expected["reasons"] == code).sum()
+    assert result["structure_number"] == expected["structure"].sum()
+    assert expected["veil"].any() == (name != "cube")  # the samples' sparse outliers are veil points seen from afar
 
 
 @pytest.mark.parametrize("name", ["station_scan", "cube", "bunny_noisy", "scan_with_veil"])
@@ -94,10 +91,8 @@ def test_estimated_viewpoint_and_its_veil_points(plugin, name):
     assert result["viewpoint_estimated"] == estimate["found"] == (name == "station_scan")
     size = np.linalg.norm(np.ptp(points, axis=0))
     np.testing.assert_allclose(np.asarray(result["estimated_viewpoint"]), estimate["position"], rtol=0, atol=1e-9 * size)
-    expected_pro, detached = ref.local_density(points, 50)
-    threshold = ref.automatic_threshold(expected_pro)
-    veil = ref.veil_points(points, 50, estimate["position"])[0] if estimate["found"] else None
-    np.testing.assert_array_equal(selected, ref.outlier_mask(expected_pro, detached, threshold, veil))
+    expected = ref.select_outliers(points, 50, viewpoint=estimate["position"] if estimate["found"] else None)
+    np.testing.assert_array_equal(selected, expected["selected"])
     assert (result["veil_number"] > 0) == estimate["found"]
 
 
@@ -107,16 +102,18 @@ def test_explicit_threshold_selects_pro_at_or_above_it(plugin, name):
     pro, selected, result = plugin_stage1(points, prob_threshold=0.7, min_component_size=0)
     # δ travels as float32 through pymeshlab; the plugin applies the value it received.
     assert result["prob_threshold"] == pytest.approx(0.7, abs=1e-7)
-    np.testing.assert_array_equal(selected, pro >= result["prob_threshold"])
+    # Every point at or above it, but those on a line (structure_points).
+    structure = ref.select_outliers(points, 50, min_component_size=0, prob_threshold=result["prob_threshold"])["structure"]
+    np.testing.assert_array_equal(selected, (pro >= result["prob_threshold"]) & ~structure)
 
 
 def test_small_groups_attach_to_what_the_threshold_keeps(plugin):
     points = cloud("ground_with_crowns")
     for threshold in (0.0, 0.5):  # at 0.5 every ground point is sparse: no crown has a part to attach to
         _, selected, result = plugin_stage1(points, prob_threshold=threshold)
-        expected_pro, detached = ref.local_density(points, 50, prob_threshold=threshold)
-        np.testing.assert_array_equal(selected, ref.outlier_mask(expected_pro, detached, result["prob_threshold"]))
-        assert result["detached_number"] == detached.sum()
+        expected = ref.select_outliers(points, 50, prob_threshold=threshold)
+        np.testing.assert_array_equal(selected, expected["selected"])
+        assert result["detached_number"] == expected["detached"].sum()
 
 
 @pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "sphere_with_duplicates", "grid_with_ties"])
@@ -147,8 +144,7 @@ def test_plane_projection_with_planes_alone(plugin, name):
 
 def test_two_stage_equals_stage1_then_projection_of_the_survivors(plugin):
     _, points, _ = load_sample("bunny_noisy")
-    pro, detached = ref.local_density(points, 50)
-    keep = ~ref.outlier_mask(pro, detached, ref.automatic_threshold(pro))
+    keep = ~ref.select_outliers(points, 50)["selected"]
     expected = ref.project_to_local_planes(points[keep], 10)
     ms = mesh_set(points)
     result = ms.meshing_remove_point_cloud_outliers_two_stage()

@@ -120,3 +120,28 @@ def test_the_station_of_a_scan_is_estimated_and_evenly_sampled_clouds_have_none(
     # Seen from far off, the ranges hardly vary: the station is not placed.
     far = ref.estimate_viewpoint(scan_with_veil()[0])
     assert not far["found"] and far["range_ratio"] < ref.VIEWPOINT_MIN_RANGE_RATIO
+
+
+def dashed_wire_over_a_plane():
+    """A plane sampled 0.01 apart, a wire 0.3 above it hit every 0.06 (indices 6400–6411) and a stray at the
+    wire's height off its line (6412)."""
+    rng = np.random.default_rng(5)
+    grid = np.stack(np.meshgrid(np.arange(80), np.arange(80), indexing="ij"), axis=-1).reshape(-1, 2) * 0.01
+    plane = np.column_stack([grid, rng.normal(scale=0.0005, size=len(grid))])
+    wire = np.column_stack([0.07 + 0.06 * np.arange(12), 0.4 + rng.normal(scale=0.001, size=12),
+                            0.3 + rng.normal(scale=0.001, size=12)])
+    return np.vstack([plane, wire, [[0.4, 0.1, 0.3]]])
+
+
+def test_a_dashed_wire_is_a_structure_and_a_stray_is_not():
+    points = dashed_wire_over_a_plane()
+    chosen = ref.select_outliers(points)
+    wire = slice(6400, 6412)
+    assert (chosen["pro"][wire] >= chosen["threshold"]).all()  # sparse for the plane under it
+    # Two of its points or more on each side of a kept one: all but the last two at each end.
+    inner = (np.arange(12) >= 2) & (np.arange(12) < 10)
+    np.testing.assert_array_equal(chosen["structure"][wire], inner)
+    assert chosen["reasons"][6412] == 1 and not chosen["structure"][6412]
+    # Seen along the wire, its line is a line of sight: no structure (mixed pixels line up along their rays).
+    along = ref.select_outliers(points, viewpoint=[-3.0, 0.4, 0.3])
+    assert not along["structure"][wire].any()

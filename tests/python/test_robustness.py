@@ -54,10 +54,9 @@ def test_all_points_identical(plugin):
     np.testing.assert_array_equal(ms.current_mesh().vertex_matrix(), points)
 
 
-def assert_matches_reference(quality, selected, pro, detached, scale):
-    expected = ref.outlier_mask(pro, detached, ref.automatic_threshold(pro, scale))
-    np.testing.assert_array_equal(selected, expected)
-    np.testing.assert_allclose(quality, ref.outlier_score(pro, expected, ref.automatic_threshold(pro, scale)),
+def assert_matches_reference(quality, selected, expected):
+    np.testing.assert_array_equal(selected, expected["selected"])
+    np.testing.assert_allclose(quality, ref.outlier_score(expected["pro"], expected["selected"], expected["threshold"]),
                                rtol=1e-9, atol=1e-12)
 
 
@@ -66,7 +65,7 @@ def test_many_exact_duplicates_match_the_reference(plugin):
     base = rng.normal(size=(400, 3))
     points = base[rng.integers(0, 400, size=3000)]  # every point repeated about 7 times
     quality, selected, _ = stage1(points, k_neighbors=30)
-    assert_matches_reference(quality, selected, *ref.local_density(points, 30), "surroundings")
+    assert_matches_reference(quality, selected, ref.select_outliers(points, 30))
 
 
 @pytest.mark.parametrize("shape", ["collinear", "coplanar"])
@@ -144,8 +143,7 @@ def clouds(draw):
 def test_property_plugin_equals_reference(plugin, points, k, scale):
     quality, selected, _ = stage1(points, k_neighbors=k, density_scale=scale)
     # Exact ties are implementation-defined for the Neighborhood scale (README); random points have none.
-    assert_matches_reference(quality, selected, *ref.local_density(points, k, ref.DENSITY_SCALES[scale]),
-                             ref.DENSITY_SCALES[scale])
+    assert_matches_reference(quality, selected, ref.select_outliers(points, k, ref.DENSITY_SCALES[scale]))
 
 
 def test_a_cloud_too_large_for_memory_is_refused_before_anything_changes(plugin, monkeypatch):

@@ -120,6 +120,82 @@ double surfaceVariation(PointsView points, const std::uint32_t* members, std::si
     return sum > 0.0 ? eigenvalues(0) / sum : 1.0 / 3.0;
 }
 
+/// Whether \p s lies on a line through at least half of its \p count nearest neighbours, kLineSideMembers or
+/// more on each side of it, each within kLineDegrees of the line seen from \p s (the line through one of them), the line more than
+/// kLineSightDegrees from the line of sight from \p viewpoint (when not null).
+bool onLine(PointsView points, std::size_t s, const std::uint32_t* nearest, int count,
+            const std::array<double, 3>* viewpoint) {
+    constexpr double degree = 3.14159265358979323846 / 180.0;
+    static const double tan_sq = std::pow(std::tan(kLineDegrees * degree), 2);
+    static const double sight_cosine = std::cos(kLineSightDegrees * degree);
+    const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
+    const Eigen::Vector3d sight =
+        viewpoint ? (p - Eigen::Map<const Eigen::Vector3d>(viewpoint->data())).normalized() : Eigen::Vector3d::Zero();
+    for (int c = 0; c < count; ++c) {
+        const Eigen::Vector3d to = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[c])) - p;
+        if (!(to.squaredNorm() > 0.0)) continue;
+        const Eigen::Vector3d u = to.normalized();
+        if (std::abs(u.dot(sight)) > sight_cosine) continue;
+        int members = 0, ahead = 0, behind = 0;
+        for (int j = 0; j < count; ++j) {
+            const Eigen::Vector3d offset = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - p;
+            const double along = offset.dot(u);
+            if (offset.squaredNorm() - along * along > tan_sq * along * along) continue;
+            ++members;
+            ahead += along > 0.0;
+            behind += along < 0.0;
+        }
+        if (2 * members >= count && std::min(ahead, behind) >= kLineSideMembers) return true;
+    }
+    return false;
+}
+
+/// Whether \p s and its \p count nearest neighbours fill a volume (kVolumeVariation) in which fewer than
+/// kVolumeRemovedShare of them are \p removed.
+bool inVolumeOfKept(PointsView points, std::size_t s, const std::uint32_t* nearest, int count,
+                    const std::vector<std::uint8_t>& removed) {
+    int gone = 0;
+    for (int j = 0; j < count; ++j) gone += removed[nearest[j]];
+    if (gone >= kVolumeRemovedShare * count) return false;
+    std::vector<std::uint32_t> members(nearest, nearest + count);
+    members.push_back(static_cast<std::uint32_t>(s));
+    return surfaceVariation(points, members.data(), members.size()) > kVolumeVariation;
+}
+
+/// DensityResult::structure by position: which of the \p scored points (empty: all) that \p threshold or the
+/// \p veil test (empty: none) from \p viewpoint (null: none) removes lie on a line, or, veil points dense enough
+/// for \p threshold, in a volume of kept points.
+std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector<double>& pro,
+                                        const std::vector<std::uint8_t>& veil, const std::array<double, 3>* viewpoint,
+                                        const std::vector<std::uint8_t>& scored, double threshold, int k, int threads) {
+    const PointsView points = index.orderedPoints();
+    const std::size_t n = pro.size();
+    std::vector<std::uint8_t> removed(n), structure(n);
+    std::vector<std::uint32_t> candidates;
+    for (std::size_t s = 0; s < n; ++s) {
+        removed[s] = (scored.empty() || scored[s]) && (pro[s] >= threshold || (!veil.empty() && veil[s]));
+        if (removed[s]) candidates.push_back(static_cast<std::uint32_t>(s));
+    }
+    const int line = std::min(k, kLineNeighbors);
+    const int wanted = veil.empty() ? line : std::max(line, k);
+    const long long count = static_cast<long long>(candidates.size());
+#pragma omp parallel num_threads(threads)
+    {
+        std::vector<std::uint32_t> found(wanted), scratch(wanted + 1);
+        std::vector<double> dist_sq(wanted), scratch_sq(wanted + 1);
+#pragma omp for schedule(dynamic, 16)
+        for (long long c = 0; c < count; ++c) {
+            const std::uint32_t s = candidates[c];
+            const int got = index.neighborsOfPosition(s, wanted, found.data(), dist_sq.data(), scratch.data(),
+                                                      scratch_sq.data());
+            structure[s] = onLine(points, s, found.data(), std::min(got, line), viewpoint) ||
+                           (!veil.empty() && veil[s] && pro[s] < threshold &&
+                            inVolumeOfKept(points, s, found.data(), std::min(got, k), removed));
+        }
+    }
+    return structure;
+}
+
 /// What the neighbour graph and the attachment of small groups read of each point, by position.
 struct PointFacts {
     const std::vector<double>& spacing;       ///< as the links measure it
@@ -524,7 +600,25 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
         has_row[s] = visitor.measured(s);
         scored[s] = visitor.wanted(s);
     }
-    for (std::size_t s = 0; s < n; ++s) dense[s] = (scored.empty() || scored[s]) && pro[s] < out.threshold;
+    if (params.use_viewpoint) {
+        // Serial, so that the step does not depend on the thread count.
+        std::vector<double> spacings(n);
+        for (std::size_t s = 0; s < n; ++s) spacings[s] = visitor.seen[s].spacing;
+        out.density.angular_step = detail::medianOf(spacings);
+        out.density.veil.resize(n);
+        for (std::size_t s = 0; s < n; ++s) {
+            const SeenFromScanner& seen = visitor.seen[s];
+            const double steps = seen.on_sheet ? kVeilSheetRatio : kVeilRatio;
+            out.density.veil[s] = seen.radial_gap > steps * out.density.angular_step;
+        }
+    }
+    if (params.density_scale == DensityScale::Surroundings)
+        out.density.structure = keptStructure(index, pro, out.density.veil,
+                                              params.use_viewpoint ? &params.viewpoint : nullptr, scored,
+                                              out.threshold, k, threads);
+    for (std::size_t s = 0; s < n; ++s)
+        dense[s] = (scored.empty() || scored[s]) &&
+                   (pro[s] < out.threshold || (!out.density.structure.empty() && out.density.structure[s]));
     if (params.min_component_size > 0)
         components = detachedComponents(index, out.neighbors, out.stored, m,
                                         {visitor.spacing, dense, scored, margin_by_position, visitor.mth_distance,
@@ -545,18 +639,6 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
             if (components.link_reach.empty()) continue;
             out.density.group_exact[s] = components.exact[s];
             out.density.reach[s] = std::max(out.density.reach[s], components.link_reach[s]);
-        }
-    }
-    if (params.use_viewpoint) {
-        // Serial, so that the step does not depend on the thread count.
-        std::vector<double> spacings(n);
-        for (std::size_t s = 0; s < n; ++s) spacings[s] = visitor.seen[s].spacing;
-        out.density.angular_step = detail::medianOf(spacings);
-        out.density.veil.resize(n);
-        for (std::size_t s = 0; s < n; ++s) {
-            const SeenFromScanner& seen = visitor.seen[s];
-            const double steps = seen.on_sheet ? kVeilSheetRatio : kVeilRatio;
-            out.density.veil[s] = seen.radial_gap > steps * out.density.angular_step;
         }
     }
     report(progress, progress_end);
@@ -634,6 +716,8 @@ std::vector<OutlierReason> outlierReasons(const DensityResult& result, double th
     const std::size_t n = result.probability.size();
     std::vector<OutlierReason> reasons(n, OutlierReason::Kept);
     for (std::size_t i = 0; i < n; ++i) {
+        if (i < result.structure.size() && result.structure[i])
+            continue;
         if (result.probability[i] >= threshold)
             reasons[i] = OutlierReason::Sparse;
         else if (i < result.veil.size() && result.veil[i])

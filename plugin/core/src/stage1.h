@@ -45,7 +45,8 @@ std::vector<T> toCallerOrder(const std::vector<T>& by_position, const KnnIndex& 
 /// Stage 1's per-point results reordered to the caller's indices.
 inline DensityResult toCallerOrder(const DensityResult& by_position, const KnnIndex& index) {
     return {toCallerOrder(by_position.probability, index), toCallerOrder(by_position.detached, index),
-            toCallerOrder(by_position.veil, index), by_position.angular_step, by_position.largest_component,
+            toCallerOrder(by_position.veil, index), by_position.angular_step,
+            toCallerOrder(by_position.structure, index), by_position.largest_component,
             toCallerOrder(by_position.pro_exact, index), toCallerOrder(by_position.group_exact, index),
             toCallerOrder(by_position.reach, index), by_position.viewpoint_estimate};
 }

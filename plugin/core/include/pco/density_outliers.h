@@ -24,6 +24,11 @@ struct DensityResult {
     /// estimated (radians); empty and 0 without.
     std::vector<std::uint8_t> veil;
     double angular_step = 0.0;
+    /// 1 where a point that the δ stage 1 applied or the veil test would remove is kept as part of a line
+    /// (kLineNeighbors) or, for a veil point, of a volume of kept points (kVolumeVariation); 0 elsewhere, and
+    /// for points another δ would remove. Under DensityScale::Surroundings only (the others read the paper's
+    /// Eq 4 alone): empty under the others.
+    std::vector<std::uint8_t> structure;
     /// Points in the largest component of the neighbour graph; 0 when min_component_size is 0.
     std::size_t largest_component = 0;
     /// For a window of a larger cloud (PointsView::margin): 1 where the point's pro is exactly the whole
@@ -65,7 +70,7 @@ enum class OutlierReason : std::uint8_t {
     Veil = 3,        ///< far from its neighbours for the scanner's angular step at its range
 };
 
-/// The reason of each point: Sparse, else Veil, else SmallGroup.
+/// The reason of each point: Kept on a structure, else Sparse, else Veil, else SmallGroup.
 std::vector<OutlierReason> outlierReasons(const DensityResult& result, double threshold);
 
 /// In a window (DensityResult::pro_exact set): 1 where the point's reason is the whole cloud's: its pro is

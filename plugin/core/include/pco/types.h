@@ -130,6 +130,27 @@ constexpr double kVeilLineDegrees = 150.0;
 constexpr int kViewpointSamplePoints = 10000;
 constexpr double kViewpointMaxSpread = 0.05;
 constexpr double kViewpointMinRangeRatio = 2.0;
+/// Under DensityScale::Surroundings, a point that its density or the veil test would remove stays when it lies on
+/// a line through at least half
+/// of its kLineNeighbors nearest neighbours, kLineSideMembers on each side of it or more, each within kLineDegrees of the line as
+/// seen from it: a wire the scanner hits on some rows only (dashes several angular steps apart), sparse for
+/// the sampling around it, its range changing along it. Dust and sky returns see their neighbours on one side
+/// (a distant surface); veil points see them spread over a sheet. On the scanner benchmark's street runs of
+/// seed 1 the wire's loss fell from 9–80 % to 3–40 % of its points, mixed-pixel recall by 0.005 (8° kept more
+/// of the wire and cost 0.03 of it); the labelled benchmark's F1 by 0.0005.
+/// With a viewpoint the line must run more than kLineSightDegrees from the line of sight: the mixed pixels
+/// along one column of rays at a depth edge line up along their rays.
+constexpr int kLineNeighbors = 10;
+constexpr double kLineDegrees = 5.0;
+constexpr int kLineSideMembers = 2;
+constexpr double kLineSightDegrees = 20.0;
+/// A veil point that its density keeps stays when it and its k neighbours fill a volume (surface variation above kVolumeVariation) and
+/// fewer than kVolumeRemovedShare of them are removed by their density or the veil test: a leaf of a tree
+/// canopy, seen alone between leaves at other ranges. Mixed pixels lie among other mixed pixels or by one
+/// surface's edge. Not for sparse points: dust in front of a surface sees a volume of kept points too. On the
+/// facade scene (medium, seed 1) the canopy's loss fell from 3.2 % to 1.4 %, mixed-pixel recall by 0.013.
+constexpr double kVolumeVariation = 0.1;
+constexpr double kVolumeRemovedShare = 0.1;
 /// Under DensityScale::Surroundings the automatic δ is fixed: 1 − exp(−kSurroundingsRatio), reached by
 /// a point whose nearest neighbours lie this many surrounding spacings away.
 constexpr double kSurroundingsRatio = 4.0;
