@@ -8,8 +8,9 @@
 Rewrites the scanner section of benchmarks/RESULTS.md and the pictures benchmarks/scanner_*.png.
 Runs are (scene, setting, seed). The method was tuned on the TUNING runs only; every other run of seeds
 1-3 (the facade and airborne scenes, the coarse setting, seeds 2 and 3) was held out while tuning, except
-for the small groups' attachment, chosen on all of them; of the FRESH seeds 4-6 only the SEEN runs were
-looked at (for the veil-sheet test and the scanner position's estimate).
+for the small groups' attachment, chosen on all of them; of seeds 4-6 only the SEEN runs were looked at
+one by one (for the veil-sheet test, the scanner position's estimate and the structure rules), and all
+of seeds 1-6 once in per-scene means (for the structure rules); the FRESH seeds 7-9 never.
 Needs the benchmark extras: pip install -r benchmarks/requirements.txt, and Debian's pcl-tools.
 """
 from __future__ import annotations
@@ -29,15 +30,19 @@ from results import replace_section  # noqa: E402
 
 TUNING = [(scene, setting, 1) for scene in ("street", "objects") for setting in ("fine", "medium")]
 ALL = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (1, 2, 3)]
-# Seeds no one looked at while choosing anything (added when the small-group attachment was chosen on ALL).
-FRESH = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (4, 5, 6)]
+# Seeds 4-6 were added when the small-group attachment was chosen on ALL; their per-scene means were looked at
+# once while choosing the structure rules (pco::kLine…, kVolume…). FRESH: seeds no one looked at.
+SEEDS_4_TO_6 = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (4, 5, 6)]
+FRESH = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (7, 8, 9)]
 # Runs looked at besides TUNING, left out of the held-out and fresh summaries: while choosing the veil-sheet test
 # (pco::kVeilSheet…), and while building the scanner position's estimate (F1 with it against the true position).
 SEEN_VEIL = [("facade", "medium", 1), ("facade", "fine", 4), ("facade", "medium", 5), ("facade", "coarse", 4),
              ("street", "medium", 4), ("street", "medium", 5), ("street", "coarse", 6), ("street", "fine", 6),
              ("objects", "coarse", 4)]
 SEEN_ESTIMATE = [("street", "fine", 4), ("facade", "coarse", 5), ("objects", "fine", 6), ("street", "coarse", 5)]
-SEEN = SEEN_VEIL + SEEN_ESTIMATE
+# Looked at one by one while choosing the structure rules, besides TUNING and SEEN_VEIL's facade medium 1 and fine 4.
+SEEN_STRUCTURE = [("street", "coarse", 1)]
+SEEN = SEEN_VEIL + SEEN_ESTIMATE + SEEN_STRUCTURE
 LOST = 0.5  # an object counts as lost when at least half its points are removed
 
 
@@ -175,13 +180,13 @@ def per_scene(rows) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", choices=["all", "tuning", "fresh"], default="all",
-                        help="all: seeds 1-3 and the fresh seeds 4-6")
+                        help="all: seeds 1-6 and the fresh seeds 7-9")
     parser.add_argument("--method", action="append", help="only these methods (repeatable)")
     args = parser.parse_args()
-    rows = run({"all": ALL + FRESH, "tuning": TUNING, "fresh": FRESH}[args.runs], args.method)
+    rows = run({"all": ALL + SEEDS_4_TO_6 + FRESH, "tuning": TUNING, "fresh": FRESH}[args.runs], args.method)
     if args.runs != "all" or args.method:
         return
-    seeds_1_to_3 = [r for r in rows if not r["fresh"]]
+    seeds_1_to_3 = [r for r in rows if r["seed"] <= 3]
     body = ("Simulated scans (`benchmarks/scanner_scenes.py`): scenes street (ground, objects at 6–70 m, poles, a "
             "wire, a tree), objects (no ground: every object its own component, 4–78 m, a railing), facade (a "
             "facade with framed windows at 18 m, a railing, a tree, a building at 60 m) and airborne (the street "
@@ -195,16 +200,21 @@ def main() -> None:
             "points are not judged.\n\n"
             "Tuning runs (looked at while choosing the method): street and objects, fine and medium, seed 1. "
             "All other runs of seeds 1–3 were held out, except for the small groups' attachment "
-            "(kGroupAttachFactor), chosen looking at all of them; seeds 4–6 were new, and looked at only as follows.\n\n"
+            "(kGroupAttachFactor), chosen looking at all of them; seeds 4–6 were added then, and looked at only as "
+            "follows; seeds 7–9 were added with the structure rules, and never looked at.\n\n"
             "The veil-sheet test (with the viewpoint) was chosen on the tuning runs and on "
             + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_VEIL) + "; the scanner position's estimate was checked "
-            "on " + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_ESTIMATE) + " (F1; its error on every run): "
-            "the runs named are left out of the two summaries that follow.\n\n"
-            "### Fresh seeds 4–6, never looked at\n\n" + table(rows, lambda r: r["fresh"] and r["held_out"])
-            + "\n\n### Held-out runs of seeds 1–3 (the groups' attachment was chosen on all of them)\n\n"
-            + table(seeds_1_to_3, lambda r: r["held_out"])
+            "on " + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_ESTIMATE) + " (F1; its error on every run); "
+            "the structure rules (pco::kLine…, kVolume…: what lies on a line or, for veil points, in a volume of "
+            "kept points, stays) on the tuning runs, facade medium 1, facade fine 4 and "
+            + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_STRUCTURE) + ", and once on the per-scene means of "
+            "`ours` over seeds 1–6 (which set kLineSideMembers to 2): the runs named are left out of the held-out "
+            "summaries that follow.\n\n"
+            "### Fresh seeds 7–9, never looked at\n\n" + table(rows, lambda r: r["fresh"])
+            + "\n\n### Held-out runs of seeds 1–6 (seen in per-scene means once; the groups' attachment was "
+            "chosen on seeds 1–3)\n\n" + table(rows, lambda r: r["held_out"] and not r["fresh"])
             + "\n\n### All runs of seeds 1–3\n\n" + table(seeds_1_to_3, lambda r: True)
-            + "\n\n### The scanner position estimated, all runs of seeds 1–6\n\n" + estimates(rows)
+            + "\n\n### The scanner position estimated, all runs of seeds 1–9\n\n" + estimates(rows)
             + "\n\n### Per run of seeds 1–3: F1 / surface loss / worst object's loss\n\n" + per_scene(seeds_1_to_3))
     replace_section(HERE / "RESULTS.md", "scanner", body, "`.venv/bin/python benchmarks/scanner.py`.")
 
