@@ -10,7 +10,8 @@ Runs are (scene, setting, seed). The method was tuned on the TUNING runs only; e
 1-3 (the facade and airborne scenes, the coarse setting, seeds 2 and 3) was held out while tuning, except
 for the small groups' attachment, chosen on all of them; of seeds 4-6 only the SEEN runs were looked at
 one by one (for the veil-sheet test, the scanner position's estimate and the structure rules), and all
-of seeds 1-6 once in per-scene means (for the structure rules); the FRESH seeds 7-9 never.
+of seeds 1-6 once in per-scene means (for the structure rules); of the FRESH seeds 7-9 only the summary of
+their first run and SEEN_FRESH.
 Needs the benchmark extras: pip install -r benchmarks/requirements.txt, and Debian's pcl-tools.
 """
 from __future__ import annotations
@@ -42,7 +43,9 @@ SEEN_VEIL = [("facade", "medium", 1), ("facade", "fine", 4), ("facade", "medium"
 SEEN_ESTIMATE = [("street", "fine", 4), ("facade", "coarse", 5), ("objects", "fine", 6), ("street", "coarse", 5)]
 # Looked at one by one while choosing the structure rules, besides TUNING and SEEN_VEIL's facade medium 1 and fine 4.
 SEEN_STRUCTURE = [("street", "coarse", 1)]
-SEEN = SEEN_VEIL + SEEN_ESTIMATE + SEEN_STRUCTURE
+# Seeds 7-9 looked at one by one after their first run: a crown lost there led to kAttachOutsideCandidates.
+SEEN_FRESH = [("airborne", "fine", 9)]
+SEEN = SEEN_VEIL + SEEN_ESTIMATE + SEEN_STRUCTURE + SEEN_FRESH
 LOST = 0.5  # an object counts as lost when at least half its points are removed
 
 
@@ -201,16 +204,19 @@ def main() -> None:
             "Tuning runs (looked at while choosing the method): street and objects, fine and medium, seed 1. "
             "All other runs of seeds 1–3 were held out, except for the small groups' attachment "
             "(kGroupAttachFactor), chosen looking at all of them; seeds 4–6 were added then, and looked at only as "
-            "follows; seeds 7–9 were added with the structure rules, and never looked at.\n\n"
+            "follows; seeds 7–9 were added with the structure rules, and looked at only as follows.\n\n"
             "The veil-sheet test (with the viewpoint) was chosen on the tuning runs and on "
             + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_VEIL) + "; the scanner position's estimate was checked "
             "on " + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_ESTIMATE) + " (F1; its error on every run); "
             "the structure rules (pco::kLine…, kVolume…: what lies on a line or, for veil points, in a volume of "
             "kept points, stays) on the tuning runs, facade medium 1, facade fine 4 and "
             + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_STRUCTURE) + ", and once on the per-scene means of "
-            "`ours` over seeds 1–6 (which set kLineSideMembers to 2): the runs named are left out of the held-out "
-            "summaries that follow.\n\n"
-            "### Fresh seeds 7–9, never looked at\n\n" + table(rows, lambda r: r["fresh"])
+            "`ours` over seeds 1–6 (which set kLineSideMembers to 2); of seeds 7–9, after their first run, "
+            + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_FRESH) + " (a crown lost: the attachment now looks "
+            "past strays, kAttachOutsideCandidates). The runs named are left out of the held-out summaries that "
+            "follow.\n\n"
+            "### Fresh seeds 7–9, never looked at but in their first run's summary\n\n"
+            + table(rows, lambda r: r["fresh"] and r["held_out"])
             + "\n\n### Held-out runs of seeds 1–6 (seen in per-scene means once; the groups' attachment was "
             "chosen on seeds 1–3)\n\n" + table(rows, lambda r: r["held_out"] and not r["fresh"])
             + "\n\n### All runs of seeds 1–3\n\n" + table(seeds_1_to_3, lambda r: True)

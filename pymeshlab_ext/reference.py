@@ -20,6 +20,7 @@ GRAPH_LINK_FACTOR = 2.0
 GROUP_ATTACH_FACTOR = 4.0  # kGroupAttachFactor
 MIN_ATTACHED_GROUP = 4  # kMinAttachedGroup
 ATTACHED_SPACING_RATIO = 1.5  # kAttachedSpacingRatio
+ATTACH_OUTSIDE_CANDIDATES = 8  # kAttachOutsideCandidates
 SPACING_NEIGHBORS = 3
 SURROUNDINGS_RANK_DIVISOR = 5
 SURROUNDINGS_RATIO = 4.0
@@ -95,10 +96,10 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     and fills a volume (fewer than 4 points, or surface variation at least ``MIN_GROUP_SCATTER``;
     coincident points count as 1/3), unless it lies near a kept part: a component of
     at least ``MIN_ATTACHED_GROUP`` points whose point lies within ``GROUP_ATTACH_FACTOR`` times the smaller of
-    its and its nearest outside point's spacings of that point, when that point's spacing is at most
-    ``ATTACHED_SPACING_RATIO`` times its own and its pro is below the δ
-    ``prob_threshold`` (0: ``automatic_threshold``), is joined to that point's component (unless that has
-    fewer than ``MIN_ATTACHED_GROUP`` points), and a set so joined is kept when it holds a component of at
+    its and an outside point's spacings of that point, the first of its ``ATTACH_OUTSIDE_CANDIDATES`` nearest
+    outside points whose pro is below the δ ``prob_threshold`` (0: ``automatic_threshold``) and whose component
+    has at least ``MIN_ATTACHED_GROUP`` points, within ``GROUP_ATTACH_FACTOR`` times its own spacing, when that
+    point's spacing is at most ``ATTACHED_SPACING_RATIO`` times its own, is joined to that point's component, and a set so joined is kept when it holds a component of at
     least ``min_component_size`` points or the largest. The graph links two points that are each among
     the other's first ``GRAPH_NEIGHBORS`` neighbours and lie within ``GRAPH_LINK_FACTOR`` times the
     smaller of their spacings (distance to the ``GRAPH_NEIGHBORS``-th neighbour, or d̄ where that is 0);
@@ -283,13 +284,16 @@ def _unattached(pts, spacing, dense, component, count, order, bounds, apart, kep
 
     for c in np.flatnonzero(apart & (count >= MIN_ATTACHED_GROUP) & (count < len(pts))):
         members = order[bounds[c]:bounds[c + 1]]
-        dist, idx = tree.query(pts[members], k=count[c] + 1)  # the point itself, its group, an outside point
+        # The point itself, its group and the outside candidates.
+        dist, idx = tree.query(pts[members], k=min(count[c] + ATTACH_OUTSIDE_CANDIDATES, len(pts)))
         for member, row_dist, row_idx in zip(members, dist, idx):
-            first = np.flatnonzero(component[row_idx] != c)[0]
-            other, gap = row_idx[first], row_dist[first]
-            target = component[other]
-            if not dense[other] or count[target] < MIN_ATTACHED_GROUP:
+            outside = np.flatnonzero(component[row_idx] != c)[:ATTACH_OUTSIDE_CANDIDATES]
+            within = outside[row_dist[outside] <= GROUP_ATTACH_FACTOR * spacing[member]]
+            parts = within[dense[row_idx[within]] & (count[component[row_idx[within]]] >= MIN_ATTACHED_GROUP)]
+            if len(parts) == 0:
                 continue
+            other, gap = row_idx[parts[0]], row_dist[parts[0]]
+            target = component[other]
             if (gap <= GROUP_ATTACH_FACTOR * min(spacing[member], spacing[other])
                     and spacing[other] <= ATTACHED_SPACING_RATIO * spacing[member]):
                 a, b = find(c), find(target)

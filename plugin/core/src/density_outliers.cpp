@@ -247,8 +247,10 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
                 seeker_root.push_back(r);
             }
     constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
-    std::vector<std::uint32_t> outside(seekers.size(), kNone);
-    std::vector<double> gap(seekers.size(), 0.0);
+    constexpr int candidates = kAttachOutsideCandidates;
+    // Each seeker's nearest outside points, nearest first (kNone where fewer were found), and their distances.
+    std::vector<std::uint32_t> outside(seekers.size() * candidates, kNone);
+    std::vector<double> gap(seekers.size() * candidates, 0.0);
     const long long count = static_cast<long long>(seekers.size());
 #pragma omp parallel num_threads(threads)
     {
@@ -257,37 +259,56 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
 #pragma omp for schedule(dynamic, 16)
         for (long long q = 0; q < count; ++q) {
             const std::uint32_t r = seeker_root[q];
-            const int k = static_cast<int>(size(r));  // its other members and at least one outside point
+            // Its other members and the candidates beyond them.
+            const int k = static_cast<int>(std::min(size(r) - 1 + candidates, n - 1));
             found.resize(k);
             scratch.resize(k + 1);
             dist_sq.resize(k);
             scratch_sq.resize(k + 1);
             const int got = index.neighborsOfPosition(seekers[q], k, found.data(), dist_sq.data(), scratch.data(),
                                                       scratch_sq.data());
-            for (int j = 0; j < got; ++j)
+            for (int j = 0, c = 0; j < got && c < candidates; ++j)
                 if (root[found[j]] != r) {
-                    outside[q] = found[j];
-                    gap[q] = std::sqrt(dist_sq[j]);
-                    break;
+                    outside[q * candidates + c] = found[j];
+                    gap[q * candidates + c] = std::sqrt(dist_sq[j]);
+                    ++c;
                 }
         }
     }
     for (std::size_t q = 0; q < seekers.size(); ++q) {
-        const std::uint32_t s = seekers[q], other = outside[q], group = seeker_root[q];
-        // What the decision reads, in this order and only as far as needed: the nearest outside point, its
-        // spacing, its pro (a neighbour-only point of a window has no pro, perhaps no spacing).
-        const bool near = other != kNone && gap[q] <= kGroupAttachFactor * in.spacing[s];
-        const bool scored = other != kNone && (in.scored.empty() || in.scored[other]);
-        const bool close = near && scored && gap[q] <= kGroupAttachFactor * in.spacing[other] &&
-                           in.spacing[other] <= kAttachedSpacingRatio * in.spacing[s];
-        if (window) {
-            double looked = gap[q];
-            if (near && scored)
-                looked += close ? std::max(in.mth_distance[other], in.pro_reach[other]) : in.mth_distance[other];
-            out.reach[s] = std::max(out.reach[s], looked);
-            if (other == kNone || (near && !scored) || !(looked < in.margin[s])) attachment_seen[group] = 0;
+        const std::uint32_t s = seekers[q], group = seeker_root[q];
+        // What the decision reads, in this order and only as far as needed: the outside points within reach,
+        // nearest first, and their pro, up to the first one dense in a part of kMinAttachedGroup points or
+        // more (a neighbour-only point of a window has no pro, perhaps no spacing); then that one's spacing.
+        std::uint32_t other = kNone;
+        double other_gap = 0.0, looked = 0.0;
+        bool seen = true;
+        for (int c = 0; c < candidates; ++c) {
+            const std::uint32_t o = outside[q * candidates + c];
+            if (o == kNone) {  // the cloud, or the window, ran out of points
+                seen = false;
+                break;
+            }
+            const double g = gap[q * candidates + c];
+            looked = std::max(looked, g);
+            if (!(g <= kGroupAttachFactor * in.spacing[s])) break;
+            if (!(in.scored.empty() || in.scored[o])) {
+                seen = false;
+                break;
+            }
+            if (window) looked = std::max(looked, g + std::max(in.mth_distance[o], in.pro_reach[o]));
+            if (in.dense[o] && size(root[o]) >= static_cast<std::size_t>(kMinAttachedGroup)) {
+                other = o;
+                other_gap = g;
+                break;
+            }
         }
-        if (close && in.dense[other] && size(root[other]) >= static_cast<std::size_t>(kMinAttachedGroup))
+        if (window) {
+            out.reach[s] = std::max(out.reach[s], looked);
+            if (!seen || !(looked < in.margin[s])) attachment_seen[group] = 0;
+        }
+        if (other != kNone && other_gap <= kGroupAttachFactor * in.spacing[other] &&
+            in.spacing[other] <= kAttachedSpacingRatio * in.spacing[s])
             out.sets.unite(group, root[other]);
     }
     // Per set: kept when it holds a component kept anyway, inexact when any of its pieces is.

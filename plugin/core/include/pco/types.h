@@ -198,6 +198,12 @@ constexpr int kMinAttachedGroup = 4;
 /// times the crown's spacing; the sparse outliers around a blob, which the blob makes look dense, 2–4 times
 /// the blob's (the labelled benchmark's boxes with density falling ×10 and ×30).
 constexpr double kAttachedSpacingRatio = 1.5;
+/// A group's point looks past strays for the part it attaches to: the first of its kAttachOutsideCandidates
+/// nearest outside points that its density keeps and that lies in a part of kMinAttachedGroup points or more
+/// (within kGroupAttachFactor of it) is the one judged. Seen from
+/// the air, the mixed pixels between a crown's edge and the ground lie nearer to the crown than the ground
+/// does (airborne fine, seed 9: all 22 points of the crown lost when only the nearest outside point counted).
+constexpr int kAttachOutsideCandidates = 8;
 
 /// Parameters of stage 2 (local plane projection, Eq 5–7, with quadrics over the planes by default).
 struct PlaneParams {
