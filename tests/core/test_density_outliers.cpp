@@ -362,6 +362,21 @@ TEST(DetachedComponents, SmallGroupsNearAKeptPartStay) {
     EXPECT_EQ(std::count(alone.begin() + 1600, alone.begin() + 1625, 1), 25);
 }
 
+TEST(DetachedComponents, AGroupAttachesPastTheStraysBetweenItAndTheGround) {
+    // Three lone strays around the first crown's foot, each crown point's nearest outside point (as the mixed
+    // pixels between a crown's edge and the ground seen from the air): the crown still attaches, past them
+    // (with only the nearest outside point judged it went whole), and they go.
+    auto xyz = pco_test::groundWithCrowns();
+    xyz.erase(xyz.begin() + 3 * 1625, xyz.end());  // the ground and the first crown
+    for (int a = 0; a < 3; ++a) {
+        const double angle = a * 2 * 3.14159265358979 / 3;
+        pco_test::append(xyz, 1.0 + 0.3 * std::cos(angle), 1.0 + 0.3 * std::sin(angle), 0.22);
+    }
+    const auto detached = localDensity(view(xyz), DensityParams{}).detached;
+    EXPECT_EQ(std::count(detached.begin() + 1600, detached.begin() + 1625, 1), 0);
+    EXPECT_EQ(std::count(detached.begin() + 1625, detached.end(), 1), 3);
+}
+
 TEST(DetachedComponents, AllIdenticalPointsAreOneComponentNotDetached) {
     std::vector<double> xyz;
     for (int i = 0; i < 30; ++i) pco_test::append(xyz, 1, 1, 1);
