@@ -99,8 +99,9 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     its and an outside point's spacings of that point, the first of its ``ATTACH_OUTSIDE_CANDIDATES`` nearest
     outside points whose pro is below the δ ``prob_threshold`` (0: ``automatic_threshold``) and whose component
     has at least ``MIN_ATTACHED_GROUP`` points, within ``GROUP_ATTACH_FACTOR`` times its own spacing, when that
-    point's spacing is at most ``ATTACHED_SPACING_RATIO`` times its own, is joined to that point's component, and a set so joined is kept when it holds a component of at
-    least ``min_component_size`` points or the largest. The graph links two points that are each among
+    point's spacing is at most ``ATTACHED_SPACING_RATIO`` times its own, is joined to that point's component,
+    and a set so joined is kept when it holds a component of at least ``min_component_size`` points or the
+    largest. The graph links two points that are each among
     the other's first ``GRAPH_NEIGHBORS`` neighbours and lie within ``GRAPH_LINK_FACTOR`` times the
     smaller of their spacings (distance to the ``GRAPH_NEIGHBORS``-th neighbour, or d̄ where that is 0);
     coincident points are always linked. Under the surroundings scale, points that pro removes but that lie

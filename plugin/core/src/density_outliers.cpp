@@ -121,8 +121,8 @@ double surfaceVariation(PointsView points, const std::uint32_t* members, std::si
 }
 
 /// Whether \p s lies on a line through at least half of its \p count nearest neighbours, kLineSideMembers or
-/// more on each side of it, each within kLineDegrees of the line seen from \p s (the line through one of them), the line more than
-/// kLineSightDegrees from the line of sight from \p viewpoint (when not null).
+/// more on each side of it, each within kLineDegrees of the line seen from \p s (the line through one of
+/// them), the line more than kLineSightDegrees from the line of sight from \p viewpoint (when not null).
 bool onLine(PointsView points, std::size_t s, const std::uint32_t* nearest, int count,
             const std::array<double, 3>* viewpoint) {
     constexpr double degree = 3.14159265358979323846 / 180.0;
