@@ -150,8 +150,8 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
 def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, veil=None,
                      viewpoint=None) -> np.ndarray:
     """True where a point that pro ≥ ``prob_threshold`` or (given) the ``veil`` test removes is kept as part of
-    a structure: it lies on a line through at least half of its ``LINE_NEIGHBORS`` nearest neighbours, at
-    least ``LINE_SIDE_MEMBERS`` on each side, each within ``LINE_DEGREES`` of the line seen from it (the line
+    a structure: it lies on a line through at least ``LINE_SIDE_MEMBERS`` of its ``LINE_NEIGHBORS`` nearest
+    neighbours on each side of it, each within ``LINE_DEGREES`` of the line seen from it (the line
     through one of them, more than ``LINE_SIGHT_DEGREES`` from the line of sight from ``viewpoint`` when
     given); or it is a veil point below the δ whose k nearest neighbours and itself fill a volume (surface
     variation above ``VOLUME_VARIATION``) in which fewer than ``VOLUME_REMOVED_SHARE`` of them are removed."""
@@ -202,7 +202,7 @@ def _on_line(pts, idx, chosen, viewpoint) -> np.ndarray:
         along = np.einsum("nki,ni->nk", offsets, np.nan_to_num(u))
         member = (offsets ** 2).sum(axis=2) - along ** 2 <= tan_sq * along ** 2
         sides = np.minimum((member & (along > 0)).sum(axis=1), (member & (along < 0)).sum(axis=1))
-        found |= usable & (2 * member.sum(axis=1) >= count) & (sides >= LINE_SIDE_MEMBERS)
+        found |= usable & (sides >= LINE_SIDE_MEMBERS)
     return found
 
 

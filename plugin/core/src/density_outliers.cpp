@@ -120,9 +120,9 @@ double surfaceVariation(PointsView points, const std::uint32_t* members, std::si
     return sum > 0.0 ? eigenvalues(0) / sum : 1.0 / 3.0;
 }
 
-/// Whether \p s lies on a line through at least half of its \p count nearest neighbours, kLineSideMembers or
-/// more on each side of it, each within kLineDegrees of the line seen from \p s (the line through one of
-/// them), the line more than kLineSightDegrees from the line of sight from \p viewpoint (when not null).
+/// Whether \p s lies on a line through kLineSideMembers or more of its \p count nearest neighbours on each side
+/// of it, each within kLineDegrees of the line seen from \p s (the line through one of them), the line more
+/// than kLineSightDegrees from the line of sight from \p viewpoint (when not null).
 bool onLine(PointsView points, std::size_t s, const std::uint32_t* nearest, int count,
             const std::array<double, 3>* viewpoint) {
     constexpr double degree = 3.14159265358979323846 / 180.0;
@@ -136,16 +136,15 @@ bool onLine(PointsView points, std::size_t s, const std::uint32_t* nearest, int 
         if (!(to.squaredNorm() > 0.0)) continue;
         const Eigen::Vector3d u = to.normalized();
         if (std::abs(u.dot(sight)) > sight_cosine) continue;
-        int members = 0, ahead = 0, behind = 0;
+        int ahead = 0, behind = 0;
         for (int j = 0; j < count; ++j) {
             const Eigen::Vector3d offset = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - p;
             const double along = offset.dot(u);
             if (offset.squaredNorm() - along * along > tan_sq * along * along) continue;
-            ++members;
             ahead += along > 0.0;
             behind += along < 0.0;
         }
-        if (2 * members >= count && std::min(ahead, behind) >= kLineSideMembers) return true;
+        if (std::min(ahead, behind) >= kLineSideMembers) return true;
     }
     return false;
 }

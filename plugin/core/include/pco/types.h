@@ -131,13 +131,14 @@ constexpr int kViewpointSamplePoints = 10000;
 constexpr double kViewpointMaxSpread = 0.05;
 constexpr double kViewpointMinRangeRatio = 2.0;
 /// Under DensityScale::Surroundings, a point that its density or the veil test would remove stays when it lies on
-/// a line through at least half
-/// of its kLineNeighbors nearest neighbours, kLineSideMembers on each side of it or more, each within kLineDegrees of the line as
-/// seen from it: a wire the scanner hits on some rows only (dashes several angular steps apart), sparse for
-/// the sampling around it, its range changing along it. Dust and sky returns see their neighbours on one side
-/// (a distant surface); veil points see them spread over a sheet. On the scanner benchmark's street runs of
-/// seed 1 the wire's loss fell from 9–80 % to 3–40 % of its points, mixed-pixel recall by 0.005 (8° kept more
-/// of the wire and cost 0.03 of it); the labelled benchmark's F1 by 0.0005.
+/// a line through kLineSideMembers or more of its kLineNeighbors nearest neighbours on each side of it, each
+/// within kLineDegrees of the line as seen from it: a wire the scanner hits on some rows only (dashes several
+/// angular steps apart), sparse for the sampling around it, its range changing along it. Dust and sky returns
+/// see their neighbours on one side (a distant surface); veil points see them spread over a sheet. On the
+/// scanner benchmark's street runs of seed 1 the wire's loss fell from 9–80 % to 3–30 % of its points at the
+/// same F1 (one point a side kept sky returns seen across a gap from a distant surface; asking half of the
+/// neighbours on the line, besides, kept less of the wire and nothing else; 8° kept more of the wire and cost
+/// 0.03 of mixed-pixel recall); the labelled benchmark's F1 fell by 0.0005.
 /// With a viewpoint the line must run more than kLineSightDegrees from the line of sight: the mixed pixels
 /// along one column of rays at a depth edge line up along their rays.
 constexpr int kLineNeighbors = 10;
