@@ -42,7 +42,7 @@ SEEN_VEIL = [("facade", "medium", 1), ("facade", "fine", 4), ("facade", "medium"
              ("objects", "coarse", 4)]
 SEEN_ESTIMATE = [("street", "fine", 4), ("facade", "coarse", 5), ("objects", "fine", 6), ("street", "coarse", 5)]
 # Looked at one by one while choosing the structure rules, besides TUNING and SEEN_VEIL's facade medium 1 and fine 4.
-SEEN_STRUCTURE = [("street", "coarse", 1)]
+SEEN_STRUCTURE = [("street", "coarse", 1), ("objects", "coarse", 1), ("airborne", "medium", 1)]
 # Seeds 7-9 looked at one by one after their first run: a crown lost there led to kAttachOutsideCandidates.
 SEEN_FRESH = [("airborne", "fine", 9)]
 SEEN = SEEN_VEIL + SEEN_ESTIMATE + SEEN_STRUCTURE + SEEN_FRESH
