@@ -152,8 +152,7 @@ def stage2_and_pipeline(data, best):
     for name, ratio, points, labels, true_points, v, f in data:
         h = np.sqrt(lc_area(v, f) / N_SURFACE)
         sigma = lc.CloudSpec().noise_sigma * h
-        pro, detached = ref.local_density(points, 50)
-        keep = ~ref.outlier_mask(pro, detached, ref.automatic_threshold(pro))
+        keep = ~ref.select_outliers(points, 50)["selected"]  # what stage 1 keeps (no station: sampled by area)
         kept, kept_labels, kept_true = points[keep], labels[keep], true_points[keep]
         before = distance_to_surface(kept, v, f)
         edge = (kept_labels == lc.INLIER) & near_sharp_edge(kept_true, v, f, 2 * h) if name == "box" else None

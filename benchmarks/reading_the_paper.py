@@ -61,9 +61,9 @@ def main() -> None:
     for name, points, labels in data:
         for scale in ref.DENSITY_SCALES:
             for min_size in (0, 30, 100):
-                pro, detached = ref.local_density(points, 50, scale, min_component_size=min_size)
-                delta = ref.automatic_threshold(pro, scale)
-                s = removal_scores(ref.outlier_mask(pro, detached, delta), labels)
+                chosen = ref.select_outliers(points, 50, scale, min_component_size=min_size)
+                delta = chosen["threshold"]
+                s = removal_scores(chosen["selected"], labels)
                 print(f"| {name} | {scale} | {min_size or 'off'} | {delta:.3f} | {s['f1']:.3f} | "
                       f"{s['recall_sparse']:.3f} | {s['recall_cluster']:.3f} | {s['inlier_loss']:.2%} |")
     threshold_choices(data)

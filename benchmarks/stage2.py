@@ -126,8 +126,7 @@ def main() -> None:
         tri = v[f]
         h = np.sqrt(0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum() / n)
         sigma = noise * h
-        pro, detached = ref.local_density(points, 50)
-        keep = ~ref.outlier_mask(pro, detached, ref.automatic_threshold(pro))
+        keep = ~ref.select_outliers(points, 50)["selected"]  # what stage 1 keeps (no station: sampled by area)
         kept, kept_labels, kept_true = points[keep], labels[keep], true_points[keep]
         attached, inliers = kept_labels == lc.NON_ISOLATED, kept_labels == lc.INLIER
         edge = inliers & near_sharp_edge(kept_true, v.max(axis=0), 2 * h) if mesh in ("box", "plate") else None

@@ -470,12 +470,11 @@ def select_outliers(points, k_neighbors: int = 50, density_scale: str = "surroun
             "threshold": threshold, "reasons": reasons, "selected": reasons != 0}
 
 
-def outlier_mask(pro, detached, prob_threshold: float, veil=None, structure=None) -> np.ndarray:
-    """True where pro ≥ δ (Eq 4 negated), the point is detached or (given) a veil point, unless (given) it is
-    kept on a ``structure`` (structure_points)."""
+def outlier_mask(pro, detached, prob_threshold: float, veil=None) -> np.ndarray:
+    """True where pro ≥ δ (Eq 4 negated), the point is detached or (given) a veil point: stage 1's decision
+    before the structure rules (select_outliers applies them)."""
     mask = (np.asarray(pro) >= prob_threshold) | np.asarray(detached, dtype=bool)
-    mask = mask if veil is None else mask | np.asarray(veil, dtype=bool)
-    return mask if structure is None else mask & ~np.asarray(structure, dtype=bool)
+    return mask if veil is None else mask | np.asarray(veil, dtype=bool)
 
 
 def outlier_score(pro, selected, prob_threshold: float) -> np.ndarray:

@@ -135,10 +135,9 @@ constexpr double kViewpointMinRangeRatio = 2.0;
 /// within kLineDegrees of the line as seen from it: a wire the scanner hits on some rows only (dashes several
 /// angular steps apart), sparse for the sampling around it, its range changing along it. Dust and sky returns
 /// see their neighbours on one side (a distant surface); veil points see them spread over a sheet. On the
-/// scanner benchmark's street runs of seed 1 the wire's loss fell from 9–80 % to 3–30 % of its points at the
-/// same F1 (one point a side kept sky returns seen across a gap from a distant surface; asking half of the
-/// neighbours on the line, besides, kept less of the wire and nothing else; 8° kept more of the wire and cost
-/// 0.03 of mixed-pixel recall); the labelled benchmark's F1 fell by 0.0005.
+/// scanner benchmark's street runs of seed 1 the wire's loss fell from 9–80 % to 3–30 % of its points
+/// (benchmarks/RESULTS.md; one point a side kept sky returns seen across a gap from a distant surface, 8° kept
+/// more of the wire and fewer mixed pixels went).
 /// With a viewpoint the line must run more than kLineSightDegrees from the line of sight: the mixed pixels
 /// along one column of rays at a depth edge line up along their rays.
 constexpr int kLineNeighbors = 10;
@@ -149,7 +148,7 @@ constexpr double kLineSightDegrees = 20.0;
 /// fewer than kVolumeRemovedShare of them are removed by their density or the veil test: a leaf of a tree
 /// canopy, seen alone between leaves at other ranges. Mixed pixels lie among other mixed pixels or by one
 /// surface's edge. Not for sparse points: dust in front of a surface sees a volume of kept points too. On the
-/// facade scene (medium, seed 1) the canopy's loss fell from 3.2 % to 1.4 %, mixed-pixel recall by 0.013.
+/// facade scene (medium, seed 1) the canopy's loss fell from 3.2 % to 1.4 % (benchmarks/RESULTS.md).
 constexpr double kVolumeVariation = 0.1;
 constexpr double kVolumeRemovedShare = 0.1;
 /// Under DensityScale::Surroundings the automatic δ is fixed: 1 − exp(−kSurroundingsRatio), reached by
