@@ -5,7 +5,7 @@
 Rays are cast with Open3D's RaycastingScene at fixed angular steps from a scanner position (or, for
 the airborne scene, along a flight line), so density falls with range squared and rows stretch at
 grazing angles, as on real scans. Range noise grows with range. The outliers are those scanners
-make: mixed pixels (the footprint straddles a depth edge: a range between the two surfaces), dust
+make: mixed pixels (the footprint straddles a depth edge: a range between the two surfaces, off both), dust
 and rain returns in front of surfaces, returns from the empty sky, small blobs in the air (birds,
 insects).
 
@@ -232,6 +232,18 @@ def distance_to_mesh(points, vertices, faces) -> np.ndarray:
     return scene.compute_distance(o3d.core.Tensor(np.asarray(points, np.float32))).numpy().astype(np.float64)
 
 
+def _on_a_surface(scene, origins, directions, ranges, chosen, setting: Setting) -> np.ndarray:
+    """Where \p chosen, whether the return at \p ranges lies within 3 σ of a surface: a footprint that
+    straddles two rows of one surface seen at grazing incidence (the far ground) returns a range on that
+    surface between them, a return from the surface, not a mixed pixel."""
+    o3d = _o3d()
+    at = origins[chosen] + directions[chosen] * ranges[chosen][:, None]
+    gap = scene.compute_distance(o3d.core.Tensor(at.astype(np.float32))).numpy()
+    on = np.zeros(chosen.shape, dtype=bool)
+    on[chosen] = gap <= 3 * (setting.noise_m + setting.noise_per_m * ranges[chosen])
+    return on
+
+
 def scan(scene_name: str, setting: Setting, seed: int) -> Scan:
     o3d = _o3d()
     rng = np.random.default_rng(seed)
@@ -285,7 +297,9 @@ def scan(scene_name: str, setting: Setting, seed: int) -> Scan:
                 edge[:, -1] = False
             chosen = edge & (rng.random(t.shape) < MIXED_PROBABILITY / 2) & (label == SURFACE)
             far = np.where(np.isfinite(np.maximum(a, b)), np.maximum(a, b), near + rng.uniform(2, 10, t.shape))
-            t = np.where(chosen, near + rng.uniform(0.15, 0.85, t.shape) * (far - near), t)
+            between = near + rng.uniform(0.15, 0.85, t.shape) * (far - near)
+            chosen &= ~_on_a_surface(scene, origin_grid, dir_grid, between, chosen, setting)
+            t = np.where(chosen, between, t)
             label = np.where(chosen, MIXED, label)
             hits = hits | chosen
 

@@ -361,7 +361,9 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "For a scan from one station: a vertex whose 3 nearest neighbours differ from it in range, seen from "
             "the viewpoint, by more than 3 angular steps (estimated from the cloud) times its range is selected "
             "as a veil point: mixed pixels along depth edges, dust, sky returns; from 2 steps on where its 10 "
-            "nearest neighbours lie on a sheet along the line of sight, as a veil does. On by default when the mesh "
+            "nearest neighbours lie on a sheet along the line of sight, as a veil does, and from 1 step on where no "
+            "neighbour on an adjacent ray lies at its range and its 50 neighbours lie nearly flat (not a canopy's "
+            "volume). On by default when the mesh "
             "carries a camera. Costs thin, sparsely hit structures (wires) some points; not for airborne or "
             "merged scans."));
         parameters.addParam(RichPosition("viewpoint", camera, "Scanner position",

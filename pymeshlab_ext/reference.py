@@ -33,6 +33,7 @@ _VIEWPOINT_FIT_ITERATIONS = 30
 _VIEWPOINT_MAX_DISTANCE = 10.0
 VEIL_SHEET_NEIGHBORS, VEIL_SHEET_SPREAD, VEIL_SHEET_COSINE = 10, 0.2, 0.03  # kVeilSheet… in pco/types.h
 VEIL_SHEET_RATIO, VEIL_LINE_DEGREES = 2.0, 150.0
+VEIL_CONTINUATION_STEPS, VEIL_UNCONTINUED_RATIO, VEIL_UNCONTINUED_FLATNESS = 1.5, 1.0, 0.05  # kVeil… in pco/types.h
 LINE_NEIGHBORS, LINE_DEGREES, LINE_SIDE_MEMBERS, LINE_SIGHT_DEGREES = 10, 5.0, 2, 20.0  # kLine… in pco/types.h
 VOLUME_VARIATION, VOLUME_REMOVED_SHARE = 0.1, 0.1  # kVolume…
 DENSE_SURFACE_CANDIDATE = 1.0 - np.exp(-2.0)  # see kDenseSurfaceCandidate and the rest in pco/types.h
@@ -170,14 +171,18 @@ def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, 
     if len(volume):
         around = idx[volume, :k_neighbors]
         few_removed = removed[around].sum(axis=1) < VOLUME_REMOVED_SHARE * k_neighbors
-        members = np.concatenate([pts[volume][:, None, :], pts[around]], axis=1)
-        centred = members - members.mean(axis=1, keepdims=True)
-        eigenvalues = np.linalg.eigvalsh(np.einsum("nki,nkj->nij", centred, centred))
-        total = eigenvalues.sum(axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            variation = np.where(total > 0, eigenvalues[:, 0] / total, 1.0 / 3.0)
-        structure[volume] = few_removed & (variation > VOLUME_VARIATION)
+        structure[volume] = few_removed & (_surface_variation(pts, volume, around) > VOLUME_VARIATION)
     return structure
+
+
+def _surface_variation(pts, chosen, around) -> np.ndarray:
+    """λ0 / (λ0 + λ1 + λ2) of each ``chosen`` point with its neighbours ``around`` (1/3 where all coincide)."""
+    members = np.concatenate([pts[chosen][:, None, :], pts[around]], axis=1)
+    centred = members - members.mean(axis=1, keepdims=True)
+    eigenvalues = np.linalg.eigvalsh(np.einsum("nki,nkj->nij", centred, centred))
+    total = eigenvalues.sum(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(total > 0, eigenvalues[:, 0] / total, 1.0 / 3.0)
 
 
 def _on_line(pts, idx, chosen, viewpoint) -> np.ndarray:
@@ -312,7 +317,11 @@ def veil_points(points, k_neighbors: int, viewpoint) -> tuple[np.ndarray, float]
     times the step, or ``VEIL_SHEET_RATIO`` times it where its ``VEIL_SHEET_NEIGHBORS`` nearest and
     itself lie on a sheet along its line of sight: the covariance's middle eigenvalue above
     ``VEIL_SHEET_SPREAD`` times the largest, its normal within ``VEIL_SHEET_COSINE`` of square to the
-    line of sight, and its two nearest neighbours not more than ``VEIL_LINE_DEGREES`` apart seen from it."""
+    line of sight, and its two nearest neighbours not more than ``VEIL_LINE_DEGREES`` apart seen from it; or
+    its mean range difference exceeds ``VEIL_UNCONTINUED_RATIO`` steps where none of its k neighbours continues it
+    (its ray, as the chord between unit rays, within ``VEIL_CONTINUATION_STEPS`` steps and its range within
+    ``VEIL_RATIO`` steps of the point's) and it and its k neighbours have a surface variation of at most
+    ``VEIL_UNCONTINUED_FLATNESS``."""
     pts = _as_points(points)
     viewpoint = np.asarray(viewpoint, dtype=np.float64)
     if not np.all(np.isfinite(viewpoint)):
@@ -328,7 +337,17 @@ def veil_points(points, k_neighbors: int, viewpoint) -> tuple[np.ndarray, float]
         radial = np.where(seen, gap / distance, 0.0)
     step = float(np.median(angular))
     ratio = np.where(_on_sheet_along_sight(pts, idx, viewpoint, distance) & seen, VEIL_SHEET_RATIO, VEIL_RATIO)
-    return radial > ratio * step, step
+    veil = radial > ratio * step
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rays = (pts - viewpoint) / distance[:, None]
+        chord = np.linalg.norm(rays[idx] - rays[:, None, :], axis=2)
+        range_gap = np.abs(distance[idx] - distance[:, None]) / distance[:, None]
+        continued_at = np.where(distance[idx] > 0, np.maximum(chord / VEIL_CONTINUATION_STEPS, range_gap / VEIL_RATIO),
+                                np.inf).min(axis=1)
+    uncontinued = np.flatnonzero(~veil & seen & (radial > VEIL_UNCONTINUED_RATIO * step) & (continued_at > step))
+    if len(uncontinued):
+        veil[uncontinued] = _surface_variation(pts, uncontinued, idx[uncontinued]) <= VEIL_UNCONTINUED_FLATNESS
+    return veil, step
 
 
 def estimate_viewpoint(points) -> dict:

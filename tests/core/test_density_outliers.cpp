@@ -176,6 +176,43 @@ TEST(LocalDensity, AVeilAlongTheLineOfSightGoesFromFewerSteps) {
     EXPECT_GE(veil_mixed, mixed_total * 19 / 20) << veil_mixed << " of " << mixed_total;
 }
 
+TEST(LocalDensity, APointNoAdjacentRayContinuesIsAVeilPointAndADashedBarIsNot) {
+    // The scene above with mixed pixels on two columns at the depth edge, so that a mixed pixel's nearest
+    // neighbours are often mixed pixels a few rows away at about its range, and a bar 4 away hit on every
+    // other row, whose nearest neighbours, two steps away, do not continue it either.
+    std::mt19937 rng(29);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::normal_distribution<double> noise(0.0, 0.002);
+    std::vector<double> xyz;
+    std::vector<std::uint8_t> kind;  // 0 surface, 1 mixed, 2 bar
+    for (int row = 0; row < 75; ++row)
+        for (int column = 0; column < 100; ++column) {
+            const double az = 0.004 * (column - 50), el = 0.004 * (row - 37);
+            const double dx = std::cos(el) * std::cos(az), dy = std::cos(el) * std::sin(az), dz = std::sin(el);
+            const bool is_mixed = (column == 49 || column == 50) && u(rng) < 0.8;
+            double t = (az >= 0 ? 6.0 : 10.0) / dx;
+            if (is_mixed) t = (6.0 + (0.15 + 0.7 * u(rng)) * 4.0) / dx;
+            t += noise(rng);
+            pco_test::append(xyz, t * dx, t * dy, t * dz);
+            kind.push_back(is_mixed);
+        }
+    for (int row = -12; row < 12; ++row) {
+        pco_test::append(xyz, 4.0, 0.4, 4.0 * std::tan(0.008 * row));
+        kind.push_back(2);
+    }
+    DensityParams params;
+    params.use_viewpoint = true;
+    const DensityResult result = localDensity(view(xyz), params);
+    std::size_t found[3] = {0, 0, 0}, total[3] = {0, 0, 0};
+    for (std::size_t i = 0; i < kind.size(); ++i) {
+        ++total[kind[i]];
+        found[kind[i]] += result.veil[i];
+    }
+    EXPECT_EQ(found[0], 0u) << "the plate, its edge and the wall stay";
+    EXPECT_EQ(found[2], 0u) << "the bar stays";
+    EXPECT_GE(found[1], total[1] * 9 / 10) << found[1] << " of " << total[1];  // 88 of 122 without the rule
+}
+
 TEST(LocalDensity, IsolatedClusterIsFlaggedWithTheNeighborhoodScale) {
     auto xyz = pco_test::noisySphere(3000, 0.002, 4);
     for (int i = 0; i < 8; ++i) pco_test::append(xyz, 0.003 * i, 0.0, 1.5);  // a tight blob above the pole

@@ -97,9 +97,26 @@ def test_a_veil_along_the_line_of_sight_goes_from_fewer_steps(monkeypatch):
     points, mixed = scan_with_veil()
     veil, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
     assert not veil[~mixed].any()  # the plate, the wall and the plate's edge stay
+    monkeypatch.setattr(ref, "VEIL_UNCONTINUED_RATIO", np.inf)  # the sheet test alone
+    sheet, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
     monkeypatch.setattr(ref, "VEIL_SHEET_RATIO", ref.VEIL_RATIO)  # as before the sheet test
     before, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
-    assert veil[mixed].mean() >= before[mixed].mean() + 0.1  # 86 of 123 against 72
+    assert sheet[mixed].mean() >= before[mixed].mean() + 0.1  # 86 of 123 against 72
+
+
+def test_a_point_no_adjacent_ray_continues_is_a_veil_point_from_one_step(monkeypatch):
+    points, mixed = scan_with_veil()
+    # A rail bar 2 m before the plate, hit on every other row: its nearest neighbours, two steps away, do not
+    # continue it either, but lie at its range.
+    rows = np.arange(-0.1, 0.1, 0.008)
+    bar = np.stack([np.full_like(rows, 4.0), np.full_like(rows, 0.4), 4.0 * np.tan(rows)], axis=1)
+    points = np.vstack([points, bar])
+    veil, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
+    assert not veil[len(mixed):].any() and not veil[:len(mixed)][~mixed].any()
+    monkeypatch.setattr(ref, "VEIL_UNCONTINUED_RATIO", np.inf)
+    continued_or_not, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
+    found, before = veil[:len(mixed)][mixed].mean(), continued_or_not[:len(mixed)][mixed].mean()
+    assert found >= before + 0.1, (found, before)  # 106 of 123 against 86
 
 
 def test_the_station_of_a_scan_is_estimated_and_evenly_sampled_clouds_have_none():

@@ -43,12 +43,14 @@ double meanDistance(const double* dist, int k) {
 }
 
 /// What a point looks like from the scanner: its spacing and the mean range difference to its
-/// kSpacingNeighbors nearest, both over its range (radians; 0 at the viewpoint itself), and whether its
-/// nearest neighbours lie on a sheet along its line of sight (kVeilSheetNeighbors).
+/// kSpacingNeighbors nearest, both over its range (radians; 0 at the viewpoint itself), whether its
+/// nearest neighbours lie on a sheet along its line of sight (kVeilSheetNeighbors), and the smallest
+/// angular step at which one of its k neighbours continues it (kVeilContinuationSteps).
 struct SeenFromScanner {
     double spacing = 0.0;
     double radial_gap = 0.0;
     bool on_sheet = false;
+    double continued_at = 0.0;
 };
 
 /// Whether the \p count nearest neighbours of \p s (at least 3) and \p s lie on a sheet whose normal is
@@ -77,10 +79,20 @@ SeenFromScanner seenFromScanner(PointsView points, std::size_t s, const std::uin
     double gap = 0.0;
     for (int j = 0; j < count; ++j) gap += std::abs(distance(points.point(nearest[j]), viewpoint.data()) - range);
     const int sheet = std::min(k, kVeilSheetNeighbors);
-    const Eigen::Vector3d along = (Eigen::Map<const Eigen::Vector3d>(points.point(s)) -
-                                   Eigen::Map<const Eigen::Vector3d>(viewpoint.data())) / range;
+    const Eigen::Map<const Eigen::Vector3d> station(viewpoint.data());
+    const Eigen::Vector3d along = (Eigen::Map<const Eigen::Vector3d>(points.point(s)) - station) / range;
+    // A neighbour continues the point at the step where its ray (the chord between the unit rays) lies
+    // within kVeilContinuationSteps and its range within kVeilRatio steps of the point's.
+    double continued_at = std::numeric_limits<double>::infinity();
+    for (int j = 0; j < k; ++j) {
+        const Eigen::Vector3d ray = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - station;
+        const double neighbour_range = ray.norm();
+        if (!(neighbour_range > 0.0)) continue;
+        continued_at = std::min(continued_at, std::max((ray / neighbour_range - along).norm() / kVeilContinuationSteps,
+                                                       std::abs(neighbour_range - range) / range / kVeilRatio));
+    }
     return {detail::nearestSpacing(dist, k) / range, gap / count / range,
-            sheet >= 3 && onSheetAlongSight(points, s, nearest, sheet, along)};
+            sheet >= 3 && onSheetAlongSight(points, s, nearest, sheet, along), continued_at};
 }
 
 /// Union-find with path halving; serial, so its result cannot depend on the thread count.
@@ -159,6 +171,39 @@ bool inVolumeOfKept(PointsView points, std::size_t s, const std::uint32_t* neare
     std::vector<std::uint32_t> members(nearest, nearest + count);
     members.push_back(static_cast<std::uint32_t>(s));
     return surfaceVariation(points, members.data(), members.size()) > kVolumeVariation;
+}
+
+/// DensityResult::veil by position, from what each point looks like from the scanner (\p seen) and the
+/// cloud's angular \p step: a range gap over kVeilRatio steps (kVeilSheetRatio on a sheet along the line of
+/// sight), or over kVeilUncontinuedRatio steps where no neighbour continues the point and it and its \p k
+/// nearest neighbours lie nearly on a sheet or a line (kVeilUncontinuedFlatness).
+std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<SeenFromScanner>& seen, double step,
+                                     int k, int threads) {
+    const std::size_t n = seen.size();
+    std::vector<std::uint8_t> veil(n);
+    std::vector<std::uint32_t> uncontinued;
+    for (std::size_t s = 0; s < n; ++s) {
+        const double steps = seen[s].on_sheet ? kVeilSheetRatio : kVeilRatio;
+        veil[s] = seen[s].radial_gap > steps * step;
+        if (!veil[s] && seen[s].radial_gap > kVeilUncontinuedRatio * step && seen[s].continued_at > step)
+            uncontinued.push_back(static_cast<std::uint32_t>(s));
+    }
+    const PointsView points = index.orderedPoints();
+    const long long count = static_cast<long long>(uncontinued.size());
+#pragma omp parallel num_threads(threads)
+    {
+        std::vector<std::uint32_t> found(k + 1), scratch(k + 1);
+        std::vector<double> dist_sq(k + 1), scratch_sq(k + 1);
+#pragma omp for schedule(dynamic, 16)
+        for (long long c = 0; c < count; ++c) {
+            const std::uint32_t s = uncontinued[c];
+            const int got = index.neighborsOfPosition(s, k, found.data(), dist_sq.data(), scratch.data(),
+                                                      scratch_sq.data());
+            found[got] = s;
+            veil[s] = surfaceVariation(points, found.data(), static_cast<std::size_t>(got) + 1) <= kVeilUncontinuedFlatness;
+        }
+    }
+    return veil;
 }
 
 /// DensityResult::structure by position: which of the \p scored points (empty: all) that \p threshold or the
@@ -625,12 +670,7 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
         std::vector<double> spacings(n);
         for (std::size_t s = 0; s < n; ++s) spacings[s] = visitor.seen[s].spacing;
         out.density.angular_step = detail::medianOf(spacings);
-        out.density.veil.resize(n);
-        for (std::size_t s = 0; s < n; ++s) {
-            const SeenFromScanner& seen = visitor.seen[s];
-            const double steps = seen.on_sheet ? kVeilSheetRatio : kVeilRatio;
-            out.density.veil[s] = seen.radial_gap > steps * out.density.angular_step;
-        }
+        out.density.veil = veilPoints(index, visitor.seen, out.density.angular_step, k, threads);
     }
     if (params.density_scale == DensityScale::Surroundings)
         out.density.structure = keptStructure(index, pro, out.density.veil,

@@ -110,6 +110,23 @@ constexpr double kVeilRatio = 3.0;
 /// Chosen on the scanner benchmark's tuning runs and nine others (benchmarks/RESULTS.md): F1 with the
 /// viewpoint up 0.02–0.06 on every scene with ground; a spread of 0.1 or a cosine of 0.05 cost the wire
 /// and the tree canopy more.
+/// A surface point has a neighbour on an adjacent ray, within kVeilContinuationSteps angular steps of its
+/// own, whose range lies within kVeilRatio steps of its range: every surface holds a direction square to
+/// the line of sight, one row or column of the scan along it. A mixed pixel often has none: its adjacent
+/// rays hit the two surfaces it lies between, or other mixed pixels at random ranges, while its nearest
+/// neighbours in space are the mixed pixels a few rays away at about its range. Such a point is a veil
+/// point from kVeilUncontinuedRatio steps of mean range gap to its nearest neighbours on (not kVeilRatio)
+/// when it and its k neighbours lie nearly on a sheet or a line (surface variation at most
+/// kVeilUncontinuedFlatness): a tree canopy's leaves, each hit by one ray between others at other ranges,
+/// look exactly like mixed pixels from the scanner, but fill a volume. The range gap keeps dashed rails
+/// and poles, whose nearest neighbours lie two steps away at the same range.
+/// Chosen on the scanner benchmark's tuning runs and facade medium 1, street coarse 1, objects coarse 1,
+/// facade coarse 4 (benchmarks/RESULTS.md): without the flatness condition the canopies lost 20–40 % of
+/// their points, with 0.1 for it a crown's edge leaves went (core test WithAViewpointACanopysLeavesStay),
+/// without the range gap rail bars' ends went, with a reach of 2.5 steps the gain in mixed pixels was gone.
+constexpr double kVeilContinuationSteps = 1.5;
+constexpr double kVeilUncontinuedRatio = 1.0;
+constexpr double kVeilUncontinuedFlatness = 0.05;
 constexpr int kVeilSheetNeighbors = 10;
 constexpr double kVeilSheetSpread = 0.2;
 constexpr double kVeilSheetCosine = 0.03;
@@ -165,7 +182,8 @@ struct DensityParams {
     /// The scanner position, used when use_viewpoint is set: a point whose nearest neighbours lie, on
     /// average, more than kVeilRatio angular steps (kVeilSheetRatio on a sheet along its line of sight)
     /// nearer or farther along the line of sight is removed as a veil point (mixed pixels at depth edges,
-    /// dust, sky returns). For one terrestrial station;
+    /// dust, sky returns); kVeilUncontinuedRatio steps where no adjacent ray continues it (kVeilContinuationSteps).
+    /// For one terrestrial station;
     /// not for airborne or merged scans.
     bool use_viewpoint = false;
     std::array<double, 3> viewpoint{};
