@@ -79,7 +79,7 @@ def test_the_sample_scan_gets_its_station_and_loses_its_veils_not_its_surface(pl
         selected[estimate] = ms.current_mesh().vertex_selection_array()
     assert results[True]["viewpoint_estimated"] and not results[False]["viewpoint_estimated"]
     assert np.linalg.norm(np.subtract(results[True]["estimated_viewpoint"], [0.0, 0.0, 1.5])) < 1.5
-    assert selected[True][mixed].mean() >= selected[False][mixed].mean() + 0.1  # 0.42 against 0.27
+    assert selected[True][mixed].mean() >= selected[False][mixed].mean() + 0.1  # 0.62 against 0.45
     assert selected[True][dust].mean() >= 0.9
     assert selected[True][surface].sum() <= selected[False][surface].sum() + 5
     assert selected[True][surface].mean() <= 0.001
