@@ -330,18 +330,17 @@ def veil_points(points, k_neighbors: int, viewpoint) -> tuple[np.ndarray, float]
     nearest = min(k_neighbors, SPACING_NEIGHBORS)
     spacing = dist[:, :nearest].mean(axis=1)
     distance = np.linalg.norm(pts - viewpoint, axis=1)
-    gap = np.abs(distance[idx[:, :nearest]] - distance[:, None]).mean(axis=1)
     seen = distance > 0
     with np.errstate(divide="ignore", invalid="ignore"):
+        range_gap = np.abs(distance[idx] - distance[:, None]) / distance[:, None]  # per neighbour, over the range
         angular = np.where(seen, spacing / distance, 0.0)
-        radial = np.where(seen, gap / distance, 0.0)
+        radial = np.where(seen, range_gap[:, :nearest].mean(axis=1), 0.0)
     step = float(np.median(angular))
     ratio = np.where(_on_sheet_along_sight(pts, idx, viewpoint, distance) & seen, VEIL_SHEET_RATIO, VEIL_RATIO)
     veil = radial > ratio * step
     with np.errstate(divide="ignore", invalid="ignore"):
         rays = (pts - viewpoint) / distance[:, None]
         chord = np.linalg.norm(rays[idx] - rays[:, None, :], axis=2)
-        range_gap = np.abs(distance[idx] - distance[:, None]) / distance[:, None]
         continued_at = np.where(distance[idx] > 0, np.maximum(chord / VEIL_CONTINUATION_STEPS, range_gap / VEIL_RATIO),
                                 np.inf).min(axis=1)
     uncontinued = np.flatnonzero(~veil & seen & (radial > VEIL_UNCONTINUED_RATIO * step) & (continued_at > step))

@@ -210,7 +210,7 @@ TEST(LocalDensity, APointNoAdjacentRayContinuesIsAVeilPointAndADashedBarIsNot) {
     }
     EXPECT_EQ(found[0], 0u) << "the plate, its edge and the wall stay";
     EXPECT_EQ(found[2], 0u) << "the bar stays";
-    EXPECT_GE(found[1], total[1] * 9 / 10) << found[1] << " of " << total[1];  // 88 of 122 without the rule
+    EXPECT_GE(found[1], total[1] * 9 / 10) << found[1] << " of " << total[1];  // fails without the rule
 }
 
 TEST(LocalDensity, IsolatedClusterIsFlaggedWithTheNeighborhoodScale) {

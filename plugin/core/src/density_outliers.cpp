@@ -76,17 +76,16 @@ SeenFromScanner seenFromScanner(PointsView points, std::size_t s, const std::uin
     const double range = distance(points.point(s), viewpoint.data());
     if (!(range > 0.0)) return {};
     const int count = std::min(k, kSpacingNeighbors);
-    double gap = 0.0;
-    for (int j = 0; j < count; ++j) gap += std::abs(distance(points.point(nearest[j]), viewpoint.data()) - range);
     const int sheet = std::min(k, kVeilSheetNeighbors);
     const Eigen::Map<const Eigen::Vector3d> station(viewpoint.data());
     const Eigen::Vector3d along = (Eigen::Map<const Eigen::Vector3d>(points.point(s)) - station) / range;
-    // A neighbour continues the point at the step where its ray (the chord between the unit rays) lies
-    // within kVeilContinuationSteps and its range within kVeilRatio steps of the point's.
-    double continued_at = std::numeric_limits<double>::infinity();
+    // The range gap over the nearest count; a neighbour continues the point at the step where its ray (the
+    // chord between the unit rays) lies within kVeilContinuationSteps and its range within kVeilRatio steps.
+    double gap = 0.0, continued_at = std::numeric_limits<double>::infinity();
     for (int j = 0; j < k; ++j) {
         const Eigen::Vector3d ray = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - station;
         const double neighbour_range = ray.norm();
+        if (j < count) gap += std::abs(neighbour_range - range);
         if (!(neighbour_range > 0.0)) continue;
         continued_at = std::min(continued_at, std::max((ray / neighbour_range - along).norm() / kVeilContinuationSteps,
                                                        std::abs(neighbour_range - range) / range / kVeilRatio));
@@ -161,16 +160,19 @@ bool onLine(PointsView points, std::size_t s, const std::uint32_t* nearest, int 
     return false;
 }
 
-/// Whether \p s and its \p count nearest neighbours fill a volume (kVolumeVariation) in which fewer than
-/// kVolumeRemovedShare of them are \p removed.
-bool inVolumeOfKept(PointsView points, std::size_t s, const std::uint32_t* nearest, int count,
+/// surfaceVariation of \p s with its \p count nearest neighbours; \p nearest has room for count + 1 members.
+double surfaceVariationAround(PointsView points, std::uint32_t s, std::uint32_t* nearest, int count) {
+    nearest[count] = s;
+    return surfaceVariation(points, nearest, static_cast<std::size_t>(count) + 1);
+}
+
+/// Whether \p s and its \p count nearest neighbours (room for count + 1) fill a volume (kVolumeVariation) in
+/// which fewer than kVolumeRemovedShare of them are \p removed.
+bool inVolumeOfKept(PointsView points, std::uint32_t s, std::uint32_t* nearest, int count,
                     const std::vector<std::uint8_t>& removed) {
     int gone = 0;
     for (int j = 0; j < count; ++j) gone += removed[nearest[j]];
-    if (gone >= kVolumeRemovedShare * count) return false;
-    std::vector<std::uint32_t> members(nearest, nearest + count);
-    members.push_back(static_cast<std::uint32_t>(s));
-    return surfaceVariation(points, members.data(), members.size()) > kVolumeVariation;
+    return gone < kVolumeRemovedShare * count && surfaceVariationAround(points, s, nearest, count) > kVolumeVariation;
 }
 
 /// DensityResult::veil by position, from what each point looks like from the scanner (\p seen) and the
@@ -199,8 +201,7 @@ std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<Se
             const std::uint32_t s = uncontinued[c];
             const int got = index.neighborsOfPosition(s, k, found.data(), dist_sq.data(), scratch.data(),
                                                       scratch_sq.data());
-            found[got] = s;
-            veil[s] = surfaceVariation(points, found.data(), static_cast<std::size_t>(got) + 1) <= kVeilUncontinuedFlatness;
+            veil[s] = surfaceVariationAround(points, s, found.data(), got) <= kVeilUncontinuedFlatness;
         }
     }
     return veil;
@@ -225,7 +226,7 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
     const long long count = static_cast<long long>(candidates.size());
 #pragma omp parallel num_threads(threads)
     {
-        std::vector<std::uint32_t> found(wanted), scratch(wanted + 1);
+        std::vector<std::uint32_t> found(wanted + 1), scratch(wanted + 1);
         std::vector<double> dist_sq(wanted), scratch_sq(wanted + 1);
 #pragma omp for schedule(dynamic, 16)
         for (long long c = 0; c < count; ++c) {

@@ -121,9 +121,10 @@ constexpr double kVeilRatio = 3.0;
 /// look exactly like mixed pixels from the scanner, but fill a volume. The range gap keeps dashed rails
 /// and poles, whose nearest neighbours lie two steps away at the same range.
 /// Chosen on the scanner benchmark's tuning runs and facade medium 1, street coarse 1, objects coarse 1,
-/// facade coarse 4 (benchmarks/RESULTS.md): without the flatness condition the canopies lost 20–40 % of
-/// their points, with 0.1 for it a crown's edge leaves went (core test WithAViewpointACanopysLeavesStay),
-/// without the range gap rail bars' ends went, with a reach of 2.5 steps the gain in mixed pixels was gone.
+/// facade coarse 4 (throwaway runs of the reference; the result in benchmarks/RESULTS.md): without the
+/// flatness condition much of every canopy went, with 0.1 for it a crown's edge leaves went (core test
+/// WithAViewpointACanopysLeavesStay), without the range gap rail bars' ends went (core test
+/// APointNoAdjacentRayContinuesIsAVeilPointAndADashedBarIsNot), with a reach of 2.5 steps the gain was gone.
 constexpr double kVeilContinuationSteps = 1.5;
 constexpr double kVeilUncontinuedRatio = 1.0;
 constexpr double kVeilUncontinuedFlatness = 0.05;
