@@ -56,9 +56,9 @@ void readPlaneGuards(const RichParameterList& parameters, pco::PlaneParams& para
     params.fit_quadrics = parameters.getBool("fit_quadrics");
 }
 
-/// The per-vertex attribute that keeps why stage 1 removed a vertex (pco::OutlierReason: 0 kept,
-/// 1 sparse, 2 small group, 3 veil).
+/// The per-vertex attribute that keeps why stage 1 removed a vertex (pco::OutlierReason, 0 kept), and its legend.
 const char* const kReasonAttribute = "outlier_reason";
+#define PCO_REASON_LEGEND "1 sparse, 2 small group, 3 veil, 4 among strays"
 
 /// A per-vertex attribute pymeshlab_ext's tiled runner adds to a tile loaded with a halo of its neighbours'
 /// points: each vertex's distance to the edge of what was loaded (pco::PointsView::margin). The stage-1 and
@@ -96,6 +96,7 @@ struct Stage1Summary {
     int sparse = 0;
     int small_group = 0;
     int veil = 0;
+    int among_strays = 0;
     int detached = 0;  ///< detached points, whatever their reason
     int structure = 0;  ///< kept on a line or in a volume, which the density or the veil test alone would remove
     double threshold = 0.0;
@@ -112,6 +113,7 @@ struct Stage1Summary {
             sparse += reason == pco::OutlierReason::Sparse;
             small_group += reason == pco::OutlierReason::SmallGroup;
             veil += reason == pco::OutlierReason::Veil;
+            among_strays += reason == pco::OutlierReason::AmongStrays;
         }
         for (std::uint8_t flag : density.detached) detached += flag;
         for (std::uint8_t flag : density.structure) structure += flag;
@@ -122,7 +124,7 @@ struct Stage1Summary {
         if (angular_step > 0.0)
             out += QString("%1 veil (%2viewpoint, angular step %3 deg), ")
                        .arg(veil).arg(estimate.found ? "estimated " : "").arg(angular_step * 180.0 / M_PI, 0, 'f', 3);
-        out += QString("%1 in small detached groups").arg(small_group);
+        out += QString("%1 among strays, %2 in small detached groups").arg(among_strays).arg(small_group);
         return structure ? out + QString("; %1 kept on lines or in volumes (wires, canopies)").arg(structure) : out;
     }
 
@@ -142,6 +144,7 @@ struct Stage1Summary {
         results["sparse_number"] = sparse;
         results["small_group_number"] = small_group;
         results["veil_number"] = veil;
+        results["among_strays_number"] = among_strays;
         results["detached_number"] = detached;
         results["structure_number"] = structure;
         results["prob_threshold"] = threshold;
@@ -253,8 +256,9 @@ QString FilterPcOutlierPlugin::filterInfo(ActionIDType filter) const {
                    "position (given, or estimated from a single-station scan's sampling: the log says which), "
                    "veil points (mixed pixels, dust) are selected too. Vertices on a line (a wire hit on some "
                    "rows only) and veil points inside a volume of kept points (a canopy's leaves) stay, whatever "
-                   "their pro (the log counts them). Why each vertex is selected is "
-                   "kept in the per-vertex attribute <i>outlier_reason</i> (1 sparse, 2 small group, 3 veil). "
+                   "their pro (the log counts them). A vertex dense enough but with mostly sparse outliers "
+                   "around it, off any line or surface, is selected as lying among strays. Why each vertex is "
+                   "selected is kept in the per-vertex attribute <i>outlier_reason</i> (" PCO_REASON_LEGEND "). "
                    "To look before deleting: the red selection hides the colours, so use <i>Select None</i> "
                    "and <i>Colorize by vertex quality</i> with a percentile-clamped range. "
                    "Delete the selection with <i>Delete Selected Vertices</i>.") +
@@ -428,7 +432,7 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
                                      "the outliers. Off: stage 1 only."));
         parameters.addParam(RichBool("delete_outliers", true, "Delete the outliers",
                                      "Off: the outliers stay, selected and unmoved, with pro as vertex quality and "
-                                     "the per-vertex attribute outlier_reason (1 sparse, 2 small group, 3 veil), so "
+                                     "the per-vertex attribute outlier_reason (" PCO_REASON_LEGEND "), so "
                                      "they can be looked at before Delete Selected Vertices; the other vertices are "
                                      "projected as when they are deleted."));
         break;
@@ -475,8 +479,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::selectByDensity(const Ric
     }
     const int selected = mesh_bridge::selectVertices(model.cm, pco::removedMask(stage1.reasons));
     if (!summary.estimateText().isEmpty()) log("%s", qUtf8Printable(summary.estimateText()));
-    log("Selected %d of %d vertices as outliers (k = %d): %s (per-vertex attribute %s: 1 sparse, 2 small group, "
-        "3 veil)",
+    log("Selected %d of %d vertices as outliers (k = %d): %s (per-vertex attribute %s: " PCO_REASON_LEGEND ")",
         selected, model.cm.vn, params.k_neighbors, qUtf8Printable(summary.text()), kReasonAttribute);
     std::map<std::string, QVariant> results{{"outlier_number", selected}};
     summary.addTo(results);

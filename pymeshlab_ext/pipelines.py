@@ -40,7 +40,7 @@ PAPER_PROJECTION = {**ONE_PLANE_EVERY_POINT, "max_surface_variation": 1.0}
 
 OUTLIER_REASON = "outlier_reason"
 """Custom vertex attribute the filters write when they select outliers: why each one is (0 kept)."""
-REASON_NAMES = {1: "sparse", 2: "small group", 3: "veil"}
+REASON_NAMES = {1: "sparse", 2: "small group", 3: "veil", 4: "among strays"}
 
 ORIGINAL_INDEX = "original_index"
 """Custom vertex attribute the pipelines add, so that kept points can be traced to the input."""

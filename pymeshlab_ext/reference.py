@@ -36,6 +36,7 @@ VEIL_SHEET_RATIO, VEIL_LINE_DEGREES = 2.0, 150.0
 VEIL_CONTINUATION_STEPS, VEIL_UNCONTINUED_RATIO, VEIL_UNCONTINUED_FLATNESS = 1.5, 1.0, 0.05  # kVeil… in pco/types.h
 LINE_NEIGHBORS, LINE_DEGREES, LINE_SIDE_MEMBERS, LINE_SIGHT_DEGREES = 10, 5.0, 2, 20.0  # kLine… in pco/types.h
 VOLUME_VARIATION, VOLUME_REMOVED_SHARE = 0.1, 0.1  # kVolume…
+STRAY_COMPANY_SHARE, STRAY_COMPANY_VARIATION = 0.3, 0.05  # kStrayCompany…
 DENSE_SURFACE_CANDIDATE = 1.0 - np.exp(-2.0)  # see kDenseSurfaceCandidate and the rest in pco/types.h
 DENSE_SURFACE_FLATNESS = 0.02
 DENSE_SURFACE_SIGMAS = 3.0
@@ -173,6 +174,28 @@ def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, 
         few_removed = removed[around].sum(axis=1) < VOLUME_REMOVED_SHARE * k_neighbors
         structure[volume] = few_removed & (_surface_variation(pts, volume, around) > VOLUME_VARIATION)
     return structure
+
+
+def among_strays(points, pro, prob_threshold: float, k_neighbors: int = 50, viewpoint=None) -> np.ndarray:
+    """True where a point that pro < ``prob_threshold`` keeps lies among strays: it and its
+    ``GRAPH_NEIGHBORS`` nearest fill a volume (surface variation at least ``STRAY_COMPANY_VARIATION``), at least
+    ``STRAY_COMPANY_SHARE`` of its k nearest are removed by their density (pro ≥ δ and on no line,
+    structure_points' line test) and it lies on no line itself."""
+    pts = _as_points(points)
+    pro = np.asarray(pro, dtype=np.float64)
+    _, idx = neighbors(pts, k_neighbors)
+    sparse = pro >= prob_threshold
+    dense = ~sparse
+    dense[sparse] = _on_line(pts, idx[sparse, :min(k_neighbors, LINE_NEIGHBORS)], np.flatnonzero(sparse), viewpoint)
+    out = np.zeros(len(pts), dtype=bool)
+    chosen = np.flatnonzero(~sparse)
+    if len(chosen) == 0:
+        return out
+    m = min(idx.shape[1], GRAPH_NEIGHBORS)
+    chosen = chosen[_surface_variation(pts, chosen, idx[chosen, :m]) >= STRAY_COMPANY_VARIATION]
+    chosen = chosen[(~dense[idx[chosen]]).sum(axis=1) >= STRAY_COMPANY_SHARE * idx.shape[1]]
+    out[chosen] = ~_on_line(pts, idx[chosen, :min(idx.shape[1], LINE_NEIGHBORS)], chosen, viewpoint)
+    return out
 
 
 def _surface_variation(pts, chosen, around) -> np.ndarray:
@@ -476,15 +499,20 @@ def select_outliers(points, k_neighbors: int = 50, density_scale: str = "surroun
                     prob_threshold: float = 0.0, viewpoint=None) -> dict:
     """Stage 1 and its decision as the filters apply it (pco::selectOutliers): ``pro``, ``detached``, ``veil`` (None
     without a ``viewpoint``), ``angular_step``, ``structure`` (under the surroundings scale only), the δ applied as ``threshold`` (``prob_threshold``,
-    0: automatic), ``reasons`` (0 kept, 1 sparse, 2 small group, 3 veil) and ``selected``."""
+    0: automatic), ``among_strays``, ``reasons`` (0 kept, 1 sparse, 2 small group, 3 veil, 4 among strays) and
+    ``selected``."""
     pro, detached = local_density(points, k_neighbors, density_scale, min_component_size, prob_threshold, viewpoint)
     threshold = prob_threshold if prob_threshold > 0 else automatic_threshold(pro, density_scale)
     veil, step = veil_points(points, k_neighbors, viewpoint) if viewpoint is not None else (None, 0.0)
+    surroundings = density_scale == "surroundings"
     structure = (structure_points(points, pro, threshold, k_neighbors, veil, viewpoint)
-                 if density_scale == "surroundings" else np.zeros(len(pro), dtype=bool))
-    reasons = np.select([structure, pro >= threshold, np.zeros_like(structure) if veil is None else veil, detached],
-                        [0, 1, 3, 2], 0)
+                 if surroundings else np.zeros(len(pro), dtype=bool))
+    strays = (among_strays(points, pro, threshold, k_neighbors, viewpoint)
+              if surroundings else np.zeros(len(pro), dtype=bool))
+    reasons = np.select([structure, pro >= threshold, np.zeros_like(structure) if veil is None else veil, strays,
+                         detached], [0, 1, 3, 4, 2], 0)
     return {"pro": pro, "detached": detached, "veil": veil, "angular_step": step, "structure": structure,
+            "among_strays": strays,
             "threshold": threshold, "reasons": reasons, "selected": reasons != 0}
 
 

@@ -47,6 +47,7 @@ import numpy as np
 
 from . import las_io
 from ._plugin import TWO_STAGE
+from .pipelines import REASON_NAMES
 
 LAS_CHUNK_POINTS = 2_000_000
 """LAS/LAZ inputs are read this many points at a time, so no process holds a whole input."""
@@ -54,6 +55,9 @@ HALO_NEIGHBOR_DISTANCES = 3.0
 """The first halo is this many times the largest k-th neighbour distance of a sample of the tile's points
 (a point's pro reads its k neighbours and the nearest few of theirs)."""
 HALO_SAMPLE = 2000
+COMPANY_BAND_DISTANCES = 1.5
+"""The band stage 1 scores reaches at least this many times the largest k-th neighbour distance of the sample:
+a point that may lie among strays reads whether its k neighbours are kept."""
 HALO_THINNED = 200_000
 LATE_SHARE = 0.01
 """When at most this share of a tile's points reached beyond its halo (strays far from everything), they are
@@ -276,8 +280,10 @@ def _window(grid: Grid, tile: int, halo: float, load: Callable[[int], dict]) -> 
 def _first_halos(xyz: np.ndarray, k: int, plane_neighbours: int, grid: Grid) -> tuple[float, float]:
     """The first halo and band of a tile, estimated on a sample of its points: the halo HALO_NEIGHBOR_DISTANCES
     times the 99th percentile of their k-th neighbour distances (a point's pro reads its k neighbours and
-    the nearest few of theirs; the strays beyond are judged late, ``_late_stage1``); the band, whose points stage 1 scores so that stage 2 knows which are kept, as many times
-    the 99.9th percentile of the distance to the neighbour the widest plane reads. In a tile of more than
+    the nearest few of theirs; the strays beyond are judged late, ``_late_stage1``); the band, whose points stage 1
+    scores so that stage 2 and the share of strays around a point know which are kept, as many times the 99.9th
+    percentile of the distance to the neighbour the widest plane reads, and at least COMPANY_BAND_DISTANCES times
+    that of the k-th. In a tile of more than
     HALO_THINNED points, the distances are those to the (k × share)-th neighbour among a random share of
     HALO_THINNED of them: about the same, at a fraction of the cost. Estimates only: each tile's run
     checks every point."""
@@ -293,6 +299,7 @@ def _first_halos(xyz: np.ndarray, k: int, plane_neighbours: int, grid: Grid) -> 
     distance = cKDTree(thinned).query(sample, k=max(ranks) + 1)[0]
     halo = HALO_NEIGHBOR_DISTANCES * np.percentile(distance[:, ranks[0]], 99)
     band = HALO_NEIGHBOR_DISTANCES * np.percentile(distance[:, ranks[1]], 99.9) if plane_neighbours else 0.0
+    band = max(band, COMPANY_BAND_DISTANCES * np.percentile(distance[:, ranks[0]], 99.9))
     return float(halo), float(min(halo, band))
 
 
@@ -604,7 +611,7 @@ def _final_task(tile: int, work: str, guard: float | None, output: str, las_head
             ms = pymeshlab.MeshSet()
             ms.add_mesh(pymeshlab.Mesh(vertex_matrix=xyz))
             write_atomically(target, ms.save_current_mesh, overwrite=True)
-    reasons = np.bincount(result["reason"][~result["duplicate"]].astype(np.int64), minlength=4)
+    reasons = np.bincount(result["reason"][~result["duplicate"]].astype(np.int64), minlength=len(REASON_NAMES) + 1)
     return {"tile": tile, "kept": int(len(ids)), "moved": moved, "reasons": reasons.tolist(),
             "duplicates": int(result["duplicate"].sum()), "output": str(target) if len(ids) else None,
             "peak_bytes": _peak_bytes()}
@@ -790,11 +797,10 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
                                            suffix) for t in tiles])
     finals.sort(key=lambda r: r["tile"])
     reasons = np.sum([r["reasons"] for r in finals], axis=0)
-    names = {1: "sparse", 2: "small group", 3: "veil"}
     run = TiledRun(
         inputs=[str(p) for p in inputs], output=str(output), work=str(work), tile_size=float(tile_size),
         tiles=len(tiles), points=total, kept=int(sum(r["kept"] for r in finals)),
-        reasons={names[i]: int(c) for i, c in enumerate(reasons) if i}, duplicates=int(sum(r["duplicates"] for r in finals)),
+        reasons={REASON_NAMES[i]: int(c) for i, c in enumerate(reasons) if i}, duplicates=int(sum(r["duplicates"] for r in finals)),
         projected=int(sum(r["moved"] for r in finals)), guard=guard,
         halos=[s["halo"] for s in summary.values()], bands=[s["band"] for s in summary.values()],
         reruns=sum(s["reruns"] for s in summary.values()), late_points=sum(s["late"] for s in summary.values()),

@@ -533,3 +533,42 @@ TEST(LocalDensity, WithAViewpointACanopysLeavesStay) {
     EXPECT_GE(4 * leaf_veil_kept, 3 * leaf_veil) << leaf_veil_kept << " of " << leaf_veil << " kept in the volume";
     EXPECT_LE(100 * leaf_removed, leaf_points) << leaf_removed << " of " << leaf_points;
 }
+
+TEST(LocalDensity, StraysFarFromTheSurfaceGoWithTheirCompanyAndASurfaceAmongThemStays) {
+    // A plane sampled 0.01 apart, 250 strays over a volume above it (as sparse around one another as around
+    // the plane: far from it, their density alone keeps many), a blob of 12 among them and a small square patch
+    // sampled as densely as the plane, 0.8 above it.
+    std::mt19937 rng(11);
+    std::vector<double> xyz;
+    appendPatch(xyz, rng, 80, 80, 0.0, 0.0, 0.01, 0.0005, false);
+    const std::size_t strays_begin = xyz.size() / 3;
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int i = 0; i < 250; ++i) pco_test::append(xyz, 0.8 * u(rng), 0.8 * u(rng), 0.1 + 1.2 * u(rng));
+    const std::size_t blob_begin = xyz.size() / 3;
+    std::normal_distribution<double> g(0.0, 0.004);
+    for (int i = 0; i < 12; ++i) pco_test::append(xyz, 0.2 + g(rng), 0.6 + g(rng), 1.0 + g(rng));
+    const std::size_t patch_begin = xyz.size() / 3;
+    appendPatch(xyz, rng, 15, 15, 0.5, 0.5, 0.01, 0.0005, false);
+    for (std::size_t i = patch_begin; i < xyz.size() / 3; ++i) xyz[3 * i + 2] += 0.8;
+    const std::size_t n = xyz.size() / 3;
+
+    const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
+    std::size_t strays_kept_by_density = 0, among = 0, kept_strays = 0;
+    for (std::size_t i = strays_begin; i < patch_begin; ++i) {
+        strays_kept_by_density += selection.density.probability[i] < selection.threshold;
+        among += selection.reasons[i] == OutlierReason::AmongStrays;
+        kept_strays += selection.reasons[i] == OutlierReason::Kept;
+    }
+    EXPECT_GT(strays_kept_by_density, 60u) << "far from the plane, the strays' density alone keeps many";
+    EXPECT_GT(among, strays_kept_by_density / 2) << "most of those lie among strays";
+    EXPECT_LT(kept_strays, strays_kept_by_density / 3);
+    for (std::size_t i = blob_begin; i < patch_begin; ++i) EXPECT_NE(selection.reasons[i], OutlierReason::Kept) << i;
+    for (std::size_t i = 0; i < strays_begin; ++i) ASSERT_EQ(selection.reasons[i], OutlierReason::Kept) << i;
+    std::size_t patch_removed = 0;
+    for (std::size_t i = patch_begin; i < n; ++i) patch_removed += selection.reasons[i] != OutlierReason::Kept;
+    EXPECT_LE(patch_removed, 4u) << "a flat patch among the strays has its own points around it";
+    EXPECT_EQ(outlierScore(selection.density, selection.reasons)[blob_begin] == 1.0,
+              selection.reasons[blob_begin] != OutlierReason::Sparse);
+    // The other scales read the paper's Eq 4 alone.
+    EXPECT_TRUE(localDensity(view(xyz), withScale(DensityScale::Neighborhood)).among_strays.empty());
+}

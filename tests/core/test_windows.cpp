@@ -72,7 +72,8 @@ TEST(Window, ExactPointsGetTheWholeCloudsStage1) {
         detached += part.detached[i];
     }
     EXPECT_EQ(inner_exact, inner) << "a tenth of the square from the edge, every surface point is exact";
-    EXPECT_GE(detached, 24u) << "the blobs at x = 0.2 and 0.45 are judged in the window, without its largest part";
+    // The blob at x = 0.45 lies among strays: its points read the pro of strays beyond the window's edge.
+    EXPECT_GE(detached, 12u) << "the blob at x = 0.2 is judged in the window, without its largest part";
     EXPECT_GT(exact, w.source.size() * 8 / 10);
     // The blob across the edge: its points in the window cannot tell their group's size.
     for (std::size_t i = 0; i < w.source.size(); ++i)
@@ -96,7 +97,7 @@ TEST(Window, ExactPointsGetTheWholeCloudsStage1) {
 TEST(Window, CrownsAttachedToTheGroundAreJudgedAsInTheWholeCloud) {
     const std::vector<double> whole = pco_test::groundWithCrowns();
     const DensityResult full = localDensity(view(whole), DensityParams{});
-    for (double edge : {2.6, 1.15}) {  // the crowns well inside; then the window's edge through them
+    for (double edge : {3.6, 1.15}) {  // the crowns well inside; then the window's edge through them
         const Window w = windowBelow(whole, edge);
         const DensityResult part = localDensity(w.view(), DensityParams{});
         const double threshold = automaticThreshold(part.probability, DensityScale::Surroundings);
@@ -137,8 +138,13 @@ TEST(Window, ContextPointsServeAsNeighboursOnly) {
                 continue;
             }
             ++own;
-            EXPECT_EQ(exact_part[i], exact_all[i]) << "the context's points are measured where they are needed";
-            if (whole[3 * w.source[i] + 2] < 0.01) EXPECT_TRUE(exact_part[i]) << "the halo holds all a surface point needs";
+            EXPECT_LE(exact_part[i], exact_all[i]) << "a point without pro makes no result exact";
+            // A point that may lie among strays reads its k neighbours' pro: a neighbour-only point among them
+            // leaves it inexact. A surface point a tenth from the context reads none.
+            if (whole[3 * w.source[i] + 2] < 0.01 && whole[3 * w.source[i]] < 0.4) {
+                EXPECT_EQ(exact_part[i], exact_all[i]) << "the context's points are measured where they are needed";
+                EXPECT_TRUE(exact_part[i]) << "the halo holds all a surface point needs";
+            }
             if (!exact_part[i]) continue;
             ++exact;
             EXPECT_EQ(part.density.probability[i], full.density.probability[w.source[i]]);

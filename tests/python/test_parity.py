@@ -65,6 +65,7 @@ def test_stage1_probabilities_and_selection(plugin, name, scale):
     assert result["outlier_number"] == selected.sum()
     assert result["detached_number"] == expected["detached"].sum()
     assert result["structure_number"] == expected["structure"].sum()
+    assert result["among_strays_number"] == (expected["reasons"] == 4).sum()
 
 
 @pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "scan_with_veil"])
@@ -77,7 +78,7 @@ def test_viewpoint_veil_points_and_reasons(plugin, name):
     expected = ref.select_outliers(points, 50, viewpoint=viewpoint)
     assert result["angular_step"] == pytest.approx(expected["angular_step"], rel=1e-9)
     np.testing.assert_array_equal(selected, expected["selected"])
-    for code, key in ((1, "sparse_number"), (2, "small_group_number"), (3, "veil_number")):
+    for code, key in ((1, "sparse_number"), (2, "small_group_number"), (3, "veil_number"), (4, "among_strays_number")):
         assert result[key] == (expected["reasons"] == code).sum()
     assert result["structure_number"] == expected["structure"].sum()
     assert expected["veil"].any() == (name != "cube")  # the samples' sparse outliers are veil points seen from afar

@@ -241,6 +241,60 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
     return structure;
 }
 
+/// DensityResult::among_strays by position: which of the \p scored points (empty: all) that their density keeps
+/// (pro below \p threshold) fill a volume with their \p m nearest (rows of \p neighbors, stride
+/// \p stored) and have at least kStrayCompanyShare of their k neighbours removed by their density (\p dense 0
+/// where scored), on no line. In a window (\p pro_reach set), \p reach (by position, resized) tells how far the
+/// share looked for the points it decides, to their neighbours' pro reach, and \p unseen marks those of them
+/// with a neighbour that has no pro (a neighbour-only point of the window).
+std::vector<std::uint8_t> amongStrays(const KnnIndex& index, const std::vector<std::uint32_t>& neighbors, int stored,
+                                      int m, const std::vector<std::uint8_t>& dense,
+                                      const std::vector<std::uint8_t>& scored, const std::vector<double>& pro,
+                                      double threshold, const std::array<double, 3>* viewpoint, int k, int threads,
+                                      const std::vector<double>& pro_reach, std::vector<double>& reach,
+                                      std::vector<std::uint8_t>& unseen) {
+    reach.assign(pro_reach.empty() ? 0 : pro.size(), 0.0);
+    unseen.assign(reach.size(), 0);
+    const PointsView points = index.orderedPoints();
+    const std::size_t n = pro.size();
+    std::vector<std::uint8_t> strays(n);
+    std::vector<std::uint32_t> candidates;
+    {
+        std::vector<std::uint32_t> nearest(m + 1);
+        for (std::size_t s = 0; s < n; ++s) {
+            if (!(scored.empty() || scored[s]) || !(pro[s] < threshold)) continue;
+            std::copy_n(&neighbors[s * stored], m, nearest.begin());
+            if (surfaceVariationAround(points, static_cast<std::uint32_t>(s), nearest.data(), m) >= kStrayCompanyVariation)
+                candidates.push_back(static_cast<std::uint32_t>(s));
+        }
+    }
+    const bool window = !pro_reach.empty();
+    const int line = std::min(k, kLineNeighbors);
+    const long long count = static_cast<long long>(candidates.size());
+#pragma omp parallel num_threads(threads)
+    {
+        std::vector<std::uint32_t> found(k + 1), scratch(k + 1);
+        std::vector<double> dist_sq(k), scratch_sq(k + 1);
+#pragma omp for schedule(dynamic, 16)
+        for (long long c = 0; c < count; ++c) {
+            const std::uint32_t s = candidates[c];
+            const int got = index.neighborsOfPosition(s, k, found.data(), dist_sq.data(), scratch.data(),
+                                                      scratch_sq.data());
+            int removed = 0;
+            for (int j = 0; j < got; ++j) {
+                const std::uint32_t q = found[j];
+                const bool has_pro = scored.empty() || scored[q];
+                removed += has_pro && !dense[q];
+                if (!window) continue;
+                reach[s] = std::max(reach[s], std::sqrt(dist_sq[j]) + (has_pro ? pro_reach[q] : 0.0));
+                unseen[s] = unseen[s] || !has_pro;
+            }
+            strays[s] = removed >= kStrayCompanyShare * got && !onLine(points, s, found.data(), std::min(got, line), viewpoint);
+        }
+    }
+    return strays;
+}
+
 /// What the neighbour graph and the attachment of small groups read of each point, by position.
 struct PointFacts {
     const std::vector<double>& spacing;       ///< as the links measure it
@@ -680,6 +734,13 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
     for (std::size_t s = 0; s < n; ++s)
         dense[s] = (scored.empty() || scored[s]) &&
                    (pro[s] < out.threshold || (!out.density.structure.empty() && out.density.structure[s]));
+    // In a window: how far the share of strays around each point looked, and where it read a point without pro.
+    std::vector<double> company_reach;
+    std::vector<std::uint8_t> company_unseen;
+    if (params.density_scale == DensityScale::Surroundings)
+        out.density.among_strays = amongStrays(index, out.neighbors, out.stored, m, dense, scored, pro, out.threshold,
+                                               params.use_viewpoint ? &params.viewpoint : nullptr, k, threads,
+                                               visitor.reach, company_reach, company_unseen);
     if (params.min_component_size > 0)
         components = detachedComponents(index, out.neighbors, out.stored, m,
                                         {visitor.spacing, dense, scored, margin_by_position, visitor.mth_distance,
@@ -696,9 +757,11 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
                 out.density.group_exact[s] = 0;
                 continue;
             }
+            if (!company_reach.empty()) out.density.reach[s] = std::max(out.density.reach[s], company_reach[s]);
             out.density.pro_exact[s] = out.density.reach[s] < margin_by_position[s];
+            if (!company_unseen.empty() && company_unseen[s]) out.density.group_exact[s] = 0;
             if (components.link_reach.empty()) continue;
-            out.density.group_exact[s] = components.exact[s];
+            out.density.group_exact[s] = out.density.group_exact[s] && components.exact[s];
             out.density.reach[s] = std::max(out.density.reach[s], components.link_reach[s]);
         }
     }
@@ -783,6 +846,8 @@ std::vector<OutlierReason> outlierReasons(const DensityResult& result, double th
             reasons[i] = OutlierReason::Sparse;
         else if (i < result.veil.size() && result.veil[i])
             reasons[i] = OutlierReason::Veil;
+        else if (i < result.among_strays.size() && result.among_strays[i])
+            reasons[i] = OutlierReason::AmongStrays;
         else if (i < result.detached.size() && result.detached[i])
             reasons[i] = OutlierReason::SmallGroup;
     }
@@ -805,7 +870,7 @@ std::vector<std::uint8_t> removedMask(const std::vector<OutlierReason>& reasons)
 std::vector<double> outlierScore(const DensityResult& result, const std::vector<OutlierReason>& reasons) {
     std::vector<double> score = result.probability;
     for (std::size_t i = 0; i < score.size(); ++i)
-        if (reasons[i] == OutlierReason::SmallGroup || reasons[i] == OutlierReason::Veil) score[i] = 1.0;
+        if (reasons[i] != OutlierReason::Kept && reasons[i] != OutlierReason::Sparse) score[i] = 1.0;
     return score;
 }
 

@@ -46,7 +46,8 @@ std::vector<T> toCallerOrder(const std::vector<T>& by_position, const KnnIndex& 
 inline DensityResult toCallerOrder(const DensityResult& by_position, const KnnIndex& index) {
     return {toCallerOrder(by_position.probability, index), toCallerOrder(by_position.detached, index),
             toCallerOrder(by_position.veil, index), by_position.angular_step,
-            toCallerOrder(by_position.structure, index), by_position.largest_component,
+            toCallerOrder(by_position.structure, index), toCallerOrder(by_position.among_strays, index),
+            by_position.largest_component,
             toCallerOrder(by_position.pro_exact, index), toCallerOrder(by_position.group_exact, index),
             toCallerOrder(by_position.reach, index), by_position.viewpoint_estimate};
 }

@@ -29,12 +29,16 @@ struct DensityResult {
     /// for points another δ would remove. Under DensityScale::Surroundings only (the others read the paper's
     /// Eq 4 alone): empty under the others.
     std::vector<std::uint8_t> structure;
+    /// 1 where a point that its density keeps lies among strays (kStrayCompanyShare); under
+    /// DensityScale::Surroundings only: empty under the others.
+    std::vector<std::uint8_t> among_strays;
     /// Points in the largest component of the neighbour graph; 0 when min_component_size is 0.
     std::size_t largest_component = 0;
     /// For a window of a larger cloud (PointsView::margin): 1 where the point's pro is exactly the whole
     /// cloud's (its neighbours and the neighbours their statistics read lie within its margin), and 1
     /// where its group test is (its links' ends and, in a small component, all its members' lie within
-    /// their margins). Empty for a whole cloud; see exactReasons.
+    /// their margins) and, for a point that may lie among strays, all its k neighbours have a pro. Empty for a
+    /// whole cloud; see exactReasons.
     std::vector<std::uint8_t> pro_exact, group_exact;
     /// In a window: how far from each point its pro and its links looked, as far as the window let it see.
     std::vector<double> reach;
@@ -68,9 +72,10 @@ enum class OutlierReason : std::uint8_t {
     Sparse = 1,      ///< pro ≥ δ: far from its neighbours for the sampling around it
     SmallGroup = 2,  ///< in a detached component with fewer than min_component_size points
     Veil = 3,        ///< far from its neighbours for the scanner's angular step at its range
+    AmongStrays = 4, ///< dense enough, but most of what lies around it is sparse outliers (kStrayCompanyShare)
 };
 
-/// The reason of each point: Kept on a structure, else Sparse, else Veil, else SmallGroup.
+/// The reason of each point: Kept on a structure, else Sparse, else Veil, else AmongStrays, else SmallGroup.
 std::vector<OutlierReason> outlierReasons(const DensityResult& result, double threshold);
 
 /// In a window (DensityResult::pro_exact set): 1 where the point's reason is the whole cloud's: its pro is
@@ -81,7 +86,7 @@ std::vector<std::uint8_t> exactReasons(const DensityResult& result, const std::v
 std::vector<std::uint8_t> removedMask(const std::vector<OutlierReason>& reasons);
 
 /// What the filters store as vertex quality: pro, or 1 for the points removed for another reason
-/// than their density (small groups, veil points), which pro alone would show as trustworthy.
+/// than their density (small groups, veil points, points among strays), which pro alone would show as trustworthy.
 std::vector<double> outlierScore(const DensityResult& result, const std::vector<OutlierReason>& reasons);
 
 /// Stage 1 and its decision, as both filters apply it.

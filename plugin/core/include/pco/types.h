@@ -169,6 +169,17 @@ constexpr double kLineSightDegrees = 20.0;
 /// facade scene (medium, seed 1) the canopy's loss fell from 3.2 % to 1.4 % (benchmarks/RESULTS.md).
 constexpr double kVolumeVariation = 0.1;
 constexpr double kVolumeRemovedShare = 0.1;
+/// Under DensityScale::Surroundings, a point that its density keeps is removed as lying among strays when at least
+/// kStrayCompanyShare of its k neighbours are removed by their density (pro ≥ δ, not on a line), it and its
+/// kGraphNeighbors nearest fill a volume (surface variation at least kStrayCompanyVariation) and it lies on no
+/// line (kLineNeighbors): sparse outliers far from every surface have only one another around them, as sparse
+/// as themselves, and so do the blobs among them. A surface, a scan row, a wire or a canopy has its own kept
+/// points around it. Chosen on the labelled benchmark and on nine scanner runs already seen (the tuning runs,
+/// facade medium 1, street coarse 1, facade fine 4, objects coarse 1, airborne medium 1) with the reference:
+/// a share of 0.2 removed canopy leaves, the surface variation over all k neighbours (a wire's are the mixed
+/// pixels behind it) removed wire points; the result in benchmarks/RESULTS.md.
+constexpr double kStrayCompanyShare = 0.3;
+constexpr double kStrayCompanyVariation = 0.05;
 /// Under DensityScale::Surroundings the automatic δ is fixed: 1 − exp(−kSurroundingsRatio), reached by
 /// a point whose nearest neighbours lie this many surrounding spacings away.
 constexpr double kSurroundingsRatio = 4.0;
