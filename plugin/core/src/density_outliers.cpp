@@ -257,17 +257,21 @@ std::vector<std::uint8_t> amongStrays(const KnnIndex& index, const std::vector<s
     unseen.assign(reach.size(), 0);
     const PointsView points = index.orderedPoints();
     const std::size_t n = pro.size();
-    std::vector<std::uint8_t> strays(n);
-    std::vector<std::uint32_t> candidates;
+    std::vector<std::uint8_t> strays(n);  // first: which points fill a volume with their m nearest
+#pragma omp parallel num_threads(threads)
     {
         std::vector<std::uint32_t> nearest(m + 1);
-        for (std::size_t s = 0; s < n; ++s) {
+#pragma omp for schedule(static)
+        for (long long s = 0; s < static_cast<long long>(n); ++s) {
             if (!(scored.empty() || scored[s]) || !(pro[s] < threshold)) continue;
             std::copy_n(&neighbors[s * stored], m, nearest.begin());
-            if (surfaceVariationAround(points, static_cast<std::uint32_t>(s), nearest.data(), m) >= kStrayCompanyVariation)
-                candidates.push_back(static_cast<std::uint32_t>(s));
+            strays[s] = surfaceVariationAround(points, static_cast<std::uint32_t>(s), nearest.data(), m) >=
+                        kStrayCompanyVariation;
         }
     }
+    std::vector<std::uint32_t> candidates;
+    for (std::size_t s = 0; s < n; ++s)
+        if (strays[s]) candidates.push_back(static_cast<std::uint32_t>(s));
     const bool window = !pro_reach.empty();
     const int line = std::min(k, kLineNeighbors);
     const long long count = static_cast<long long>(candidates.size());
