@@ -175,6 +175,25 @@ bool inVolumeOfKept(PointsView points, std::uint32_t s, std::uint32_t* nearest, 
     return gone < kVolumeRemovedShare * count && surfaceVariationAround(points, s, nearest, count) > kVolumeVariation;
 }
 
+/// Calls \p visit(s, nearest, dist_sq, got) for each of the \p points (positions), in parallel, with its \p wanted
+/// nearest neighbours (got of them, nearest first) and their squared distances.
+template <class Visit>
+void withNearest(const KnnIndex& index, const std::vector<std::uint32_t>& points, int wanted, int threads, Visit&& visit) {
+    const long long count = static_cast<long long>(points.size());
+#pragma omp parallel num_threads(threads)
+    {
+        std::vector<std::uint32_t> found(wanted + 1), scratch(wanted + 1);
+        std::vector<double> dist_sq(wanted + 1), scratch_sq(wanted + 1);
+#pragma omp for schedule(dynamic, 16)
+        for (long long c = 0; c < count; ++c) {
+            const std::uint32_t s = points[c];
+            const int got = index.neighborsOfPosition(s, wanted, found.data(), dist_sq.data(), scratch.data(),
+                                                      scratch_sq.data());
+            visit(s, found.data(), dist_sq.data(), got);
+        }
+    }
+}
+
 /// DensityResult::veil by position, from what each point looks like from the scanner (\p seen) and the
 /// cloud's angular \p step: a range gap over kVeilRatio steps (kVeilSheetRatio on a sheet along the line of
 /// sight), or over kVeilUncontinuedRatio steps where no neighbour continues the point and it and its \p k
@@ -191,19 +210,9 @@ std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<Se
             uncontinued.push_back(static_cast<std::uint32_t>(s));
     }
     const PointsView points = index.orderedPoints();
-    const long long count = static_cast<long long>(uncontinued.size());
-#pragma omp parallel num_threads(threads)
-    {
-        std::vector<std::uint32_t> found(k + 1), scratch(k + 1);
-        std::vector<double> dist_sq(k + 1), scratch_sq(k + 1);
-#pragma omp for schedule(dynamic, 16)
-        for (long long c = 0; c < count; ++c) {
-            const std::uint32_t s = uncontinued[c];
-            const int got = index.neighborsOfPosition(s, k, found.data(), dist_sq.data(), scratch.data(),
-                                                      scratch_sq.data());
-            veil[s] = surfaceVariationAround(points, s, found.data(), got) <= kVeilUncontinuedFlatness;
-        }
-    }
+    withNearest(index, uncontinued, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
+        veil[s] = surfaceVariationAround(points, s, found, got) <= kVeilUncontinuedFlatness;
+    });
     return veil;
 }
 
@@ -223,21 +232,11 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
     }
     const int line = std::min(k, kLineNeighbors);
     const int wanted = veil.empty() ? line : std::max(line, k);
-    const long long count = static_cast<long long>(candidates.size());
-#pragma omp parallel num_threads(threads)
-    {
-        std::vector<std::uint32_t> found(wanted + 1), scratch(wanted + 1);
-        std::vector<double> dist_sq(wanted), scratch_sq(wanted + 1);
-#pragma omp for schedule(dynamic, 16)
-        for (long long c = 0; c < count; ++c) {
-            const std::uint32_t s = candidates[c];
-            const int got = index.neighborsOfPosition(s, wanted, found.data(), dist_sq.data(), scratch.data(),
-                                                      scratch_sq.data());
-            structure[s] = onLine(points, s, found.data(), std::min(got, line), viewpoint) ||
-                           (!veil.empty() && veil[s] && pro[s] < threshold &&
-                            inVolumeOfKept(points, s, found.data(), std::min(got, k), removed));
-        }
-    }
+    withNearest(index, candidates, wanted, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
+        structure[s] = onLine(points, s, found, std::min(got, line), viewpoint) ||
+                       (!veil.empty() && veil[s] && pro[s] < threshold &&
+                        inVolumeOfKept(points, s, found, std::min(got, k), removed));
+    });
     return structure;
 }
 
@@ -274,28 +273,18 @@ std::vector<std::uint8_t> amongStrays(const KnnIndex& index, const std::vector<s
         if (strays[s]) candidates.push_back(static_cast<std::uint32_t>(s));
     const bool window = !pro_reach.empty();
     const int line = std::min(k, kLineNeighbors);
-    const long long count = static_cast<long long>(candidates.size());
-#pragma omp parallel num_threads(threads)
-    {
-        std::vector<std::uint32_t> found(k + 1), scratch(k + 1);
-        std::vector<double> dist_sq(k), scratch_sq(k + 1);
-#pragma omp for schedule(dynamic, 16)
-        for (long long c = 0; c < count; ++c) {
-            const std::uint32_t s = candidates[c];
-            const int got = index.neighborsOfPosition(s, k, found.data(), dist_sq.data(), scratch.data(),
-                                                      scratch_sq.data());
-            int removed = 0;
-            for (int j = 0; j < got; ++j) {
-                const std::uint32_t q = found[j];
-                const bool has_pro = scored.empty() || scored[q];
-                removed += has_pro && !dense[q];
-                if (!window) continue;
-                reach[s] = std::max(reach[s], std::sqrt(dist_sq[j]) + (has_pro ? pro_reach[q] : 0.0));
-                unseen[s] = unseen[s] || !has_pro;
-            }
-            strays[s] = removed >= kStrayCompanyShare * got && !onLine(points, s, found.data(), std::min(got, line), viewpoint);
+    withNearest(index, candidates, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double* dist_sq, int got) {
+        int removed = 0;
+        for (int j = 0; j < got; ++j) {
+            const std::uint32_t q = found[j];
+            const bool has_pro = scored.empty() || scored[q];
+            removed += has_pro && !dense[q];
+            if (!window) continue;
+            reach[s] = std::max(reach[s], std::sqrt(dist_sq[j]) + (has_pro ? pro_reach[q] : 0.0));
+            unseen[s] = unseen[s] || !has_pro;
         }
-    }
+        strays[s] = removed >= kStrayCompanyShare * got && !onLine(points, s, found, std::min(got, line), viewpoint);
+    });
     return strays;
 }
 
