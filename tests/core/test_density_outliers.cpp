@@ -39,6 +39,13 @@ void appendPatch(std::vector<double>& xyz, std::mt19937& rng, int nx, int ny, do
         }
 }
 
+/// A flat square of 80 × 80 scan points 0.01 apart at z = 0 (noise 0.0005), drawn from \p rng.
+std::vector<double> flatSquare(std::mt19937& rng) {
+    std::vector<double> xyz;
+    appendPatch(xyz, rng, 80, 80, 0.0, 0.0, 0.01, 0.0005, false);
+    return xyz;
+}
+
 /// Stage 1 at its defaults and its automatic δ: each point's reason.
 std::vector<OutlierReason> defaultReasons(const std::vector<double>& xyz, DensityResult& result) {
     result = localDensity(view(xyz), DensityParams{});
@@ -458,8 +465,7 @@ TEST(LocalDensity, ADashedWireStaysThoughItsDensityAloneWouldRemoveIt) {
     // A plane sampled 0.01 apart, a wire 0.3 above it hit every 0.06 (a scanner's rows crossing a thin
     // wire), and a lone stray at the wire's height off its line.
     std::mt19937 rng(5);
-    std::vector<double> xyz;
-    appendPatch(xyz, rng, 80, 80, 0.0, 0.0, 0.01, 0.0005, false);
+    std::vector<double> xyz = flatSquare(rng);
     const std::size_t wire_begin = xyz.size() / 3;
     std::normal_distribution<double> noise(0.0, 0.001);
     for (int d = 0; d < 12; ++d) pco_test::append(xyz, 0.07 + 0.06 * d, 0.4 + noise(rng), 0.3 + noise(rng));
@@ -539,8 +545,7 @@ TEST(LocalDensity, StraysFarFromTheSurfaceGoWithTheirCompanyAndASurfaceAmongThem
     // the plane: far from it, their density alone keeps many), a blob of 12 among them and a small square patch
     // sampled as densely as the plane, 0.8 above it.
     std::mt19937 rng(11);
-    std::vector<double> xyz;
-    appendPatch(xyz, rng, 80, 80, 0.0, 0.0, 0.01, 0.0005, false);
+    std::vector<double> xyz = flatSquare(rng);
     const std::size_t strays_begin = xyz.size() / 3;
     std::uniform_real_distribution<double> u(0.0, 1.0);
     for (int i = 0; i < 250; ++i) pco_test::append(xyz, 0.8 * u(rng), 0.8 * u(rng), 0.1 + 1.2 * u(rng));
