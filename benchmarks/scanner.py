@@ -11,7 +11,7 @@ Runs are (scene, setting, seed). The method was tuned on the TUNING runs only; e
 for the small groups' attachment, chosen on all of them; of seeds 4-6 only the SEEN runs were looked at
 one by one (for the veil-sheet test, the scanner position's estimate and the structure rules), and all
 of seeds 1-6 once in per-scene means (for the structure rules); of the FRESH seeds 7-9 only the summary of
-their first run and SEEN_FRESH.
+their first run and SEEN_FRESH, and after the among-strays rule's first full run SEEN_STRAYS.
 Needs the benchmark extras: pip install -r benchmarks/requirements.txt, and Debian's pcl-tools.
 """
 from __future__ import annotations
@@ -45,7 +45,10 @@ SEEN_ESTIMATE = [("street", "fine", 4), ("facade", "coarse", 5), ("objects", "fi
 SEEN_STRUCTURE = [("street", "coarse", 1), ("objects", "coarse", 1), ("airborne", "medium", 1)]
 # Seeds 7-9 looked at one by one after their first run: a crown lost there led to kAttachOutsideCandidates.
 SEEN_FRESH = [("airborne", "fine", 9)]
-SEEN = SEEN_VEIL + SEEN_ESTIMATE + SEEN_STRUCTURE + SEEN_FRESH
+# Looked at one by one after a full run of the among-strays rule (pco::kStrayCompany…): a small bunny lost there
+# led to sparing small groups on a line or a sheet.
+SEEN_STRAYS = [("objects", "coarse", 2), ("objects", "coarse", 6), ("objects", "coarse", 8)]
+SEEN = SEEN_VEIL + SEEN_ESTIMATE + SEEN_STRUCTURE + SEEN_FRESH + SEEN_STRAYS
 LOST = 0.5  # an object counts as lost when at least half its points are removed
 
 
@@ -217,9 +220,14 @@ def main() -> None:
             + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_FRESH) + " (a crown lost: the attachment now looks "
             "past strays, kAttachOutsideCandidates). The adjacent rays' test (pco::kVeilContinuation…, "
             "kVeilUncontinued…) was chosen on runs already named: the tuning runs, facade medium 1, street coarse 1, "
-            "objects coarse 1, facade coarse 4, street medium 4, facade medium 5. The runs named are left out of "
-            "the held-out summaries that follow.\n\n"
-            "### Fresh seeds 7–9, never looked at but in their first run's summary\n\n"
+            "objects coarse 1, facade coarse 4, street medium 4, facade medium 5. The among-strays rule "
+            "(pco::kStrayCompany…) was chosen on the labelled benchmark and on runs already named (the tuning runs, "
+            "facade medium 1, street coarse 1, facade fine 4, objects coarse 1, airborne medium 1); after its first "
+            "full run, in which a small bunny went, on "
+            + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_STRAYS) + " and objects coarse 4 (small groups on a line "
+            "or a sheet are now spared). The runs named are left out of the held-out summaries that follow.\n\n"
+            "### Fresh seeds 7–9, never looked at but in the summaries of their first run and of the among-strays "
+            "rule's first run\n\n"
             + table(rows, lambda r: r["fresh"] and r["held_out"])
             + "\n\n### Held-out runs of seeds 1–6 (seen in per-scene means once; the groups' attachment was "
             "chosen on seeds 1–3)\n\n" + table(rows, lambda r: r["held_out"] and not r["fresh"])

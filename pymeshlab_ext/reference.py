@@ -176,19 +176,23 @@ def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, 
     return structure
 
 
-def among_strays(points, pro, prob_threshold: float, k_neighbors: int = 50, viewpoint=None) -> np.ndarray:
-    """True where a point that pro < ``prob_threshold`` keeps lies among strays: it and its
+def among_strays(points, pro, prob_threshold: float, k_neighbors: int = 50, viewpoint=None,
+                 min_component_size: int = 30) -> np.ndarray:
+    """True where a point that pro < ``prob_threshold`` keeps, in no small component of the neighbour graph on a
+    line or a sheet (as local_density's group test reads it), lies among strays: it and its
     ``GRAPH_NEIGHBORS`` nearest fill a volume (surface variation at least ``STRAY_COMPANY_VARIATION``), at least
     ``STRAY_COMPANY_SHARE`` of its k nearest are removed by their density (pro ≥ δ and on no line,
-    structure_points' line test) and it lies on no line itself."""
+    structure_points' line test) and it lies on no line itself. None with ``min_component_size=0`` (no graph)."""
     pts = _as_points(points)
     pro = np.asarray(pro, dtype=np.float64)
-    _, idx = neighbors(pts, k_neighbors)
+    out = np.zeros(len(pts), dtype=bool)
+    if min_component_size == 0 or len(pts) == 0:
+        return out
+    dist, idx = neighbors(pts, k_neighbors)
     sparse = pro >= prob_threshold
     dense = ~sparse
     dense[sparse] = _on_line(pts, idx[sparse, :min(k_neighbors, LINE_NEIGHBORS)], np.flatnonzero(sparse), viewpoint)
-    out = np.zeros(len(pts), dtype=bool)
-    chosen = np.flatnonzero(~sparse)
+    chosen = np.flatnonzero(~sparse & ~_flat_small_groups(pts, dist, idx, min_component_size))
     if len(chosen) == 0:
         return out
     m = min(idx.shape[1], GRAPH_NEIGHBORS)
@@ -262,7 +266,9 @@ def _on_dense_surface(pts, idx, spacing, scale, rank, candidates) -> np.ndarray:
     return out
 
 
-def _detached_components(pts, dist, idx, mean_dist, min_component_size, dense) -> np.ndarray:
+def _graph_components(pts, dist, idx, mean_dist):
+    """The neighbour graph's components: ``(spacing, component, count, order, bounds, largest)``, with ``order``
+    the points sorted by component and ``bounds`` each component's slice of it."""
     n, k = idx.shape
     m = min(k, GRAPH_NEIGHBORS)
     spacing = np.where(dist[:, m - 1] > 0, dist[:, m - 1], mean_dist)
@@ -277,7 +283,33 @@ def _detached_components(pts, dist, idx, mean_dist, min_component_size, dense) -
     count = np.bincount(component)
     order = np.argsort(component, kind="stable")
     bounds = np.r_[0, np.cumsum(count)]
-    largest = int(np.argmax(count))
+    return spacing, component, count, order, bounds, int(np.argmax(count))
+
+
+def _is_flat_group(pts, members) -> bool:
+    """Whether a group of 4 or more points lies on a line or a sheet (surface variation below ``MIN_GROUP_SCATTER``;
+    coincident points count as 1/3)."""
+    if len(members) < 4:
+        return False
+    offsets = pts[members] - pts[members[0]]  # as the core: exact zeros for coincident points
+    centred = offsets - offsets.mean(axis=0)
+    eigenvalues = np.linalg.eigvalsh(centred.T @ centred)
+    return eigenvalues.sum() > 0 and eigenvalues[0] / eigenvalues.sum() < MIN_GROUP_SCATTER
+
+
+def _flat_small_groups(pts, dist, idx, min_component_size) -> np.ndarray:
+    """True for the points of the components other than the largest with fewer than ``min_component_size`` points
+    that lie on a line or a sheet."""
+    _, component, count, order, bounds, largest = _graph_components(pts, dist, idx, dist.mean(axis=1))
+    flat = np.zeros(len(count), dtype=bool)
+    for c in np.flatnonzero(count < min_component_size):
+        flat[c] = c != largest and _is_flat_group(pts, order[bounds[c]:bounds[c + 1]])
+    return flat[component]
+
+
+def _detached_components(pts, dist, idx, mean_dist, min_component_size, dense) -> np.ndarray:
+    m = min(idx.shape[1], GRAPH_NEIGHBORS)
+    spacing, component, count, order, bounds, largest = _graph_components(pts, dist, idx, mean_dist)
     apart = np.zeros(len(count), dtype=bool)
     for c in np.flatnonzero(count < min_component_size):
         if c == largest:
@@ -285,15 +317,8 @@ def _detached_components(pts, dist, idx, mean_dist, min_component_size, dense) -
         members = order[bounds[c]:bounds[c + 1]]
         checked = min(m, len(members) - 1)
         inside = np.count_nonzero(component[idx[members, :checked]] == c)
-        if inside < CLOSED_GROUP_SHARE * len(members) * checked:
+        if inside < CLOSED_GROUP_SHARE * len(members) * checked or _is_flat_group(pts, members):
             continue
-        if len(members) >= 4:
-            offsets = pts[members] - pts[members[0]]  # as the core: exact zeros for coincident points
-            centred = offsets - offsets.mean(axis=0)
-            eigenvalues = np.linalg.eigvalsh(centred.T @ centred)
-            variation = eigenvalues[0] / eigenvalues.sum() if eigenvalues.sum() > 0 else 1 / 3
-            if variation < MIN_GROUP_SCATTER:
-                continue
         apart[c] = True
     kept_anyway = count >= min_component_size
     kept_anyway[largest] = True
@@ -507,7 +532,7 @@ def select_outliers(points, k_neighbors: int = 50, density_scale: str = "surroun
     surroundings = density_scale == "surroundings"
     structure = (structure_points(points, pro, threshold, k_neighbors, veil, viewpoint)
                  if surroundings else np.zeros(len(pro), dtype=bool))
-    strays = (among_strays(points, pro, threshold, k_neighbors, viewpoint)
+    strays = (among_strays(points, pro, threshold, k_neighbors, viewpoint, min_component_size)
               if surroundings else np.zeros(len(pro), dtype=bool))
     reasons = np.select([structure, pro >= threshold, np.zeros_like(structure) if veil is None else veil, strays,
                          detached], [0, 1, 3, 4, 2], 0)

@@ -555,6 +555,14 @@ TEST(LocalDensity, StraysFarFromTheSurfaceGoWithTheirCompanyAndASurfaceAmongThem
     const std::size_t patch_begin = xyz.size() / 3;
     appendPatch(xyz, rng, 15, 15, 0.5, 0.5, 0.01, 0.0005, false);
     for (std::size_t i = patch_begin; i < xyz.size() / 3; ++i) xyz[3 * i + 2] += 0.8;
+    // A far object's few points: the corner of a box, two faces of 2 × 5 points 0.02 apart (volume-like
+    // around each point, flat as a group).
+    const std::size_t small_begin = xyz.size() / 3;
+    for (int i = 0; i < 2; ++i)
+        for (int z = 0; z < 5; ++z) {
+            pco_test::append(xyz, 0.1 + 0.02 * i, 0.1, 0.9 + 0.02 * z);
+            pco_test::append(xyz, 0.1, 0.12 + 0.02 * i, 0.9 + 0.02 * z);
+        }
     const std::size_t n = xyz.size() / 3;
 
     const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
@@ -570,7 +578,11 @@ TEST(LocalDensity, StraysFarFromTheSurfaceGoWithTheirCompanyAndASurfaceAmongThem
     for (std::size_t i = blob_begin; i < patch_begin; ++i) EXPECT_NE(selection.reasons[i], OutlierReason::Kept) << i;
     for (std::size_t i = 0; i < strays_begin; ++i) ASSERT_EQ(selection.reasons[i], OutlierReason::Kept) << i;
     std::size_t patch_removed = 0;
-    for (std::size_t i = patch_begin; i < n; ++i) patch_removed += selection.reasons[i] != OutlierReason::Kept;
+    for (std::size_t i = patch_begin; i < small_begin; ++i) patch_removed += selection.reasons[i] != OutlierReason::Kept;
+    std::size_t small_among = 0;
+    for (std::size_t i = small_begin; i < n; ++i) small_among += selection.density.among_strays[i];
+    EXPECT_EQ(small_among, 0u) << "a small group on a sheet is what a scanner sees of a far object";
+    for (std::size_t i = small_begin; i < n; ++i) EXPECT_EQ(selection.reasons[i], OutlierReason::Kept) << i;
     EXPECT_LE(patch_removed, 4u) << "a flat patch among the strays has its own points around it";
     EXPECT_EQ(outlierScore(selection.density, selection.reasons)[blob_begin] == 1.0,
               selection.reasons[blob_begin] != OutlierReason::Sparse);

@@ -241,14 +241,15 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
 }
 
 /// DensityResult::among_strays by position: which of the \p scored points (empty: all) that their density keeps
-/// (pro below \p threshold) fill a volume with their \p m nearest (rows of \p neighbors, stride
+/// (pro below \p threshold) and that lie in no \p flat_group fill a volume with their \p m nearest (rows of \p neighbors, stride
 /// \p stored) and have at least kStrayCompanyShare of their k neighbours removed by their density (\p dense 0
 /// where scored), on no line. In a window (\p pro_reach set), \p reach (by position, resized) tells how far the
 /// share looked for the points it decides, to their neighbours' pro reach, and \p unseen marks those of them
 /// with a neighbour that has no pro (a neighbour-only point of the window).
 std::vector<std::uint8_t> amongStrays(const KnnIndex& index, const std::vector<std::uint32_t>& neighbors, int stored,
                                       int m, const std::vector<std::uint8_t>& dense,
-                                      const std::vector<std::uint8_t>& scored, const std::vector<double>& pro,
+                                      const std::vector<std::uint8_t>& scored,
+                                      const std::vector<std::uint8_t>& flat_group, const std::vector<double>& pro,
                                       double threshold, const std::array<double, 3>* viewpoint, int k, int threads,
                                       const std::vector<double>& pro_reach, std::vector<double>& reach,
                                       std::vector<std::uint8_t>& unseen) {
@@ -262,7 +263,7 @@ std::vector<std::uint8_t> amongStrays(const KnnIndex& index, const std::vector<s
         std::vector<std::uint32_t> nearest(m + 1);
 #pragma omp for schedule(static)
         for (long long s = 0; s < static_cast<long long>(n); ++s) {
-            if (!(scored.empty() || scored[s]) || !(pro[s] < threshold)) continue;
+            if (!(scored.empty() || scored[s]) || !(pro[s] < threshold) || flat_group[s]) continue;
             std::copy_n(&neighbors[s * stored], m, nearest.begin());
             strays[s] = surfaceVariationAround(points, static_cast<std::uint32_t>(s), nearest.data(), m) >=
                         kStrayCompanyVariation;
@@ -416,6 +417,10 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
 /// The small detached components (see DensityResult) and, in a window, which points' group test is exact.
 struct Components {
     std::vector<std::uint8_t> detached;
+    /// 1 for the points of a small component (fewer than min_component_size points, at least 4) that lies on a
+    /// line or a sheet (below kMinGroupScatter): what a scanner sees of a small or far object, spared the
+    /// among-strays test.
+    std::vector<std::uint8_t> flat_group;
     std::vector<std::uint8_t> exact;  ///< in a window only
     std::vector<double> link_reach;   ///< in a window only: how far each point's links looked
     std::size_t largest = 0;          ///< points in the largest component
@@ -514,6 +519,7 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
     // rest of the surface; a scan row seen at a grazing angle, a piece of wire or a far object's few
     // points lie on a line or a sheet: they stay.
     out.detached.assign(n, 0);
+    out.flat_group.assign(n, 0);
     out.largest = start[largest + 1] - start[largest];
     if (window) out.exact.assign(n, 1);
     std::vector<std::uint32_t> apart;          // roots of the small groups that stand apart and fill a volume
@@ -527,12 +533,14 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
             if (!complete[r])
                 for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.exact[members[p]] = 0;
         }
+        const bool flat = size >= 4 && surfaceVariation(points, &members[start[r]], size) < kMinGroupScatter;
+        if (flat)
+            for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.flat_group[members[p]] = 1;
         const int checked = static_cast<int>(std::min<std::size_t>(m, size - 1));
         std::size_t inside = 0;
         for (std::uint32_t p = start[r]; p < start[r + 1]; ++p)
             for (int j = 0; j < checked; ++j) inside += root[neighbors[members[p] * stored + j]] == r;
-        if (inside < kClosedGroupShare * static_cast<double>(size * checked)) continue;
-        if (size >= 4 && surfaceVariation(points, &members[start[r]], size) < kMinGroupScatter) continue;
+        if (inside < kClosedGroupShare * static_cast<double>(size * checked) || flat) continue;
         apart.push_back(static_cast<std::uint32_t>(r));
     }
     std::vector<std::uint8_t> kept_anyway(n, 0);  // by root
@@ -727,18 +735,19 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
     for (std::size_t s = 0; s < n; ++s)
         dense[s] = (scored.empty() || scored[s]) &&
                    (pro[s] < out.threshold || (!out.density.structure.empty() && out.density.structure[s]));
-    // In a window: how far the share of strays around each point looked, and where it read a point without pro.
-    std::vector<double> company_reach;
-    std::vector<std::uint8_t> company_unseen;
-    if (params.density_scale == DensityScale::Surroundings)
-        out.density.among_strays = amongStrays(index, out.neighbors, out.stored, m, dense, scored, pro, out.threshold,
-                                               params.use_viewpoint ? &params.viewpoint : nullptr, k, threads,
-                                               visitor.reach, company_reach, company_unseen);
     if (params.min_component_size > 0)
         components = detachedComponents(index, out.neighbors, out.stored, m,
                                         {visitor.spacing, dense, scored, margin_by_position, visitor.mth_distance,
                                          visitor.reach},
                                         index.spatialOrder(), params.min_component_size, has_row, threads);
+    // In a window: how far the share of strays around each point looked, and where it read a point without pro.
+    std::vector<double> company_reach;
+    std::vector<std::uint8_t> company_unseen;
+    if (params.density_scale == DensityScale::Surroundings && params.min_component_size > 0)
+        out.density.among_strays = amongStrays(index, out.neighbors, out.stored, m, dense, scored,
+                                               components.flat_group, pro, out.threshold,
+                                               params.use_viewpoint ? &params.viewpoint : nullptr, k, threads,
+                                               visitor.reach, company_reach, company_unseen);
     out.density.detached = params.min_component_size > 0 ? std::move(components.detached) : std::vector<std::uint8_t>(n, 0);
     out.density.largest_component = components.largest;
     if (margin) {

@@ -30,7 +30,7 @@ struct DensityResult {
     /// Eq 4 alone): empty under the others.
     std::vector<std::uint8_t> structure;
     /// 1 where a point that its density keeps lies among strays (kStrayCompanyShare); under
-    /// DensityScale::Surroundings only: empty under the others.
+    /// DensityScale::Surroundings with min_component_size above 0 only: empty otherwise.
     std::vector<std::uint8_t> among_strays;
     /// Points in the largest component of the neighbour graph; 0 when min_component_size is 0.
     std::size_t largest_component = 0;
