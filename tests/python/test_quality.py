@@ -16,8 +16,9 @@ def test_defaults_remove_sparse_outliers_and_keep_the_surface(plugin, name):
     ms.compute_selection_point_cloud_outliers_by_density()
     selected = ms.current_mesh().vertex_selection_array()
     # Precision first (README, "Reading the paper"): sparse outliers whose neighbours are other sparse
-    # outliers look like a sparse surface and some stay.
-    assert selected[labels == SPARSE].mean() >= 0.85
+    # outliers look like a sparse surface to their density; most of them go as lying among strays (reason 4),
+    # without which the box kept more than a tenth.
+    assert selected[labels == SPARSE].mean() >= 0.9
     assert selected[labels == INLIER].mean() <= 0.005
 
 
