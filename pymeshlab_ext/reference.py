@@ -43,6 +43,8 @@ DENSE_SURFACE_SIGMAS = 3.0
 DENSE_SURFACE_SLACK = 0.1
 CLOSED_GROUP_SHARE = 0.9
 MIN_GROUP_SCATTER = 0.1
+BLOB_FLATNESS_SCALE = 0.33  # kBlobFlatnessScale
+BLOB_FLATNESS_POINTS = 4.0
 AUTOMATIC_THRESHOLD_SIGMAS = 4.0
 _MIN_THRESHOLD_GAP = 0.05
 _MIN_PLANARITY = 1e-6
@@ -95,7 +97,7 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     ``detached`` is True for the points of every connected component of the neighbour graph other
     than the largest that has fewer than ``min_component_size`` points, is closed (at least
     ``CLOSED_GROUP_SHARE`` of its points' first min(``GRAPH_NEIGHBORS``, size − 1) neighbours lie in it)
-    and fills a volume (fewer than 4 points, or surface variation at least ``MIN_GROUP_SCATTER``;
+    and fills a volume (fewer than 4 points, or surface variation at least :func:`flat_group_bound`;
     coincident points count as 1/3), unless it lies near a kept part: a component of
     at least ``MIN_ATTACHED_GROUP`` points whose point lies within ``GROUP_ATTACH_FACTOR`` times the smaller of
     its and an outside point's spacings of that point, the first of its ``ATTACH_OUTSIDE_CANDIDATES`` nearest
@@ -286,15 +288,23 @@ def _graph_components(pts, dist, idx, mean_dist):
     return spacing, component, count, order, bounds, int(np.argmax(count))
 
 
+def flat_group_bound(size: int) -> float:
+    """The surface variation below which a group of ``size`` points is flat: ``MIN_GROUP_SCATTER``, or less for
+    few points, so that at most 1 in 20 blobs of that size (points drawn from an isotropic normal distribution)
+    passes as flat by chance (pco::flatGroupBound)."""
+    gap = max(0.0, 1.0 - np.sqrt(BLOB_FLATNESS_POINTS / size))
+    return min(MIN_GROUP_SCATTER, BLOB_FLATNESS_SCALE * gap * gap)
+
+
 def _is_flat_group(pts, members) -> bool:
-    """Whether a group of 4 or more points lies on a line or a sheet (surface variation below ``MIN_GROUP_SCATTER``;
-    coincident points count as 1/3)."""
+    """Whether a group of 4 or more points lies on a line or a sheet (surface variation below
+    :func:`flat_group_bound`; coincident points count as 1/3)."""
     if len(members) < 4:
         return False
     offsets = pts[members] - pts[members[0]]  # as the core: exact zeros for coincident points
     centred = offsets - offsets.mean(axis=0)
     eigenvalues = np.linalg.eigvalsh(centred.T @ centred)
-    return eigenvalues.sum() > 0 and eigenvalues[0] / eigenvalues.sum() < MIN_GROUP_SCATTER
+    return eigenvalues.sum() > 0 and eigenvalues[0] / eigenvalues.sum() < flat_group_bound(len(members))
 
 
 def _flat_small_groups(pts, dist, idx, min_component_size) -> np.ndarray:

@@ -391,6 +391,20 @@ TEST(DetachedComponents, SmallGroupsOnALineOrASheetAreKept) {
     EXPECT_EQ(std::count(result.detached.begin(), result.detached.end(), 1), 0);
 }
 
+TEST(DetachedComponents, AFewPointsFlatByChanceAreABlobAndAFewPointsOfASheetAreNot) {
+    // Two boxes' corners 0.01 across, far from the sphere: 0.003 deep (surface variation 0.043, flat below
+    // kMinGroupScatter but not below what 8 random points reach 1 time in 20) and 0.0002 deep (a sheet).
+    auto xyz = pco_test::noisySphere(4000, 0.002, 14);
+    for (double depth : {0.003, 0.0002})
+        for (int corner = 0; corner < 8; ++corner)
+            pco_test::append(xyz, 0.01 * (corner & 1), 0.01 * ((corner >> 1) & 1),
+                             (depth > 0.001 ? 1.6 : -1.7) + depth * (corner >> 2));
+    const auto result = localDensity(view(xyz), DensityParams{});
+    EXPECT_EQ(std::count(result.detached.begin(), result.detached.begin() + 4000, 1), 0);
+    EXPECT_EQ(std::count(result.detached.begin() + 4000, result.detached.begin() + 4008, 1), 8);
+    EXPECT_EQ(std::count(result.detached.begin() + 4008, result.detached.end(), 1), 0);
+}
+
 TEST(DetachedComponents, SmallGroupsNearAKeptPartStay) {
     // Crowns over the ground seen from the air: apart, filling a volume, a few spacings off a kept part.
     auto xyz = pco_test::groundWithCrowns();

@@ -82,6 +82,19 @@ def test_non_finite_points_are_rejected_with_their_count():
         ref.local_density(pts, 5)
 
 
+def test_flat_group_bound_passes_few_random_blobs_and_every_sheet():
+    rng = np.random.default_rng(3)
+    for size in (5, 6, 8, 10, 15, 20, 29):
+        blobs = rng.normal(size=(4000, size, 3))
+        sheets = blobs * np.array([1.0, 1.0, 0.01])
+        blobs_flat = np.mean([ref._is_flat_group(p, np.arange(size)) for p in blobs])
+        # About 1 in 20 where the bound is below MIN_GROUP_SCATTER, fewer above it.
+        assert (0.02 if size <= 10 else 0.0) <= blobs_flat <= 0.06, (size, blobs_flat)
+        assert all(ref._is_flat_group(p, np.arange(size)) for p in sheets[:200])
+    assert ref.flat_group_bound(30) == ref.flat_group_bound(1000) == ref.MIN_GROUP_SCATTER
+    assert ref.flat_group_bound(4) == 0.0
+
+
 def test_small_groups_near_a_kept_part_stay():
     points = ground_with_crowns()  # ground 0–1599, crowns 1600–1624 (low) and 1625–1649 (by it), blob 1650–1674
     _, detached = ref.local_density(points)

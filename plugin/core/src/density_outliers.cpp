@@ -26,11 +26,24 @@ constexpr double kClosedGroupShare = 0.9;
 // sampled evenly across the line of sight 0.1 (variances 1/18 along it, 1/4 across), a ball of
 // points up to 1/3.
 constexpr double kMinGroupScatter = 0.1;
+// A few points drawn from an isotropic normal distribution (a blob, as birds or insects) often lie that flat by
+// chance, the fewer the more often. A small group counts as flat only when flatter than 19 in 20 such blobs of
+// its size: below kBlobFlatnessScale (1 − √(kBlobFlatnessPoints / size))², a fit of that 5th percentile from 5 to
+// 20 points, and never above kMinGroupScatter (tests/python/test_reference.py draws the blobs). A line or a
+// noisy sheet scores far less.
+constexpr double kBlobFlatnessScale = 0.33;
+constexpr double kBlobFlatnessPoints = 4.0;
 // 4 robust sigmas: measured best on the labelled benchmark (benchmarks/RESULTS.md).
 constexpr double kAutomaticThresholdSigmas = 4.0;
 // On noisy scans the surface's 99th percentile of pro lies 0.05 above its median
 // (benchmarks/reading_the_paper.md); regular meshes have almost no spread and need the floor.
 constexpr double kMinThresholdGap = 0.05;
+
+/// The surface variation below which a small component of \p size points is flat (see kBlobFlatnessScale).
+double flatGroupBound(std::size_t size) {
+    const double gap = std::max(0.0, 1.0 - std::sqrt(kBlobFlatnessPoints / static_cast<double>(size)));
+    return std::min(kMinGroupScatter, kBlobFlatnessScale * gap * gap);
+}
 
 double distance(const double* p, const double* q) {
     return std::sqrt((p[0] - q[0]) * (p[0] - q[0]) + (p[1] - q[1]) * (p[1] - q[1]) + (p[2] - q[2]) * (p[2] - q[2]));
@@ -418,7 +431,7 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
 struct Components {
     std::vector<std::uint8_t> detached;
     /// 1 for the points of a small component (fewer than min_component_size points, at least 4) that lies on a
-    /// line or a sheet (below kMinGroupScatter): what a scanner sees of a small or far object, spared the
+    /// line or a sheet (below flatGroupBound): what a scanner sees of a small or far object, spared the
     /// among-strays test.
     std::vector<std::uint8_t> flat_group;
     std::vector<std::uint8_t> exact;  ///< in a window only
@@ -533,7 +546,7 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
             if (!complete[r])
                 for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.exact[members[p]] = 0;
         }
-        const bool flat = size >= 4 && surfaceVariation(points, &members[start[r]], size) < kMinGroupScatter;
+        const bool flat = size >= 4 && surfaceVariation(points, &members[start[r]], size) < flatGroupBound(size);
         if (flat)
             for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.flat_group[members[p]] = 1;
         const int checked = static_cast<int>(std::min<std::size_t>(m, size - 1));
