@@ -157,7 +157,8 @@ def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, 
     a structure: it lies on a line through at least ``LINE_SIDE_MEMBERS`` of its ``LINE_NEIGHBORS`` nearest
     neighbours on each side of it, each within ``LINE_DEGREES`` of the line seen from it (the line
     through one of them, more than ``LINE_SIGHT_DEGREES`` from the line of sight from ``viewpoint`` when
-    given); or it is a veil point below the δ whose k nearest neighbours and itself fill a volume (surface
+    given); or it ends one (one of those neighbours has it among its own and lies on such a line along the
+    direction to it); or it is a veil point below the δ whose k nearest neighbours and itself fill a volume (surface
     variation above ``VOLUME_VARIATION``) in which fewer than ``VOLUME_REMOVED_SHARE`` of them are removed."""
     pts = _as_points(points)
     pro = np.asarray(pro, dtype=np.float64)
@@ -170,6 +171,8 @@ def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, 
     _, idx = neighbors(pts, max(k_neighbors, line) if veil.any() else line)
     chosen = np.flatnonzero(removed)
     structure[chosen] = _on_line(pts, idx[chosen, :line], chosen, viewpoint)
+    ends = chosen[~structure[chosen]]
+    structure[ends] = _ends_line(pts, idx[:, :line], ends, viewpoint)
     volume = np.flatnonzero(veil & (pro < prob_threshold) & ~structure)
     if len(volume):
         around = idx[volume, :k_neighbors]
@@ -216,28 +219,42 @@ def _surface_variation(pts, chosen, around) -> np.ndarray:
 
 def _on_line(pts, idx, chosen, viewpoint) -> np.ndarray:
     """For the points ``chosen`` with their nearest neighbours ``idx`` (one row each): the line test of
-    structure_points."""
+    structure_points (:func:`_line_along` the line through one of them)."""
     offsets = pts[idx] - pts[chosen][:, None, :]
-    count = idx.shape[1]
-    tan_sq = np.tan(np.deg2rad(LINE_DEGREES)) ** 2
-    if viewpoint is not None:
-        sight = pts[chosen] - np.asarray(viewpoint, dtype=np.float64)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            sight = sight / np.linalg.norm(sight, axis=1, keepdims=True)
-        sight = np.nan_to_num(sight)
     found = np.zeros(len(chosen), dtype=bool)
-    for c in range(count):
-        length = np.linalg.norm(offsets[:, c], axis=1)
-        usable = length > 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = offsets[:, c] / length[:, None]
-        if viewpoint is not None:
-            usable &= np.abs(np.einsum("ni,ni->n", u, sight)) <= np.cos(np.deg2rad(LINE_SIGHT_DEGREES))
-        along = np.einsum("nki,ni->nk", offsets, np.nan_to_num(u))
-        member = (offsets ** 2).sum(axis=2) - along ** 2 <= tan_sq * along ** 2
-        sides = np.minimum((member & (along > 0)).sum(axis=1), (member & (along < 0)).sum(axis=1))
-        found |= usable & (sides >= LINE_SIDE_MEMBERS)
+    for c in range(idx.shape[1]):
+        found |= _line_along(offsets, offsets[:, c], pts[chosen], viewpoint)
     return found
+
+
+def _ends_line(pts, idx, chosen, viewpoint) -> np.ndarray:
+    """Per ``chosen`` point: whether one of its neighbours (rows of ``idx``) has it among its own and lies on a
+    line along the direction to it (as :func:`_on_line` counts the members)."""
+    found = np.zeros(len(chosen), dtype=bool)
+    for j in range(idx.shape[1]):
+        near = idx[chosen, j]
+        mutual = (idx[near] == chosen[:, None]).any(axis=1)
+        offsets = pts[idx[near]] - pts[near][:, None, :]
+        found |= mutual & _line_along(offsets, pts[chosen] - pts[near], pts[near], viewpoint)
+    return found
+
+
+def _line_along(offsets, direction, at, viewpoint) -> np.ndarray:
+    """Per row: whether the line from ``at`` along ``direction`` holds ``LINE_SIDE_MEMBERS`` of the ``offsets``
+    (from ``at``) on each side within ``LINE_DEGREES``, more than ``LINE_SIGHT_DEGREES`` from the line of sight."""
+    tan_sq = np.tan(np.deg2rad(LINE_DEGREES)) ** 2
+    length = np.linalg.norm(direction, axis=1)
+    usable = length > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        u = np.nan_to_num(direction / length[:, None])
+        if viewpoint is not None:
+            sight = np.nan_to_num((at - np.asarray(viewpoint, dtype=np.float64)) /
+                                  np.linalg.norm(at - np.asarray(viewpoint, dtype=np.float64), axis=1, keepdims=True))
+            usable &= np.abs(np.einsum("ni,ni->n", u, sight)) <= np.cos(np.deg2rad(LINE_SIGHT_DEGREES))
+    along = np.einsum("nki,ni->nk", offsets, u)
+    member = (offsets ** 2).sum(axis=2) - along ** 2 <= tan_sq * along ** 2
+    return usable & (np.minimum((member & (along > 0)).sum(axis=1), (member & (along < 0)).sum(axis=1))
+                     >= LINE_SIDE_MEMBERS)
 
 
 def _eq2(dist, scale) -> np.ndarray:

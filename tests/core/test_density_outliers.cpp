@@ -475,7 +475,7 @@ TEST(DetachedComponents, RejectsNegativeMinimumSize) {
     EXPECT_THROW(localDensity(view(xyz), params), std::invalid_argument);
 }
 
-TEST(LocalDensity, ADashedWireStaysThoughItsDensityAloneWouldRemoveIt) {
+TEST(LocalDensity, ADashedWireStaysToItsEndsThoughItsDensityAloneWouldRemoveIt) {
     // A plane sampled 0.01 apart, a wire 0.3 above it hit every 0.06 (a scanner's rows crossing a thin
     // wire), and a lone stray at the wire's height off its line.
     std::mt19937 rng(5);
@@ -489,9 +489,9 @@ TEST(LocalDensity, ADashedWireStaysThoughItsDensityAloneWouldRemoveIt) {
     int sparse_by_density = 0;
     for (std::size_t i = wire_begin; i < stray; ++i) {
         sparse_by_density += selection.density.probability[i] >= selection.threshold;
-        // Two of its points or more on each side (kLineSideMembers): all but the last two at each end.
-        const bool inner = i >= wire_begin + 2 && i + 2 < stray;
-        EXPECT_EQ(selection.reasons[i] == OutlierReason::Kept, inner) << i - wire_begin;
+        // Two of its points or more on each side (kLineSideMembers), or, for the last two at each end, on the
+        // line of a neighbour that has them.
+        EXPECT_EQ(selection.reasons[i], OutlierReason::Kept) << i - wire_begin;
     }
     EXPECT_EQ(sparse_by_density, 12) << "the wire is sparse for the plane under it";
     EXPECT_EQ(selection.reasons[stray], OutlierReason::Sparse);

@@ -88,6 +88,10 @@ def test_flat_group_bound_passes_few_random_blobs_and_every_sheet():
         blobs = rng.normal(size=(4000, size, 3))
         sheets = blobs * np.array([1.0, 1.0, 0.01])
         blobs_flat = np.mean([ref._is_flat_group(p, np.arange(size)) for p in blobs])
+        below_scatter = np.mean([ref._surface_variation(p, np.array([0]), np.arange(1, size)[None])[0]
+                                 < ref.MIN_GROUP_SCATTER for p in blobs])
+        if size in (5, 20):  # README: most 5-point blobs lie below MIN_GROUP_SCATTER, few 20-point ones
+            assert below_scatter > 0.5 if size == 5 else below_scatter < 0.04, (size, below_scatter)
         # About 1 in 20 where the bound is below MIN_GROUP_SCATTER, fewer above it.
         assert (0.02 if size <= 10 else 0.0) <= blobs_flat <= 0.06, (size, blobs_flat)
         assert all(ref._is_flat_group(p, np.arange(size)) for p in sheets[:200])
@@ -163,14 +167,15 @@ def dashed_wire_over_a_plane():
     return np.vstack([plane, wire, [[0.4, 0.1, 0.3]]])
 
 
-def test_a_dashed_wire_is_a_structure_and_a_stray_is_not():
+def test_a_dashed_wire_is_a_structure_to_its_ends_and_a_stray_is_not():
     points = dashed_wire_over_a_plane()
     chosen = ref.select_outliers(points)
     wire = slice(6400, 6412)
     assert (chosen["pro"][wire] >= chosen["threshold"]).all()  # sparse for the plane under it
-    # Two of its points or more on each side of a kept one: all but the last two at each end.
-    inner = (np.arange(12) >= 2) & (np.arange(12) < 10)
-    np.testing.assert_array_equal(chosen["structure"][wire], inner)
+    # Two of its points or more on each side, or, for the last two at each end, on a neighbour's line that has.
+    assert chosen["structure"][wire].all()
+    ends = np.r_[0, 1, 10, 11]
+    assert not ref._on_line(points, ref.neighbors(points, ref.LINE_NEIGHBORS)[1][6400 + ends], 6400 + ends, None).any()
     assert chosen["reasons"][6412] == 1 and not chosen["structure"][6412]
     # Seen along the wire, its line is a line of sight: no structure (mixed pixels line up along their rays).
     along = ref.select_outliers(points, viewpoint=[-3.0, 0.4, 0.3])

@@ -3,6 +3,7 @@
 #include "pco/density_outliers.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -144,31 +145,39 @@ double surfaceVariation(PointsView points, const std::uint32_t* members, std::si
     return sum > 0.0 ? eigenvalues(0) / sum : 1.0 / 3.0;
 }
 
-/// Whether \p s lies on a line through kLineSideMembers or more of its \p count nearest neighbours on each side
-/// of it, each within kLineDegrees of the line seen from \p s (the line through one of them), the line more
-/// than kLineSightDegrees from the line of sight from \p viewpoint (when not null).
-bool onLine(PointsView points, std::size_t s, const std::uint32_t* nearest, int count,
-            const std::array<double, 3>* viewpoint) {
+/// Whether, seen from \p s, the line along the unit \p u holds kLineSideMembers or more of its \p count nearest
+/// neighbours on each side, each within kLineDegrees of it, and runs more than kLineSightDegrees from the line
+/// of sight \p sight (unit; zero: none).
+bool lineAlong(PointsView points, const Eigen::Vector3d& p, const std::uint32_t* nearest, int count,
+               const Eigen::Vector3d& u, const Eigen::Vector3d& sight) {
     constexpr double degree = 3.14159265358979323846 / 180.0;
     static const double tan_sq = std::pow(std::tan(kLineDegrees * degree), 2);
     static const double sight_cosine = std::cos(kLineSightDegrees * degree);
+    if (std::abs(u.dot(sight)) > sight_cosine) return false;
+    int ahead = 0, behind = 0;
+    for (int j = 0; j < count; ++j) {
+        const Eigen::Vector3d offset = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - p;
+        const double along = offset.dot(u);
+        if (offset.squaredNorm() - along * along > tan_sq * along * along) continue;
+        ahead += along > 0.0;
+        behind += along < 0.0;
+    }
+    return std::min(ahead, behind) >= kLineSideMembers;
+}
+
+Eigen::Vector3d sightTo(const Eigen::Vector3d& p, const std::array<double, 3>* viewpoint) {
+    return viewpoint ? (p - Eigen::Map<const Eigen::Vector3d>(viewpoint->data())).normalized() : Eigen::Vector3d::Zero();
+}
+
+/// Whether \p s lies on a line through kLineSideMembers or more of its \p count nearest neighbours on each side
+/// of it (lineAlong the line through one of them), seen from \p viewpoint (when not null).
+bool onLine(PointsView points, std::size_t s, const std::uint32_t* nearest, int count,
+            const std::array<double, 3>* viewpoint) {
     const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
-    const Eigen::Vector3d sight =
-        viewpoint ? (p - Eigen::Map<const Eigen::Vector3d>(viewpoint->data())).normalized() : Eigen::Vector3d::Zero();
+    const Eigen::Vector3d sight = sightTo(p, viewpoint);
     for (int c = 0; c < count; ++c) {
         const Eigen::Vector3d to = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[c])) - p;
-        if (!(to.squaredNorm() > 0.0)) continue;
-        const Eigen::Vector3d u = to.normalized();
-        if (std::abs(u.dot(sight)) > sight_cosine) continue;
-        int ahead = 0, behind = 0;
-        for (int j = 0; j < count; ++j) {
-            const Eigen::Vector3d offset = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - p;
-            const double along = offset.dot(u);
-            if (offset.squaredNorm() - along * along > tan_sq * along * along) continue;
-            ahead += along > 0.0;
-            behind += along < 0.0;
-        }
-        if (std::min(ahead, behind) >= kLineSideMembers) return true;
+        if (to.squaredNorm() > 0.0 && lineAlong(points, p, nearest, count, to.normalized(), sight)) return true;
     }
     return false;
 }
@@ -229,12 +238,39 @@ std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<Se
     return veil;
 }
 
+/// Whether \p s, on no line itself, ends one: one of its \p count nearest neighbours (\p found, squared distances
+/// \p dist_sq) has \p s among its own count nearest and lies on a line along the direction to \p s (lineAlong,
+/// seen from \p viewpoint when not null). \p reach, when not null, grows to how far that looked.
+bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found, const double* dist_sq, int count,
+              const std::array<double, 3>* viewpoint, double* reach) {
+    const PointsView points = index.orderedPoints();
+    std::array<std::uint32_t, kLineNeighbors + 1> around, scratch;
+    std::array<double, kLineNeighbors + 1> around_sq, scratch_sq;
+    const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
+    for (int j = 0; j < count; ++j) {
+        const std::uint32_t q = found[j];
+        const int got = index.neighborsOfPosition(q, count, around.data(), around_sq.data(), scratch.data(),
+                                                  scratch_sq.data());
+        if (got == 0) continue;
+        if (reach) *reach = std::max(*reach, std::sqrt(dist_sq[j]) + std::sqrt(around_sq[got - 1]));
+        if (std::find(around.begin(), around.begin() + got, s) == around.begin() + got) continue;
+        const Eigen::Map<const Eigen::Vector3d> from(points.point(q));
+        const Eigen::Vector3d to = p - from;
+        if (to.squaredNorm() > 0.0 &&
+            lineAlong(points, from, around.data(), got, to.normalized(), sightTo(from, viewpoint)))
+            return true;
+    }
+    return false;
+}
+
 /// DensityResult::structure by position: which of the \p scored points (empty: all) that \p threshold or the
-/// \p veil test (empty: none) from \p viewpoint (null: none) removes lie on a line, or, veil points dense enough
-/// for \p threshold, in a volume of kept points.
+/// \p veil test (empty: none) from \p viewpoint (null: none) removes lie on a line or end one, or, veil points
+/// dense enough for \p threshold, in a volume of kept points. In a window (\p reach not null), \p reach (by
+/// position, resized) tells how far the line ends' test looked.
 std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector<double>& pro,
                                         const std::vector<std::uint8_t>& veil, const std::array<double, 3>* viewpoint,
-                                        const std::vector<std::uint8_t>& scored, double threshold, int k, int threads) {
+                                        const std::vector<std::uint8_t>& scored, double threshold, int k, int threads,
+                                        std::vector<double>* reach) {
     const PointsView points = index.orderedPoints();
     const std::size_t n = pro.size();
     std::vector<std::uint8_t> removed(n), structure(n);
@@ -249,6 +285,13 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
         structure[s] = onLine(points, s, found, std::min(got, line), viewpoint) ||
                        (!veil.empty() && veil[s] && pro[s] < threshold &&
                         inVolumeOfKept(points, s, found, std::min(got, k), removed));
+    });
+    std::vector<std::uint32_t> ends;
+    for (std::uint32_t s : candidates)
+        if (!structure[s]) ends.push_back(s);
+    if (reach) reach->assign(n, 0.0);
+    withNearest(index, ends, line, threads, [&](std::uint32_t s, std::uint32_t* found, const double* dist_sq, int got) {
+        structure[s] = endsLine(index, s, found, dist_sq, got, viewpoint, reach ? &(*reach)[s] : nullptr);
     });
     return structure;
 }
@@ -741,10 +784,11 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
         out.density.angular_step = detail::medianOf(spacings);
         out.density.veil = veilPoints(index, visitor.seen, out.density.angular_step, k, threads);
     }
+    std::vector<double> structure_reach;  // in a window: how far the line ends' test looked
     if (params.density_scale == DensityScale::Surroundings)
         out.density.structure = keptStructure(index, pro, out.density.veil,
                                               params.use_viewpoint ? &params.viewpoint : nullptr, scored,
-                                              out.threshold, k, threads);
+                                              out.threshold, k, threads, margin ? &structure_reach : nullptr);
     for (std::size_t s = 0; s < n; ++s)
         dense[s] = (scored.empty() || scored[s]) &&
                    (pro[s] < out.threshold || (!out.density.structure.empty() && out.density.structure[s]));
@@ -773,6 +817,7 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
                 continue;
             }
             if (!company_reach.empty()) out.density.reach[s] = std::max(out.density.reach[s], company_reach[s]);
+            if (!structure_reach.empty()) out.density.reach[s] = std::max(out.density.reach[s], structure_reach[s]);
             out.density.pro_exact[s] = out.density.reach[s] < margin_by_position[s];
             if (!company_unseen.empty() && company_unseen[s]) out.density.group_exact[s] = 0;
             if (components.link_reach.empty()) continue;

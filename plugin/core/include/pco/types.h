@@ -158,6 +158,10 @@ constexpr double kViewpointMinRangeRatio = 2.0;
 /// more of the wire and fewer mixed pixels went).
 /// With a viewpoint the line must run more than kLineSightDegrees from the line of sight: the mixed pixels
 /// along one column of rays at a depth edge line up along their rays.
+/// A line's last points have members on one side only: such a point stays when one of its kLineNeighbors nearest
+/// has it among its own and lies on a line along the direction to it (the wire's ends by its poles; on the
+/// street runs of seed 1 already seen, the wire's loss fell from 3–30 % to 0–10 %). A stray far from a line sees
+/// it across, not along, and is none of its points' nearest.
 constexpr int kLineNeighbors = 10;
 constexpr double kLineDegrees = 5.0;
 constexpr int kLineSideMembers = 2;
