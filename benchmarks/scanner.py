@@ -225,7 +225,10 @@ def main() -> None:
             "facade medium 1, street coarse 1, facade fine 4, objects coarse 1, airborne medium 1); after its first "
             "full run, in which a small bunny went, on "
             + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_STRAYS) + " and objects coarse 4 (small groups on a line "
-            "or a sheet are now spared). The runs named are left out of the held-out summaries that follow.\n\n"
+            "or a sheet are now spared). The small groups' flatness by their size (pco::flatGroupBound) and the "
+            "line ends (kept with their line) were checked on runs already named (the tuning runs, street coarse 1, "
+            "objects coarse 1 and 2, airborne medium 1, facade medium 1). The runs named are left out of the "
+            "held-out summaries that follow.\n\n"
             "### Fresh seeds 7–9, never looked at but in the summaries of their first run and of the among-strays "
             "rule's first run\n\n"
             + table(rows, lambda r: r["fresh"] and r["held_out"])

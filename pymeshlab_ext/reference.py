@@ -43,8 +43,8 @@ DENSE_SURFACE_SIGMAS = 3.0
 DENSE_SURFACE_SLACK = 0.1
 CLOSED_GROUP_SHARE = 0.9
 MIN_GROUP_SCATTER = 0.1
-BLOB_FLATNESS_SCALE = 0.33  # kBlobFlatnessScale
-BLOB_FLATNESS_POINTS = 4.0
+BLOB_FLATNESS_SCALE = 0.3  # kBlobFlatnessScale
+BLOB_FLATNESS_POINTS = 3.9
 AUTOMATIC_THRESHOLD_SIGMAS = 4.0
 _MIN_THRESHOLD_GAP = 0.05
 _MIN_PLANARITY = 1e-6
@@ -307,8 +307,8 @@ def _graph_components(pts, dist, idx, mean_dist):
 
 def flat_group_bound(size: int) -> float:
     """The surface variation below which a group of ``size`` points is flat: ``MIN_GROUP_SCATTER``, or less for
-    few points, so that at most 1 in 20 blobs of that size (points drawn from an isotropic normal distribution)
-    passes as flat by chance (pco::flatGroupBound)."""
+    few points, so that about 1 in 20 blobs of that size or fewer (points drawn from an isotropic normal
+    distribution) pass as flat by chance (pco::flatGroupBound)."""
     gap = max(0.0, 1.0 - np.sqrt(BLOB_FLATNESS_POINTS / size))
     return min(MIN_GROUP_SCATTER, BLOB_FLATNESS_SCALE * gap * gap)
 

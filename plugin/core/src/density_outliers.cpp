@@ -28,12 +28,11 @@ constexpr double kClosedGroupShare = 0.9;
 // points up to 1/3.
 constexpr double kMinGroupScatter = 0.1;
 // A few points drawn from an isotropic normal distribution (a blob, as birds or insects) often lie that flat by
-// chance, the fewer the more often. A small group counts as flat only when flatter than 19 in 20 such blobs of
-// its size: below kBlobFlatnessScale (1 − √(kBlobFlatnessPoints / size))², a fit of that 5th percentile from 5 to
-// 20 points, and never above kMinGroupScatter (tests/python/test_reference.py draws the blobs). A line or a
-// noisy sheet scores far less.
-constexpr double kBlobFlatnessScale = 0.33;
-constexpr double kBlobFlatnessPoints = 4.0;
+// chance, the fewer the more often. A small group counts as flat only when flatter than about 19 in 20 such blobs
+// of its size (fewer pass above 6 points): below kBlobFlatnessScale (1 − √(kBlobFlatnessPoints / size))², never
+// above kMinGroupScatter (tests/python/test_reference.py draws the blobs). A line or a noisy sheet scores far less.
+constexpr double kBlobFlatnessScale = 0.3;
+constexpr double kBlobFlatnessPoints = 3.9;
 // 4 robust sigmas: measured best on the labelled benchmark (benchmarks/RESULTS.md).
 constexpr double kAutomaticThresholdSigmas = 4.0;
 // On noisy scans the surface's 99th percentile of pro lies 0.05 above its median
