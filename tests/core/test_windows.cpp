@@ -115,6 +115,37 @@ TEST(Window, CrownsAttachedToTheGroundAreJudgedAsInTheWholeCloud) {
     }
 }
 
+TEST(Window, AGroupAttachedToTheGroundIsExactThoughGroupsAttachedToItLeaveTheWindow) {
+    // A row of crowns 0.55 apart, each attached to the one before, the first also to the ground; the ground
+    // ends at x = 3.9, the row goes on to x = 6.5.
+    std::vector<double> whole = pco_test::groundWithCrowns();
+    whole.resize(3 * 1600);
+    std::mt19937 rng(5);
+    std::normal_distribution<double> g(0.0, 1.0);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    constexpr int kCrowns = 11, kCrownPoints = 25;
+    for (int c = 0; c < kCrowns; ++c)
+        for (int p = 0; p < kCrownPoints; ++p) {
+            double v[3] = {g(rng), g(rng), g(rng)};
+            const double scale = 0.2 * std::cbrt(u(rng)) / std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+            append(whole, 1.0 + 0.55 * c + scale * v[0], 2.0 + scale * v[1], 0.45 + scale * v[2]);
+        }
+    const DensityResult full = localDensity(view(whole), DensityParams{});
+    for (std::size_t i = 1600; i < full.detached.size(); ++i) ASSERT_FALSE(full.detached[i]) << i;
+    const Window w = windowBelow(whole, 5.0);
+    const DensityResult part = localDensity(w.view(), DensityParams{});
+    const double threshold = automaticThreshold(part.probability, DensityScale::Surroundings);
+    const std::vector<std::uint8_t> exact = exactReasons(part, outlierReasons(part, threshold));
+    std::size_t first_exact = 0, cut_exact = 0;
+    for (std::size_t i = 0; i < w.source.size(); ++i) {
+        const std::size_t crown = w.source[i] < 1600 ? kCrowns : (w.source[i] - 1600) / kCrownPoints;
+        if (crown == 0) first_exact += exact[i] && !part.detached[i];
+        if (crown == 7) cut_exact += exact[i];
+    }
+    EXPECT_EQ(first_exact, std::size_t(kCrownPoints)) << "its attachment to the ground is the whole cloud's";
+    EXPECT_EQ(cut_exact, 0u) << "a crown cut by the edge cannot tell its group";
+}
+
 TEST(Window, ContextPointsServeAsNeighboursOnly) {
     const std::vector<double> whole = sceneWithStraysAndBlobs();
     const Window w = windowBelow(whole, 0.6);

@@ -351,7 +351,7 @@ struct PointFacts {
     const std::vector<std::uint8_t>& scored;  ///< has a pro (empty: every point)
     const std::vector<double>& margin;        ///< empty for a whole cloud
     const std::vector<double>& mth_distance;  ///< in a window: the distance to the m-th neighbour as found
-    const std::vector<double>& pro_reach;     ///< in a window: how far its pro looked
+    const std::vector<double>& pro_reach;     ///< in a window: how far its pro and its structure test looked
 };
 
 /// What the attachment reads of each component, by root.
@@ -365,6 +365,9 @@ struct GroupAttachment {
     DisjointSets sets;                    ///< roots joined by attachments
     std::vector<std::uint8_t> set_kept;   ///< by set root: holds a component kept anyway
     std::vector<std::uint8_t> set_exact;  ///< by set root, in a window: every decision in it is the whole cloud's
+    /// In a window, by root: kept through attachments that are the whole cloud's (made by a complete group's
+    /// point that read within its margin), a chain that points beyond the window cannot cut.
+    std::vector<std::uint8_t> kept_exactly;
     std::vector<double> reach;            ///< in a window: how far each point's attachment looked
     explicit GroupAttachment(std::size_t n) : sets(n), set_kept(n, 0), set_exact(n, 1) {}
 };
@@ -374,8 +377,9 @@ struct GroupAttachment {
 /// smaller of the two spacings, is sampled about as densely (kAttachedSpacingRatio) and its component has at
 /// least kMinAttachedGroup points. A set so joined is kept when it holds a component kept anyway: the strays
 /// around a blob, or sparse outliers next to it, are no part of the scene to attach to. In a window a set is
-/// exact when what each decision read (nearest outside point, its spacing, its pro) lay within the seeker's
-/// margin and every component in the set is complete.
+/// exact when what each decision read (nearest outside point, its spacing, its pro, the components it passed
+/// over) lay within the seeker's margin and every component in the set is complete; a kept one also when the
+/// attachments that are exact alone reach a component kept anyway.
 GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint32_t>& apart,
                              const std::vector<std::uint32_t>& root, const std::vector<std::uint32_t>& start,
                              const std::vector<std::uint32_t>& members, const PointFacts& in,
@@ -383,6 +387,7 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
     const std::size_t n = root.size();
     const bool window = !in.margin.empty();
     GroupAttachment out(n);
+    DisjointSets exact_sets(window ? n : 0);  // roots joined by the attachments that are the whole cloud's
     if (window) out.reach.assign(n, 0.0);
     std::vector<std::uint8_t> attachment_seen(window ? n : 0, 1);  // by group root: what it read lay within margins
     auto size = [&](std::uint32_t r) { return static_cast<std::size_t>(start[r + 1] - start[r]); };
@@ -450,21 +455,32 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
                 other_gap = g;
                 break;
             }
+            if (in.dense[o] && !roles.complete[root[o]]) seen = false;  // beyond the window, its part may be larger
         }
+        const bool exact_here = window && seen && looked < in.margin[s] && roles.complete[group];
         if (window) {
             out.reach[s] = std::max(out.reach[s], looked);
             if (!seen || !(looked < in.margin[s])) attachment_seen[group] = 0;
         }
         if (other != kNone && other_gap <= kGroupAttachFactor * in.spacing[other] &&
-            in.spacing[other] <= kAttachedSpacingRatio * in.spacing[s])
+            in.spacing[other] <= kAttachedSpacingRatio * in.spacing[s]) {
             out.sets.unite(group, root[other]);
+            if (exact_here) exact_sets.unite(group, root[other]);
+        }
     }
     // Per set: kept when it holds a component kept anyway, inexact when any of its pieces is.
+    std::vector<std::uint8_t> exact_set_kept(window ? n : 0, 0);
     for (std::uint32_t r = 0; r < n; ++r) {
         if (size(r) == 0) continue;
         const std::uint32_t set = out.sets.find(r);
         if (roles.kept_anyway[r]) out.set_kept[set] = 1;
-        if (window && !(attachment_seen[r] && roles.complete[r])) out.set_exact[set] = 0;
+        if (!window) continue;
+        if (!(attachment_seen[r] && roles.complete[r])) out.set_exact[set] = 0;
+        if (roles.kept_anyway[r]) exact_set_kept[exact_sets.find(r)] = 1;
+    }
+    if (window) {
+        out.kept_exactly.assign(n, 0);
+        for (std::uint32_t r = 0; r < n; ++r) out.kept_exactly[r] = size(r) > 0 && exact_set_kept[exact_sets.find(r)];
     }
     return out;
 }
@@ -606,7 +622,7 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
         attachGroups(index, apart, root, start, members, in, ComponentRoles{kept_anyway, complete}, threads);
     for (std::uint32_t r : apart) {
         const std::uint32_t set = attachment.sets.find(r);
-        if (window && !attachment.set_exact[set])
+        if (window && !attachment.set_exact[set] && !attachment.kept_exactly[r])
             for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.exact[members[p]] = 0;
         if (attachment.set_kept[set]) continue;
         for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.detached[members[p]] = 1;
@@ -783,11 +799,15 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
         out.density.angular_step = detail::medianOf(spacings);
         out.density.veil = veilPoints(index, visitor.seen, out.density.angular_step, k, threads);
     }
-    std::vector<double> structure_reach;  // in a window: how far the line ends' test looked
-    if (params.density_scale == DensityScale::Surroundings)
+    if (params.density_scale == DensityScale::Surroundings) {
+        std::vector<double> structure_reach;  // in a window: how far the line ends' test looked
         out.density.structure = keptStructure(index, pro, out.density.veil,
                                               params.use_viewpoint ? &params.viewpoint : nullptr, scored,
                                               out.threshold, k, threads, margin ? &structure_reach : nullptr);
+        // What reads whether a point is kept by its density (dense below) reads its structure test too.
+        for (std::size_t s = 0; s < structure_reach.size(); ++s)
+            visitor.reach[s] = std::max(visitor.reach[s], structure_reach[s]);
+    }
     for (std::size_t s = 0; s < n; ++s)
         dense[s] = (scored.empty() || scored[s]) &&
                    (pro[s] < out.threshold || (!out.density.structure.empty() && out.density.structure[s]));
@@ -816,7 +836,6 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
                 continue;
             }
             if (!company_reach.empty()) out.density.reach[s] = std::max(out.density.reach[s], company_reach[s]);
-            if (!structure_reach.empty()) out.density.reach[s] = std::max(out.density.reach[s], structure_reach[s]);
             out.density.pro_exact[s] = out.density.reach[s] < margin_by_position[s];
             if (!company_unseen.empty() && company_unseen[s]) out.density.group_exact[s] = 0;
             if (components.link_reach.empty()) continue;
