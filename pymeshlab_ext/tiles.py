@@ -430,38 +430,50 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
 def _late_stage1(grid: Grid, tile: int, work: Path, own: dict, late: np.ndarray, reach: float,
                  params: dict) -> np.ndarray:
     """Stage 1's reasons for the tile's ``late`` points (indices into ``own``), whose neighbourhoods
-    reached beyond the tile's halo: each judged with the points within ``reach`` of it (neighbours
-    only), widened until all are exact."""
+    reached beyond the tile's halo: each judged with the points within ``reach`` of it, neighbours only
+    but for those whose pro a decision reads (the neighbours of the points left inexact, then theirs),
+    widened until all are exact."""
+    from scipy.spatial import cKDTree
+
     from ._plugin import SELECT_BY_DENSITY
 
+    k = params["k_neighbors"]
     stage1 = {name: params[name] for name in ("k_neighbors", "prob_threshold", "density_scale", "min_component_size")}
     ids = own["ids"][late]
-    all_scored = False
-    ms = None
     while True:
         window = _near_points(grid, tile, work, own["xyz"][late], reach, lambda t: own if t == tile else
                               _own_points(work, t), ids)
         whole = _whole_cloud(grid, reach)
-        role = np.where(window["own"], OWN, SCORED if all_scored else NEIGHBOUR)
-        if len(window["ids"]) > params["k_neighbors"] or whole:
-            _free_attributes(ms)
-            ms = _mesh_set(window, role)
+        scored = np.zeros(len(window["ids"]), bool)
+        tree = None
+        while len(window["ids"]) > k or whole:
+            ms = _mesh_set(window, np.where(window["own"], OWN, np.where(scored, SCORED, NEIGHBOUR)))
             ms.apply_filter("meshing_remove_duplicate_vertices")
             mesh = ms.current_mesh()
             rows = mesh.vertex_custom_scalar_attribute_array(LOADED_INDEX).astype(np.int64)
-            if len(rows) > params["k_neighbors"]:
-                ms.apply_filter(SELECT_BY_DENSITY, **stage1)
-                mine = window["own"][rows]
-                exact = mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0
-                if exact.all() or (whole and all_scored):
-                    assert np.array_equal(window["ids"][rows[mine]], ids)
-                    reasons = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine].astype(np.int8)
-                    _free_attributes(ms)
-                    return reasons
-                seen = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
-                if not all_scored and (seen < window["margin"][rows[mine]][~exact]).all():
-                    all_scored = True  # a small group reaches into the neighbours-only points
-                    continue
+            if len(rows) <= k:
+                _free_attributes(ms)
+                break
+            ms.apply_filter(SELECT_BY_DENSITY, **stage1)
+            mine = window["own"][rows]
+            exact = mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0
+            seen = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
+            reasons = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine].astype(np.int8)
+            _free_attributes(ms)
+            if exact.all() or (whole and scored.all()):
+                assert np.array_equal(window["ids"][rows[mine]], ids)
+                return reasons
+            if (seen >= window["margin"][rows[mine]][~exact]).any() or scored.all():
+                break  # stage 1 looked beyond the window, or read all of it
+            # A decision read the pro of neighbour-only points: score a layer of neighbours more, or all once
+            # the layers stop growing.
+            if tree is None:
+                tree = cKDTree(window["xyz"])
+            before = scored.sum()
+            seeds = np.concatenate([rows[mine][~exact], np.flatnonzero(scored)])
+            scored[tree.query(window["xyz"][seeds], k + 1)[1].ravel()] = True
+            if scored.sum() == before:
+                scored[:] = True
         reach *= 2.0
 
 
