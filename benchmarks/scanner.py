@@ -64,7 +64,22 @@ METHODS = {
 }
 
 
-def scores(removed: np.ndarray, scan: ss.Scan) -> dict:
+def among_leaves(scan: ss.Scan) -> np.ndarray:
+    """The mixed pixels whose nearest surface return is a leaf of a tree canopy: inside the canopy's volume,
+    between leaves at random ranges, as leaves themselves are (a canopy is kept, so those stay)."""
+    from scipy.spatial import cKDTree
+
+    surface = np.flatnonzero(scan.labels == ss.SURFACE)
+    mixed = scan.labels == ss.MIXED
+    leaves = [oid for oid, name in scan.object_names.items() if name == "tree canopy"]
+    out = np.zeros(len(scan.points), bool)
+    if mixed.any() and leaves:
+        nearest = surface[cKDTree(scan.points[surface]).query(scan.points[mixed])[1]]
+        out[mixed] = np.isin(scan.objects[nearest], leaves)
+    return out
+
+
+def scores(removed: np.ndarray, scan: ss.Scan, leaf_mixed: np.ndarray) -> dict:
     outlier = scan.labels != ss.SURFACE
     tp = np.count_nonzero(removed & outlier)
     precision = tp / max(np.count_nonzero(removed), 1)
@@ -76,6 +91,8 @@ def scores(removed: np.ndarray, scan: ss.Scan) -> dict:
         if label != ss.SURFACE:
             chosen = scan.labels == label
             out[f"recall {name}"] = removed[chosen].mean() if chosen.any() else np.nan
+    off_leaves = (scan.labels == ss.MIXED) & ~leaf_mixed
+    out["recall mixed pixel off leaves"] = removed[off_leaves].mean() if off_leaves.any() else np.nan
     losses = {}
     for oid, name in scan.object_names.items():
         mine = scan.objects == oid
@@ -126,6 +143,7 @@ def run(runs, names=None):
     rows = []
     for scene, setting, seed in runs:
         scan = ss.scan(scene, ss.SETTINGS[setting], seed)
+        leaf_mixed = among_leaves(scan)
         for name, method in METHODS.items():
             if names and name not in names:
                 continue
@@ -133,7 +151,7 @@ def run(runs, names=None):
             if outcome is None:
                 continue
             removed, seconds, *result = outcome
-            s = scores(removed, scan)
+            s = scores(removed, scan, leaf_mixed)
             rows.append({"scene": scene, "setting": setting, "seed": seed, "method": name, "n": len(scan.points),
                          "seconds": seconds, "held_out": (scene, setting, seed) not in TUNING + SEEN,
                          "fresh": (scene, setting, seed) in FRESH, **s, **estimate(result, scan)})
@@ -149,11 +167,11 @@ def run(runs, names=None):
 
 def table(rows, chosen) -> str:
     """The summary over the rows \p chosen(row) picks."""
-    keys = ["f1", "precision", "recall", "recall mixed pixel", "recall dust/rain", "recall sky", "recall blob",
-            "surface_loss", "max_object_loss"]
-    head = ("| method | runs | F1 | precision | recall | mixed | dust | sky | blob | surface loss | worst object "
-            "| objects > 2 % | objects lost | worst thin |")
-    lines = [head, "|" + "---|" * 14]
+    keys = ["f1", "precision", "recall", "recall mixed pixel", "recall mixed pixel off leaves", "recall dust/rain",
+            "recall sky", "recall blob", "surface_loss", "max_object_loss"]
+    head = ("| method | runs | F1 | precision | recall | mixed | mixed off leaves | dust | sky | blob | surface loss "
+            "| worst object | objects > 2 % | objects lost | worst thin |")
+    lines = [head, "|" + "---|" * 15]
     for method in dict.fromkeys(r["method"] for r in rows):
         mine = [r for r in rows if r["method"] == method and chosen(r)]
         if not mine:
@@ -161,7 +179,8 @@ def table(rows, chosen) -> str:
         mean = {k: np.nanmean([r[k] for r in mine]) for k in keys}
         pct = lambda v: f"{100 * v:.2f} %"  # noqa: E731
         lines.append(f"| {method} | {len(mine)} | {mean['f1']:.3f} | {mean['precision']:.3f} | {mean['recall']:.3f} "
-                     f"| {mean['recall mixed pixel']:.2f} | {mean['recall dust/rain']:.2f} | {mean['recall sky']:.2f} "
+                     f"| {mean['recall mixed pixel']:.2f} | {mean['recall mixed pixel off leaves']:.2f} "
+                     f"| {mean['recall dust/rain']:.2f} | {mean['recall sky']:.2f} "
                      f"| {mean['recall blob']:.2f} | {pct(mean['surface_loss'])} "
                      f"| {pct(max(r['max_object_loss'] for r in mine))} "
                      f"| {sum(r['objects_over_2pct'] for r in mine)} | {sum(r['objects_lost'] for r in mine)} "
@@ -200,7 +219,11 @@ def main() -> None:
             "4 mm + 0.2 mm/m), coarse (0.3°, 6 mm + 0.4 mm/m); seeds 1–3. Outliers: mixed pixels at depth "
             "edges (a return between the two surfaces; one that lands within 3 σ of a surface, as between two rows "
             "of the far ground at grazing incidence, is that surface's return), dust/rain in front of surfaces, "
-            "sky returns, blobs of 5–30 points in the air. "
+            "sky returns, blobs of 5–30 points in the air. \"Mixed off leaves\": the mixed pixels whose nearest "
+            "surface return is not a leaf of a tree canopy (those that are lie in the canopy's volume, between "
+            "leaves at random ranges, like the leaves; the canopy counts as a thin structure to keep; looked at "
+            "on street fine 1 and facade medium 1, where most of the mixed pixels `ours + "
+            "viewpoint` kept). "
             "Every method at its documented defaults; `ours` estimates the scanner position from the sampling "
             "(pco::kViewpointSamplePoints) and judges veil points from it where one station explains the "
             "sampling; `ours + viewpoint` is given the true position (terrestrial scenes only). "
