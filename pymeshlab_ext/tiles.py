@@ -10,7 +10,9 @@ points, and only its own points are kept:
    its halo. Each point carries its distance to the edge of what was loaded (the ``tile_margin``
    attribute); the filter says which points' results are the whole cloud's (``tile_exact``: their
    neighbours, their neighbours' neighbours and their small group all lie nearer). The halo starts at
-   a few k-th neighbour distances of the tile's own points and doubles until every own point is exact.
+   a few k-th neighbour distances of the tile's own points and doubles until every own point is exact,
+   but for a few strays far from everything (``LATE_SHARE``): those are judged late, in one window
+   around them, scoring only the neighbours their decisions read.
 2. stage 2 (``apply_coord_point_cloud_plane_projection``) on the points every tile kept, the tile's
    and its halo's, with the guard open, the same check on the planes' neighbours and halo doubling.
 3. the guard: the whole cloud's median surface variation, selected exactly from all tiles (radix
