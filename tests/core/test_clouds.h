@@ -49,6 +49,17 @@ inline void append(std::vector<double>& xyz, double x, double y, double z) {
 
 inline pco::PointsView view(const std::vector<double>& xyz) { return {xyz.data(), xyz.size() / 3}; }
 
+/// Appends a crown: 25 points uniform in a ball of radius 0.2 around \p centre, drawn from \p rng through \p g
+/// (standard normal) and \p u (uniform in [0, 1)).
+inline void appendCrown(std::vector<double>& xyz, const std::array<double, 3>& centre, std::mt19937& rng,
+                        std::normal_distribution<double>& g, std::uniform_real_distribution<double>& u) {
+    for (int p = 0; p < 25; ++p) {
+        double v[3] = {g(rng), g(rng), g(rng)};
+        const double scale = 0.2 * std::cbrt(u(rng)) / std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+        append(xyz, centre[0] + scale * v[0], centre[1] + scale * v[1], centre[2] + scale * v[2]);
+    }
+}
+
 /// A jittered ground grid (points 0–1599, 0.1 apart over [0, 3.9]²) under a ball of 25 points 0.2 above it
 /// (1600–1624, at x = y = 1), a second ball by the first but too high over the ground on its own (1625–1649)
 /// and a like blob 2 up in the air (1650–1674): small groups that stand apart and fill a volume.
@@ -61,11 +72,7 @@ inline std::vector<double> groundWithCrowns() {
         for (int j = 0; j < 40; ++j) append(xyz, 0.1 * i + jitter(rng), 0.1 * j + jitter(rng), jitter(rng));
     for (const auto& centre : {std::array<double, 3>{1.0, 1.0, 0.45}, std::array<double, 3>{1.0, 1.6, 0.85},
                                std::array<double, 3>{3.0, 3.0, 2.0}})
-        for (int p = 0; p < 25; ++p) {
-            double v[3] = {g(rng), g(rng), g(rng)};
-            const double scale = 0.2 * std::cbrt(u(rng)) / std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-            append(xyz, centre[0] + scale * v[0], centre[1] + scale * v[1], centre[2] + scale * v[2]);
-        }
+        appendCrown(xyz, centre, rng, g, u);
     return xyz;
 }
 

@@ -124,12 +124,7 @@ TEST(Window, AGroupAttachedToTheGroundIsExactThoughGroupsAttachedToItLeaveTheWin
     std::normal_distribution<double> g(0.0, 1.0);
     std::uniform_real_distribution<double> u(0.0, 1.0);
     constexpr int kCrowns = 11, kCrownPoints = 25;
-    for (int c = 0; c < kCrowns; ++c)
-        for (int p = 0; p < kCrownPoints; ++p) {
-            double v[3] = {g(rng), g(rng), g(rng)};
-            const double scale = 0.2 * std::cbrt(u(rng)) / std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-            append(whole, 1.0 + 0.55 * c + scale * v[0], 2.0 + scale * v[1], 0.45 + scale * v[2]);
-        }
+    for (int c = 0; c < kCrowns; ++c) pco_test::appendCrown(whole, {1.0 + 0.55 * c, 2.0, 0.45}, rng, g, u);
     const DensityResult full = localDensity(view(whole), DensityParams{});
     for (std::size_t i = 1600; i < full.detached.size(); ++i) ASSERT_FALSE(full.detached[i]) << i;
     const Window w = windowBelow(whole, 5.0);
