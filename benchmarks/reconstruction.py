@@ -14,8 +14,9 @@ the share of the true surface (the seen part, for the open scan) within 3 σ of 
 the 5 % lowest Poisson density (the old default); and the support gap (vertices farther than g local
 spacings from the cleaned cloud, pipelines.support_gap). Our cleaned cloud is reconstructed with the
 normals oriented along each sheet (the default) and, for Poisson, with MeshLab's orientation alone
-("ours, MeshLab's orientation"). The floor: ball pivoting, as in the pipeline, through the inliers'
-noise-free positions, what a mesh through samples that far apart misses anyway. --tuning runs the tuning clouds with several g only. Rewrites the
+("ours, MeshLab's orientation"). The floor: each method, as in the pipeline, through the inliers'
+noise-free positions, what a mesh through samples that far apart misses anyway. --tuning runs the
+tuning clouds only, with several g and several Poisson screening weights (pointweight). Rewrites the
 reconstruction section of benchmarks/RESULTS.md and benchmarks/reconstruction.png.
 
 Scans (benchmarks/scanner_scenes.py, one station each: a street, a facade and objects without ground):
@@ -48,11 +49,12 @@ from pymeshlab_ext import pipelines  # noqa: E402
 N_SURFACE = 30000
 TUNING = ("box ×1", "box ×10", "bunny ×1")
 TUNING_GAPS = (1.5, 2.0, 3.0, 4.0, 6.0)
+TUNING_POINT_WEIGHTS = (4.0, 10.0, 20.0, 40.0, 80.0)  # MeshLab's default 4
 CHOSEN_GAP = 4.0  # the default of pipelines.reconstruct_pipeline
 PICTURED = ("box ×30", "thin plate", "airplane")  # held out
 MESHLAB_ORIENTATION = "ours, MeshLab's orientation"
 NOISE_FREE = "noise-free inliers (floor)"
-INPUTS = {"poisson": ("raw", "PCL SOR", "ours", MESHLAB_ORIENTATION), "ball_pivoting": ("ours", NOISE_FREE)}
+INPUTS = {"poisson": ("raw", "PCL SOR", "ours", MESHLAB_ORIENTATION, NOISE_FREE), "ball_pivoting": ("ours", NOISE_FREE)}
 """The clouds each method reconstructs."""
 POISSON = "generate_surface_reconstruction_screened_poisson"
 SCANS = {"street, coarse, seed 4": ("street", "coarse", 4), "facade, coarse, seed 5": ("facade", "coarse", 5),
@@ -100,9 +102,10 @@ def make_cloud(vertices, faces, spec, seen):
     return points, true_points[labels == lc.INLIER]
 
 
-def surface_mesh(points: np.ndarray, method: str, orient_sheets: bool = True, depth=None) -> pymeshlab.MeshSet:
+def surface_mesh(points: np.ndarray, method: str, orient_sheets: bool = True, depth=None,
+                 point_weight=None) -> pymeshlab.MeshSet:
     """The reconstruction steps of reconstruct_pipeline, without cleaning and without a trim (and
-    Poisson at ``depth``, if given): the surface is the current mesh."""
+    Poisson at ``depth`` and screening weight ``point_weight``, if given): the surface is the current mesh."""
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
     skip = {s.label for s in pipelines.clean_pipeline().steps}
@@ -111,6 +114,8 @@ def surface_mesh(points: np.ndarray, method: str, orient_sheets: bool = True, de
     surface = pipelines.Pipeline("surface only", steps)
     if depth is not None:
         surface = surface.with_params(POISSON, depth=depth)
+    if point_weight is not None:
+        surface = surface.with_params(POISSON, pointweight=point_weight)
     surface.run(ms)
     return ms
 
@@ -146,9 +151,10 @@ def measures(vertices, faces, truth_v, truth_f, truth_sample, sigma, distance=di
             "back_p99": float(np.percentile(back, 99)), "within_3": float(np.mean(back <= 3.0))}
 
 
-def run(names, gaps, methods=("poisson", "ball_pivoting"), pictured=None) -> list[dict]:
+def run(names, gaps, methods=("poisson", "ball_pivoting"), pictured=None, point_weight=None, only=None) -> list[dict]:
     """The table's rows; ``pictured`` (if given) receives, for the PICTURED clouds, the Poisson
-    vertices of our cleaned cloud and which of them the default trim removes."""
+    vertices of our cleaned cloud and which of them the default trim removes. Poisson at the screening
+    weight ``point_weight`` (None: the pipeline's); only the inputs named in ``only`` (None: all of INPUTS)."""
     pictured = {} if pictured is None else pictured
     rows = []
     for name, (v, f, spec, seen) in clouds().items():
@@ -169,9 +175,9 @@ def run(names, gaps, methods=("poisson", "ball_pivoting"), pictured=None) -> lis
                   NOISE_FREE: exact}
         for method in methods:
             for label, cloud in inputs.items():
-                if label not in INPUTS[method]:
+                if label not in INPUTS[method] or (only and label not in only):
                     continue
-                ms = surface_mesh(cloud, method, orient_sheets=label != MESHLAB_ORIENTATION)
+                ms = surface_mesh(cloud, method, orient_sheets=label != MESHLAB_ORIENTATION, point_weight=point_weight)
                 if label == "ours" and method == "poisson" and name in PICTURED:
                     pictured[name] = (ms.current_mesh().vertex_matrix().copy(),
                                       pipelines.supported_gap(cloud, ms.current_mesh().vertex_matrix(),
@@ -180,6 +186,7 @@ def run(names, gaps, methods=("poisson", "ball_pivoting"), pictured=None) -> lis
                 trims = [None] + ([("density", 0.05)] if method == "poisson" else []) + [("gap", g) for g in gaps]
                 for trim in trims:
                     row = {"cloud": name, "held_out": name not in TUNING, "method": method, "input": label,
+                           "pointweight": point_weight or pipelines.POISSON_POINT_WEIGHT,
                            "trim": "none" if trim is None else f"{trim[0]} {trim[1]:g}",
                            **measures(*trimmed(ms, cloud, trim), v, f, truth, sigma)}
                     rows.append(row)
@@ -274,14 +281,18 @@ def main() -> None:
     args = parser.parse_args()
     if args.tuning:
         run(TUNING, TUNING_GAPS)
+        for weight in TUNING_POINT_WEIGHTS:
+            if weight != pipelines.POISSON_POINT_WEIGHT:
+                run(TUNING, (CHOSEN_GAP,), methods=("poisson",), point_weight=weight, only=("ours", NOISE_FREE))
         return
     pictured = {}
     rows = run([name for name in clouds()], (CHOSEN_GAP,), pictured=pictured)
     scan_rows = run_scans(pictured)
     picture(pictured)
     body = (f"{__doc__.split(chr(10) + chr(10))[2]}\n\nTuning clouds (looked at while choosing the gap "
-            f"{CHOSEN_GAP:g} among {', '.join(f'{g:g}' for g in TUNING_GAPS)}): {', '.join(TUNING)}; the others "
-            "were held out. Distances in σ.\n\n" + table(rows)
+            f"{CHOSEN_GAP:g} among {', '.join(f'{g:g}' for g in TUNING_GAPS)} and Poisson's screening weight "
+            f"{pipelines.POISSON_POINT_WEIGHT:g} among {', '.join(f'{w:g}' for w in TUNING_POINT_WEIGHTS)}): "
+            f"{', '.join(TUNING)}; the others were held out. Distances in σ.\n\n" + table(rows)
             + f"\n\n### Scans\n\n{__doc__.split(chr(10) + chr(10))[3]}\n\n" + table(scan_rows, "scan"))
     replace_section(HERE / "RESULTS.md", "reconstruction", body,
                     "Regenerate with `.venv/bin/python benchmarks/reconstruction.py`.")

@@ -147,6 +147,14 @@ def poisson_depth(ms: pymeshlab.MeshSet) -> int:
     return int(min(highest, max(lowest, math.ceil(math.log2(diagonal / spacing)))))
 
 
+POISSON_POINT_WEIGHT = 40.0
+"""Screened Poisson's screening weight (MeshLab's ``pointweight``, 4 by default there): how closely the
+surface follows the samples against the smoothness of the indicator function. At 4 the surface rounds off
+where the cloud is sampled sparsely (on the box sampled 10× sparser across it, 1 % of the true surface
+lay more than 8 noise σ from the mesh; at 40, 6 σ); chosen among 4–80 on the tuning clouds of
+benchmarks/reconstruction.py (``--tuning``), where 80 let the mesh follow the noise more."""
+
+
 SUPPORT = "support_gap"
 """Vertex attribute of a reconstructed mesh: how far the cloud it was made from is, in the cloud's
 own local spacings (see :func:`support_gap`)."""
@@ -334,7 +342,8 @@ def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, max_gap: f
                           label="orient the normals along each sheet",
                           prepare=lambda ms: add_normal_signs(ms, normal_k)))
     if method == "poisson":
-        steps.append(Step("generate_surface_reconstruction_screened_poisson", {"depth": poisson_depth, "preclean": True},
+        steps.append(Step("generate_surface_reconstruction_screened_poisson",
+                          {"depth": poisson_depth, "pointweight": POISSON_POINT_WEIGHT, "preclean": True},
                           label="Screened Poisson"))
     else:
         # Balls of twice the cloud's local spacing at its median and 90th percentile, the second pass

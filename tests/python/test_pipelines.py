@@ -163,12 +163,41 @@ def test_trim_keeps_a_sparse_part_and_cuts_what_closes_an_unseen_side(plugin):
     truth = rng.normal(size=(20000, 3))
     truth /= np.linalg.norm(truth, axis=1, keepdims=True)
     truth = truth[(truth[:, 0] > 0.2) & (truth[:, 2] > 0.2)]
-    check = mesh_set(vertices)
-    check.add_mesh(pymeshlab.Mesh(vertex_matrix=vertices, face_matrix=mesh.face_matrix()))
-    check.add_mesh(pymeshlab.Mesh(vertex_matrix=truth))
+    assert np.percentile(distances_to(mesh, truth), 99) < 0.05
+
+
+def distances_to(mesh: pymeshlab.Mesh, points: np.ndarray) -> np.ndarray:
+    """Each of ``points``' distance to the surface of ``mesh``."""
+    check = mesh_set(mesh.vertex_matrix())
+    check.add_mesh(pymeshlab.Mesh(vertex_matrix=mesh.vertex_matrix(), face_matrix=mesh.face_matrix()))
+    check.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
     check.compute_scalar_by_distance_from_another_mesh_per_vertex(measuremesh=2, refmesh=1, signeddist=False,
                                                                   maxdist=pymeshlab.PureValue(10.0))
-    assert np.percentile(check.mesh(2).vertex_scalar_array(), 99) < 0.05
+    return check.mesh(2).vertex_scalar_array()
+
+
+def test_poisson_follows_a_sparse_side_more_closely_than_at_meshlabs_screening_weight(plugin):
+    """A cube sampled 10 times more sparsely on one side: at MeshLab's default screening weight (4)
+    Poisson rounds that side's edges off between the samples; the pipeline's weight keeps the mesh
+    closer to them."""
+    rng = np.random.default_rng(7)
+
+    def on_cube(n):
+        points = rng.uniform(-1, 1, size=(n, 3))
+        points[np.arange(n), rng.integers(0, 3, n)] = rng.choice([-1.0, 1.0], n)
+        return points
+
+    cloud = on_cube(30000)
+    cloud = cloud[(cloud[:, 0] < 0) | (rng.random(len(cloud)) < 0.1)]
+    truth = on_cube(40000)
+    truth = truth[truth[:, 0] > 0.1]
+    p99 = {}
+    for weight in (pipelines.POISSON_POINT_WEIGHT, 4.0):
+        ms = mesh_set(cloud)
+        pipelines.reconstruct_pipeline(max_gap=0, project=False).with_params(
+            "generate_surface_reconstruction_screened_poisson", pointweight=weight).run(ms)
+        p99[weight] = np.percentile(distances_to(ms.current_mesh(), truth), 99)
+    assert p99[pipelines.POISSON_POINT_WEIGHT] < 0.9 * p99[4.0]
 
 
 def test_poisson_depth_follows_the_spacing_not_the_point_count():
