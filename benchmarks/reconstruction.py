@@ -103,19 +103,18 @@ def make_cloud(vertices, faces, spec, seen):
 
 
 def surface_mesh(points: np.ndarray, method: str, orient_sheets: bool = True, depth=None,
-                 point_weight=None) -> pymeshlab.MeshSet:
+                 point_weight: float = pipelines.POISSON_POINT_WEIGHT) -> pymeshlab.MeshSet:
     """The reconstruction steps of reconstruct_pipeline, without cleaning and without a trim (and
-    Poisson at ``depth`` and screening weight ``point_weight``, if given): the surface is the current mesh."""
+    Poisson at ``depth``, if given): the surface is the current mesh."""
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
     skip = {s.label for s in pipelines.clean_pipeline().steps}
-    steps = [s for s in pipelines.reconstruct_pipeline(method, max_gap=0, orient_sheets=orient_sheets).steps
+    steps = [s for s in pipelines.reconstruct_pipeline(method, max_gap=0, orient_sheets=orient_sheets,
+                                                       point_weight=point_weight).steps
              if s.label not in skip and s.when is None]
     surface = pipelines.Pipeline("surface only", steps)
     if depth is not None:
         surface = surface.with_params(POISSON, depth=depth)
-    if point_weight is not None:
-        surface = surface.with_params(POISSON, pointweight=point_weight)
     surface.run(ms)
     return ms
 
@@ -151,10 +150,11 @@ def measures(vertices, faces, truth_v, truth_f, truth_sample, sigma, distance=di
             "back_p99": float(np.percentile(back, 99)), "within_3": float(np.mean(back <= 3.0))}
 
 
-def run(names, gaps, methods=("poisson", "ball_pivoting"), pictured=None, point_weight=None, only=None) -> list[dict]:
+def run(names, gaps, methods=("poisson", "ball_pivoting"), pictured=None,
+        point_weight: float = pipelines.POISSON_POINT_WEIGHT, only=None) -> list[dict]:
     """The table's rows; ``pictured`` (if given) receives, for the PICTURED clouds, the Poisson
     vertices of our cleaned cloud and which of them the default trim removes. Poisson at the screening
-    weight ``point_weight`` (None: the pipeline's); only the inputs named in ``only`` (None: all of INPUTS)."""
+    weight ``point_weight``; only the inputs named in ``only`` (None: all of INPUTS)."""
     pictured = {} if pictured is None else pictured
     rows = []
     for name, (v, f, spec, seen) in clouds().items():
@@ -186,7 +186,7 @@ def run(names, gaps, methods=("poisson", "ball_pivoting"), pictured=None, point_
                 trims = [None] + ([("density", 0.05)] if method == "poisson" else []) + [("gap", g) for g in gaps]
                 for trim in trims:
                     row = {"cloud": name, "held_out": name not in TUNING, "method": method, "input": label,
-                           "pointweight": point_weight or pipelines.POISSON_POINT_WEIGHT,
+                           "pointweight": point_weight,
                            "trim": "none" if trim is None else f"{trim[0]} {trim[1]:g}",
                            **measures(*trimmed(ms, cloud, trim), v, f, truth, sigma)}
                     rows.append(row)

@@ -114,6 +114,10 @@ def _parser() -> argparse.ArgumentParser:
                                   "cloud points (default 4; 0 keeps the whole surface)")
             sub.add_argument("--min-piece-points", type=int, default=pipelines.MIN_PIECE_POINTS,
                              help=f"see --max-gap (default {pipelines.MIN_PIECE_POINTS})")
+            sub.add_argument("--point-weight", type=float, default=pipelines.POISSON_POINT_WEIGHT,
+                             help="Screened Poisson's screening weight: how closely the surface follows the points "
+                                  f"(default {pipelines.POISSON_POINT_WEIGHT:g}; MeshLab's 4 smooths more where "
+                                  "the points are sparse, 0 turns the screening off)")
             sub.add_argument("--no-orient-sheets", dest="orient_sheets", action="store_false",
                              help="keep MeshLab's normal orientation, which can face both sheets of a thin "
                                   "part the same way (by default it is made consistent along each sheet)")
@@ -132,7 +136,7 @@ def _pipeline(args, clean: dict) -> pipelines.Pipeline:
     if args.command == "clean":
         return pipelines.clean_pipeline(**clean)
     return pipelines.reconstruct_pipeline(args.method, args.normal_k, args.max_gap, args.min_piece_points,
-                                          args.orient_sheets, **clean)
+                                          args.orient_sheets, args.point_weight, **clean)
 
 
 def _targets(args) -> list[Path]:

@@ -320,10 +320,11 @@ def clean_pipeline(**params) -> Pipeline:
 
 def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, max_gap: float = 4.0,
                          min_piece_points: int = MIN_PIECE_POINTS, orient_sheets: bool = True,
-                         **clean_params) -> Pipeline:
+                         point_weight: float = POISSON_POINT_WEIGHT, **clean_params) -> Pipeline:
     """clean, normals for point sets (orientation propagated over the neighbour graph), their
     orientation made consistent across thin parts (``orient_sheets``, :mod:`.orientation`), then
-    Screened Poisson (depth fitted to the cloud) or ball pivoting, then the removal of what the data
+    Screened Poisson (depth fitted to the cloud, screening weight ``point_weight``: 0 turns the
+    screening off) or ball pivoting, then the removal of what the data
     do not support, whatever the sampling density (:func:`supported_gap`): the mesh's vertices
     farther than ``max_gap`` local spacings from the cleaned cloud, and separate pieces fewer than
     ``min_piece_points`` cloud points are nearest to (``max_gap`` 0 keeps everything)."""
@@ -333,6 +334,8 @@ def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, max_gap: f
         raise ValueError(f"max_gap must be >= 0 (local spacings; 0 = no trim), got {max_gap}")
     if min_piece_points < 0:
         raise ValueError(f"min_piece_points must be >= 0, got {min_piece_points}")
+    if not point_weight >= 0.0:
+        raise ValueError(f"point_weight must be >= 0 (Screened Poisson's screening weight), got {point_weight}")
     steps = list(clean_pipeline(**clean_params).steps)
     steps.append(Step("compute_normal_for_point_clouds", {"k": normal_k, "smoothiter": 0},
                       label="normals for point sets"))
@@ -343,7 +346,7 @@ def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, max_gap: f
                           prepare=lambda ms: add_normal_signs(ms, normal_k)))
     if method == "poisson":
         steps.append(Step("generate_surface_reconstruction_screened_poisson",
-                          {"depth": poisson_depth, "pointweight": POISSON_POINT_WEIGHT, "preclean": True},
+                          {"depth": poisson_depth, "pointweight": point_weight, "preclean": True},
                           label="Screened Poisson"))
     else:
         # Balls of twice the cloud's local spacing at its median and 90th percentile, the second pass

@@ -9,7 +9,11 @@ import numpy as np
 import pymeshlab
 import pytest
 
+from pymeshlab_ext import pipelines
+
 from conftest import REPO, SAMPLES, mesh_set, station_scan
+
+POISSON = "generate_surface_reconstruction_screened_poisson"
 
 
 def run(*args, cwd=REPO):
@@ -49,9 +53,14 @@ def test_reconstruct_to_a_named_file(tmp_path):
     # The box is closed and evenly sampled: the mesh covers the cleaned cloud.
     assert report["cloud_off_mesh_share"] < 0.01 and report["cloud_to_mesh_p99_spacings"] < 3
     assert "lie more than 3 local spacings from the mesh" in (tmp_path / "box.report.md").read_text()
-    holes = run("reconstruct", SAMPLES / "box_noisy.ply", "-o", tmp_path / "holes.ply", "--max-gap", "0.5")
+    holes = run("reconstruct", SAMPLES / "box_noisy.ply", "-o", tmp_path / "holes.ply", "--max-gap", "0.5",
+                "--point-weight", "4")
     assert holes.returncode == 0, holes.stderr
-    assert json.loads((tmp_path / "holes.report.json").read_text())["cloud_off_mesh_share"] > 0.05  # a trim too tight shows
+    holes_report = json.loads((tmp_path / "holes.report.json").read_text())
+    assert holes_report["cloud_off_mesh_share"] > 0.05  # a trim too tight shows
+    screening = {name: next(s["params"]["pointweight"] for s in r["steps"] if s["filter"] == POISSON)
+                 for name, r in (("default", report), ("given", holes_report))}
+    assert screening == {"default": pipelines.POISSON_POINT_WEIGHT, "given": 4.0}
     ms = pymeshlab.MeshSet()
     ms.load_new_mesh(str(tmp_path / "box.ply"))
     assert ms.current_mesh().face_number() > 1000

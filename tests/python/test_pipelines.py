@@ -102,6 +102,8 @@ def test_bad_arguments_are_rejected_before_pymeshlab(plugin):
         pipelines.clean_pipeline(density_scale="Nope")
     with pytest.raises(ValueError, match="method"):
         pipelines.reconstruct_pipeline("marching")
+    with pytest.raises(ValueError, match="point_weight"):
+        pipelines.reconstruct_pipeline(point_weight=-1.0)
     with pytest.raises(ValueError, match="no vertices"):
         pipelines.clean_pipeline().run(pymeshlab.MeshSet())
 
@@ -194,8 +196,7 @@ def test_poisson_follows_a_sparse_side_more_closely_than_at_meshlabs_screening_w
     p99 = {}
     for weight in (pipelines.POISSON_POINT_WEIGHT, 4.0):
         ms = mesh_set(cloud)
-        pipelines.reconstruct_pipeline(max_gap=0, project=False).with_params(
-            "generate_surface_reconstruction_screened_poisson", pointweight=weight).run(ms)
+        pipelines.reconstruct_pipeline(max_gap=0, point_weight=weight, project=False).run(ms)
         p99[weight] = np.percentile(distances_to(ms.current_mesh(), truth), 99)
     assert p99[pipelines.POISSON_POINT_WEIGHT] < 0.9 * p99[4.0]
 
