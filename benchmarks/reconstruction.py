@@ -56,7 +56,6 @@ MESHLAB_ORIENTATION = "ours, MeshLab's orientation"
 NOISE_FREE = "noise-free inliers (floor)"
 INPUTS = {"poisson": ("raw", "PCL SOR", "ours", MESHLAB_ORIENTATION, NOISE_FREE), "ball_pivoting": ("ours", NOISE_FREE)}
 """The clouds each method reconstructs."""
-POISSON = "generate_surface_reconstruction_screened_poisson"
 SCANS = {"street, coarse, seed 4": ("street", "coarse", 4), "facade, coarse, seed 5": ("facade", "coarse", 5),
          "objects, medium, seed 6": ("objects", "medium", 6)}
 """Scans of benchmarks/scanner_scenes.py, one station each."""
@@ -114,7 +113,7 @@ def surface_mesh(points: np.ndarray, method: str, orient_sheets: bool = True, de
              if s.label not in skip and s.when is None]
     surface = pipelines.Pipeline("surface only", steps)
     if depth is not None:
-        surface = surface.with_params(POISSON, depth=depth)
+        surface = surface.with_params(pipelines.POISSON, depth=depth)
     surface.run(ms)
     return ms
 

@@ -147,6 +147,8 @@ def poisson_depth(ms: pymeshlab.MeshSet) -> int:
     return int(min(highest, max(lowest, math.ceil(math.log2(diagonal / spacing)))))
 
 
+POISSON = "generate_surface_reconstruction_screened_poisson"
+"""MeshLab's Screened Poisson, the step :meth:`Pipeline.with_params` names to change its parameters."""
 POISSON_POINT_WEIGHT = 40.0
 """Screened Poisson's screening weight (MeshLab's ``pointweight``, 4 by default there): how closely the
 surface follows the samples against the smoothness of the indicator function. At 4 the surface rounds off
@@ -345,8 +347,7 @@ def reconstruct_pipeline(method: str = "poisson", normal_k: int = 10, max_gap: f
                           label="orient the normals along each sheet",
                           prepare=lambda ms: add_normal_signs(ms, normal_k)))
     if method == "poisson":
-        steps.append(Step("generate_surface_reconstruction_screened_poisson",
-                          {"depth": poisson_depth, "pointweight": point_weight, "preclean": True},
+        steps.append(Step(POISSON, {"depth": poisson_depth, "pointweight": point_weight, "preclean": True},
                           label="Screened Poisson"))
     else:
         # Balls of twice the cloud's local spacing at its median and 90th percentile, the second pass

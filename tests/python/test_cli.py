@@ -13,8 +13,6 @@ from pymeshlab_ext import pipelines
 
 from conftest import REPO, SAMPLES, mesh_set, station_scan
 
-POISSON = "generate_surface_reconstruction_screened_poisson"
-
 
 def run(*args, cwd=REPO):
     return subprocess.run([sys.executable, "-m", "pymeshlab_ext", *map(str, args)], cwd=cwd,
@@ -58,7 +56,7 @@ def test_reconstruct_to_a_named_file(tmp_path):
     assert holes.returncode == 0, holes.stderr
     holes_report = json.loads((tmp_path / "holes.report.json").read_text())
     assert holes_report["cloud_off_mesh_share"] > 0.05  # a trim too tight shows
-    screening = {name: next(s["params"]["pointweight"] for s in r["steps"] if s["filter"] == POISSON)
+    screening = {name: next(s["params"]["pointweight"] for s in r["steps"] if s["filter"] == pipelines.POISSON)
                  for name, r in (("default", report), ("given", holes_report))}
     assert screening == {"default": pipelines.POISSON_POINT_WEIGHT, "given": 4.0}
     ms = pymeshlab.MeshSet()
