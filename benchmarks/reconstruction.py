@@ -91,14 +91,14 @@ def noise_sigma(vertices, faces, spec) -> float:
 
 
 def make_cloud(vertices, faces, spec, seen):
-    """The cloud, and the noise-free positions of its inliers."""
+    """The cloud, the noise-free positions of its inliers and every point's label."""
     points, labels, true_points = lc.labelled_cloud(vertices, faces, spec)
     if seen is not None:  # unseen surface points were never scanned; outliers stay
         on_surface = ~np.isnan(true_points[:, 0])
         keep = ~on_surface
         keep[on_surface] = seen(true_points[on_surface])
         points, labels, true_points = points[keep], labels[keep], true_points[keep]
-    return points, true_points[labels == lc.INLIER]
+    return points, true_points[labels == lc.INLIER], labels
 
 
 def surface_mesh(points: np.ndarray, method: str, orient_sheets: bool = True, depth=None,
@@ -149,27 +149,38 @@ def measures(vertices, faces, truth_v, truth_f, truth_sample, sigma, distance=di
             "back_p99": float(np.percentile(back, 99)), "within_3": float(np.mean(back <= 3.0))}
 
 
+def detached_left(labels) -> int:
+    """How many detached outliers (sparse points and clusters) a cloud with these labels holds."""
+    return int(np.count_nonzero((labels == lc.SPARSE) | (labels == lc.CLUSTER)))
+
+
 def run(names, gaps, methods=("poisson", "ball_pivoting"), pictured=None,
-        point_weight: float = pipelines.POISSON_POINT_WEIGHT, only=None) -> list[dict]:
+        point_weight: float = pipelines.POISSON_POINT_WEIGHT, only=None, left=None) -> list[dict]:
     """The table's rows; ``pictured`` (if given) receives, for the PICTURED clouds, the Poisson
-    vertices of our cleaned cloud and which of them the default trim removes. Poisson at the screening
-    weight ``point_weight``; only the inputs named in ``only`` (None: all of INPUTS)."""
+    vertices of our cleaned cloud and which of them the default trim removes, and ``left`` (if given), per
+    cloud, how many detached outliers there were and how many PCL SOR's and our cleaned clouds keep. Poisson at the screening weight ``point_weight``; only the inputs named in ``only``
+    (None: all of INPUTS)."""
     pictured = {} if pictured is None else pictured
+    left = {} if left is None else left
     rows = []
     for name, (v, f, spec, seen) in clouds().items():
         if name not in names:
             continue
         v, f = np.asarray(v, float), np.asarray(f, np.int32)
         sigma = noise_sigma(v, f, spec)
-        points, exact = make_cloud(v, f, spec, seen)
+        points, exact, labels = make_cloud(v, f, spec, seen)
         truth = surface_sample(v, f, 100000, seed=spec.seed + 1)
         if seen is not None:
             truth = truth[seen(truth)]
         ours = pymeshlab.MeshSet()
         ours.add_mesh(pymeshlab.Mesh(vertex_matrix=points))
+        ours.current_mesh().add_vertex_custom_scalar_attribute(labels.astype(float), "truth_label")
         pipelines.clean_pipeline().run(ours)
         removed, _ = anchors.pcl_sor(points)
         cleaned = ours.current_mesh().vertex_matrix()
+        cleaned_labels = ours.current_mesh().vertex_custom_scalar_attribute_array("truth_label").astype(int)
+        left[name] = {"there": detached_left(labels), "PCL SOR": detached_left(labels[~removed]),
+                      "ours": detached_left(cleaned_labels)}
         inputs = {"raw": points, "PCL SOR": points[~removed], "ours": cleaned, MESHLAB_ORIENTATION: cleaned,
                   NOISE_FREE: exact}
         for method in methods:
@@ -250,6 +261,13 @@ def table(rows, kind: str = "cloud") -> str:
     return "\n".join(lines)
 
 
+def left_table(left: dict) -> str:
+    """Per cloud: the detached outliers there were, and how many PCL SOR's and our cleaned clouds keep."""
+    lines = ["| cloud | detached outliers | PCL SOR keeps | ours keeps |", "|---|---|---|---|"]
+    lines += [f"| {name} | {r['there']} | {r['PCL SOR']} | {r['ours']} |" for name, r in left.items()]
+    return "\n".join(lines)
+
+
 def picture(pictured: dict) -> None:
     """Screened Poisson's vertices from our cleaned clouds: kept grey, removed by the trim red."""
     import matplotlib
@@ -284,14 +302,16 @@ def main() -> None:
             if weight != pipelines.POISSON_POINT_WEIGHT:
                 run(TUNING, (CHOSEN_GAP,), methods=("poisson",), point_weight=weight, only=("ours", NOISE_FREE))
         return
-    pictured = {}
-    rows = run([name for name in clouds()], (CHOSEN_GAP,), pictured=pictured)
+    pictured, left = {}, {}
+    rows = run([name for name in clouds()], (CHOSEN_GAP,), pictured=pictured, left=left)
     scan_rows = run_scans(pictured)
     picture(pictured)
     body = (f"{__doc__.split(chr(10) + chr(10))[2]}\n\nTuning clouds (looked at while choosing the gap "
             f"{CHOSEN_GAP:g} among {', '.join(f'{g:g}' for g in TUNING_GAPS)} and Poisson's screening weight "
             f"{pipelines.POISSON_POINT_WEIGHT:g} among {', '.join(f'{w:g}' for w in TUNING_POINT_WEIGHTS)}): "
             f"{', '.join(TUNING)}; the others were held out. Distances in σ.\n\n" + table(rows)
+            + "\n\nThe detached outliers (sparse points and clusters) that each cleaned cloud keeps: where they "
+            "gather, Poisson grows surface.\n\n" + left_table(left)
             + f"\n\n### Scans\n\n{__doc__.split(chr(10) + chr(10))[3]}\n\n" + table(scan_rows, "scan"))
     replace_section(HERE / "RESULTS.md", "reconstruction", body,
                     "Regenerate with `.venv/bin/python benchmarks/reconstruction.py`.")

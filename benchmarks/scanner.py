@@ -11,7 +11,8 @@ Runs are (scene, setting, seed). The method was tuned on the TUNING runs only; e
 for the small groups' attachment, chosen on all of them; of seeds 4-6 only the SEEN runs were looked at
 one by one (for the veil-sheet test, the scanner position's estimate and the structure rules), and all
 of seeds 1-6 once in per-scene means (for the structure rules); of the FRESH seeds 7-9 only the summary of
-their first run and SEEN_FRESH, and after the among-strays rule's first full run SEEN_STRAYS.
+their first run and SEEN_FRESH, and after the among-strays rule's first full run SEEN_STRAYS; SEEN_GRAPH (seeds
+1 and 2, facade fine 3) with the reference only, trying neighbour graphs that were not kept.
 Needs the benchmark extras: pip install -r benchmarks/requirements.txt, and Debian's pcl-tools.
 """
 from __future__ import annotations
@@ -48,7 +49,11 @@ SEEN_FRESH = [("airborne", "fine", 9)]
 # Looked at one by one after a full run of the among-strays rule (pco::kStrayCompany…): a small bunny lost there
 # led to sparing small groups on a line or a sheet.
 SEEN_STRAYS = [("objects", "coarse", 2), ("objects", "coarse", 6), ("objects", "coarse", 8)]
-SEEN = SEEN_VEIL + SEEN_ESTIMATE + SEEN_STRUCTURE + SEEN_FRESH + SEEN_STRAYS
+# Looked at one by one, with the reference's stage 1 only, while trying neighbour graphs over the dense points
+# (none kept; the seventeenth session's closing note): every run of seeds 1 and 2, and facade fine 3.
+SEEN_GRAPH = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (1, 2)] + [
+    ("facade", "fine", 3)]
+SEEN = SEEN_VEIL + SEEN_ESTIMATE + SEEN_STRUCTURE + SEEN_FRESH + SEEN_STRAYS + SEEN_GRAPH
 LOST = 0.5  # an object counts as lost when at least half its points are removed
 
 
@@ -250,8 +255,9 @@ def main() -> None:
             + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_STRAYS) + " and objects coarse 4 (small groups on a line "
             "or a sheet are now spared). The small groups' flatness by their size (pco::flatGroupBound) and the "
             "line ends (kept with their line) were checked on runs already named (the tuning runs, street coarse 1, "
-            "objects coarse 1 and 2, airborne medium 1, facade medium 1). The runs named are left out of the "
-            "held-out summaries that follow.\n\n"
+            "objects coarse 1 and 2, airborne medium 1, facade medium 1). Neighbour graphs over the dense points "
+            "(not kept) were tried with the reference's stage 1 on every run of seeds 1 and 2 and on facade fine 3. "
+            "The runs named are left out of the held-out summaries that follow.\n\n"
             "### Fresh seeds 7–9, never looked at but in the summaries of their first run and of the among-strays "
             "rule's first run\n\n"
             + table(rows, lambda r: r["fresh"] and r["held_out"])
