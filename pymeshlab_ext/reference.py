@@ -26,6 +26,7 @@ SURROUNDINGS_RANK_DIVISOR = 5
 SURROUNDINGS_RATIO = 4.0
 VEIL_RATIO = 3.0
 VIEWPOINT_SAMPLE_POINTS = 10000  # kViewpointSamplePoints and the rest in pco/types.h
+VIEWPOINT_MIN_FIT_POINTS = 100  # kViewpointMinFitPoints
 VIEWPOINT_MAX_SPREAD = 0.05
 VIEWPOINT_MIN_RANGE_RATIO = 2.0
 _VIEWPOINT_LINEAR_ITERATIONS = 20
@@ -431,7 +432,8 @@ def estimate_viewpoint(points) -> dict:
     log ‖p − c‖ by Gauss–Newton with Huber weights (scale ``VIEWPOINT_MAX_SPREAD``) from the reweighted
     linear fit ‖q‖² = α gap² + 2 q·c + β (rows over gap²), from the sample's centre and from a diagonal away
     from it along each axis, keeping the smallest spread; found when the spread is at most
-    ``VIEWPOINT_MAX_SPREAD`` and the range ratio at least ``VIEWPOINT_MIN_RANGE_RATIO``."""
+    ``VIEWPOINT_MAX_SPREAD`` and the range ratio at least ``VIEWPOINT_MIN_RANGE_RATIO``; never from fewer than
+    ``VIEWPOINT_MIN_FIT_POINTS`` usable sample points (a nearest gap above 0)."""
     pts = _as_points(points)
     none = {"found": False, "position": np.zeros(3), "spread": np.inf, "range_ratio": 0.0}
     n = len(pts)
@@ -442,7 +444,7 @@ def estimate_viewpoint(points) -> dict:
     gap = cKDTree(pts).query(sample, k=2)[0][:, 1]
     usable = np.isfinite(gap) & (gap > 0)
     sample, gap = sample[usable], gap[usable]
-    if len(sample) < 10:
+    if len(sample) < VIEWPOINT_MIN_FIT_POINTS:
         return none
     centre = sample.mean(axis=0)
     q = sample - centre

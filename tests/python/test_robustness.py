@@ -4,7 +4,7 @@
 import numpy as np
 import pymeshlab
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from pymeshlab_ext import reference as ref
@@ -138,12 +138,32 @@ def clouds(draw):
     return points
 
 
+# Twelve planar points on which the plugin once fitted a scanner station (and judged two of them veil
+# points) where the reference fitted none: pco::kViewpointMinFitPoints.
+FITTED_A_STATION = np.c_[[6.28603938e-07, 7.32371749e-07, 7.51830201e-07, 3.79811422e-07, 4.42055121e-07, 5.14860237e-07,
+                          4.59483125e-07, 9.05218011e-08, 1.50676619e-07, 6.67843336e-07, 7.13459483e-07, 8.56292294e-07],
+                         [1.14936761e-07, 4.38098422e-07, 5.43289253e-07, 5.20389221e-07, 2.34271221e-07, 3.64664016e-07,
+                          1.08122072e-07, 1.04576838e-07, 8.35058568e-07, 5.52682708e-07, 4.38079755e-07, 2.91438496e-07],
+                         np.zeros(12)]
+
+
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(points=clouds(), k=st.integers(1, 11), scale=st.integers(0, 3))
+@example(points=FITTED_A_STATION, k=3, scale=0)
 def test_property_plugin_equals_reference(plugin, points, k, scale):
     quality, selected, _ = stage1(points, k_neighbors=k, density_scale=scale)
     # Exact ties are implementation-defined for the Neighborhood scale (README); random points have none.
     assert_matches_reference(quality, selected, ref.select_outliers(points, k, ref.DENSITY_SCALES[scale]))
+
+
+def test_a_few_points_fit_no_station(plugin):
+    # On 12 points drawn in a unit cube a station fitted 11 times in 200 before pco::kViewpointMinFitPoints.
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        points = rng.random((12, 3))
+        result = mesh_set(points).apply_filter(DENSITY, k_neighbors=10)
+        assert result["viewpoint_estimated"] is False and result["veil_number"] == 0
+        assert not ref.estimate_viewpoint(points)["found"]
 
 
 def test_a_cloud_too_large_for_memory_is_refused_before_anything_changes(plugin, monkeypatch):

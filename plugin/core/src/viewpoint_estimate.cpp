@@ -17,7 +17,6 @@ namespace {
 
 constexpr int kLinearIterations = 20;
 constexpr int kFitIterations = 30;
-constexpr int kMinFitPoints = 10;
 // A station farther than this many of the sample's diagonals from its centre explains nothing: the gaps do
 // not grow with any position near the cloud (an airborne pass, a cloud sampled evenly).
 constexpr double kMaxStationDistance = 10.0;
@@ -137,7 +136,7 @@ double spreadAt(const Sample& s, const Eigen::Vector3d& station) {
 ViewpointEstimate estimateViewpoint(PointsView points, const double* nearest_gap, int num_threads) {
     ViewpointEstimate out;
     const Sample sample = usable(points, nearest_gap);
-    if (sample.offset.size() < static_cast<std::size_t>(kMinFitPoints) || !(sample.diagonal > 0.0)) return out;
+    if (sample.offset.size() < static_cast<std::size_t>(kViewpointMinFitPoints) || !(sample.diagonal > 0.0)) return out;
     // The fit has local minima where few ranges place the station (two walls seen head-on): it starts from the
     // linear solution, the centre and a diagonal away from it along each axis, and keeps the flattest residuals.
     std::vector<Eigen::Vector3d> starts;
