@@ -148,9 +148,10 @@ constexpr double kVeilLineDegrees = 150.0;
 constexpr int kViewpointSamplePoints = 10000;
 constexpr double kViewpointMaxSpread = 0.05;
 constexpr double kViewpointMinRangeRatio = 2.0;
-/// No station is fitted to fewer usable sample points (a nearest gap above 0): on a few points four parameters
-/// flatten the residuals by chance. Clouds drawn uniformly in a unit cube fitted one at 12 points (11 of 200),
-/// at 20 (1 of 200), and never at 30, 50 or 100 (1000 each); planar ones with duplicates at 20 (2 of 200).
+/// No station is fitted to fewer usable sample points (a nearest gap above 0): on a few points the four
+/// parameters flatten the residuals by chance. Before this floor, clouds of 12 points drawn uniformly in a unit
+/// cube fitted one about once in 20 (tests/python/test_robustness.py draws 200); in a throwaway simulation, 20
+/// points 1 in 200, and 30, 50 or 100 points none in 1000 (the seventeenth session's closing note).
 constexpr int kViewpointMinFitPoints = 100;
 /// Under DensityScale::Surroundings, a point that its density or the veil test would remove stays when it lies on
 /// a line through kLineSideMembers or more of its kLineNeighbors nearest neighbours on each side of it, each
