@@ -374,10 +374,11 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
                                          "Where the scanner stood (the mesh's camera when it has one)."));
         parameters.addParam(RichBool(
             "estimate_viewpoint", pco::DensityParams{}.estimate_viewpoint, "Estimate the scanner position",
-            "Without the scanner position: find it from the sampling (a scan from one station spaces its points "
-            "one angular step times their range apart) and, where one station explains the sampling within 5 %, "
-            "run the veil test from there. The log says what was found; airborne, merged and evenly sampled "
-            "clouds have no such station and are judged without the veil test."));
+            QString("Without the scanner position: find it from the sampling (a scan from one station spaces its "
+                    "points one angular step times their range apart) and, where one station explains the sampling "
+                    "within 5 %, run the veil test from there. The log says what was found; airborne, merged and "
+                    "evenly sampled clouds, and clouds of fewer than %1 points, have no such station and are judged "
+                    "without the veil test.").arg(pco::kViewpointMinFitPoints)));
     };
     auto addGuards = [&parameters] {
         parameters.addParam(RichFloat(
