@@ -158,8 +158,9 @@ def run(names, gaps, methods=("poisson", "ball_pivoting"), pictured=None,
         point_weight: float = pipelines.POISSON_POINT_WEIGHT, only=None, left=None) -> list[dict]:
     """The table's rows; ``pictured`` (if given) receives, for the PICTURED clouds, the Poisson
     vertices of our cleaned cloud and which of them the default trim removes, and ``left`` (if given), per
-    cloud, how many detached outliers there were and how many PCL SOR's and our cleaned clouds keep. Poisson at the screening weight ``point_weight``; only the inputs named in ``only``
-    (None: all of INPUTS)."""
+    cloud, how many detached outliers there were and how many PCL SOR's and our cleaned clouds keep.
+    Poisson at the screening weight ``point_weight``; only the inputs named in ``only`` (None: all of
+    INPUTS)."""
     pictured = {} if pictured is None else pictured
     left = {} if left is None else left
     rows = []

@@ -157,7 +157,7 @@ def test_property_plugin_equals_reference(plugin, points, k, scale):
 
 
 def test_a_few_points_fit_no_station(plugin):
-    # On 12 points drawn in a unit cube a station fitted 11 times in 200 before pco::kViewpointMinFitPoints.
+    # Before pco::kViewpointMinFitPoints the core fitted a station to such clouds of 12 points about once in 20.
     rng = np.random.default_rng(7)
     for _ in range(200):
         points = rng.random((12, 3))

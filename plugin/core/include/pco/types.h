@@ -149,9 +149,10 @@ constexpr int kViewpointSamplePoints = 10000;
 constexpr double kViewpointMaxSpread = 0.05;
 constexpr double kViewpointMinRangeRatio = 2.0;
 /// No station is fitted to fewer usable sample points (a nearest gap above 0): on a few points the four
-/// parameters flatten the residuals by chance. Before this floor, clouds of 12 points drawn uniformly in a unit
-/// cube fitted one about once in 20 (tests/python/test_robustness.py draws 200); in a throwaway simulation, 20
-/// points 1 in 200, and 30, 50 or 100 points none in 1000 (the seventeenth session's closing note).
+/// parameters flatten the residuals by chance: before this floor, 12 points drawn uniformly in a unit cube
+/// fitted one about once in 20 (the draws of tests/python/test_robustness.py fail on that core). In throwaway
+/// draws (the seventeenth session's closing note) 20 points fitted one once in 200, 30 to 100 points never in
+/// 1000, and random subsets of 20 to 99 points of the CGAL scans never.
 constexpr int kViewpointMinFitPoints = 100;
 /// Under DensityScale::Surroundings, a point that its density or the veil test would remove stays when it lies on
 /// a line through kLineSideMembers or more of its kLineNeighbors nearest neighbours on each side of it, each
