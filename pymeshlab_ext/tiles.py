@@ -312,6 +312,17 @@ def _wider_halo(grid: Grid, tile: int, halo: float, xyz: np.ndarray, reach: np.n
     return float(max(1.1 * needed, 1.25 * halo))
 
 
+def _remembered(load: Callable[[int], dict]) -> Callable[[int], dict]:
+    """``load``, reading each tile once: windows widened again and again read the same tiles."""
+    loaded: dict[int, dict] = {}
+
+    def remembered(tile: int) -> dict:
+        if tile not in loaded:
+            loaded[tile] = load(tile)
+        return loaded[tile]
+    return remembered
+
+
 def _mesh_set(window: dict, role: np.ndarray):
     import pymeshlab
 
@@ -432,51 +443,58 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
 def _late_stage1(grid: Grid, tile: int, work: Path, own: dict, late: np.ndarray, reach: float,
                  params: dict) -> np.ndarray:
     """Stage 1's reasons for the tile's ``late`` points (indices into ``own``), whose neighbourhoods
-    reached beyond the tile's halo: each judged with the points within ``reach`` of it, neighbours only
-    but for those whose pro a decision reads (the neighbours of the points left inexact, then theirs),
-    widened until all are exact."""
+    reached beyond the tile's halo: judged with the points within ``reach`` of them, neighbours only
+    but for those whose pro a decision reads (the late points' neighbours, then those of the points left
+    inexact, a layer at a time); those left inexact again with a reach twice as long, until none is."""
     from scipy.spatial import cKDTree
 
     from ._plugin import SELECT_BY_DENSITY
 
     k = params["k_neighbors"]
     stage1 = {name: params[name] for name in ("k_neighbors", "prob_threshold", "density_scale", "min_component_size")}
-    ids = own["ids"][late]
-    while True:
-        window = _near_points(grid, tile, work, own["xyz"][late], reach, lambda t: own if t == tile else
-                              _own_points(work, t), ids)
+    ids, reasons = own["ids"][late], np.zeros(len(late), np.int8)
+    todo = np.ones(len(late), bool)
+    load = _remembered(lambda t: own if t == tile else _own_points(work, t))
+    while todo.any():
+        here = np.flatnonzero(todo)  # the window's own points
+        window = _near_points(grid, tile, work, own["xyz"][late[here]], reach, load, ids[here])
         whole = _whole_cloud(grid, reach)
-        scored = np.zeros(len(window["ids"]), bool)
-        tree = None
-        while len(window["ids"]) > k or whole:
-            ms = _mesh_set(window, np.where(window["own"], OWN, np.where(scored, SCORED, NEIGHBOUR)))
-            ms.apply_filter("meshing_remove_duplicate_vertices")
-            mesh = ms.current_mesh()
-            rows = mesh.vertex_custom_scalar_attribute_array(LOADED_INDEX).astype(np.int64)
-            if len(rows) <= k:
+        if whole or len(window["ids"]) > k:
+            # A late point is a stray whose decision reads whether its k neighbours are kept: they are
+            # scored from the first run. A tree built fast, not balanced: it answers a few thousand queries.
+            tree = cKDTree(window["xyz"], balanced_tree=False, compact_nodes=False)
+            scored = np.zeros(len(window["ids"]), bool)
+            scored[tree.query(window["xyz"][window["own"]], min(k + 1, len(window["ids"])))[1].ravel()] = True
+            while True:
+                ms = _mesh_set(window, np.where(window["own"], OWN, np.where(scored, SCORED, NEIGHBOUR)))
+                ms.apply_filter("meshing_remove_duplicate_vertices")
+                mesh = ms.current_mesh()
+                rows = mesh.vertex_custom_scalar_attribute_array(LOADED_INDEX).astype(np.int64)
+                if len(rows) <= k:
+                    _free_attributes(ms)
+                    break
+                ms.apply_filter(SELECT_BY_DENSITY, **stage1)
+                mine = window["own"][rows]
+                assert np.array_equal(window["ids"][rows[mine]], ids[here])
+                exact = mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0
+                if whole and scored.all():
+                    exact[:] = True
+                seen = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
+                reasons[here[exact]] = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine][exact]
                 _free_attributes(ms)
-                break
-            ms.apply_filter(SELECT_BY_DENSITY, **stage1)
-            mine = window["own"][rows]
-            exact = mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0
-            seen = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
-            reasons = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine].astype(np.int8)
-            _free_attributes(ms)
-            if exact.all() or (whole and scored.all()):
-                assert np.array_equal(window["ids"][rows[mine]], ids)
-                return reasons
-            if (seen >= window["margin"][rows[mine]][~exact]).any() or scored.all():
-                break  # stage 1 looked beyond the window, or read all of it
-            # A decision read the pro of neighbour-only points: score a layer of neighbours more, or all once
-            # the layers stop growing.
-            if tree is None:
-                tree = cKDTree(window["xyz"])
-            before = scored.sum()
-            seeds = np.concatenate([rows[mine][~exact], np.flatnonzero(scored)])
-            scored[tree.query(window["xyz"][seeds], k + 1)[1].ravel()] = True
-            if scored.sum() == before:
-                scored[:] = True
-        reach *= 2.0
+                todo[here[exact]] = False
+                if not todo.any() or (seen >= window["margin"][rows[mine]][~exact]).any() or scored.all():
+                    break  # all judged, or stage 1 looked beyond the window, or read all of it
+                # A decision read the pro of neighbour-only points: score a layer of neighbours more, or all
+                # once the layers stop growing.
+                before = scored.sum()
+                seeds = np.concatenate([rows[mine][~exact], np.flatnonzero(scored)])
+                scored[tree.query(window["xyz"][seeds], k + 1)[1].ravel()] = True
+                if scored.sum() == before:
+                    scored[:] = True
+        if todo.any():
+            reach *= 2.0
+    return reasons
 
 
 def _near_points(grid: Grid, tile: int, work: Path, centres: np.ndarray, radius: float, load: Callable[[int], dict],
@@ -532,37 +550,41 @@ def _kept(work: Path, tile: int) -> dict[str, np.ndarray]:
 def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) -> dict:
     """The planes of a tile's pending points (kept points whose plane reached beyond the band its clean
     scored), fitted once every tile's stage 1 is known: the standalone projection, guard open, on those
-    points and the kept points within ``halo`` of them (neighbours only), widened until all are exact."""
+    points and the kept points within ``halo`` of them (neighbours only); the points left inexact again,
+    with a halo twice as wide, until none is."""
     from ._plugin import PLANE_PROJECTION
 
     _release_memory()
     work_path = Path(work)
     result = np.load(work_path / "tiles" / f"{_tile_name(tile)}.npz")
-    pending_ids = result["ids"][result["pending"]]
-    pending_xyz = _own_points(work_path, tile)["xyz"][result["pending"]]
+    ids = result["ids"][result["pending"]]
+    xyz = _own_points(work_path, tile)["xyz"][result["pending"]]
+    moved, variation = np.empty_like(xyz), np.empty(len(ids))
+    todo = np.ones(len(ids), bool)
+    load = _remembered(lambda t: _kept(work_path, t))
     reruns = 0
-    ms = None
     while True:
-        window = _near_points(grid, tile, work_path, pending_xyz, halo, lambda t: _kept(work_path, t), pending_ids)
+        window = _near_points(grid, tile, work_path, xyz[todo], halo, load, ids[todo])
         whole = _whole_cloud(grid, halo)
-        if not whole and len(window["ids"]) <= params["plane_k_neighbors"] * params["plane_scales"]:
-            halo *= 2.0  # the filter would read fewer neighbours than the whole cloud gives
-            reruns += 1
-            continue
-        _free_attributes(ms)
-        ms = _mesh_set(window, np.where(window["own"], OWN, NEIGHBOUR))
-        ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
-                        noise_guard_factor=0.0, plane_scales=params["plane_scales"],
-                        min_deviation_sigmas=params["min_deviation_sigmas"], fit_quadrics=params["fit_quadrics"])
-        mesh = ms.current_mesh()
-        if (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[window["own"]] > 0).all() or whole:
+        # Below this many points the filter would read fewer neighbours than the whole cloud gives.
+        if whole or len(window["ids"]) > params["plane_k_neighbors"] * params["plane_scales"]:
+            ms = _mesh_set(window, np.where(window["own"], OWN, NEIGHBOUR))
+            ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
+                            noise_guard_factor=0.0, plane_scales=params["plane_scales"],
+                            min_deviation_sigmas=params["min_deviation_sigmas"], fit_quadrics=params["fit_quadrics"])
+            mesh = ms.current_mesh()
+            assert np.array_equal(window["ids"][window["own"]], ids[todo])
+            exact = (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[window["own"]] > 0) | whole
+            done = np.flatnonzero(todo)[exact]
+            moved[done] = mesh.vertex_matrix()[window["own"]][exact]
+            variation[done] = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[window["own"]][exact]
+            _free_attributes(ms)
+            todo[done] = False
+        if not todo.any():
             break
         halo *= 2.0
         reruns += 1
-    assert np.array_equal(window["ids"][window["own"]], pending_ids)
-    _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=mesh.vertex_matrix()[window["own"]],
-          variation=mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[window["own"]])
-    _free_attributes(ms)
+    _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=moved, variation=variation)
     return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes()}
 
 

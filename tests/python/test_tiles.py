@@ -105,6 +105,30 @@ def test_planes_beyond_the_band_are_fitted_after_the_tiles(scene_file, one_proce
     assert_same(run, one_process)
 
 
+def test_late_points_judged_with_too_short_a_reach_widen_until_exact(scene_file, one_process, tmp_path, monkeypatch):
+    """Late windows a twentieth as wide as the tile measured: they widen round after round, each round
+    for the points left inexact only, and the result is still exact."""
+    late, near = tiles._late_stage1, tiles._near_points
+    rounds, judging = [], []  # per late call, how many late points each of its windows judged
+
+    def short(*arguments):
+        judging.append([])
+        try:
+            return late(*arguments[:5], arguments[5] / 20, arguments[6])
+        finally:
+            rounds.append(judging.pop())
+
+    def counted(*arguments):
+        if judging:
+            judging[-1].append(len(arguments[6]))
+        return near(*arguments)
+    monkeypatch.setattr(tiles, "_late_stage1", short)
+    monkeypatch.setattr(tiles, "_near_points", counted)
+    run = tiles.clean_tiled([scene_file], tmp_path / "out", 15.0, keep_work=True)
+    assert rounds and any(r[-1] < r[0] for r in rounds), "a later round judges the points left inexact only"
+    assert_same(run, one_process)
+
+
 def test_rerun_skips_done_tiles_and_redoes_lost_ones(scene_file, one_process, tmp_path):
     out = tmp_path / "out"
     first = tiles.clean_tiled([scene_file], out, 15.0, keep_work=True)
