@@ -121,12 +121,14 @@ def main() -> int:
         start = time.perf_counter()
         run = tiles.clean_tiled(paths, out, args.tile_size, client=client, progress=tiles.print_progress)
         tiled_seconds = time.perf_counter() - start
-    points_one, seconds_one = one_process(paths[:args.one_process_tiles])
+    # Best of two: its time varied by a fifth between runs (57 and 72 s on the same 10 M points).
+    points_one, seconds_one = min((one_process(paths[:args.one_process_tiles]) for _ in range(2)),
+                                  key=lambda run: run[1])
     per_core_one = points_one / seconds_one / cores
     per_core_tiled = run.points / tiled_seconds / args.workers
     print("| run | points | cores | wall time | points/s per core | peak memory |")
     print("|---|---|---|---|---|---|")
-    print(f"| one process (two-stage filter, {cores} threads) | {points_one / 1e6:.0f} M | {cores} | {seconds_one:.0f} s | "
+    print(f"| one process (two-stage filter, {cores} threads, best of 2) | {points_one / 1e6:.0f} M | {cores} | {seconds_one:.0f} s | "
           f"{per_core_one:,.0f} | — |")
     print(f"| tiled, {args.workers} Dask workers limited to {args.worker_memory} | {run.points / 1e6:.0f} M "
           f"({run.tiles} tiles of {args.tile_size:g} m) | {args.workers} | {tiled_seconds:.0f} s | {per_core_tiled:,.0f} "

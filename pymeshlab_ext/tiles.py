@@ -64,6 +64,10 @@ HALO_THINNED = 200_000
 LATE_SHARE = 0.01
 """When at most this share of a tile's points reached beyond its halo (strays far from everything), they are
 judged in windows of their own rather than the tile again with a wider halo."""
+NEAR_CELLS = 32
+"""Windows around scattered points measure distances from cells of their radius over this, not from each point:
+one search a cell, for margins at most two half diagonals (5 % of the radius) short of the exact ones, within
+the tenth a late window is given beyond the reach it needs."""
 MARGIN_ATTRIBUTE, HALO_ATTRIBUTE = "tile_margin", "tile_halo"
 EXACT_ATTRIBUTE, REACH_ATTRIBUTE = "tile_exact", "tile_reach"
 PLANE_EXACT_ATTRIBUTE = "tile_plane_exact"
@@ -373,8 +377,9 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     # tile or a plane reaches into points that no own point had as a neighbour: then all are scored.
     all_scored = False
     ms = None
+    load = _remembered(lambda t: own if t == tile else _own_points(work_path, t))
     while True:
-        window = _window(grid, tile, halo, lambda t: own if t == tile else _own_points(work_path, t))
+        window = _window(grid, tile, halo, load)
         whole = _whole_cloud(grid, halo)
         role = np.where(window["own"], OWN, np.where(all_scored | grid.within(tile, band, window["xyz"]), SCORED,
                                                      NEIGHBOUR))
@@ -429,7 +434,7 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
             mesh.vertex_custom_scalar_attribute_array(PLANE_EXACT_ATTRIBUTE)[mine] == 0)
     _free_attributes(ms)
     if len(late):
-        reason[late] = _late_stage1(grid, tile, work_path, own, late, 1.1 * float(reach.max()), params)
+        reason[late] = _late_stage1(grid, tile, load, own, late, 1.1 * float(reach.max()), params)
         moved[late], variation[late] = own["xyz"][late], np.nan
         pending[late] = params["project"] and reason[late] == 0
     _save(work_path / "tiles" / f"{_tile_name(tile)}.npz", ids=own["ids"], duplicate=duplicate, reason=reason,
@@ -440,10 +445,11 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
             "pid": os.getpid()}
 
 
-def _late_stage1(grid: Grid, tile: int, work: Path, own: dict, late: np.ndarray, reach: float,
+def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, late: np.ndarray, reach: float,
                  params: dict) -> np.ndarray:
-    """Stage 1's reasons for the tile's ``late`` points (indices into ``own``), whose neighbourhoods
-    reached beyond the tile's halo: judged with the points within ``reach`` of them, neighbours only
+    """Stage 1's reasons for the tile's ``late`` points (indices into ``own``; ``load`` reads a tile's points),
+    whose neighbourhoods reached beyond the tile's halo: judged with the points within ``reach`` of them
+    (_near_points), neighbours only
     but for those whose pro a decision reads (the late points' neighbours, then those of the points left
     inexact, a layer at a time); those left inexact again with a reach twice as long, until none is."""
     from scipy.spatial import cKDTree
@@ -454,10 +460,9 @@ def _late_stage1(grid: Grid, tile: int, work: Path, own: dict, late: np.ndarray,
     stage1 = {name: params[name] for name in ("k_neighbors", "prob_threshold", "density_scale", "min_component_size")}
     ids, reasons = own["ids"][late], np.zeros(len(late), np.int8)
     todo = np.ones(len(late), bool)
-    load = _remembered(lambda t: own if t == tile else _own_points(work, t))
     while todo.any():
         here = np.flatnonzero(todo)  # the window's own points
-        window = _near_points(grid, tile, work, own["xyz"][late[here]], reach, load, ids[here])
+        window = _near_points(grid, tile, own["xyz"][late[here]], reach, load, ids[here])
         whole = _whole_cloud(grid, reach)
         if whole or len(window["ids"]) > k:
             # A late point is a stray whose decision reads whether its k neighbours are kept: they are
@@ -497,14 +502,19 @@ def _late_stage1(grid: Grid, tile: int, work: Path, own: dict, late: np.ndarray,
     return reasons
 
 
-def _near_points(grid: Grid, tile: int, work: Path, centres: np.ndarray, radius: float, load: Callable[[int], dict],
+def _near_points(grid: Grid, tile: int, centres: np.ndarray, radius: float, load: Callable[[int], dict],
                  own_ids: np.ndarray) -> dict[str, np.ndarray]:
-    """The points within ``radius`` of any of ``centres`` (points of ``tile``, whose ids are ``own_ids``),
-    in the cloud's order, each with a margin: ``radius`` less its distance to the nearest centre (all that
-    lies nearer to it is loaded), infinite when the radius spans the cloud."""
+    """The points within ``radius`` of any of ``centres`` (points of ``tile``, whose ids, ascending, are
+    ``own_ids``) and a few more: those of the cells (cubes of ``radius`` / NEAR_CELLS) whose centre lies within
+    ``radius`` and a half diagonal of one. In the cloud's order, each with a margin, within which all is loaded:
+    ``radius`` less its cell centre's distance to the nearest centre and a half diagonal (a point left out lies
+    farther than ``radius`` from every centre); infinite when the radius spans the cloud."""
     from scipy.spatial import cKDTree
 
-    low, high = centres.min(axis=0) - radius, centres.max(axis=0) + radius
+    spread = centres.max(axis=0) - centres.min(axis=0) + 4.0 * radius
+    cell = max(radius / NEAR_CELLS, float(spread.max()) / 2**20)  # 2^60 cells at most: a cell's number fits
+    half = cell * (math.sqrt(3.0) / 2.0 + 1e-6)  # a half diagonal, and a millionth of a cell for rounding
+    low, high = centres.min(axis=0) - radius - 2.0 * half, centres.max(axis=0) + radius + 2.0 * half
     xyz, ids = [], []
     for other in grid.tiles_near(tile, radius):
         points = load(other)
@@ -514,12 +524,17 @@ def _near_points(grid: Grid, tile: int, work: Path, centres: np.ndarray, radius:
         xyz.append(points["xyz"][boxed])
         ids.append(points["ids"][boxed])
     xyz, ids = np.concatenate(xyz), np.concatenate(ids)
-    distance = cKDTree(centres).query(xyz, distance_upper_bound=radius)[0]
-    near = distance <= radius
+    corner = np.floor((xyz - low) / cell).astype(np.int64)
+    shape = corner.max(axis=0) + 1
+    cells, of_cell = np.unique(np.ravel_multi_index(corner.T, shape), return_inverse=True)
+    cell_centres = low + (np.column_stack(np.unravel_index(cells, shape)) + 0.5) * cell
+    distance = cKDTree(centres).query(cell_centres, distance_upper_bound=radius + half)[0][of_cell]
+    near = distance <= radius + half
     order = np.argsort(ids[near], kind="stable")
-    margin = np.full(int(near.sum()), np.inf) if _whole_cloud(grid, radius) else (radius - distance[near])[order]
-    return {"xyz": xyz[near][order], "ids": ids[near][order], "own": np.isin(ids[near][order], own_ids),
-            "margin": margin}
+    ids = ids[near][order]
+    margin = np.full(len(ids), np.inf) if _whole_cloud(grid, radius) else (radius - half - distance[near])[order]
+    at = np.minimum(np.searchsorted(own_ids, ids), len(own_ids) - 1)
+    return {"xyz": xyz[near][order], "ids": ids, "own": own_ids[at] == ids, "margin": margin}
 
 
 def _tile_result(work: Path, tile: int) -> dict[str, np.ndarray]:
@@ -564,7 +579,7 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
     load = _remembered(lambda t: _kept(work_path, t))
     reruns = 0
     while True:
-        window = _near_points(grid, tile, work_path, xyz[todo], halo, load, ids[todo])
+        window = _near_points(grid, tile, xyz[todo], halo, load, ids[todo])
         whole = _whole_cloud(grid, halo)
         # Below this many points the filter would read fewer neighbours than the whole cloud gives.
         if whole or len(window["ids"]) > params["plane_k_neighbors"] * params["plane_scales"]:

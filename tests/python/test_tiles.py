@@ -120,7 +120,7 @@ def test_late_points_judged_with_too_short_a_reach_widen_until_exact(scene_file,
 
     def counted(*arguments):
         if judging:
-            judging[-1].append(len(arguments[6]))
+            judging[-1].append(len(arguments[5]))
         return near(*arguments)
     monkeypatch.setattr(tiles, "_late_stage1", short)
     monkeypatch.setattr(tiles, "_near_points", counted)
