@@ -129,6 +129,31 @@ def test_late_points_judged_with_too_short_a_reach_widen_until_exact(scene_file,
     assert_same(run, one_process)
 
 
+@pytest.mark.parametrize("offset", [0.0, 1e6])
+def test_windows_around_points_hold_all_within_their_margins(offset):
+    """_near_points loads every point within the radius of a centre, and all that lies within a loaded point's
+    margin (georeferenced coordinates too)."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(3)
+    cloud = rng.uniform(0, 30, (20000, 3)) * [1, 1, 0.3] + offset
+    grid = tiles.Grid((offset, offset), (offset + 30, offset + 30), 10.0)
+    of_tile = grid.tile_of(cloud[:, :2])
+    ids = np.arange(len(cloud))
+    load = {t: {"xyz": cloud[of_tile == t], "ids": ids[of_tile == t]} for t in range(9)}.__getitem__
+    own_ids = np.sort(rng.choice(ids[of_tile == 4], 40, replace=False))
+    window = tiles._near_points(grid, 4, cloud[own_ids], 2.5, load, own_ids)
+    loaded = np.zeros(len(cloud), bool)
+    loaded[window["ids"]] = True
+    tree = cKDTree(cloud)
+    assert np.array_equal(window["ids"][window["own"]], own_ids)
+    assert all(loaded[near].all() for near in tree.query_ball_point(cloud[own_ids], 2.5))
+    assert (window["margin"][window["own"]] > 0.9 * 2.5).all()
+    within = tree.query_ball_point(window["xyz"], np.maximum(window["margin"], 0.0))
+    assert all(loaded[near].all() for near in within)
+    assert not loaded.all()
+
+
 def test_rerun_skips_done_tiles_and_redoes_lost_ones(scene_file, one_process, tmp_path):
     out = tmp_path / "out"
     first = tiles.clean_tiled([scene_file], out, 15.0, keep_work=True)
