@@ -445,13 +445,31 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
             "pid": os.getpid()}
 
 
+def _until_exact(grid: Grid, tile: int, centres: np.ndarray, ids: np.ndarray, radius: float,
+                 load: Callable[[int], dict], judge: Callable[[dict, bool, np.ndarray], np.ndarray]) -> tuple[float, int]:
+    """Judges points of ``tile`` (``centres``, ids ``ids`` ascending) in windows of the points within ``radius``
+    of those not yet judged exactly (_near_points), twice as wide each round: ``judge(window, whole, here)``
+    judges the window's own points (``here``: their indices into ``centres``) and says which are exact, whose
+    results are then the whole cloud's whatever the others'. Returns the last radius and the rounds after the
+    first."""
+    todo = np.ones(len(ids), bool)
+    rounds = 0
+    while True:
+        here = np.flatnonzero(todo)
+        window = _near_points(grid, tile, centres[here], radius, load, ids[here])
+        todo[here[judge(window, _whole_cloud(grid, radius), here)]] = False
+        if not todo.any():
+            return radius, rounds
+        radius *= 2.0
+        rounds += 1
+
+
 def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, late: np.ndarray, reach: float,
                  params: dict) -> np.ndarray:
     """Stage 1's reasons for the tile's ``late`` points (indices into ``own``; ``load`` reads a tile's points),
-    whose neighbourhoods reached beyond the tile's halo: judged with the points within ``reach`` of them
-    (_near_points), neighbours only
-    but for those whose pro a decision reads (the late points' neighbours, then those of the points left
-    inexact, a layer at a time); those left inexact again with a reach twice as long, until none is."""
+    whose neighbourhoods reached beyond the tile's halo: judged with the points within ``reach`` of them,
+    neighbours only but for those whose pro a decision reads (the late points' neighbours, then those of the
+    points left inexact, a layer at a time), and those left inexact in wider windows (_until_exact)."""
     from scipy.spatial import cKDTree
 
     from ._plugin import SELECT_BY_DENSITY
@@ -459,46 +477,43 @@ def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, 
     k = params["k_neighbors"]
     stage1 = {name: params[name] for name in ("k_neighbors", "prob_threshold", "density_scale", "min_component_size")}
     ids, reasons = own["ids"][late], np.zeros(len(late), np.int8)
-    todo = np.ones(len(late), bool)
-    while todo.any():
-        here = np.flatnonzero(todo)  # the window's own points
-        window = _near_points(grid, tile, own["xyz"][late[here]], reach, load, ids[here])
-        whole = _whole_cloud(grid, reach)
-        if whole or len(window["ids"]) > k:
-            # A late point is a stray whose decision reads whether its k neighbours are kept: they are
-            # scored from the first run. A tree built fast, not balanced: it answers a few thousand queries.
-            tree = cKDTree(window["xyz"], balanced_tree=False, compact_nodes=False)
-            scored = np.zeros(len(window["ids"]), bool)
-            scored[tree.query(window["xyz"][window["own"]], min(k + 1, len(window["ids"])))[1].ravel()] = True
-            while True:
-                ms = _mesh_set(window, np.where(window["own"], OWN, np.where(scored, SCORED, NEIGHBOUR)))
-                ms.apply_filter("meshing_remove_duplicate_vertices")
-                mesh = ms.current_mesh()
-                rows = mesh.vertex_custom_scalar_attribute_array(LOADED_INDEX).astype(np.int64)
-                if len(rows) <= k:
-                    _free_attributes(ms)
-                    break
-                ms.apply_filter(SELECT_BY_DENSITY, **stage1)
-                mine = window["own"][rows]
-                assert np.array_equal(window["ids"][rows[mine]], ids[here])
-                exact = mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0
-                if whole and scored.all():
-                    exact[:] = True
-                seen = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
-                reasons[here[exact]] = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine][exact]
+
+    def judge(window: dict, whole: bool, here: np.ndarray) -> np.ndarray:
+        done = np.zeros(len(here), bool)
+        if not whole and len(window["ids"]) <= k:
+            return done
+        # A late point is a stray whose decision reads whether its k neighbours are kept: they are scored
+        # from the first run. A tree built fast, not balanced: it answers a few thousand queries.
+        tree = cKDTree(window["xyz"], balanced_tree=False, compact_nodes=False)
+        scored = np.zeros(len(window["ids"]), bool)
+        scored[tree.query(window["xyz"][window["own"]], min(k + 1, len(window["ids"])))[1].ravel()] = True
+        while True:
+            ms = _mesh_set(window, np.where(window["own"], OWN, np.where(scored, SCORED, NEIGHBOUR)))
+            ms.apply_filter("meshing_remove_duplicate_vertices")
+            mesh = ms.current_mesh()
+            rows = mesh.vertex_custom_scalar_attribute_array(LOADED_INDEX).astype(np.int64)
+            if len(rows) <= k:
                 _free_attributes(ms)
-                todo[here[exact]] = False
-                if not todo.any() or (seen >= window["margin"][rows[mine]][~exact]).any() or scored.all():
-                    break  # all judged, or stage 1 looked beyond the window, or read all of it
-                # A decision read the pro of neighbour-only points: score a layer of neighbours more, or all
-                # once the layers stop growing.
-                before = scored.sum()
-                seeds = np.concatenate([rows[mine][~exact], np.flatnonzero(scored)])
-                scored[tree.query(window["xyz"][seeds], k + 1)[1].ravel()] = True
-                if scored.sum() == before:
-                    scored[:] = True
-        if todo.any():
-            reach *= 2.0
+                return done
+            ms.apply_filter(SELECT_BY_DENSITY, **stage1)
+            mine = window["own"][rows]
+            assert np.array_equal(window["ids"][rows[mine]], ids[here])
+            exact = (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0) | (whole and scored.all())
+            seen = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
+            reasons[here[exact]] = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine][exact]
+            _free_attributes(ms)
+            done |= exact
+            if done.all() or (seen >= window["margin"][rows[mine]][~exact]).any() or scored.all():
+                return done  # all judged, or stage 1 looked beyond the window, or read all of it
+            # A decision read the pro of neighbour-only points: score a layer of neighbours more, or all once
+            # the layers stop growing.
+            before = scored.sum()
+            seeds = np.concatenate([rows[mine][~exact], np.flatnonzero(scored)])
+            scored[tree.query(window["xyz"][seeds], k + 1)[1].ravel()] = True
+            if scored.sum() == before:
+                scored[:] = True
+
+    _until_exact(grid, tile, own["xyz"][late], ids, reach, load, judge)
     return reasons
 
 
@@ -511,10 +526,10 @@ def _near_points(grid: Grid, tile: int, centres: np.ndarray, radius: float, load
     farther than ``radius`` from every centre); infinite when the radius spans the cloud."""
     from scipy.spatial import cKDTree
 
-    spread = centres.max(axis=0) - centres.min(axis=0) + 4.0 * radius
-    cell = max(radius / NEAR_CELLS, float(spread.max()) / 2**20)  # 2^60 cells at most: a cell's number fits
+    lowest, highest = centres.min(axis=0), centres.max(axis=0)
+    cell = max(radius / NEAR_CELLS, float((highest - lowest).max() + 4.0 * radius) / 2**20)  # a cell's number fits
     half = cell * (math.sqrt(3.0) / 2.0 + 1e-6)  # a half diagonal, and a millionth of a cell for rounding
-    low, high = centres.min(axis=0) - radius - 2.0 * half, centres.max(axis=0) + radius + 2.0 * half
+    low, high = lowest - radius - 2.0 * half, highest + radius + 2.0 * half
     xyz, ids = [], []
     for other in grid.tiles_near(tile, radius):
         points = load(other)
@@ -565,8 +580,8 @@ def _kept(work: Path, tile: int) -> dict[str, np.ndarray]:
 def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) -> dict:
     """The planes of a tile's pending points (kept points whose plane reached beyond the band its clean
     scored), fitted once every tile's stage 1 is known: the standalone projection, guard open, on those
-    points and the kept points within ``halo`` of them (neighbours only); the points left inexact again,
-    with a halo twice as wide, until none is."""
+    points and the kept points within ``halo`` of them (neighbours only), and on those left inexact in wider
+    windows (_until_exact)."""
     from ._plugin import PLANE_PROJECTION
 
     _release_memory()
@@ -575,30 +590,24 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
     ids = result["ids"][result["pending"]]
     xyz = _own_points(work_path, tile)["xyz"][result["pending"]]
     moved, variation = np.empty_like(xyz), np.empty(len(ids))
-    todo = np.ones(len(ids), bool)
-    load = _remembered(lambda t: _kept(work_path, t))
-    reruns = 0
-    while True:
-        window = _near_points(grid, tile, xyz[todo], halo, load, ids[todo])
-        whole = _whole_cloud(grid, halo)
+
+    def judge(window: dict, whole: bool, here: np.ndarray) -> np.ndarray:
         # Below this many points the filter would read fewer neighbours than the whole cloud gives.
-        if whole or len(window["ids"]) > params["plane_k_neighbors"] * params["plane_scales"]:
-            ms = _mesh_set(window, np.where(window["own"], OWN, NEIGHBOUR))
-            ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
-                            noise_guard_factor=0.0, plane_scales=params["plane_scales"],
-                            min_deviation_sigmas=params["min_deviation_sigmas"], fit_quadrics=params["fit_quadrics"])
-            mesh = ms.current_mesh()
-            assert np.array_equal(window["ids"][window["own"]], ids[todo])
-            exact = (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[window["own"]] > 0) | whole
-            done = np.flatnonzero(todo)[exact]
-            moved[done] = mesh.vertex_matrix()[window["own"]][exact]
-            variation[done] = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[window["own"]][exact]
-            _free_attributes(ms)
-            todo[done] = False
-        if not todo.any():
-            break
-        halo *= 2.0
-        reruns += 1
+        if not whole and len(window["ids"]) <= params["plane_k_neighbors"] * params["plane_scales"]:
+            return np.zeros(len(here), bool)
+        ms = _mesh_set(window, np.where(window["own"], OWN, NEIGHBOUR))
+        ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
+                        noise_guard_factor=0.0, plane_scales=params["plane_scales"],
+                        min_deviation_sigmas=params["min_deviation_sigmas"], fit_quadrics=params["fit_quadrics"])
+        mesh = ms.current_mesh()
+        assert np.array_equal(window["ids"][window["own"]], ids[here])
+        exact = (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[window["own"]] > 0) | whole
+        moved[here[exact]] = mesh.vertex_matrix()[window["own"]][exact]
+        variation[here[exact]] = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[window["own"]][exact]
+        _free_attributes(ms)
+        return exact
+
+    halo, reruns = _until_exact(grid, tile, xyz, ids, halo, _remembered(lambda t: _kept(work_path, t)), judge)
     _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=moved, variation=variation)
     return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes()}
 
