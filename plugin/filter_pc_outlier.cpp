@@ -64,7 +64,7 @@ const char* const kReasonAttribute = "outlier_reason";
 /// points: each vertex's distance to the edge of what was loaded (pco::PointsView::margin). The stage-1 and
 /// projection filters then write kExactAttribute (1 where the vertex's result is the whole cloud's), and the
 /// projection filter kVariationAttribute, the surface variation its guard compares; stage 1 also writes
-/// kReachAttribute, how far each vertex's result looked (so that a halo too narrow can be widened enough at once).
+/// kReachAttribute, how far each vertex's own searches looked (so that a halo too narrow can be widened enough).
 const char* const kMarginAttribute = "tile_margin";
 /// For the halo's vertices, what they are for (pco::WindowRole: 1 scored, 2 neighbour only); 0 for the tile's own.
 const char* const kHaloAttribute = "tile_halo";

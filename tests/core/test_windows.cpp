@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "pco/density_outliers.h"
+#include "pco/knn_index.h"
 #include "pco/plane_projection.h"
 #include "pco/two_stage.h"
 #include "test_clouds.h"
@@ -92,6 +93,64 @@ TEST(Window, ExactPointsGetTheWholeCloudsStage1) {
         sparse_exact_only_so += reasons[i] == OutlierReason::Sparse && exact_with_delta[i] && !part.group_exact[i];
     }
     EXPECT_GT(sparse_exact_only_so, 0u);
+}
+
+TEST(Window, TheNeighbourhoodsOfWhatAStrayReadsAreWindowEnough) {
+    // A window of balls: around a stray and the points its decision reads (its k neighbours and theirs), each
+    // ball as wide as its centre's k-th neighbour distance, a millionth more. A point's margin is how deep it
+    // lies in a ball. The stray's neighbours' statistics read beyond its own ball: judged from one ball
+    // around the deciding point, such a window would never do.
+    const std::vector<double> whole = sceneWithStraysAndBlobs();
+    const std::size_t n = whole.size() / 3;
+    const DensityParams defaults;
+    const int k = defaults.k_neighbors;
+    const Stage1Selection full = selectOutliers(view(whole), defaults, 0.0);
+    const KnnIndex index(view(whole));
+    std::vector<std::uint32_t> found(k + 1), scratch(k + 2);
+    std::vector<double> dist_sq(k + 1), scratch_sq(k + 2);
+    auto nearest = [&](std::size_t i) {
+        index.neighborsOf(i, k, found.data(), dist_sq.data(), scratch.data(), scratch_sq.data());
+        return std::vector<std::uint32_t>(found.begin(), found.begin() + k);
+    };
+    std::size_t judged = 0;
+    for (std::size_t stray = 20000; stray < 20300; stray += 30) {
+        if (whole[3 * stray + 2] < 0.2) continue;
+        std::vector<std::uint8_t> centre(n, 0);
+        centre[stray] = 1;
+        for (std::uint32_t j : nearest(stray)) {
+            centre[j] = 1;
+            for (std::uint32_t l : nearest(j)) centre[l] = 1;
+        }
+        std::vector<double> margin(n, -1.0);
+        for (std::size_t c = 0; c < n; ++c) {
+            if (!centre[c]) continue;
+            nearest(c);
+            const double radius = std::sqrt(dist_sq[k - 1]) * (1.0 + 1e-6);
+            for (std::size_t p = 0; p < n; ++p) {
+                const double dx = whole[3 * p] - whole[3 * c], dy = whole[3 * p + 1] - whole[3 * c + 1],
+                             dz = whole[3 * p + 2] - whole[3 * c + 2];
+                margin[p] = std::max(margin[p], radius - std::sqrt(dx * dx + dy * dy + dz * dz));
+            }
+        }
+        Window w;
+        std::size_t at = 0;
+        for (std::size_t p = 0; p < n; ++p) {
+            if (!(margin[p] >= 0.0)) continue;
+            if (p == stray) at = w.source.size();
+            w.xyz.insert(w.xyz.end(), &whole[3 * p], &whole[3 * p] + 3);
+            w.margin.push_back(margin[p]);
+            w.source.push_back(p);
+        }
+        ASSERT_LT(w.source.size(), n / 2) << "a window of neighbourhoods, not the cloud";
+        const Stage1Selection part = selectOutliers(w.view(), defaults, 0.0);
+        const std::vector<std::uint8_t> exact = exactReasons(part.density, part.reasons);
+        EXPECT_TRUE(part.density.pro_exact[at]) << stray;
+        if (!exact[at]) continue;
+        ++judged;
+        EXPECT_EQ(part.density.probability[at], full.density.probability[stray]) << stray;
+        EXPECT_EQ(part.reasons[at], full.reasons[stray]) << stray;
+    }
+    EXPECT_GE(judged, 5u) << "most strays' groups are judged in their window too";
 }
 
 TEST(Window, CrownsAttachedToTheGroundAreJudgedAsInTheWholeCloud) {

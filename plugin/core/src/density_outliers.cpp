@@ -239,9 +239,10 @@ std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<Se
 
 /// Whether \p s, on no line itself, ends one: one of its \p count nearest neighbours (\p found, squared distances
 /// \p dist_sq) has \p s among its own count nearest and lies on a line along the direction to \p s (lineAlong,
-/// seen from \p viewpoint when not null). \p reach, when not null, grows to how far that looked.
-bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found, const double* dist_sq, int count,
-              const std::array<double, 3>* viewpoint, double* reach) {
+/// seen from \p viewpoint when not null). In a window (\p exact not null), \p *exact is cleared unless each
+/// neighbour's own nearest lay within its \p margin (by position).
+bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found, int count,
+              const std::array<double, 3>* viewpoint, const std::vector<double>& margin, std::uint8_t* exact) {
     const PointsView points = index.orderedPoints();
     std::array<std::uint32_t, kLineNeighbors + 1> around, scratch;
     std::array<double, kLineNeighbors + 1> around_sq, scratch_sq;
@@ -251,7 +252,7 @@ bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found
         const int got = index.neighborsOfPosition(q, count, around.data(), around_sq.data(), scratch.data(),
                                                   scratch_sq.data());
         if (got == 0) continue;
-        if (reach) *reach = std::max(*reach, std::sqrt(dist_sq[j]) + std::sqrt(around_sq[got - 1]));
+        if (exact && !(std::sqrt(around_sq[got - 1]) < margin[q])) *exact = 0;
         if (std::find(around.begin(), around.begin() + got, s) == around.begin() + got) continue;
         const Eigen::Map<const Eigen::Vector3d> from(points.point(q));
         const Eigen::Vector3d to = p - from;
@@ -264,12 +265,12 @@ bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found
 
 /// DensityResult::structure by position: which of the \p scored points (empty: all) that \p threshold or the
 /// \p veil test (empty: none) from \p viewpoint (null: none) removes lie on a line or end one, or, veil points
-/// dense enough for \p threshold, in a volume of kept points. In a window (\p reach not null), \p reach (by
-/// position, resized) tells how far the line ends' test looked.
+/// dense enough for \p threshold, in a volume of kept points. In a window (\p margin by position, not empty),
+/// \p exact (by position, resized) is 0 where the line ends' test read a neighbour's nearest beyond its margin.
 std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector<double>& pro,
                                         const std::vector<std::uint8_t>& veil, const std::array<double, 3>* viewpoint,
                                         const std::vector<std::uint8_t>& scored, double threshold, int k, int threads,
-                                        std::vector<double>* reach) {
+                                        const std::vector<double>& margin, std::vector<std::uint8_t>& exact) {
     const PointsView points = index.orderedPoints();
     const std::size_t n = pro.size();
     std::vector<std::uint8_t> removed(n), structure(n);
@@ -288,9 +289,9 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
     std::vector<std::uint32_t> ends;
     for (std::uint32_t s : candidates)
         if (!structure[s]) ends.push_back(s);
-    if (reach) reach->assign(n, 0.0);
-    withNearest(index, ends, line, threads, [&](std::uint32_t s, std::uint32_t* found, const double* dist_sq, int got) {
-        structure[s] = endsLine(index, s, found, dist_sq, got, viewpoint, reach ? &(*reach)[s] : nullptr);
+    exact.assign(margin.empty() ? 0 : n, 1);
+    withNearest(index, ends, line, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
+        structure[s] = endsLine(index, s, found, got, viewpoint, margin, margin.empty() ? nullptr : &exact[s]);
     });
     return structure;
 }
@@ -298,18 +299,18 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
 /// DensityResult::among_strays by position: which of the \p scored points (empty: all) that their density keeps
 /// (pro below \p threshold) and that lie in no \p flat_group fill a volume with their \p m nearest (rows of \p neighbors, stride
 /// \p stored) and have at least kStrayCompanyShare of their k neighbours removed by their density (\p dense 0
-/// where scored), on no line. In a window (\p pro_reach set), \p reach (by position, resized) tells how far the
-/// share looked for the points it decides, to their neighbours' pro reach, and \p unseen marks those of them
-/// with a neighbour that has no pro (a neighbour-only point of the window).
+/// where scored), on no line. In a window (\p dense_exact set: whether each point's \p dense is the whole
+/// cloud's), \p exact (by position, resized) is 0 for the points it decides that read a \p dense not known
+/// exactly, and \p unseen marks those of them with a neighbour that has no pro (a neighbour-only point).
 std::vector<std::uint8_t> amongStrays(const KnnIndex& index, const std::vector<std::uint32_t>& neighbors, int stored,
                                       int m, const std::vector<std::uint8_t>& dense,
                                       const std::vector<std::uint8_t>& scored,
                                       const std::vector<std::uint8_t>& flat_group, const std::vector<double>& pro,
                                       double threshold, const std::array<double, 3>* viewpoint, int k, int threads,
-                                      const std::vector<double>& pro_reach, std::vector<double>& reach,
+                                      const std::vector<std::uint8_t>& dense_exact, std::vector<std::uint8_t>& exact,
                                       std::vector<std::uint8_t>& unseen) {
-    reach.assign(pro_reach.empty() ? 0 : pro.size(), 0.0);
-    unseen.assign(reach.size(), 0);
+    exact.assign(dense_exact.empty() ? 0 : pro.size(), 1);
+    unseen.assign(exact.size(), 0);
     const PointsView points = index.orderedPoints();
     const std::size_t n = pro.size();
     std::vector<std::uint8_t> strays(n);  // first: which points fill a volume with their m nearest
@@ -327,16 +328,16 @@ std::vector<std::uint8_t> amongStrays(const KnnIndex& index, const std::vector<s
     std::vector<std::uint32_t> candidates;
     for (std::size_t s = 0; s < n; ++s)
         if (strays[s]) candidates.push_back(static_cast<std::uint32_t>(s));
-    const bool window = !pro_reach.empty();
+    const bool window = !dense_exact.empty();
     const int line = std::min(k, kLineNeighbors);
-    withNearest(index, candidates, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double* dist_sq, int got) {
+    withNearest(index, candidates, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
         int removed = 0;
         for (int j = 0; j < got; ++j) {
             const std::uint32_t q = found[j];
             const bool has_pro = scored.empty() || scored[q];
             removed += has_pro && !dense[q];
             if (!window) continue;
-            reach[s] = std::max(reach[s], std::sqrt(dist_sq[j]) + (has_pro ? pro_reach[q] : 0.0));
+            exact[s] = exact[s] && (!has_pro || dense_exact[q]);
             unseen[s] = unseen[s] || !has_pro;
         }
         strays[s] = removed >= kStrayCompanyShare * got && !onLine(points, s, found, std::min(got, line), viewpoint);
@@ -349,9 +350,10 @@ struct PointFacts {
     const std::vector<double>& spacing;       ///< as the links measure it
     const std::vector<std::uint8_t>& dense;   ///< kept by its density (pro below the δ), 0 where not scored
     const std::vector<std::uint8_t>& scored;  ///< has a pro (empty: every point)
-    const std::vector<double>& margin;        ///< empty for a whole cloud
-    const std::vector<double>& mth_distance;  ///< in a window: the distance to the m-th neighbour as found
-    const std::vector<double>& pro_reach;     ///< in a window: how far its pro and its structure test looked
+    const std::vector<double>& margin;             ///< empty for a whole cloud
+    /// In a window: whether its spacing and its first m neighbours are the whole cloud's (found within its margin).
+    const std::vector<std::uint8_t>& spacing_exact;
+    const std::vector<std::uint8_t>& dense_exact;  ///< in a window: whether its dense is the whole cloud's
 };
 
 /// What the attachment reads of each component, by root.
@@ -368,7 +370,7 @@ struct GroupAttachment {
     /// In a window, by root: kept through attachments that are the whole cloud's (made by a complete group's
     /// point that read within its margin), a chain that points beyond the window cannot cut.
     std::vector<std::uint8_t> kept_exactly;
-    std::vector<double> reach;            ///< in a window: how far each point's attachment looked
+    std::vector<double> reach;            ///< in a window: how far each point's search for outside points looked
     explicit GroupAttachment(std::size_t n) : sets(n), set_kept(n, 0), set_exact(n, 1) {}
 };
 
@@ -377,9 +379,10 @@ struct GroupAttachment {
 /// smaller of the two spacings, is sampled about as densely (kAttachedSpacingRatio) and its component has at
 /// least kMinAttachedGroup points. A set so joined is kept when it holds a component kept anyway: the strays
 /// around a blob, or sparse outliers next to it, are no part of the scene to attach to. In a window a set is
-/// exact when what each decision read (nearest outside point, its spacing, its pro, the components it passed
-/// over) lay within the seeker's margin and every component in the set is complete; a kept one also when the
-/// attachments that are exact alone reach a component kept anyway.
+/// exact when each decision's search for outside points lay within the seeker's margin, what it read of them
+/// (their pro, the spacing of the one it attaches to, whether the parts it passed over are complete) is the
+/// whole cloud's and every component in the set is complete; a kept one also when the attachments that are
+/// exact alone reach a component kept anyway.
 GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint32_t>& apart,
                              const std::vector<std::uint32_t>& root, const std::vector<std::uint32_t>& start,
                              const std::vector<std::uint32_t>& members, const PointFacts& in,
@@ -435,7 +438,7 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
         // more (a neighbour-only point of a window has no pro, perhaps no spacing); then that one's spacing.
         std::uint32_t other = kNone;
         double other_gap = 0.0, looked = 0.0;
-        bool seen = true;
+        bool seen = true;  // in a window: all it read is the whole cloud's (its own search is checked below)
         for (int c = 0; c < candidates; ++c) {
             const std::uint32_t o = outside[q * candidates + c];
             if (o == kNone) {  // the cloud, or the window, ran out of points
@@ -449,8 +452,9 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
                 seen = false;
                 break;
             }
-            if (window) looked = std::max(looked, g + std::max(in.mth_distance[o], in.pro_reach[o]));
+            if (window && !in.dense_exact[o]) seen = false;
             if (in.dense[o] && size(root[o]) >= static_cast<std::size_t>(kMinAttachedGroup)) {
+                if (window && !in.spacing_exact[o]) seen = false;
                 other = o;
                 other_gap = g;
                 break;
@@ -493,15 +497,15 @@ struct Components {
     /// among-strays test.
     std::vector<std::uint8_t> flat_group;
     std::vector<std::uint8_t> exact;  ///< in a window only
-    std::vector<double> link_reach;   ///< in a window only: how far each point's links looked
+    std::vector<double> search_reach;  ///< in a window only: how far each point's search for outside points looked
     std::size_t largest = 0;          ///< points in the largest component
 };
 
 /// Finds the components of the neighbour graph and marks those detached from the largest one.
 /// Row i of \p neighbors (stride \p stored) starts with point i's first m neighbours; \p spacing
-/// is its distance to the m-th (d̄_i if that is 0), \p mth_distance that distance as found;
-/// \p input_index is its index in the caller's cloud. \p margin (by position) is set in a window: a
-/// point's links are exact when its m neighbours' own m neighbours lie within its margin, a link is
+/// is its distance to the m-th (d̄_i if that is 0); \p input_index is its index in the caller's cloud.
+/// \p margin (by position) is set in a window: a point's links are exact when its own spacing and row and
+/// those of its m neighbours are the whole cloud's (PointFacts::spacing_exact), a link is
 /// kept only when one of its ends is exact (so every kept link is one of the whole cloud's), a
 /// component of at least min_component_size points is then part of a large one, and a smaller one is
 /// exact when all its points are. The largest is not spared there (the cloud's may lie outside).
@@ -517,23 +521,15 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
     const long long count = static_cast<long long>(n);
     const bool window = !in.margin.empty();
     const std::vector<double>& spacing = in.spacing;
-    const std::vector<double>& mth_distance = in.mth_distance;
     Components out;
     std::vector<std::uint8_t> exact_links(window ? n : 0);
     if (window) {
-        out.link_reach.resize(n);
 #pragma omp parallel for num_threads(threads) schedule(static)
         for (long long i = 0; i < count; ++i) {
             const std::uint32_t* mine = &neighbors[static_cast<std::size_t>(i) * stored];
-            if (!has_row.empty() && !has_row[i]) {
-                out.link_reach[i] = std::numeric_limits<double>::infinity();
-                continue;
-            }
-            double reach = mth_distance[i];
-            for (int j = 0; j < m; ++j)
-                reach = std::max(reach, distance(points.point(i), points.point(mine[j])) + mth_distance[mine[j]]);
-            out.link_reach[i] = reach;
-            exact_links[i] = reach < in.margin[i];
+            bool exact = in.spacing_exact[i];  // 0 for a point without a row
+            for (int j = 0; j < m && exact; ++j) exact = in.spacing_exact[mine[j]];
+            exact_links[i] = exact;
         }
     }
     // Which of its first m neighbours each point links to: in parallel, as it dominates.
@@ -627,8 +623,7 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
         if (attachment.set_kept[set]) continue;
         for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.detached[members[p]] = 1;
     }
-    if (window)
-        for (std::size_t s = 0; s < n; ++s) out.link_reach[s] = std::max(out.link_reach[s], attachment.reach[s]);
+    if (window) out.search_reach = std::move(attachment.reach);
     return out;
 }
 
@@ -643,17 +638,28 @@ class Stage1Visitor : public detail::NeighbourVisitor {
     detail::Stage1Output& out_;
 
 public:
-    /// \p role (by position; empty: all own): WindowRole, kNeighbourPoint for the points that serve as neighbours only.
+    /// \p margin (by position; empty: a whole cloud) and \p role (by position; empty: all own): WindowRole,
+    /// kNeighbourPoint for the points that serve as neighbours only.
     Stage1Visitor(const DensityParams& params, PointsView points, detail::DensityModel& model, int stored,
-                  bool window, const std::vector<std::uint8_t>& role, detail::Stage1Output& out)
+                  const std::vector<double>& margin, const std::vector<std::uint8_t>& role, detail::Stage1Output& out)
         : params_(params), points_(points), model_(model), k_(params.k_neighbors),
-          m_(std::min(params.k_neighbors, kGraphNeighbors)), stored_(stored), out_(out), role_(role),
+          m_(std::min(params.k_neighbors, kGraphNeighbors)), stored_(stored), out_(out), margin_(margin), role_(role),
           own(points.size, -1.0), spacing(points.size), seen(params.use_viewpoint ? points.size : 0),
-          reach(window ? points.size : 0), statistic_reach(window ? points.size : 0),
-          mth_distance(window ? points.size : 0, std::numeric_limits<double>::infinity()) {}
+          reach(margin.size(), std::numeric_limits<double>::infinity()), statistic_exact(margin.size(), 0),
+          spacing_exact(margin.size(), 0), pro_exact(margin.size(), 0) {}
 
 private:
+    const std::vector<double>& margin_;
     const std::vector<std::uint8_t>& role_;
+
+    /// In a window: records how far the search from \p s looked (its k neighbours' distances \p dist) and
+    /// whether its statistic and its spacing read within its margin.
+    void judgeSearch(std::size_t s, const double* dist) {
+        if (margin_.empty()) return;
+        reach[s] = dist[k_ - 1];
+        statistic_exact[s] = dist[model_.measuredFrom(k_) - 1] < margin_[s];
+        spacing_exact[s] = (dist[m_ - 1] > 0.0 ? dist[m_ - 1] : dist[k_ - 1]) < margin_[s];
+    }
 
 public:
 
@@ -662,19 +668,17 @@ public:
     std::vector<double> own;              // the model's statistic of each point; −1 until known
     std::vector<double> spacing;          // distance to the m-th neighbour (d̄_i if that is 0)
     std::vector<SeenFromScanner> seen;
-    // In a window: how far pro looked (its k neighbours and the neighbours their statistics read),
-    // how far the statistic looked, and the distance to the m-th neighbour as found.
-    std::vector<double> reach, statistic_reach, mth_distance;
+    // In a window, by point: how far its own search looked (infinite until searched); whether its statistic,
+    // its spacing and row, and its pro (its k neighbours and their statistics) are the whole cloud's.
+    std::vector<double> reach;
+    std::vector<std::uint8_t> statistic_exact, spacing_exact, pro_exact;
 
     void visit(std::size_t s, const std::uint32_t* positions, const double* dist) override {
         own[s] = model_.statistic(dist, k_);
         spacing[s] = dist[m_ - 1] > 0.0 ? dist[m_ - 1] : meanDistance(dist, k_);
         if (params_.use_viewpoint) seen[s] = seenFromScanner(points_, s, positions, dist, k_, params_.viewpoint);
-        if (!reach.empty()) {
-            reach[s] = dist[k_ - 1];
-            statistic_reach[s] = dist[model_.measuredFrom(k_) - 1];
-            mth_distance[s] = dist[m_ - 1];
-        }
+        judgeSearch(s, dist);
+        if (!margin_.empty()) pro_exact[s] = reach[s] < margin_[s];  // what finish reads is added there
         std::copy(positions, positions + stored_, &out_.neighbors[s * stored_]);
         if (scoring && !model_.fromNeighbours()) out_.density.probability[s] = model_.probability(dist, k_, own[s], nullptr);
     }
@@ -684,11 +688,9 @@ public:
     bool measured(std::size_t s) const override { return own[s] >= 0.0; }
     void measure(std::size_t s, const std::uint32_t* positions, const double* dist) override {
         own[s] = model_.statistic(dist, k_);
-        if (statistic_reach.empty()) return;
-        statistic_reach[s] = dist[model_.measuredFrom(k_) - 1];
+        judgeSearch(s, dist);
         if (role_.empty()) return;
         spacing[s] = dist[m_ - 1] > 0.0 ? dist[m_ - 1] : meanDistance(dist, k_);
-        mth_distance[s] = dist[m_ - 1];
         std::copy(positions, positions + stored_, &out_.neighbors[s * stored_]);
     }
     void finish(std::size_t s, const std::uint32_t* positions, double* scratch) override {
@@ -696,10 +698,8 @@ public:
         double* around = scratch;  // the neighbours' statistics
         double* dist = scratch + k_;
         for (int j = 0; j < k_; ++j) around[j] = own[positions[j]];
-        if (!reach.empty())
-            for (int j = 0; j < k_; ++j)
-                reach[s] = std::max(reach[s], distance(points_.point(s), points_.point(positions[j])) +
-                                                  statistic_reach[positions[j]]);
+        for (int j = 0; j < k_ && !margin_.empty(); ++j)
+            pro_exact[s] = pro_exact[s] && statistic_exact[positions[j]];
         const int counted = model_.counted(k_);
         for (int j = 0; j < counted; ++j) dist[j] = distance(points_.point(s), points_.point(positions[j]));
         double pro = model_.probability(dist, k_, own[s], around);
@@ -772,7 +772,7 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
     out.stored = std::min(k, std::max(stored, m));
     out.neighbors.resize(n * out.stored);
     out.density.probability.resize(n);
-    Stage1Visitor visitor(params, points, *model, out.stored, margin != nullptr, role_by_position, out);
+    Stage1Visitor visitor(params, points, *model, out.stored, margin_by_position, role_by_position, out);
     // A model that reduces over the cloud needs every statistic before the first score: a first
     // sweep gathers them, a second one searches again and scores.
     const int sweeps = model->reducesOverCloud() ? 2 : 1;
@@ -799,35 +799,35 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
         out.density.angular_step = detail::medianOf(spacings);
         out.density.veil = veilPoints(index, visitor.seen, out.density.angular_step, k, threads);
     }
+    // In a window, by position: whether dense (below) is the whole cloud's, its pro and structure test both.
+    std::vector<std::uint8_t>& dense_exact = visitor.pro_exact;
     if (params.density_scale == DensityScale::Surroundings) {
-        std::vector<double> structure_reach;  // in a window: how far the line ends' test looked
+        std::vector<std::uint8_t> structure_exact;
         out.density.structure = keptStructure(index, pro, out.density.veil,
                                               params.use_viewpoint ? &params.viewpoint : nullptr, scored,
-                                              out.threshold, k, threads, margin ? &structure_reach : nullptr);
-        // What reads whether a point is kept by its density (dense below) reads its structure test too.
-        for (std::size_t s = 0; s < structure_reach.size(); ++s)
-            visitor.reach[s] = std::max(visitor.reach[s], structure_reach[s]);
+                                              out.threshold, k, threads, margin_by_position, structure_exact);
+        for (std::size_t s = 0; s < structure_exact.size(); ++s) dense_exact[s] = dense_exact[s] && structure_exact[s];
     }
     for (std::size_t s = 0; s < n; ++s)
         dense[s] = (scored.empty() || scored[s]) &&
                    (pro[s] < out.threshold || (!out.density.structure.empty() && out.density.structure[s]));
     if (params.min_component_size > 0)
         components = detachedComponents(index, out.neighbors, out.stored, m,
-                                        {visitor.spacing, dense, scored, margin_by_position, visitor.mth_distance,
-                                         visitor.reach},
+                                        {visitor.spacing, dense, scored, margin_by_position, visitor.spacing_exact,
+                                         dense_exact},
                                         index.spatialOrder(), params.min_component_size, has_row, threads);
-    // In a window: how far the share of strays around each point looked, and where it read a point without pro.
-    std::vector<double> company_reach;
-    std::vector<std::uint8_t> company_unseen;
+    // In a window: whether the share of strays around each point is the whole cloud's, and where it read a
+    // point without pro.
+    std::vector<std::uint8_t> company_exact, company_unseen;
     if (params.density_scale == DensityScale::Surroundings && params.min_component_size > 0)
         out.density.among_strays = amongStrays(index, out.neighbors, out.stored, m, dense, scored,
                                                components.flat_group, pro, out.threshold,
                                                params.use_viewpoint ? &params.viewpoint : nullptr, k, threads,
-                                               visitor.reach, company_reach, company_unseen);
+                                               dense_exact, company_exact, company_unseen);
     out.density.detached = params.min_component_size > 0 ? std::move(components.detached) : std::vector<std::uint8_t>(n, 0);
     out.density.largest_component = components.largest;
     if (margin) {
-        out.density.pro_exact.resize(n);
+        out.density.pro_exact.assign(n, 0);
         out.density.group_exact.assign(n, 1);
         out.density.reach = std::move(visitor.reach);
         for (std::size_t s = 0; s < n; ++s) {
@@ -835,12 +835,11 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
                 out.density.group_exact[s] = 0;
                 continue;
             }
-            if (!company_reach.empty()) out.density.reach[s] = std::max(out.density.reach[s], company_reach[s]);
-            out.density.pro_exact[s] = out.density.reach[s] < margin_by_position[s];
+            out.density.pro_exact[s] = dense_exact[s] && (company_exact.empty() || company_exact[s]);
             if (!company_unseen.empty() && company_unseen[s]) out.density.group_exact[s] = 0;
-            if (components.link_reach.empty()) continue;
+            if (components.exact.empty()) continue;
             out.density.group_exact[s] = out.density.group_exact[s] && components.exact[s];
-            out.density.reach[s] = std::max(out.density.reach[s], components.link_reach[s]);
+            out.density.reach[s] = std::max(out.density.reach[s], components.search_reach[s]);
         }
     }
     report(progress, progress_end);

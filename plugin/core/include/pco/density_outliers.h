@@ -35,12 +35,16 @@ struct DensityResult {
     /// Points in the largest component of the neighbour graph; 0 when min_component_size is 0.
     std::size_t largest_component = 0;
     /// For a window of a larger cloud (PointsView::margin): 1 where the point's pro is exactly the whole
-    /// cloud's (its neighbours and the neighbours their statistics read lie within its margin), and 1
-    /// where its group test is (its links' ends and, in a small component, all its members' lie within
-    /// their margins) and, for a point that may lie among strays, all its k neighbours have a pro. Empty for a
-    /// whole cloud; see exactReasons.
+    /// cloud's, and 1 where its group test is (and, for a point that may lie among strays, all its k
+    /// neighbours have a pro). Exactness is judged where each point read lies: a value is the whole cloud's
+    /// when the search that found what it reads lay within the margin of the point searched from (its own
+    /// k neighbours, each neighbour's for its statistic, spacing or line test, each group member's), so a
+    /// window need only hold the neighbourhoods of the points a decision reads. Empty for a whole cloud; see
+    /// exactReasons.
     std::vector<std::uint8_t> pro_exact, group_exact;
-    /// In a window: how far from each point its pro and its links looked, as far as the window let it see.
+    /// In a window: how far each point's own searches looked (its k neighbours, a group member's nearest
+    /// outside points), as far as the window let them; infinite for a neighbour-only point nothing read.
+    /// Where it is not below the point's margin, what the point's values read may lie beyond the window.
     std::vector<double> reach;
     /// With estimate_viewpoint and no viewpoint given (whole clouds only): what the estimate found; when
     /// found, the veil test above ran from its position.
