@@ -24,13 +24,15 @@ from pathlib import Path
 import numpy as np
 
 TILE = 50.0
+PARTS = {"ground": 0.80, "walls": 0.12, "canopy": 0.078, "strays": 0.002}
+"""Each generated tile's parts, in order, and their shares of its points."""
 
 
 def survey_tile(ix: int, iy: int, points: int, seed: int = 0) -> np.ndarray:
     """One generated tile at (ix, iy): ground, two walls, a canopy, strays; noise of 1 cm."""
     rng = np.random.default_rng([seed, ix, iy])
     x0, y0 = ix * TILE, iy * TILE
-    n_ground, n_wall, n_tree, n_stray = (int(points * s) for s in (0.80, 0.12, 0.078, 0.002))
+    n_ground, n_wall, n_tree, n_stray = (int(points * s) for s in PARTS.values())
 
     def ground_z(x, y):
         return 2.0 * np.sin(x / 37.0) + 1.5 * np.cos(y / 23.0) + 0.3 * np.sin((x + y) / 5.0)
