@@ -457,7 +457,7 @@ def _until_exact(grid: Grid, tile: int, centres: np.ndarray, ids: np.ndarray, ra
     while True:
         here = np.flatnonzero(todo)
         window = _near_points(grid, tile, centres[here], radius, load, ids[here])
-        todo[here[judge(window, _whole_cloud(grid, radius), here)]] = False
+        todo[here[judge(window, window["whole"], here)]] = False
         if not todo.any():
             return radius, rounds
         radius *= 2.0
@@ -523,18 +523,20 @@ def _near_points(grid: Grid, tile: int, centres: np.ndarray, radius: float, load
     ``own_ids``) and a few more: those of the cells (cubes of ``radius`` / NEAR_CELLS) whose centre lies within
     ``radius`` and a half diagonal of one. In the cloud's order, each with a margin, within which all is loaded:
     ``radius`` less its cell centre's distance to the nearest centre and a half diagonal (a point left out lies
-    farther than ``radius`` from every centre); infinite when the radius spans the cloud."""
+    farther than ``radius`` from every centre); infinite, and ``whole`` true, when every point was loaded."""
     from scipy.spatial import cKDTree
 
     lowest, highest = centres.min(axis=0), centres.max(axis=0)
     cell = max(radius / NEAR_CELLS, float((highest - lowest).max() + 4.0 * radius) / 2**20)  # a cell's number fits
     half = cell * (math.sqrt(3.0) / 2.0 + 1e-6)  # a half diagonal, and a millionth of a cell for rounding
     low, high = lowest - radius - 2.0 * half, highest + radius + 2.0 * half
-    xyz, ids = [], []
-    for other in grid.tiles_near(tile, radius):
+    xyz, ids, total = [], [], 0
+    near_tiles = grid.tiles_near(tile, radius)
+    for other in near_tiles:
         points = load(other)
         if points["ids"] is None or len(points["ids"]) == 0:
             continue
+        total += len(points["ids"])
         boxed = ((points["xyz"] >= low) & (points["xyz"] <= high)).all(axis=1)
         xyz.append(points["xyz"][boxed])
         ids.append(points["ids"][boxed])
@@ -547,9 +549,10 @@ def _near_points(grid: Grid, tile: int, centres: np.ndarray, radius: float, load
     near = distance <= radius + half
     order = np.argsort(ids[near], kind="stable")
     ids = ids[near][order]
-    margin = np.full(len(ids), np.inf) if _whole_cloud(grid, radius) else (radius - half - distance[near])[order]
+    whole = len(near_tiles) == grid.shape[0] * grid.shape[1] and len(ids) == total
+    margin = np.full(len(ids), np.inf) if whole else (radius - half - distance[near])[order]
     at = np.minimum(np.searchsorted(own_ids, ids), len(own_ids) - 1)
-    return {"xyz": xyz[near][order], "ids": ids, "own": own_ids[at] == ids, "margin": margin}
+    return {"xyz": xyz[near][order], "ids": ids, "own": own_ids[at] == ids, "margin": margin, "whole": whole}
 
 
 def _tile_result(work: Path, tile: int) -> dict[str, np.ndarray]:

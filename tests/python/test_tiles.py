@@ -154,6 +154,29 @@ def test_windows_around_points_hold_all_within_their_margins(offset):
     assert not loaded.all()
 
 
+def test_a_window_as_wide_as_the_cloud_is_whole_only_when_it_holds_every_point():
+    """A ball as wide as the cloud's side around a corner point misses the far corner: its window is not the
+    whole cloud, and its margins stay finite."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(4)
+    cloud = rng.uniform(0, 30, (5000, 3)) * [1, 1, 0.3]
+    grid = tiles.Grid((0.0, 0.0), (30.0, 30.0), 10.0)
+    of_tile = grid.tile_of(cloud[:, :2])
+    ids = np.arange(len(cloud))
+    load = {t: {"xyz": cloud[of_tile == t], "ids": ids[of_tile == t]} for t in range(9)}.__getitem__
+    corner = np.array([int(np.argmin(cloud[:, :2].sum(axis=1)))])
+    window = tiles._near_points(grid, int(of_tile[corner[0]]), cloud[corner], 30.0, load, corner)
+    loaded = np.zeros(len(cloud), bool)
+    loaded[window["ids"]] = True
+    assert not loaded.all() and not window["whole"]
+    assert np.isfinite(window["margin"]).all()
+    within = cKDTree(cloud).query_ball_point(window["xyz"], np.maximum(window["margin"], 0.0))
+    assert all(loaded[near].all() for near in within)
+    everything = tiles._near_points(grid, int(of_tile[corner[0]]), cloud[corner], 50.0, load, corner)
+    assert everything["whole"] and len(everything["ids"]) == len(cloud) and np.isinf(everything["margin"]).all()
+
+
 def test_rerun_skips_done_tiles_and_redoes_lost_ones(scene_file, one_process, tmp_path):
     out = tmp_path / "out"
     first = tiles.clean_tiled([scene_file], out, 15.0, keep_work=True)
