@@ -21,10 +21,10 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 import anchors  # noqa: E402
-from tiled import PARTS, grid_positions, survey_tile  # noqa: E402
+from tiled import PARTS, grid_positions, ground_z, part_sizes, survey_tile  # noqa: E402
 
 METHODS = {
-    "ours (stage 1, defaults)": lambda xyz: anchors.ours(xyz),
+    "ours (stage 1, defaults)": anchors.ours,
     "PCL SOR (50, 1.0)": lambda xyz: anchors.pcl_sor(xyz, 50, 1.0),
     "Open3D SOR (50, 1.0)": lambda xyz: anchors.open3d_sor(xyz, 50, 1.0),
     "Open3D SOR (20, 2.0)": lambda xyz: anchors.open3d_sor(xyz, 20, 2.0),
@@ -37,13 +37,10 @@ def survey(tile_points: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndar
     """2 × 2 generated tiles: points, each one's part (an index into PARTS) and its height above the ground."""
     xyz, part = [], []
     for ix, iy in grid_positions(4):
-        tile = survey_tile(ix, iy, tile_points, seed)
-        counts = [int(tile_points * share) for share in PARTS.values()]
-        xyz.append(tile)
-        part.append(np.repeat(np.arange(len(PARTS)), counts))
+        xyz.append(survey_tile(ix, iy, tile_points, seed))
+        part.append(np.repeat(np.arange(len(PARTS)), part_sizes(tile_points)))
     xyz = np.vstack(xyz)
-    ground = 2.0 * np.sin(xyz[:, 0] / 37.0) + 1.5 * np.cos(xyz[:, 1] / 23.0) + 0.3 * np.sin((xyz[:, 0] + xyz[:, 1]) / 5.0)
-    return xyz, np.concatenate(part), xyz[:, 2] - ground
+    return xyz, np.concatenate(part), xyz[:, 2] - ground_z(xyz[:, 0], xyz[:, 1])
 
 
 PICTURED = ("ours (stage 1, defaults)", "PCL SOR (50, 1.0)")

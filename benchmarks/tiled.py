@@ -28,14 +28,21 @@ PARTS = {"ground": 0.80, "walls": 0.12, "canopy": 0.078, "strays": 0.002}
 """Each generated tile's parts, in order, and their shares of its points."""
 
 
+def part_sizes(points: int) -> list[int]:
+    """How many of a generated tile's ``points`` each of PARTS gets, in order (the rest are not generated)."""
+    return [int(points * share) for share in PARTS.values()]
+
+
+def ground_z(x, y):
+    """The generated survey's ground height."""
+    return 2.0 * np.sin(x / 37.0) + 1.5 * np.cos(y / 23.0) + 0.3 * np.sin((x + y) / 5.0)
+
+
 def survey_tile(ix: int, iy: int, points: int, seed: int = 0) -> np.ndarray:
     """One generated tile at (ix, iy): ground, two walls, a canopy, strays; noise of 1 cm."""
     rng = np.random.default_rng([seed, ix, iy])
     x0, y0 = ix * TILE, iy * TILE
-    n_ground, n_wall, n_tree, n_stray = (int(points * s) for s in PARTS.values())
-
-    def ground_z(x, y):
-        return 2.0 * np.sin(x / 37.0) + 1.5 * np.cos(y / 23.0) + 0.3 * np.sin((x + y) / 5.0)
+    n_ground, n_wall, n_tree, n_stray = part_sizes(points)
 
     gx, gy = rng.uniform(x0, x0 + TILE, n_ground), rng.uniform(y0, y0 + TILE, n_ground)
     parts = [np.column_stack([gx, gy, ground_z(gx, gy) + rng.normal(0, 0.01, n_ground)])]
