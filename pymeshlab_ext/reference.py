@@ -37,6 +37,7 @@ VEIL_SHEET_RATIO, VEIL_LINE_DEGREES = 2.0, 150.0
 VEIL_CONTINUATION_STEPS, VEIL_UNCONTINUED_RATIO, VEIL_UNCONTINUED_FLATNESS = 1.5, 1.0, 0.05  # kVeil… in pco/types.h
 LINE_NEIGHBORS, LINE_DEGREES, LINE_SIDE_MEMBERS, LINE_SIGHT_DEGREES = 10, 5.0, 2, 20.0  # kLine… in pco/types.h
 VOLUME_VARIATION, VOLUME_REMOVED_SHARE = 0.1, 0.1  # kVolume…
+INSIDE_VOLUME_REMOVED_SHARE, INSIDE_VOLUME_SIGMAS = 0.2, 1.0  # kInsideVolume…
 STRAY_COMPANY_SHARE, STRAY_COMPANY_VARIATION = 0.3, 0.05  # kStrayCompany…
 DENSE_SURFACE_CANDIDATE = 1.0 - np.exp(-2.0)  # see kDenseSurfaceCandidate and the rest in pco/types.h
 DENSE_SURFACE_FLATNESS = 0.02
@@ -109,8 +110,11 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     largest. The graph links two points that are each among
     the other's first ``GRAPH_NEIGHBORS`` neighbours and lie within ``GRAPH_LINK_FACTOR`` times the
     smaller of their spacings (distance to the ``GRAPH_NEIGHBORS``-th neighbour, or d̄ where that is 0);
-    coincident points are always linked. Under the surroundings scale, points that pro removes but that lie
-    on a line (structure_points, with the line of sight from ``viewpoint`` when given) count as below the δ.
+    coincident points are always linked. Under the surroundings scale, points that pro removes but that
+    structure_points keeps (with the veil test and the line of sight from ``viewpoint`` when given) count as below
+    the δ, and an apart group of at least ``MIN_ATTACHED_GROUP`` points is kept when at least half its members lie
+    inside a volume of kept points (their k nearest outside the group, what is not below the δ counting as removed;
+    see structure_points).
     ``min_component_size=0`` turns the test off.
     """
     pts = _as_points(points)
@@ -148,7 +152,8 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     sparse = pro >= threshold
     dense = ~sparse
     if density_scale == "surroundings":
-        dense[sparse] = _on_line(pts, idx[sparse, :min(k_neighbors, LINE_NEIGHBORS)], np.flatnonzero(sparse), viewpoint)
+        veil = veil_points(pts, k_neighbors, viewpoint)[0] if viewpoint is not None else None
+        dense |= structure_points(pts, pro, threshold, k_neighbors, veil, viewpoint)
     return pro, _detached_components(pts, dist, idx, mean_dist, min_component_size, dense)
 
 
@@ -160,7 +165,8 @@ def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, 
     through one of them, more than ``LINE_SIGHT_DEGREES`` from the line of sight from ``viewpoint`` when
     given); or it ends one (one of those neighbours has it among its own and lies on such a line along the
     direction to it); or it is a veil point below the δ whose k nearest neighbours and itself fill a volume (surface
-    variation above ``VOLUME_VARIATION``) in which fewer than ``VOLUME_REMOVED_SHARE`` of them are removed."""
+    variation above ``VOLUME_VARIATION``) in which fewer than ``VOLUME_REMOVED_SHARE`` of them are removed; or it lies
+    inside a volume of kept points (:func:`_inside_volume_of_kept`, its k nearest)."""
     pts = _as_points(points)
     pro = np.asarray(pro, dtype=np.float64)
     veil = np.zeros(len(pts), dtype=bool) if veil is None else np.asarray(veil, dtype=bool)
@@ -169,26 +175,46 @@ def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, 
     if not removed.any():
         return structure
     line = min(k_neighbors, LINE_NEIGHBORS)
-    _, idx = neighbors(pts, max(k_neighbors, line) if veil.any() else line)
+    _, idx = neighbors(pts, max(k_neighbors, line))
     chosen = np.flatnonzero(removed)
     structure[chosen] = _on_line(pts, idx[chosen, :line], chosen, viewpoint)
-    ends = chosen[~structure[chosen]]
-    structure[ends] = _ends_line(pts, idx[:, :line], ends, viewpoint)
     volume = np.flatnonzero(veil & (pro < prob_threshold) & ~structure)
     if len(volume):
         around = idx[volume, :k_neighbors]
         few_removed = removed[around].sum(axis=1) < VOLUME_REMOVED_SHARE * k_neighbors
         structure[volume] = few_removed & (_surface_variation(pts, volume, around) > VOLUME_VARIATION)
+    inside = chosen[~structure[chosen]]
+    structure[inside] = _inside_volume_of_kept(pts, idx[inside, :k_neighbors], inside, removed)
+    ends = chosen[~structure[chosen]]
+    structure[ends] = _ends_line(pts, idx[:, :line], ends, viewpoint)
     return structure
 
 
-def among_strays(points, pro, prob_threshold: float, k_neighbors: int = 50, viewpoint=None,
+def _inside_volume_of_kept(pts, around, chosen, removed) -> np.ndarray:
+    """Whether each ``chosen`` point lies inside a volume of kept points: its neighbours ``around`` (one row each)
+    fill a volume (surface variation above ``VOLUME_VARIATION``), fewer than ``INSIDE_VOLUME_REMOVED_SHARE`` of them
+    are ``removed``, and it lies within ``INSIDE_VOLUME_SIGMAS`` of their spread from their centroid along each
+    principal axis."""
+    if len(chosen) == 0:
+        return np.zeros(0, dtype=bool)
+    count = around.shape[1]
+    offsets = pts[around] - pts[chosen][:, None, :]
+    mean = offsets.mean(axis=1)
+    centred = offsets - mean[:, None, :]
+    spread, axes = np.linalg.eigh(np.einsum("nki,nkj->nij", centred, centred) / count)
+    along = np.einsum("nij,ni->nj", axes, mean)  # from the point to the centroid, along each axis
+    return ((removed[around].sum(axis=1) < INSIDE_VOLUME_REMOVED_SHARE * count)
+            & (spread[:, 0] > VOLUME_VARIATION * spread.sum(axis=1))
+            & np.all(along ** 2 <= INSIDE_VOLUME_SIGMAS ** 2 * spread, axis=1))
+
+
+def among_strays(points, pro, prob_threshold: float, structure, k_neighbors: int = 50, viewpoint=None,
                  min_component_size: int = 30) -> np.ndarray:
     """True where a point that pro < ``prob_threshold`` keeps, in no small component of the neighbour graph on a
     line or a sheet (as local_density's group test reads it), lies among strays: it and its
     ``GRAPH_NEIGHBORS`` nearest fill a volume (surface variation at least ``STRAY_COMPANY_VARIATION``), at least
-    ``STRAY_COMPANY_SHARE`` of its k nearest are removed by their density (pro ≥ δ and on no line,
-    structure_points' line test) and it lies on no line itself. None with ``min_component_size=0`` (no graph)."""
+    ``STRAY_COMPANY_SHARE`` of its k nearest are removed by their density (pro ≥ δ and not kept by
+    ``structure``, structure_points') and it lies on no line itself. None with ``min_component_size=0`` (no graph)."""
     pts = _as_points(points)
     pro = np.asarray(pro, dtype=np.float64)
     out = np.zeros(len(pts), dtype=bool)
@@ -196,8 +222,7 @@ def among_strays(points, pro, prob_threshold: float, k_neighbors: int = 50, view
         return out
     dist, idx = neighbors(pts, k_neighbors)
     sparse = pro >= prob_threshold
-    dense = ~sparse
-    dense[sparse] = _on_line(pts, idx[sparse, :min(k_neighbors, LINE_NEIGHBORS)], np.flatnonzero(sparse), viewpoint)
+    dense = ~sparse | np.asarray(structure, dtype=bool)
     chosen = np.flatnonzero(~sparse & ~_flat_small_groups(pts, dist, idx, min_component_size))
     if len(chosen) == 0:
         return out
@@ -350,7 +375,16 @@ def _detached_components(pts, dist, idx, mean_dist, min_component_size, dense) -
         apart[c] = True
     kept_anyway = count >= min_component_size
     kept_anyway[largest] = True
-    return _unattached(pts, spacing, dense, component, count, order, bounds, apart, kept_anyway)[component]
+    detached = _unattached(pts, spacing, dense, component, count, order, bounds, apart, kept_anyway)
+    tree = cKDTree(pts)
+    k = idx.shape[1]
+    for c in np.flatnonzero(detached & (count >= MIN_ATTACHED_GROUP)):
+        members = order[bounds[c]:bounds[c + 1]]
+        # Each member's k nearest outside its group, the point itself dropped with them.
+        _, found = tree.query(pts[members], k=min(k + len(members), len(pts)))
+        around = np.array([row[component[row] != c][:k] for row in found])
+        detached[c] = 2 * np.count_nonzero(_inside_volume_of_kept(pts, around, members, ~dense)) < len(members)
+    return detached[component]
 
 
 def _unattached(pts, spacing, dense, component, count, order, bounds, apart, kept_anyway) -> np.ndarray:
@@ -561,7 +595,7 @@ def select_outliers(points, k_neighbors: int = 50, density_scale: str = "surroun
     surroundings = density_scale == "surroundings"
     structure = (structure_points(points, pro, threshold, k_neighbors, veil, viewpoint)
                  if surroundings else np.zeros(len(pro), dtype=bool))
-    strays = (among_strays(points, pro, threshold, k_neighbors, viewpoint, min_component_size)
+    strays = (among_strays(points, pro, threshold, structure, k_neighbors, viewpoint, min_component_size)
               if surroundings else np.zeros(len(pro), dtype=bool))
     reasons = np.select([structure, pro >= threshold, np.zeros_like(structure) if veil is None else veil, strays,
                          detached], [0, 1, 3, 4, 2], 0)

@@ -603,3 +603,59 @@ TEST(LocalDensity, StraysFarFromTheSurfaceGoWithTheirCompanyAndASurfaceAmongThem
     // The other scales read the paper's Eq 4 alone.
     EXPECT_TRUE(localDensity(view(xyz), withScale(DensityScale::Neighborhood)).among_strays.empty());
 }
+
+TEST(LocalDensity, LonePointsInsideAVolumeOfKeptPointsStayAndDustInFrontOfASurfaceGoes) {
+    // A canopy of 2000 leaves (clusters of 4 points 0.004 apart) filling a ball of radius 1, a leaf hit only
+    // once at 40 random places well inside it (sparse for the leaves' sampling), and a plane sampled 0.02 apart
+    // beside it with 20 dust returns 0.3 in front of it.
+    std::mt19937 rng(5);
+    std::normal_distribution<double> g(0.0, 1.0);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    auto inBall = [&](double radius) {
+        Eigen::Vector3d v(g(rng), g(rng), g(rng));
+        return Eigen::Vector3d(v.normalized() * radius * std::cbrt(u(rng)));
+    };
+    std::vector<double> xyz;
+    std::vector<std::uint8_t> deep;  // a leaf's point within 0.7 of the centre
+    for (int leaf = 0; leaf < 2000; ++leaf) {
+        const Eigen::Vector3d c = inBall(1.0);
+        for (int p = 0; p < 4; ++p) {
+            pco_test::append(xyz, c.x() + 0.004 * g(rng), c.y() + 0.004 * g(rng), c.z() + 0.004 * g(rng));
+            deep.push_back(c.norm() < 0.7);
+        }
+    }
+    const std::size_t lone_begin = xyz.size() / 3;
+    for (int i = 0; i < 40; ++i) {
+        const Eigen::Vector3d c = inBall(0.6);
+        pco_test::append(xyz, c.x(), c.y(), c.z());
+    }
+    const std::size_t plane_begin = xyz.size() / 3;
+    for (int i = 0; i < 60; ++i)
+        for (int j = 0; j < 60; ++j) pco_test::append(xyz, 3.0 + 0.02 * i, 0.02 * j, 0.0);
+    const std::size_t dust_begin = xyz.size() / 3;
+    for (int i = 0; i < 20; ++i) pco_test::append(xyz, 3.1 + u(rng), 0.1 + u(rng), 0.3);
+    const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
+    std::size_t lone_sparse = 0, lone_removed = 0, deep_leaf = 0, deep_removed = 0, plane_removed = 0,
+                dust_sparse = 0, dust_sparse_removed = 0;
+    for (std::size_t i = 0; i < selection.reasons.size(); ++i) {
+        const bool removed = selection.reasons[i] != OutlierReason::Kept;
+        if (i < lone_begin) {
+            deep_leaf += deep[i];
+            deep_removed += deep[i] && removed;
+        } else if (i < plane_begin) {
+            lone_removed += removed;
+            lone_sparse += selection.density.probability[i] >= selection.threshold;
+        } else if (i < dust_begin) {
+            plane_removed += removed;
+        } else if (selection.density.probability[i] >= selection.threshold) {
+            ++dust_sparse;
+            dust_sparse_removed += removed;
+        }
+    }
+    EXPECT_GE(lone_sparse, 30u) << "their density alone removes them";
+    EXPECT_LE(2 * lone_removed, 40u) << "most stay";
+    EXPECT_LE(50 * deep_removed, deep_leaf) << "the leaves inside the crown stay, though the links split them off";
+    EXPECT_EQ(plane_removed, 0u);
+    EXPECT_GE(dust_sparse, 10u);
+    EXPECT_EQ(dust_sparse_removed, dust_sparse) << "no volume keeps dust in front of a surface";
+}

@@ -196,6 +196,45 @@ bool inVolumeOfKept(PointsView points, std::uint32_t s, std::uint32_t* nearest, 
     return gone < kVolumeRemovedShare * count && surfaceVariationAround(points, s, nearest, count) > kVolumeVariation;
 }
 
+/// Whether \p s lies inside a volume of kept points, and whether that is the whole cloud's answer.
+struct VolumeVerdict {
+    bool inside = false;
+    bool exact = true;
+};
+
+/// Whether \p s lies inside a volume of kept points: its \p count nearest neighbours fill a volume (surface
+/// variation above kVolumeVariation), fewer than kInsideVolumeRemovedShare of them are \p removed, and \p s lies
+/// within kInsideVolumeSigmas of their spread from their centroid along each principal axis. \p known (by
+/// position; null: all) says whose removed is the whole cloud's: the verdict is exact when those alone decide it.
+VolumeVerdict insideVolumeOfKept(PointsView points, std::uint32_t s, const std::uint32_t* nearest, int count,
+                                 const std::vector<std::uint8_t>& removed, const std::uint8_t* known) {
+    if (count == 0) return {};
+    const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int j = 0; j < count; ++j) mean += Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - p;
+    mean /= static_cast<double>(count);
+    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+    for (int j = 0; j < count; ++j) {
+        const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - p - mean;
+        covariance.noalias() += d * d.transpose();
+    }
+    covariance /= static_cast<double>(count);
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
+    const Eigen::Vector3d spread = solver.eigenvalues();
+    if (!(spread(0) > kVolumeVariation * spread.sum())) return {};
+    const Eigen::Vector3d offset = solver.eigenvectors().transpose() * mean;  // from s to the centroid
+    for (int axis = 0; axis < 3; ++axis)
+        if (offset(axis) * offset(axis) > kInsideVolumeSigmas * kInsideVolumeSigmas * spread(axis)) return {};
+    int gone = 0, gone_known = 0, unknown = 0;
+    for (int j = 0; j < count; ++j) {
+        gone += removed[nearest[j]];
+        if (known && !known[nearest[j]]) ++unknown;
+        else gone_known += removed[nearest[j]];
+    }
+    const double limit = kInsideVolumeRemovedShare * count;
+    return {gone < limit, gone_known >= limit || gone_known + unknown < limit};
+}
+
 /// Calls \p visit(s, nearest, dist_sq, got) for each of the \p points (positions), in parallel, with its \p wanted
 /// nearest neighbours (got of them, nearest first) and their squared distances.
 template <class Visit>
@@ -264,13 +303,15 @@ bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found
 }
 
 /// DensityResult::structure by position: which of the \p scored points (empty: all) that \p threshold or the
-/// \p veil test (empty: none) from \p viewpoint (null: none) removes lie on a line or end one, or, veil points
-/// dense enough for \p threshold, in a volume of kept points. In a window (\p margin by position, not empty),
-/// \p exact (by position, resized) is 0 where the line ends' test read a neighbour's nearest beyond its margin.
+/// \p veil test (empty: none) from \p viewpoint (null: none) removes lie on a line or end one, inside a volume of
+/// kept points (their k nearest) or, veil points dense enough for \p threshold, in one. In a window (\p margin by position, not empty), \p exact (by position,
+/// resized) is 0 where the line ends' test read a neighbour's nearest beyond its margin, or the volume test a
+/// neighbour whose pro is not known exactly (\p pro_exact).
 std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector<double>& pro,
                                         const std::vector<std::uint8_t>& veil, const std::array<double, 3>* viewpoint,
                                         const std::vector<std::uint8_t>& scored, double threshold, int k, int threads,
-                                        const std::vector<double>& margin, std::vector<std::uint8_t>& exact) {
+                                        const std::vector<double>& margin, const std::vector<std::uint8_t>& pro_exact,
+                                        std::vector<std::uint8_t>& exact) {
     const PointsView points = index.orderedPoints();
     const std::size_t n = pro.size();
     std::vector<std::uint8_t> removed(n), structure(n);
@@ -280,16 +321,22 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
         if (removed[s]) candidates.push_back(static_cast<std::uint32_t>(s));
     }
     const int line = std::min(k, kLineNeighbors);
-    const int wanted = veil.empty() ? line : std::max(line, k);
-    withNearest(index, candidates, wanted, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
-        structure[s] = onLine(points, s, found, std::min(got, line), viewpoint) ||
-                       (!veil.empty() && veil[s] && pro[s] < threshold &&
-                        inVolumeOfKept(points, s, found, std::min(got, k), removed));
+    exact.assign(margin.empty() ? 0 : n, 1);
+    withNearest(index, candidates, std::max(line, k), threads,
+                [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
+        structure[s] = onLine(points, s, found, std::min(got, line), viewpoint);
+        if (structure[s]) return;
+        const int around = std::min(got, k);
+        structure[s] = !veil.empty() && veil[s] && pro[s] < threshold && inVolumeOfKept(points, s, found, around, removed);
+        if (structure[s]) return;
+        const VolumeVerdict verdict =
+            insideVolumeOfKept(points, s, found, around, removed, margin.empty() ? nullptr : pro_exact.data());
+        structure[s] = verdict.inside;
+        if (!margin.empty() && !verdict.exact) exact[s] = 0;
     });
     std::vector<std::uint32_t> ends;
     for (std::uint32_t s : candidates)
         if (!structure[s]) ends.push_back(s);
-    exact.assign(margin.empty() ? 0 : n, 1);
     withNearest(index, ends, line, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
         structure[s] = endsLine(index, s, found, got, viewpoint, margin, margin.empty() ? nullptr : &exact[s]);
     });
@@ -489,6 +536,76 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
     return out;
 }
 
+/// By root of the \p apart groups (roots; \p root, \p start, \p members as the components are grouped): whether a
+/// group of at least kMinAttachedGroup points (fewer have no spacing of their own: a lone stray between two
+/// surfaces is judged by its density) has at least half its members inside a volume of kept points
+/// (insideVolumeOfKept over each one's \p k nearest outside the group, what is not dense counting as removed):
+/// leaves of a tree canopy that the graph's links split off. In a window,
+/// \p exact (by root, resized) is 0 where a member's search reached its margin or read a point whose dense is not
+/// the whole cloud's, and \p reach (by position) grows to how far each member's search looked.
+std::vector<std::uint8_t> groupsInsideVolume(const KnnIndex& index, const std::vector<std::uint32_t>& apart,
+                                             const std::vector<std::uint32_t>& root,
+                                             const std::vector<std::uint32_t>& start,
+                                             const std::vector<std::uint32_t>& members, const PointFacts& in, int k,
+                                             int threads, std::vector<std::uint8_t>& exact, std::vector<double>& reach) {
+    const std::size_t n = root.size();
+    const bool window = !in.margin.empty();
+    std::vector<std::uint8_t> removed(n), known(window ? n : 0), inside_point(n, 0), inside(n, 0);
+    for (std::size_t s = 0; s < n; ++s) {
+        const bool scored = in.scored.empty() || in.scored[s];
+        removed[s] = scored && !in.dense[s];
+        if (window) known[s] = scored && in.dense_exact[s];
+    }
+    std::vector<std::uint32_t> seekers;
+    for (std::uint32_t r : apart)
+        if (start[r + 1] - start[r] >= static_cast<std::uint32_t>(kMinAttachedGroup))
+            seekers.insert(seekers.end(), &members[start[r]], &members[start[r + 1]]);
+    std::vector<std::uint8_t> seen(window ? n : 0, 1);  // by position: what its search read is the whole cloud's
+    const PointsView points = index.orderedPoints();
+    const long long count = static_cast<long long>(seekers.size());
+#pragma omp parallel num_threads(threads)
+    {
+        std::vector<std::uint32_t> found, scratch, outside;
+        std::vector<double> dist_sq, scratch_sq;
+#pragma omp for schedule(dynamic, 16)
+        for (long long q = 0; q < count; ++q) {
+            // Its k nearest outside its group: the group's own points are no surroundings.
+            const std::uint32_t s = seekers[q], r = root[s];
+            const int wanted = static_cast<int>(std::min<std::size_t>(k + (start[r + 1] - start[r]) - 1, n - 1));
+            found.resize(wanted);
+            scratch.resize(wanted + 1);
+            dist_sq.resize(wanted);
+            scratch_sq.resize(wanted + 1);
+            const int got = index.neighborsOfPosition(s, wanted, found.data(), dist_sq.data(), scratch.data(),
+                                                      scratch_sq.data());
+            outside.clear();
+            double looked = 0.0;
+            for (int j = 0; j < got && static_cast<int>(outside.size()) < k; ++j)
+                if (root[found[j]] != r) {
+                    outside.push_back(found[j]);
+                    looked = std::sqrt(dist_sq[j]);
+                }
+            const int around = static_cast<int>(outside.size());
+            const VolumeVerdict verdict =
+                insideVolumeOfKept(points, s, outside.data(), around, removed, window ? known.data() : nullptr);
+            inside_point[s] = verdict.inside;
+            if (!window) continue;
+            reach[s] = std::max(reach[s], looked);
+            seen[s] = verdict.exact && around == k && looked < in.margin[s];
+        }
+    }
+    exact.assign(window ? n : 0, 1);
+    for (std::uint32_t r : apart) {
+        std::size_t count = 0;
+        for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) {
+            count += inside_point[members[p]];
+            if (window && !seen[members[p]]) exact[r] = 0;
+        }
+        inside[r] = count > 0 && 2 * count >= start[r + 1] - start[r];
+    }
+    return inside;
+}
+
 /// The small detached components (see DensityResult) and, in a window, which points' group test is exact.
 struct Components {
     std::vector<std::uint8_t> detached;
@@ -511,9 +628,10 @@ struct Components {
 /// exact when all its points are. The largest is not spared there (the cloud's may lie outside).
 /// \p has_row (empty: all) tells which points' rows are known: a context point no visited point needed
 /// has none, and no links. A small group that stands apart and fills a volume is detached unless it is
-/// attached to a kept part (attachGroups).
+/// attached to a kept part (attachGroups) or lies inside a volume of kept points (groupsInsideVolume, over the
+/// \p k nearest of its members).
 Components detachedComponents(const KnnIndex& index, const std::vector<std::uint32_t>& neighbors, int stored, int m,
-                              const PointFacts& in, const std::vector<std::uint32_t>& input_index,
+                              int k, const PointFacts& in, const std::vector<std::uint32_t>& input_index,
                               int min_component_size, const std::vector<std::uint8_t>& has_row, int threads) {
     static_assert(kGraphNeighbors <= 8, "one bit per graph neighbour in a byte");
     const PointsView points = index.orderedPoints();
@@ -616,11 +734,14 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
             start[r + 1] - start[r] >= static_cast<std::size_t>(min_component_size) || (r == largest && !window);
     GroupAttachment attachment =
         attachGroups(index, apart, root, start, members, in, ComponentRoles{kept_anyway, complete}, threads);
+    std::vector<std::uint8_t> inside_exact;
+    const std::vector<std::uint8_t> inside =
+        groupsInsideVolume(index, apart, root, start, members, in, k, threads, inside_exact, attachment.reach);
     for (std::uint32_t r : apart) {
         const std::uint32_t set = attachment.sets.find(r);
-        if (window && !attachment.set_exact[set] && !attachment.kept_exactly[r])
+        if (window && !attachment.kept_exactly[r] && !(attachment.set_exact[set] && inside_exact[r]))
             for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.exact[members[p]] = 0;
-        if (attachment.set_kept[set]) continue;
+        if (attachment.set_kept[set] || inside[r]) continue;
         for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.detached[members[p]] = 1;
     }
     if (window) out.search_reach = std::move(attachment.reach);
@@ -805,14 +926,15 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
         std::vector<std::uint8_t> structure_exact;
         out.density.structure = keptStructure(index, pro, out.density.veil,
                                               params.use_viewpoint ? &params.viewpoint : nullptr, scored,
-                                              out.threshold, k, threads, margin_by_position, structure_exact);
+                                              out.threshold, k, threads, margin_by_position, visitor.pro_exact,
+                                              structure_exact);
         for (std::size_t s = 0; s < structure_exact.size(); ++s) dense_exact[s] = dense_exact[s] && structure_exact[s];
     }
     for (std::size_t s = 0; s < n; ++s)
         dense[s] = (scored.empty() || scored[s]) &&
                    (pro[s] < out.threshold || (!out.density.structure.empty() && out.density.structure[s]));
     if (params.min_component_size > 0)
-        components = detachedComponents(index, out.neighbors, out.stored, m,
+        components = detachedComponents(index, out.neighbors, out.stored, m, k,
                                         {visitor.spacing, dense, scored, margin_by_position, visitor.spacing_exact,
                                          dense_exact},
                                         index.spatialOrder(), params.min_component_size, has_row, threads);
