@@ -127,18 +127,26 @@ private:
     std::vector<std::uint32_t> parent_;
 };
 
+/// The mean of \p count points from \p origin (\p mean) and the sum of their outer products about it.
+Eigen::Matrix3d scatterAbout(PointsView points, const std::uint32_t* members, std::size_t count,
+                             const Eigen::Vector3d& origin, Eigen::Vector3d& mean) {
+    mean.setZero();
+    for (std::size_t p = 0; p < count; ++p) mean += Eigen::Map<const Eigen::Vector3d>(points.point(members[p])) - origin;
+    mean /= static_cast<double>(count);
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (std::size_t p = 0; p < count; ++p) {
+        const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(points.point(members[p])) - origin - mean;
+        scatter.noalias() += d * d.transpose();
+    }
+    return scatter;
+}
+
 /// λ0 / (λ0 + λ1 + λ2) of the covariance of \p count points: 0 on a line or a plane, 1/3 for a ball
 /// and for a stack of coincident points (no line or sheet either).
 double surfaceVariation(PointsView points, const std::uint32_t* members, std::size_t count) {
-    const Eigen::Map<const Eigen::Vector3d> origin(points.point(members[0]));
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (std::size_t p = 0; p < count; ++p) mean += Eigen::Map<const Eigen::Vector3d>(points.point(members[p])) - origin;
-    mean /= static_cast<double>(count);
-    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    for (std::size_t p = 0; p < count; ++p) {
-        const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(points.point(members[p])) - origin - mean;
-        covariance.noalias() += d * d.transpose();
-    }
+    Eigen::Vector3d mean;
+    const Eigen::Matrix3d covariance =
+        scatterAbout(points, members, count, Eigen::Map<const Eigen::Vector3d>(points.point(members[0])), mean);
     const Eigen::Vector3d eigenvalues = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance, Eigen::EigenvaluesOnly).eigenvalues();
     const double sum = eigenvalues.sum();
     return sum > 0.0 ? eigenvalues(0) / sum : 1.0 / 3.0;
@@ -209,20 +217,14 @@ struct VolumeVerdict {
 VolumeVerdict insideVolumeOfKept(PointsView points, std::uint32_t s, const std::uint32_t* nearest, int count,
                                  const std::vector<std::uint8_t>& removed, const std::uint8_t* known) {
     if (count == 0) return {};
-    const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (int j = 0; j < count; ++j) mean += Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - p;
-    mean /= static_cast<double>(count);
-    Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
-    for (int j = 0; j < count; ++j) {
-        const Eigen::Vector3d d = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - p - mean;
-        covariance.noalias() += d * d.transpose();
-    }
-    covariance /= static_cast<double>(count);
+    Eigen::Vector3d mean;  // from s to the centroid
+    const Eigen::Matrix3d covariance =
+        scatterAbout(points, nearest, count, Eigen::Map<const Eigen::Vector3d>(points.point(s)), mean) /
+        static_cast<double>(count);
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
     const Eigen::Vector3d spread = solver.eigenvalues();
     if (!(spread(0) > kVolumeVariation * spread.sum())) return {};
-    const Eigen::Vector3d offset = solver.eigenvectors().transpose() * mean;  // from s to the centroid
+    const Eigen::Vector3d offset = solver.eigenvectors().transpose() * mean;
     for (int axis = 0; axis < 3; ++axis)
         if (offset(axis) * offset(axis) > kInsideVolumeSigmas * kInsideVolumeSigmas * spread(axis)) return {};
     int gone = 0, gone_known = 0, unknown = 0;
