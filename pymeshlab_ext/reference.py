@@ -37,7 +37,7 @@ VEIL_SHEET_RATIO, VEIL_LINE_DEGREES = 2.0, 150.0
 VEIL_CONTINUATION_STEPS, VEIL_UNCONTINUED_RATIO, VEIL_UNCONTINUED_FLATNESS = 1.5, 1.0, 0.05  # kVeil… in pco/types.h
 LINE_NEIGHBORS, LINE_DEGREES, LINE_SIDE_MEMBERS, LINE_SIGHT_DEGREES = 10, 5.0, 2, 20.0  # kLine… in pco/types.h
 VOLUME_VARIATION, VOLUME_REMOVED_SHARE = 0.1, 0.1  # kVolume…
-INSIDE_VOLUME_REMOVED_SHARE, INSIDE_VOLUME_SIGMAS = 0.2, 1.0  # kInsideVolume…
+INSIDE_VOLUME_REMOVED_SHARE, INSIDE_VOLUME_SIGMAS, INSIDE_VOLUME_GAP_RATIO = 0.2, 1.0, 1.25  # kInsideVolume…
 STRAY_COMPANY_SHARE, STRAY_COMPANY_VARIATION = 0.3, 0.05  # kStrayCompany…
 DENSE_SURFACE_CANDIDATE = 1.0 - np.exp(-2.0)  # see kDenseSurfaceCandidate and the rest in pco/types.h
 DENSE_SURFACE_FLATNESS = 0.02
@@ -154,7 +154,7 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     if density_scale == "surroundings":
         veil = veil_points(pts, k_neighbors, viewpoint)[0] if viewpoint is not None else None
         dense |= structure_points(pts, pro, threshold, k_neighbors, veil, viewpoint)
-    return pro, _detached_components(pts, dist, idx, mean_dist, min_component_size, dense)
+    return pro, _detached_components(pts, dist, idx, min_component_size, dense)
 
 
 def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, veil=None,
@@ -175,7 +175,7 @@ def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, 
     if not removed.any():
         return structure
     line = min(k_neighbors, LINE_NEIGHBORS)
-    _, idx = neighbors(pts, max(k_neighbors, line))
+    dist, idx = neighbors(pts, max(k_neighbors, line))
     chosen = np.flatnonzero(removed)
     structure[chosen] = _on_line(pts, idx[chosen, :line], chosen, viewpoint)
     volume = np.flatnonzero(veil & (pro < prob_threshold) & ~structure)
@@ -184,17 +184,18 @@ def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, 
         few_removed = removed[around].sum(axis=1) < VOLUME_REMOVED_SHARE * k_neighbors
         structure[volume] = few_removed & (_surface_variation(pts, volume, around) > VOLUME_VARIATION)
     inside = chosen[~structure[chosen]]
-    structure[inside] = _inside_volume_of_kept(pts, idx[inside, :k_neighbors], inside, removed)
+    structure[inside] = _inside_volume_of_kept(pts, idx[inside, :k_neighbors], inside, removed, _spacing(dist, idx))
     ends = chosen[~structure[chosen]]
     structure[ends] = _ends_line(pts, idx[:, :line], ends, viewpoint)
     return structure
 
 
-def _inside_volume_of_kept(pts, around, chosen, removed) -> np.ndarray:
-    """Whether each ``chosen`` point lies inside a volume of kept points: its neighbours ``around`` (one row each)
-    fill a volume (surface variation above ``VOLUME_VARIATION``), fewer than ``INSIDE_VOLUME_REMOVED_SHARE`` of them
-    are ``removed``, and it lies within ``INSIDE_VOLUME_SIGMAS`` of their spread from their centroid along each
-    principal axis."""
+def _inside_volume_of_kept(pts, around, chosen, removed, spacing=None) -> np.ndarray:
+    """Whether each ``chosen`` point lies inside a volume of kept points: its neighbours ``around`` (one row each,
+    nearest first) fill a volume (surface variation above ``VOLUME_VARIATION``), it lies within
+    ``INSIDE_VOLUME_SIGMAS`` of their spread from their centroid along each principal axis, fewer than
+    ``INSIDE_VOLUME_REMOVED_SHARE`` of them are ``removed``, and, given their ``spacing`` (a lone point's test), its
+    gap to the nearest is at most ``INSIDE_VOLUME_GAP_RATIO`` times their median."""
     if len(chosen) == 0:
         return np.zeros(0, dtype=bool)
     count = around.shape[1]
@@ -203,9 +204,12 @@ def _inside_volume_of_kept(pts, around, chosen, removed) -> np.ndarray:
     centred = offsets - mean[:, None, :]
     spread, axes = np.linalg.eigh(np.einsum("nki,nkj->nij", centred, centred) / count)
     along = np.einsum("nij,ni->nj", axes, mean)  # from the point to the centroid, along each axis
-    return ((removed[around].sum(axis=1) < INSIDE_VOLUME_REMOVED_SHARE * count)
-            & (spread[:, 0] > VOLUME_VARIATION * spread.sum(axis=1))
-            & np.all(along ** 2 <= INSIDE_VOLUME_SIGMAS ** 2 * spread, axis=1))
+    inside = ((spread[:, 0] > VOLUME_VARIATION * spread.sum(axis=1))
+              & np.all(along ** 2 <= INSIDE_VOLUME_SIGMAS ** 2 * spread, axis=1)
+              & (removed[around].sum(axis=1) < INSIDE_VOLUME_REMOVED_SHARE * count))
+    if spacing is None:
+        return inside
+    return inside & (np.linalg.norm(offsets[:, 0], axis=1) <= INSIDE_VOLUME_GAP_RATIO * np.median(spacing[around], axis=1))
 
 
 def among_strays(points, pro, prob_threshold: float, structure, k_neighbors: int = 50, viewpoint=None,
@@ -311,12 +315,12 @@ def _on_dense_surface(pts, idx, spacing, scale, rank, candidates) -> np.ndarray:
     return out
 
 
-def _graph_components(pts, dist, idx, mean_dist):
+def _graph_components(pts, dist, idx):
     """The neighbour graph's components: ``(spacing, component, count, order, bounds, largest)``, with ``order``
     the points sorted by component and ``bounds`` each component's slice of it."""
     n, k = idx.shape
     m = min(k, GRAPH_NEIGHBORS)
-    spacing = np.where(dist[:, m - 1] > 0, dist[:, m - 1], mean_dist)
+    spacing = _spacing(dist, idx)
     rows = np.repeat(np.arange(n), m)
     cols = idx[:, :m].ravel()
     close = dist[:, :m].ravel() <= GRAPH_LINK_FACTOR * np.minimum(spacing[rows], spacing[cols])
@@ -329,6 +333,13 @@ def _graph_components(pts, dist, idx, mean_dist):
     order = np.argsort(component, kind="stable")
     bounds = np.r_[0, np.cumsum(count)]
     return spacing, component, count, order, bounds, int(np.argmax(count))
+
+
+def _spacing(dist, idx) -> np.ndarray:
+    """Each point's spacing as the neighbour graph measures it: the distance to its ``GRAPH_NEIGHBORS``-th nearest
+    (or k-th, if fewer), its mean distance to them where that is 0."""
+    m = min(idx.shape[1], GRAPH_NEIGHBORS)
+    return np.where(dist[:, m - 1] > 0, dist[:, m - 1], dist.mean(axis=1))
 
 
 def flat_group_bound(size: int) -> float:
@@ -353,16 +364,16 @@ def _is_flat_group(pts, members) -> bool:
 def _flat_small_groups(pts, dist, idx, min_component_size) -> np.ndarray:
     """True for the points of the components other than the largest with fewer than ``min_component_size`` points
     that lie on a line or a sheet."""
-    _, component, count, order, bounds, largest = _graph_components(pts, dist, idx, dist.mean(axis=1))
+    _, component, count, order, bounds, largest = _graph_components(pts, dist, idx)
     flat = np.zeros(len(count), dtype=bool)
     for c in np.flatnonzero(count < min_component_size):
         flat[c] = c != largest and _is_flat_group(pts, order[bounds[c]:bounds[c + 1]])
     return flat[component]
 
 
-def _detached_components(pts, dist, idx, mean_dist, min_component_size, dense) -> np.ndarray:
+def _detached_components(pts, dist, idx, min_component_size, dense) -> np.ndarray:
     m = min(idx.shape[1], GRAPH_NEIGHBORS)
-    spacing, component, count, order, bounds, largest = _graph_components(pts, dist, idx, mean_dist)
+    spacing, component, count, order, bounds, largest = _graph_components(pts, dist, idx)
     apart = np.zeros(len(count), dtype=bool)
     for c in np.flatnonzero(count < min_component_size):
         if c == largest:

@@ -659,3 +659,28 @@ TEST(LocalDensity, LonePointsInsideAVolumeOfKeptPointsStayAndDustInFrontOfASurfa
     EXPECT_GE(dust_sparse, 10u);
     EXPECT_EQ(dust_sparse_removed, dust_sparse) << "no volume keeps dust in front of a surface";
 }
+
+TEST(LocalDensity, AStrayInTheCavityOfAClosedSurfaceGoes) {
+    // A hollow cube of side 1, its faces sampled 0.1 apart (with a little noise), and a stray at its centre: its
+    // 50 neighbours surround it on every face, as a canopy's leaves surround a leaf hit once, but it lies five
+    // face spacings from them.
+    std::mt19937 rng(3);
+    std::normal_distribution<double> noise(0.0, 0.003);
+    std::vector<double> xyz;
+    for (int axis = 0; axis < 3; ++axis)
+        for (int side = 0; side < 2; ++side)
+            for (int i = 0; i < 10; ++i)
+                for (int j = 0; j < 10; ++j) {
+                    double p[3];
+                    p[axis] = side;
+                    p[(axis + 1) % 3] = 0.05 + 0.1 * i;
+                    p[(axis + 2) % 3] = 0.05 + 0.1 * j;
+                    pco_test::append(xyz, p[0] + noise(rng), p[1] + noise(rng), p[2] + noise(rng));
+                }
+    const std::size_t stray = xyz.size() / 3;
+    pco_test::append(xyz, 0.5, 0.5, 0.5);
+    const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
+    EXPECT_EQ(selection.reasons[stray], OutlierReason::Sparse);
+    EXPECT_EQ(std::count(selection.reasons.begin(), selection.reasons.end(), OutlierReason::Kept),
+              static_cast<std::ptrdiff_t>(stray));
+}

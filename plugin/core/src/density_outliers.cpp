@@ -210,12 +210,15 @@ struct VolumeVerdict {
     bool exact = true;
 };
 
-/// Whether \p s lies inside a volume of kept points: its \p count nearest neighbours fill a volume (surface
-/// variation above kVolumeVariation), fewer than kInsideVolumeRemovedShare of them are \p removed, and \p s lies
-/// within kInsideVolumeSigmas of their spread from their centroid along each principal axis. \p known (by
-/// position; null: all) says whose removed is the whole cloud's: the verdict is exact when those alone decide it.
+/// Whether \p s lies inside a volume of kept points: its \p count nearest neighbours (nearest first) fill a volume
+/// (surface variation above kVolumeVariation), \p s lies within kInsideVolumeSigmas of their spread from their
+/// centroid along each principal axis, fewer than kInsideVolumeRemovedShare of them are \p removed, and, given their
+/// \p spacing (a lone point's test), its gap to the nearest is at most kInsideVolumeGapRatio times their median.
+/// \p known (by position; null: all) says whose removed and spacing are the whole cloud's: the verdict is exact when
+/// those alone decide it.
 VolumeVerdict insideVolumeOfKept(PointsView points, std::uint32_t s, const std::uint32_t* nearest, int count,
-                                 const std::vector<std::uint8_t>& removed, const std::uint8_t* known) {
+                                 const std::vector<std::uint8_t>& removed, const std::vector<double>* spacing,
+                                 const std::uint8_t* known) {
     if (count == 0) return {};
     Eigen::Vector3d mean;  // from s to the centroid
     const Eigen::Matrix3d covariance =
@@ -234,7 +237,14 @@ VolumeVerdict insideVolumeOfKept(PointsView points, std::uint32_t s, const std::
         else gone_known += removed[nearest[j]];
     }
     const double limit = kInsideVolumeRemovedShare * count;
-    return {gone < limit, gone_known >= limit || gone_known + unknown < limit};
+    if (gone_known >= limit) return {false, true};
+    bool near = true;
+    if (spacing) {
+        std::vector<double> around(count);
+        for (int j = 0; j < count; ++j) around[j] = (*spacing)[nearest[j]];
+        near = distance(points.point(s), points.point(nearest[0])) <= kInsideVolumeGapRatio * detail::medianOf(around);
+    }
+    return {gone < limit && near, unknown == 0};
 }
 
 /// Calls \p visit(s, nearest, dist_sq, got) for each of the \p points (positions), in parallel, with its \p wanted
@@ -306,14 +316,14 @@ bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found
 
 /// DensityResult::structure by position: which of the \p scored points (empty: all) that \p threshold or the
 /// \p veil test (empty: none) from \p viewpoint (null: none) removes lie on a line or end one, inside a volume of
-/// kept points (their k nearest) or, veil points dense enough for \p threshold, in one. In a window (\p margin by position, not empty), \p exact (by position,
+/// kept points (their k nearest, with their \p spacing) or, veil points dense enough for \p threshold, in one. In a window (\p margin by position, not empty), \p exact (by position,
 /// resized) is 0 where the line ends' test read a neighbour's nearest beyond its margin, or the volume test a
 /// neighbour whose pro is not known exactly (\p pro_exact).
 std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector<double>& pro,
                                         const std::vector<std::uint8_t>& veil, const std::array<double, 3>* viewpoint,
                                         const std::vector<std::uint8_t>& scored, double threshold, int k, int threads,
-                                        const std::vector<double>& margin, const std::vector<std::uint8_t>& pro_exact,
-                                        std::vector<std::uint8_t>& exact) {
+                                        const std::vector<double>& spacing, const std::vector<double>& margin,
+                                        const std::vector<std::uint8_t>& pro_exact, std::vector<std::uint8_t>& exact) {
     const PointsView points = index.orderedPoints();
     const std::size_t n = pro.size();
     std::vector<std::uint8_t> removed(n), structure(n);
@@ -332,7 +342,7 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
         structure[s] = !veil.empty() && veil[s] && pro[s] < threshold && inVolumeOfKept(points, s, found, around, removed);
         if (structure[s]) return;
         const VolumeVerdict verdict =
-            insideVolumeOfKept(points, s, found, around, removed, margin.empty() ? nullptr : pro_exact.data());
+            insideVolumeOfKept(points, s, found, around, removed, &spacing, margin.empty() ? nullptr : pro_exact.data());
         structure[s] = verdict.inside;
         if (!margin.empty() && !verdict.exact) exact[s] = 0;
     });
@@ -589,7 +599,7 @@ std::vector<std::uint8_t> groupsInsideVolume(const KnnIndex& index, const std::v
                 }
             const int around = static_cast<int>(outside.size());
             const VolumeVerdict verdict =
-                insideVolumeOfKept(points, s, outside.data(), around, removed, window ? known.data() : nullptr);
+                insideVolumeOfKept(points, s, outside.data(), around, removed, nullptr, window ? known.data() : nullptr);
             inside_point[s] = verdict.inside;
             if (!window) continue;
             reach[s] = std::max(reach[s], looked);
@@ -928,8 +938,8 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
         std::vector<std::uint8_t> structure_exact;
         out.density.structure = keptStructure(index, pro, out.density.veil,
                                               params.use_viewpoint ? &params.viewpoint : nullptr, scored,
-                                              out.threshold, k, threads, margin_by_position, visitor.pro_exact,
-                                              structure_exact);
+                                              out.threshold, k, threads, visitor.spacing, margin_by_position,
+                                              visitor.pro_exact, structure_exact);
         for (std::size_t s = 0; s < structure_exact.size(); ++s) dense_exact[s] = dense_exact[s] && structure_exact[s];
     }
     for (std::size_t s = 0; s < n; ++s)

@@ -182,16 +182,21 @@ constexpr double kVolumeRemovedShare = 0.1;
 /// A point that its density or the veil test would remove stays, whatever its density, when it lies inside a
 /// volume of kept points: its k neighbours without it fill a volume (surface variation above kVolumeVariation),
 /// fewer than kInsideVolumeRemovedShare of them are removed by their density or the veil test, and it lies within
-/// kInsideVolumeSigmas of their spread from their centroid along each of their principal axes: a leaf of a tree
-/// canopy sampled more sparsely than the leaves around it. Dust in front of a surface and sky returns beyond one lie
-/// off the sheet their neighbours form, strays far from every surface among strays; a canopy's outer leaves lie
-/// outside (they stay only by the rule above). A small group that stands apart (kMinAttachedGroup points or more)
-/// stays when half its points lie so. Chosen on facade fine 1 (a seen run, whose canopy lost 6.9 % of its points)
-/// and checked on the tuning runs and airborne medium 1 (benchmarks/RESULTS.md); on facade fine 1, an inside bound
-/// of 1.5 kept five times as many outliers (other than the mixed pixels among the leaves, which are like leaves),
-/// a share of 0.3 three times as many.
+/// kInsideVolumeSigmas of their spread from their centroid along each of their principal axes, and its gap to the
+/// nearest is at most kInsideVolumeGapRatio times the median of their spacings (distance to their kGraphNeighbors-th
+/// nearest): a leaf of a tree canopy hit once, as far from the next leaves as they lie from one another. A stray in
+/// the cavity of a closed surface lies farther from it than the surface's points lie from one another. Dust in front of a surface and sky returns beyond one lie
+/// off the sheet their neighbours form; a canopy's outermost leaves lie outside their neighbours too, and may go.
+/// A small group that stands apart (kMinAttachedGroup points or more)
+/// stays when half its points lie so, judged against its neighbours outside the group. Chosen on facade fine 1 (a
+/// seen run) and checked on the tuning runs and airborne medium 1; in a throwaway estimate on facade fine 1, an
+/// inside bound of 1.5 kept five times as many outliers other than the mixed pixels among the leaves (which lie
+/// among them as leaves do), a share of 0.3 four times as many. Measured (benchmarks/RESULTS.md): facade fine 1's
+/// canopy lost 2.8 % of its points, not 6.9 %; on the held-out runs the worst object 2.6 %, not 6.6 %, for 0.003
+/// of F1.
 constexpr double kInsideVolumeRemovedShare = 0.2;
 constexpr double kInsideVolumeSigmas = 1.0;
+constexpr double kInsideVolumeGapRatio = 1.25;
 /// Under DensityScale::Surroundings, a point that its density keeps is removed as lying among strays when at least
 /// kStrayCompanyShare of its k neighbours are removed by their density (pro ≥ δ, not on a line), it and its
 /// kGraphNeighbors nearest fill a volume (surface variation at least kStrayCompanyVariation) and it lies on no
