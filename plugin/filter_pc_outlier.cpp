@@ -255,7 +255,7 @@ QString FilterPcOutlierPlugin::filterInfo(ActionIDType filter) const {
                    "Small blobs detached from the rest (see <i>Smallest kept group</i>) and, with the scanner "
                    "position (given, or estimated from a single-station scan's sampling: the log says which), "
                    "veil points (mixed pixels, dust) are selected too. Vertices on a line (a wire hit on some "
-                   "rows only) and veil points inside a volume of kept points (a canopy's leaves) stay, whatever "
+                   "rows only) and vertices inside a volume of kept points (a canopy's leaves) stay, whatever "
                    "their pro (the log counts them). A vertex dense enough but with mostly sparse outliers "
                    "around it, off any line or surface, is selected as lying among strays. Why each vertex is "
                    "selected is kept in the per-vertex attribute <i>outlier_reason</i> (" PCO_REASON_LEGEND "). "
@@ -357,7 +357,8 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "closer than twice the local spacing. A linked group other than the largest is selected when it "
             "has fewer vertices than this, stands apart (its vertices' nearest neighbours lie in it), fills "
             "a volume rather than a line or a sheet, and lies farther than 4 spacings from any part of the scene "
-            "that is kept (a tree crown a few spacings over the ground seen from the air stays): small blobs "
+            "that is kept (a tree crown a few spacings over the ground seen from the air stays) or inside a "
+            "volume of kept points (a few leaves of a canopy stay): small blobs "
             "floating free (birds, insects) that look dense to LD. Larger, linear or flat groups are kept "
             "however sparse or far they are. 0 turns this off."));
         parameters.addParam(RichBool(
