@@ -316,9 +316,10 @@ bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found
 
 /// DensityResult::structure by position: which of the \p scored points (empty: all) that \p threshold or the
 /// \p veil test (empty: none) from \p viewpoint (null: none) removes lie on a line or end one, inside a volume of
-/// kept points (their k nearest, with their \p spacing) or, veil points dense enough for \p threshold, in one. In a window (\p margin by position, not empty), \p exact (by position,
-/// resized) is 0 where the line ends' test read a neighbour's nearest beyond its margin, or the volume test a
-/// neighbour whose pro is not known exactly (\p pro_exact).
+/// kept points (their k nearest, with their \p spacing) or, veil points dense enough for \p threshold, in one. In
+/// a window (\p margin by position, not empty), \p exact (by position, resized) is 0 where the line ends' test read
+/// a neighbour's nearest beyond its margin, or the volume test a neighbour whose pro is not known exactly
+/// (\p pro_exact) and that could change its verdict.
 std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector<double>& pro,
                                         const std::vector<std::uint8_t>& veil, const std::array<double, 3>* viewpoint,
                                         const std::vector<std::uint8_t>& scored, double threshold, int k, int threads,

@@ -17,8 +17,9 @@ struct DensityResult {
     /// 1 where the point's connected component of the neighbour graph (see kGraphNeighbors) is not the
     /// largest, has fewer than min_component_size points, stands apart (its points' nearest neighbours lie in
     /// it), fills a volume and is not attached to a kept part (kGroupAttachFactor): a part of at least
-    /// min_component_size points, or the largest, reached through points whose pro is below the δ. All 0
-    /// when min_component_size is 0.
+    /// min_component_size points, or the largest, reached through points whose pro is below the δ; nor, with
+    /// kMinAttachedGroup points or more, inside a volume of kept points (kInsideVolumeSigmas). All 0 when
+    /// min_component_size is 0.
     std::vector<std::uint8_t> detached;
     /// With a viewpoint: 1 for veil points (see DensityParams::viewpoint), and the angular step
     /// estimated (radians); empty and 0 without.
