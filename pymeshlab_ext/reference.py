@@ -117,14 +117,33 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     see structure_points).
     ``min_component_size=0`` turns the test off.
     """
-    pts = _as_points(points)
+    pts = _checked(points, k_neighbors, density_scale, min_component_size)
     if len(pts) == 0:
         return np.empty(0), np.empty(0, dtype=bool)
+    dist, idx, pro = _probabilities(pts, k_neighbors, density_scale)
+    if min_component_size == 0:
+        return pro, np.zeros(len(pts), dtype=bool)
+    threshold = prob_threshold if prob_threshold > 0 else automatic_threshold(pro, density_scale)
+    veil = veil_points(pts, k_neighbors, viewpoint)[0] if viewpoint is not None else None
+    structure = _structure(pts, pro, threshold, k_neighbors, density_scale, veil, viewpoint)
+    return pro, _detached_components(pts, dist, idx, min_component_size, (pro < threshold) | structure)
+
+
+def _checked(points, k_neighbors: int, density_scale: str, min_component_size: int) -> np.ndarray:
+    """The points as an n × 3 array, once stage 1's parameters are checked (an empty cloud needs none)."""
+    pts = _as_points(points)
+    if len(pts) == 0:
+        return pts
     if density_scale not in DENSITY_SCALES:
         raise ValueError(f"density_scale must be one of {DENSITY_SCALES}, got {density_scale!r}")
     _check_k("local_density", k_neighbors, 1, len(pts))
     if min_component_size < 0:
         raise ValueError(f"local_density: min_component_size must be >= 0, got {min_component_size}")
+    return pts
+
+
+def _probabilities(pts, k_neighbors: int, density_scale: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(dist, idx, pro)``: each point's k nearest neighbours and its pro (local_density's Eq 1–3)."""
     dist, idx = neighbors(pts, k_neighbors)
     mean_dist = dist.mean(axis=1)
     if density_scale == "surroundings":
@@ -146,15 +165,14 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
         scale = mean_dist[idx].mean(axis=1)
     if density_scale != "surroundings":
         pro = _eq2(dist_used, scale)
-    if min_component_size == 0:
-        return pro, np.zeros(len(pts), dtype=bool)
-    threshold = prob_threshold if prob_threshold > 0 else automatic_threshold(pro, density_scale)
-    sparse = pro >= threshold
-    dense = ~sparse
-    if density_scale == "surroundings":
-        veil = veil_points(pts, k_neighbors, viewpoint)[0] if viewpoint is not None else None
-        dense |= structure_points(pts, pro, threshold, k_neighbors, veil, viewpoint)
-    return pro, _detached_components(pts, dist, idx, min_component_size, dense)
+    return dist, idx, pro
+
+
+def _structure(pts, pro, threshold, k_neighbors, density_scale, veil, viewpoint) -> np.ndarray:
+    """structure_points under the surroundings scale; none under the others (they read Eq 4 alone)."""
+    if density_scale != "surroundings":
+        return np.zeros(len(pts), dtype=bool)
+    return structure_points(pts, pro, threshold, k_neighbors, veil, viewpoint)
 
 
 def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, veil=None,
@@ -600,14 +618,18 @@ def select_outliers(points, k_neighbors: int = 50, density_scale: str = "surroun
     without a ``viewpoint``), ``angular_step``, ``structure`` (under the surroundings scale only), the δ applied as ``threshold`` (``prob_threshold``,
     0: automatic), ``among_strays``, ``reasons`` (0 kept, 1 sparse, 2 small group, 3 veil, 4 among strays) and
     ``selected``."""
-    pro, detached = local_density(points, k_neighbors, density_scale, min_component_size, prob_threshold, viewpoint)
+    pts = _checked(points, k_neighbors, density_scale, min_component_size)
+    if len(pts):
+        dist, idx, pro = _probabilities(pts, k_neighbors, density_scale)
+    else:
+        pro = np.empty(0)
     threshold = prob_threshold if prob_threshold > 0 else automatic_threshold(pro, density_scale)
-    veil, step = veil_points(points, k_neighbors, viewpoint) if viewpoint is not None else (None, 0.0)
-    surroundings = density_scale == "surroundings"
-    structure = (structure_points(points, pro, threshold, k_neighbors, veil, viewpoint)
-                 if surroundings else np.zeros(len(pro), dtype=bool))
-    strays = (among_strays(points, pro, threshold, structure, k_neighbors, viewpoint, min_component_size)
-              if surroundings else np.zeros(len(pro), dtype=bool))
+    veil, step = veil_points(pts, k_neighbors, viewpoint) if viewpoint is not None else (None, 0.0)
+    structure = _structure(pts, pro, threshold, k_neighbors, density_scale, veil, viewpoint)
+    detached = (_detached_components(pts, dist, idx, min_component_size, (pro < threshold) | structure)
+                if len(pts) and min_component_size > 0 else np.zeros(len(pts), dtype=bool))
+    strays = (among_strays(pts, pro, threshold, structure, k_neighbors, viewpoint, min_component_size)
+              if density_scale == "surroundings" else np.zeros(len(pro), dtype=bool))
     reasons = np.select([structure, pro >= threshold, np.zeros_like(structure) if veil is None else veil, strays,
                          detached], [0, 1, 3, 4, 2], 0)
     return {"pro": pro, "detached": detached, "veil": veil, "angular_step": step, "structure": structure,
