@@ -54,6 +54,7 @@ void readPlaneGuards(const RichParameterList& parameters, pco::PlaneParams& para
     params.plane_scales = parameters.getInt("plane_scales");
     params.min_deviation_sigmas = parameters.getFloat("min_deviation_sigmas");
     params.fit_quadrics = parameters.getBool("fit_quadrics");
+    params.thin_parts = parameters.getBool("thin_parts");
 }
 
 /// The per-vertex attribute that keeps why stage 1 removed a vertex (pco::OutlierReason, 0 kept), and its legend.
@@ -73,6 +74,9 @@ const char* const kReachAttribute = "tile_reach";
 /// The two-stage filter's, see pco::TwoStageResult: its stage 2 is exact for a vertex where kPlaneExactAttribute is 1.
 const char* const kPlaneExactAttribute = "tile_plane_exact";
 const char* const kVariationAttribute = "plane_variation";
+/// With a second look at thin parts, where each vertex goes when its plane fails the whole cloud's guard, one
+/// attribute a coordinate (pco::Projection::sheet_xyz).
+const char* const kSheetAttributes[3] = {"thin_part_x", "thin_part_y", "thin_part_z"};
 
 std::vector<double> asDoubles(const std::vector<std::uint8_t>& flags) { return {flags.begin(), flags.end()}; }
 
@@ -172,6 +176,15 @@ std::vector<double> keptMovedInPlace(std::vector<double> xyz, const std::vector<
         ++row;
     }
     return xyz;
+}
+
+/// Writes \p xyz (n × 3, by vertex) as the kSheetAttributes; nothing when empty.
+void writeSheetTargets(CMeshO& mesh, const std::vector<double>& xyz) {
+    for (int c = 0; c < 3 && !xyz.empty(); ++c) {
+        std::vector<double> coordinate(xyz.size() / 3);
+        for (std::size_t i = 0; i < coordinate.size(); ++i) coordinate[i] = xyz[3 * i + c];
+        mesh_bridge::writeVertexAttribute(mesh, kSheetAttributes[c], coordinate);
+    }
 }
 
 /// Runs \p body, turning any core error into the MLException that MeshLab's GUI and pymeshlab report.
@@ -387,7 +400,7 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "A vertex moves only where its neighbourhood is smooth: the residual variance of its fit (the quadric's, "
             "or the plane's l0 without quadrics) over the neighbours' spread l0 + l1 + l2 at most this value, "
             "raised with the scanner's noise (next parameter). Keeps edges and corners sharp. 1, with 1 plane "
-            "scale, 0 sigmas and no quadrics below, projects every vertex, as in the paper."));
+            "scale, 0 sigmas, no quadrics and no second look below, projects every vertex, as in the paper."));
         parameters.addParam(RichFloat(
             "noise_guard_factor", pco::PlaneParams{}.noise_guard_factor, "Guard follows the noise (factor)",
             "The edge guard rises to this many times the cloud's median surface variation when the scanner's "
@@ -410,6 +423,12 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "and the edge guard reads the quadric's residual, which curvature does not raise, so attached "
             "outliers come back on curved scans without the projection flattening them. Off: planes alone, as "
             "in the paper (then an edge guard of 0.02 was the default)."));
+        parameters.addParam(RichBool(
+            "thin_parts", pco::PlaneParams{}.thin_parts, "Second look at thin parts",
+            "A vertex whose neighbourhood fails the edge guard because it holds both faces of a thin part (two "
+            "parallel sheets of neighbours, the vertex in neither) moves onto the nearer face when it lies off it "
+            "by more than the sigmas above: outliers pushed into a thin plate come back. Vertices of either face, "
+            "and at edges, stay. Off: every vertex the guard stops stays, as in the paper."));
     };
     switch (ID(action)) {
     case FP_REMOVE_VERTEX_ATTRIBUTES:
@@ -505,6 +524,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const R
     if (!window.margin.empty()) {
         mesh_bridge::writeVertexAttribute(model.cm, kExactAttribute, asDoubles(projection.exact));
         mesh_bridge::writeVertexAttribute(model.cm, kVariationAttribute, projection.variation);
+        writeSheetTargets(model.cm, projection.sheet_xyz);
     }
     const int moved = static_cast<int>(projection.moved);
     log("Projected %d of %d vertices onto their local %s (k = %d, %d scales, guard %.4f: the others lie within "
@@ -559,6 +579,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
             for (std::size_t i = 0, row = 0; i < variation.size() && !result.variation.empty(); ++i)
                 if (!result.outliers[i]) variation[i] = result.variation[row++];
             mesh_bridge::writeVertexAttribute(model.cm, kVariationAttribute, variation);
+            if (!result.sheet_xyz.empty()) writeSheetTargets(model.cm, keptMovedInPlace(xyz, result.outliers, result.sheet_xyz));
         }
     }
     const double seconds = secondsSince(start);

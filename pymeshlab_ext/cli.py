@@ -47,8 +47,8 @@ FILTER_OPTIONS = (
                                                 "spacings from anything kept) with fewer points are removed; 0 = off")),
     ("plane_k_neighbors", dict(type=int, help="stage 2 neighbours")),
     ("max_surface_variation", dict(type=float, help="stage 2 edge guard; 1 (with --plane-scales 1 "
-                                                    "--min-deviation-sigmas 0 --no-fit-quadrics) projects every "
-                                                    "point, as in the paper")),
+                                                    "--min-deviation-sigmas 0 --no-fit-quadrics --no-thin-parts) "
+                                                    "projects every point, as in the paper")),
     ("noise_guard_factor", dict(type=float, help="the edge guard rises to this many times the cloud's median surface "
                                                  "variation on noisy scans; 0 keeps it fixed")),
     ("plane_scales", dict(type=int, help="stage 2 fits planes on k, 2k, ... this many times k neighbours and keeps "
@@ -63,6 +63,10 @@ FILTER_OPTIONS = (
     ("fit_quadrics", dict(action=argparse.BooleanOptionalAction, default=None,
                           help="stage 2 fits a quadric over each plane, so that curved surfaces are not flattened; "
                                "--no-fit-quadrics: planes alone, as in the paper")),
+    ("thin_parts", dict(action=argparse.BooleanOptionalAction, default=None,
+                        help="stage 2 takes a second look at a point whose neighbourhood fails the guard because it "
+                             "holds both faces of a thin part, and moves it onto the nearer face when it lies off "
+                             "it; --no-thin-parts: every point the guard stops stays, as in the paper")),
 )
 
 

@@ -52,6 +52,8 @@ _MIN_THRESHOLD_GAP = 0.05
 _MIN_PLANARITY = 1e-6
 MIN_QUADRIC_PIVOT = 1e-10  # kMinQuadricPivot: below it the footprints do not determine a quadric
 QUADRIC_REACH_SPANS = 2.0  # kQuadricReachSpans
+# A thin part's two sheets (pco::detail::kSheet…): gap over spread, share and count of the neighbours each, cosine.
+SHEET_GAP_SPREADS, SHEET_MIN_SHARE, SHEET_MIN_POINTS, SHEET_MIN_COSINE = 4.0, 0.2, 3, 0.9
 
 
 def _as_points(points) -> np.ndarray:
@@ -653,7 +655,8 @@ def outlier_score(pro, selected, prob_threshold: float) -> np.ndarray:
 
 def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation: float = 0.002,
                             noise_guard_factor: float = 3.0, plane_scales: int = 3,
-                            min_deviation_sigmas: float = 2.0, fit_quadrics: bool = True) -> np.ndarray:
+                            min_deviation_sigmas: float = 2.0, fit_quadrics: bool = True,
+                            thin_parts: bool = True) -> np.ndarray:
     """Each point moved onto a PCA plane of its nearest neighbours (Eq 5–7).
 
     The plane is the flattest (lowest surface variation λ0 / (λ0 + λ1 + λ2); the first on ties) of those
@@ -669,6 +672,11 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     off both by more than ``min_deviation_sigmas`` of their residuals' standard deviations (over m − 3
     and m − 6 degrees of freedom), and its surface variation is the quadric's residual variance over the
     covariance's trace.
+
+    With ``thin_parts``, a point whose plane fails the guard takes a second look (_onto_nearer_sheet): its
+    neighbours split along its nearest neighbour's normal at their heights' widest gap may be two parallel
+    sheets, the faces of a thin part, with the point in neither; then it moves onto the nearer sheet's plane
+    when it lies off it by more than ``min_deviation_sigmas`` of the sheet's √λ0.
     """
     pts = _as_points(points)
     if len(pts) == 0:
@@ -716,9 +724,50 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     guard = max_surface_variation
     if noise_guard_factor > 0 and defined.any():
         guard = max(guard, noise_guard_factor * np.sort(best[defined])[defined.sum() // 2])
+    guard = float(np.float32(guard))  # in single precision, as the plugin holds it
     stay = ~defined | (best > guard) | ~off_plane
     projected[stay] = pts[stay]
+    if thin_parts:
+        for i in np.flatnonzero(defined & (best > guard) & defined[idx[:, 0]]):
+            moved = _onto_nearer_sheet(pts[i], pts[idx[i]], normal[idx[i, 0]], min_deviation_sigmas)
+            if moved is not None:
+                projected[i] = moved
     return projected
+
+
+def _onto_nearer_sheet(point, around, across, sigmas):
+    """Where ``point`` goes when its neighbours ``around`` (sorted by distance) form two parallel sheets split at
+    their heights' widest gap along ``across``, with the point in neither, and it lies off the nearer sheet's plane
+    by more than ``sigmas`` of its √λ0; None where it stays (pco::detail::ontoNearerSheet)."""
+    heights = (around - point) @ across
+    order = np.argsort(heights, kind="stable")
+    sorted_heights = heights[order]
+    low = int(np.argmax(np.diff(sorted_heights))) + 1  # the first of equal widest gaps
+    count = len(around)
+    if min(low, count - low) < max(SHEET_MIN_POINTS, SHEET_MIN_SHARE * count):
+        return None
+    lower, upper = sorted_heights[:low], sorted_heights[low:]
+    if not sorted_heights[low] - sorted_heights[low - 1] > SHEET_GAP_SPREADS * max(lower.std(), upper.std()):
+        return None
+    if lower[0] <= 0 <= lower[-1] or upper[0] <= 0 <= upper[-1]:
+        return None
+    sheets = [around[order[:low]], around[order[low:]]]
+    if not abs(lower.mean()) < abs(upper.mean()):
+        sheets.reverse()
+    planes = []
+    for sheet in sheets:
+        centre = sheet.mean(axis=0)
+        eigenvalues, eigenvectors = np.linalg.eigh((sheet - centre).T @ (sheet - centre) / len(sheet))
+        if not eigenvalues[1] > _MIN_PLANARITY * eigenvalues[2]:
+            return None
+        planes.append((centre, eigenvectors[:, 0], eigenvalues[0]))
+    (centre, normal, smallest), (_, other, _) = planes
+    if not abs(normal @ other) >= SHEET_MIN_COSINE:
+        return None
+    deviation = (point - centre) @ normal
+    if not abs(deviation) > sigmas * np.sqrt(max(smallest, 0.0)):
+        return None
+    return point - deviation * normal
 
 
 def _quadric_fits(offsets, count, mean, normal, smallest, variation, deviation, off, sigmas):

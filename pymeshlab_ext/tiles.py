@@ -72,6 +72,8 @@ MARGIN_ATTRIBUTE, HALO_ATTRIBUTE = "tile_margin", "tile_halo"
 EXACT_ATTRIBUTE, REACH_ATTRIBUTE = "tile_exact", "tile_reach"
 PLANE_EXACT_ATTRIBUTE = "tile_plane_exact"
 VARIATION_ATTRIBUTE = "plane_variation"
+SHEET_ATTRIBUTES = ("thin_part_x", "thin_part_y", "thin_part_z")
+"""Where the filters' second look at thin parts sends each vertex whose plane fails the whole cloud's guard."""
 LOADED_INDEX = "loaded_index"
 
 
@@ -363,8 +365,9 @@ OWN, SCORED, NEIGHBOUR = 0, 1, 2
 def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     """Duplicates, then both stages (``meshing_remove_point_cloud_outliers_two_stage``, outliers kept
     selected, the guard left open) on the tile and a halo wide enough that every own point is exact.
-    Writes each own point's reason, and for the kept ones the projected position and its plane's
-    surface variation, which the guard compares once the whole cloud's median is known."""
+    Writes each own point's reason, and for the kept ones the projected position, its plane's surface
+    variation, which the guard compares once the whole cloud's median is known, and where it goes when its
+    plane fails the guard (the second look at thin parts)."""
     _release_memory()
     work_path = Path(work)
     own = _own_points(work_path, tile)
@@ -427,22 +430,32 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     moved = own["xyz"].copy()
     moved[position] = mesh.vertex_matrix()[mine]
     variation = np.full(len(own["ids"]), np.nan)
+    sheet = own["xyz"].copy()
     pending = np.zeros(len(own["ids"]), bool)  # kept points whose plane reached beyond the band
     if params["project"]:
         variation[position] = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[mine]
+        sheet[position] = _sheet_targets(mesh, params)[mine]
         pending[position] = (reason[position] == 0) & (
             mesh.vertex_custom_scalar_attribute_array(PLANE_EXACT_ATTRIBUTE)[mine] == 0)
     _free_attributes(ms)
     if len(late):
         reason[late] = _late_stage1(grid, tile, load, own, late, 1.1 * float(reach.max()), params)
-        moved[late], variation[late] = own["xyz"][late], np.nan
+        moved[late], variation[late], sheet[late] = own["xyz"][late], np.nan, own["xyz"][late]
         pending[late] = params["project"] and reason[late] == 0
     _save(work_path / "tiles" / f"{_tile_name(tile)}.npz", ids=own["ids"], duplicate=duplicate, reason=reason,
-          moved=moved, variation=variation, pending=pending)
+          moved=moved, variation=variation, sheet=sheet, pending=pending)
     return {"tile": tile, "halo": halo, "band": band, "reruns": reruns,
             "pending": int(pending.sum()), "late": len(late),
             "points": len(own["ids"]), "largest_group": int(result["largest_group_number"]), "peak_bytes": _peak_bytes(),
             "pid": os.getpid()}
+
+
+def _sheet_targets(mesh, params: dict) -> np.ndarray:
+    """Where each vertex of a filtered window goes when its plane fails the guard: its position unless the
+    filter took a second look at thin parts."""
+    if not params["thin_parts"]:
+        return mesh.vertex_matrix()
+    return np.column_stack([mesh.vertex_custom_scalar_attribute_array(name) for name in SHEET_ATTRIBUTES])
 
 
 def _until_exact(grid: Grid, tile: int, centres: np.ndarray, ids: np.ndarray, radius: float,
@@ -563,6 +576,7 @@ def _tile_result(work: Path, tile: int) -> dict[str, np.ndarray]:
         patch = np.load(planes)
         result["moved"][result["pending"]] = patch["moved"]
         result["variation"][result["pending"]] = patch["variation"]
+        result["sheet"][result["pending"]] = patch["sheet"]
     return result
 
 
@@ -592,7 +606,7 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
     result = np.load(work_path / "tiles" / f"{_tile_name(tile)}.npz")
     ids = result["ids"][result["pending"]]
     xyz = _own_points(work_path, tile)["xyz"][result["pending"]]
-    moved, variation = np.empty_like(xyz), np.empty(len(ids))
+    moved, variation, sheet = np.empty_like(xyz), np.empty(len(ids)), np.empty_like(xyz)
 
     def judge(window: dict, whole: bool, here: np.ndarray) -> np.ndarray:
         # Below this many points the filter would read fewer neighbours than the whole cloud gives.
@@ -601,17 +615,19 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
         ms = _mesh_set(window, np.where(window["own"], OWN, NEIGHBOUR))
         ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
                         noise_guard_factor=0.0, plane_scales=params["plane_scales"],
-                        min_deviation_sigmas=params["min_deviation_sigmas"], fit_quadrics=params["fit_quadrics"])
+                        min_deviation_sigmas=params["min_deviation_sigmas"], fit_quadrics=params["fit_quadrics"],
+                        thin_parts=params["thin_parts"])
         mesh = ms.current_mesh()
         assert np.array_equal(window["ids"][window["own"]], ids[here])
         exact = (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[window["own"]] > 0) | whole
         moved[here[exact]] = mesh.vertex_matrix()[window["own"]][exact]
         variation[here[exact]] = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[window["own"]][exact]
+        sheet[here[exact]] = _sheet_targets(mesh, params)[window["own"]][exact]
         _free_attributes(ms)
         return exact
 
     halo, reruns = _until_exact(grid, tile, xyz, ids, halo, _remembered(lambda t: _kept(work_path, t)), judge)
-    _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=moved, variation=variation)
+    _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=moved, variation=variation, sheet=sheet)
     return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes()}
 
 
@@ -647,7 +663,8 @@ def _kth_defined_variation(run_tasks, tiles: list[int], work: str, rank: int) ->
 
 def _final_task(tile: int, work: str, guard: float | None, output: str, las_header: str | None,
                 suffix: str) -> dict:
-    """The tile's kept points, moved where their plane passes the guard, written to the output."""
+    """The tile's kept points, moved where their plane passes the guard (else where the second look at thin
+    parts sends them), written to the output."""
     _release_memory()
     work_path = Path(work)
     points = _own_points(work_path, tile, ("xyz", "ids", "records") if las_header else ("xyz", "ids"))
@@ -657,9 +674,9 @@ def _final_task(tile: int, work: str, guard: float | None, output: str, las_head
     moved = 0
     if guard is not None and len(ids):
         flat = result["variation"][kept] <= guard  # the core's guard (pco::detail::applyGuard); False for NaN
-        moves = flat & np.any(result["moved"][kept] != xyz, axis=1)
-        xyz = np.where(flat[:, None], result["moved"][kept], xyz)
-        moved = int(moves.sum())
+        placed = np.where(flat[:, None], result["moved"][kept], result["sheet"][kept])
+        moved = int(np.any(placed != xyz, axis=1).sum())
+        xyz = placed
     _save(work_path / "final" / f"{_tile_name(tile)}.npz", ids=ids, xyz=xyz)
     target = Path(output) / f"{_tile_name(tile)}{suffix}"
     if len(ids):
@@ -854,6 +871,7 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
             if defined:
                 median = _kth_defined_variation(run_tasks, tiles, str(work), defined // 2)  # as pco::detail::guardFor
                 guard = max(guard, values["noise_guard_factor"] * median)
+        guard = float(np.float32(guard))  # in single precision, as the core holds it (pco::detail::guardFor)
 
     suffix = inputs[0].suffix.lower() if all(las) else ".ply"
     finals = timed("write", _final_task, [(t, str(work), guard, str(output), str(inputs[0]) if all(las) else None,

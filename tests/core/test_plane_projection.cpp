@@ -21,6 +21,7 @@ PlaneParams paperProjection() {
     params.plane_scales = 1;
     params.min_deviation_sigmas = 0.0;
     params.fit_quadrics = false;
+    params.thin_parts = false;
     return params;
 }
 
@@ -29,6 +30,7 @@ PlaneParams planesAlone() {
     PlaneParams params;
     params.fit_quadrics = false;
     params.max_surface_variation = 0.02;
+    params.thin_parts = false;
     return params;
 }
 
@@ -185,7 +187,7 @@ TEST(PlaneProjection, GuardFollowsTheNoiseSoAttachedOutliersComeBack) {
     fixed.plane_scales = 1;
     const Projection kept_in_place = projectToLocalPlanes(view(xyz), fixed);
     const Projection adaptive = projectToLocalPlanes(view(xyz), PlaneParams{});
-    EXPECT_DOUBLE_EQ(kept_in_place.guard, 0.02);
+    EXPECT_EQ(kept_in_place.guard, static_cast<float>(0.02));  // held in single precision
     EXPECT_GT(adaptive.guard, 0.03);
     EXPECT_LT(adaptive.moved, xyz.size() / 3 / 5);  // the points within the noise stay
     double before = 0, fixed_after = 0, adaptive_after = 0;
@@ -251,4 +253,41 @@ TEST(PlaneProjection, QuadricsPullOutliersOntoACurvedSurfaceWithoutBendingIt) {
     EXPECT_LE(percentile(inliers_quadrics, 0.9), percentile(inliers_before, 0.9));
     // Planes cut the sphere's chords: what they move lands inside it by the curvature bias.
     EXPECT_GT(percentile(inliers_planes, 0.9), percentile(inliers_quadrics, 0.9));
+}
+
+TEST(PlaneProjection, AnOutlierPushedIntoAThinPlateComesBackOntoAFace) {
+    // Both faces of a plate 2.3 spacings thick, noise of 0.1 spacings; one top sample in 36, 6 apart, pushed 0.8
+    // spacings into the plate. Its neighbourhood holds both faces, so its own fit fails the guard; its
+    // neighbours fit their faces, and it lies off their planes.
+    std::mt19937 rng(5);
+    std::normal_distribution<double> noise(0.0, 0.1);
+    std::uniform_real_distribution<double> jitter(-0.3, 0.3);
+    const double thickness = 2.3;
+    std::vector<double> xyz;
+    std::vector<std::uint8_t> pushed;
+    for (int face = 0; face < 2; ++face)
+        for (int i = 0; i < 60; ++i)
+            for (int j = 0; j < 60; ++j) {
+                pushed.push_back(face == 1 && i % 6 == 3 && j % 6 == 3);
+                pco_test::append(xyz, i + jitter(rng), j + jitter(rng),
+                                 face * thickness + (pushed.back() ? -0.8 : noise(rng)));
+            }
+    const auto off_faces = [&](const std::vector<double>& cloud, bool of_pushed) {
+        std::vector<double> off;
+        for (std::size_t i = 0; i < pushed.size(); ++i)
+            if (pushed[i] == of_pushed) off.push_back(std::min(std::abs(cloud[3 * i + 2]), std::abs(cloud[3 * i + 2] - thickness)));
+        std::sort(off.begin(), off.end());
+        return off;
+    };
+    PlaneParams own_only;
+    own_only.thin_parts = false;
+    const Projection stayed = projectToLocalPlanes(view(xyz), own_only);
+    const Projection back = projectToLocalPlanes(view(xyz), PlaneParams{});
+    const auto median = [](const std::vector<double>& v) { return v[v.size() / 2]; };
+    const auto p90 = [](const std::vector<double>& v) { return v[v.size() * 9 / 10]; };
+    EXPECT_GT(median(off_faces(stayed.xyz, true)), 0.7);  // their own fits leave them between the faces
+    EXPECT_LT(median(off_faces(back.xyz, true)), 0.2);    // their neighbours' planes bring them onto one
+    EXPECT_GT(back.moved, stayed.moved);
+    // The faces' samples: no farther off than the noise put them.
+    EXPECT_LE(p90(off_faces(back.xyz, false)), p90(off_faces(xyz, false)));
 }

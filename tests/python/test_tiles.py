@@ -29,26 +29,46 @@ def terrain_scene(n: int = 30000, seed: int = 1) -> np.ndarray:
     return np.vstack([ground, wall, strays, *blobs, ground[:40]])
 
 
-@pytest.fixture(scope="module")
-def scene_file(tmp_path_factory) -> Path:
-    path = tmp_path_factory.mktemp("scene") / "scene.ply"
+def slab_scene(n: int = 12000, seed: int = 2) -> np.ndarray:
+    """A 40 × 40 ground and a slab 0.8 m (about 2.3 spacings) thick over it across the tiles' borders at
+    x = 15 and 30, both faces sampled, one top sample in 40 pushed 0.3 m into it: outliers that only stage 2's
+    second look at thin parts brings back."""
+    rng = np.random.default_rng(seed)
+    ground = np.column_stack([rng.uniform(0, 40, (n, 2)), rng.normal(0, 0.02, n)])
+    slab_z = np.where(np.arange(3400) % 2, 4.8, 4.0) + rng.normal(0, 0.02, 3400)
+    slab_z[np.arange(3400) % 80 == 1] -= 0.3
+    slab = np.column_stack([rng.uniform(10, 34, 3400), rng.uniform(10, 24, 3400), slab_z])
+    return np.vstack([ground, slab])
+
+
+def saved(tmp_path_factory, name: str, xyz: np.ndarray) -> Path:
+    path = tmp_path_factory.mktemp(name) / f"{name}.ply"
     ms = pymeshlab.MeshSet()
-    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=terrain_scene()))
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=xyz))
     ms.save_current_mesh(str(path), binary=True)
     return path
 
 
 @pytest.fixture(scope="module")
-def one_process(scene_file, plugin) -> tuple[np.ndarray, np.ndarray, float]:
+def scene_file(tmp_path_factory) -> Path:
+    return saved(tmp_path_factory, "scene", terrain_scene())
+
+
+def cleaned_in_one_process(path: Path, **params) -> tuple[np.ndarray, np.ndarray, float]:
     """The kept input indices and coordinates of the one-process clean, and the cloud's size."""
     ms = pymeshlab.MeshSet()
-    ms.load_new_mesh(str(scene_file))
+    ms.load_new_mesh(str(path))
     size = ms.current_mesh().bounding_box().diagonal()
     pipelines.tag_original_indices(ms)
-    pipelines.clean_pipeline(estimate_viewpoint=False).run(ms)
+    pipelines.clean_pipeline(estimate_viewpoint=False, **params).run(ms)
     ids = pipelines.original_indices(ms)
     order = np.argsort(ids)
     return ids[order], ms.current_mesh().vertex_matrix()[order], size
+
+
+@pytest.fixture(scope="module")
+def one_process(scene_file, plugin) -> tuple[np.ndarray, np.ndarray, float]:
+    return cleaned_in_one_process(scene_file)
 
 
 def tiled_result(run: tiles.TiledRun) -> tuple[np.ndarray, np.ndarray]:
@@ -64,6 +84,17 @@ def assert_same(run: tiles.TiledRun, one_process) -> None:
     tiled_ids, tiled_xyz = tiled_result(run)
     np.testing.assert_array_equal(tiled_ids, ids)
     assert np.abs(tiled_xyz - xyz).max() <= 1e-9 * size
+
+
+def test_the_second_look_at_thin_parts_is_combined_across_tiles(tmp_path_factory, tmp_path, plugin):
+    """The slab's pushed samples move only with the second look (which reads the whole cloud's guard and the
+    nearest neighbour's plane, perhaps in another tile); tiled, they move as in one process."""
+    slab_file = saved(tmp_path_factory, "slab", slab_scene())
+    one = cleaned_in_one_process(slab_file)
+    without = cleaned_in_one_process(slab_file, thin_parts=False)
+    np.testing.assert_array_equal(without[0], one[0])
+    assert (np.abs(without[1] - one[1]).max(axis=1) > 0.2).sum() >= 20
+    assert_same(tiles.clean_tiled([slab_file], tmp_path / "out", 15.0, keep_work=True), one)
 
 
 @pytest.mark.parametrize("tile_size", [15.0, 7.0])

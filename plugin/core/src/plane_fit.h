@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Cholesky>
@@ -183,11 +184,13 @@ inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32
 }
 
 /// What the per-point half of stage 2 found: the surface variation the guard compares (the chosen
-/// plane's, or its quadric's; NaN where no plane is defined) and whether the point lies off its surface
-/// by more than min_deviation_sigmas (off both plane and quadric where a quadric is fitted).
+/// plane's, or its quadric's; NaN where no plane is defined), whether the point lies off its surface
+/// by more than min_deviation_sigmas (off both plane and quadric where a quadric is fitted), and the chosen
+/// plane's normal, along which a neighbour whose own surface fails the guard splits its neighbours (ontoNearerSheet).
 struct PlaneFit {
     double variation = std::numeric_limits<double>::quiet_NaN();
     bool off_plane = false;
+    Eigen::Vector3d normal = Eigen::Vector3d::Zero();
 };
 
 /// Fits point \p i's planes on its first k, 2k, … plane_scales × k of \p count sorted \p neighbors
@@ -214,6 +217,7 @@ inline PlaneFit fitAndProject(PointsView points, std::size_t i, const std::uint3
         }
     }
     if (std::isnan(fit.variation)) return fit;
+    fit.normal = best.normal;
     const QuadricFit quadric = params.fit_quadrics && best_count > kQuadricTerms
                                    ? fitQuadric(points, i, neighbors, best_count, best) : QuadricFit{};
     if (quadric.defined) {
@@ -234,6 +238,30 @@ inline PlaneFit fitAndProject(PointsView points, std::size_t i, const std::uint3
     if (fit.off_plane) projectOntoPlane(points.point(i), best, out);
     return fit;
 }
+
+// Thin parts: two sheets of a point's neighbours are the faces of one when the widest gap between their heights
+// exceeds kSheetGapSpreads times the larger of their spreads (standard deviations of the heights), each holds at
+// least kSheetMinPoints and kSheetMinShare of the neighbours, and their planes' normals are at most about 26°
+// apart (kSheetMinCosine). Chosen on the stage-2 benchmark's plate (benchmarks/stage2.py) with a throwaway numpy
+// model: gaps of 3–6 spreads and shares of 0.1–0.3 all brought the plate's attached outliers within 0.5–1.2 σ at
+// noise 0.05–0.2 and moved none on the box, bunny or cow; the angle keeps the rails and scan rows of the scanner
+// benchmark's facade (a rail's points split from the next rail's, 39–64° apart) where they are.
+constexpr double kSheetGapSpreads = 4.0;
+constexpr double kSheetMinShare = 0.2;
+constexpr int kSheetMinPoints = 3;
+constexpr double kSheetMinCosine = 0.9;
+
+/// Stage 2's second look at a point whose own surface fails the guard. Its \p count sorted \p neighbors,
+/// split by their heights along \p across (the normal of its nearest neighbour's plane: its own plane, fitted
+/// across both faces of a thin part, has none to give) at their widest gap, may form two parallel sheets with
+/// the point in neither (between them or beyond both): the faces of a thin part, and the point an attached
+/// outlier pushed into it, which neither face's fit saw. Then the point moves onto the nearer sheet's plane,
+/// along its normal, when it lies off it by more than \p min_deviation_sigmas of the sheet's √λ0; a point of
+/// either face, or at an edge (whose neighbours' heights leave no such gap), stays. \p heights is scratch.
+/// Writes the move to \p out and returns true, or returns false and leaves \p out.
+bool ontoNearerSheet(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count,
+                     const Eigen::Vector3d& across, double min_deviation_sigmas,
+                     std::vector<std::pair<double, std::uint32_t>>& heights, double* out);
 
 /// Stage 2's rule, decided once every point's plane is known: a point keeps its move when its surface
 /// variation is at most the guard, max(max_surface_variation, noise_guard_factor × the cloud's

@@ -10,6 +10,25 @@
 
 namespace pco {
 
+namespace {
+
+/// One thread's buffers for a point's k nearest neighbours, by position.
+struct Search {
+    Search(const KnnIndex& index, int k) : index(index), positions(k), dist_sq(k), scratch_positions(k + 1),
+                                           scratch_dist_sq(k + 1) {}
+    int of(std::size_t s) {
+        return index.neighborsOfPosition(s, static_cast<int>(positions.size()), positions.data(), dist_sq.data(),
+                                         scratch_positions.data(), scratch_dist_sq.data());
+    }
+    const KnnIndex& index;
+    std::vector<std::uint32_t> positions;
+    std::vector<double> dist_sq;
+    std::vector<std::uint32_t> scratch_positions;
+    std::vector<double> scratch_dist_sq;
+};
+
+}  // namespace
+
 Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, const ProgressFn& progress) {
     const std::size_t n = points.size;
     Projection result;
@@ -18,6 +37,8 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     detail::requirePlaneGuards("projectToLocalPlanes", params);
     const int k = detail::planeNeighbours(params, n);
     const long long count = static_cast<long long>(n);
+    const bool window = points.margin != nullptr;
+    const auto own = [&](std::size_t row) { return !points.role || points.role[row] == kOwnPoint; };
 
     detail::report(progress, 0);
     const KnnIndex index(points);
@@ -27,35 +48,95 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     std::vector<double>& projected = result.xyz;
     projected.assign(points.data, points.data + 3 * n);
     std::vector<detail::PlaneFit> fits(n);  // by input index, as projected
-    if (points.margin) result.exact.resize(n);
-    detail::Progress pass(progress, n, detail::kIndexPercent, 100);
+    // In a window, by input index: 1 where the point's plane is the whole cloud's (its neighbours lie within its
+    // margin), and its nearest neighbour's, which its second look reads, too.
+    std::vector<std::uint8_t> fit_exact(window ? n : 0);
+    // Fits position s's plane, writing its move (if any) to out.
+    const auto fit = [&](Search& search, std::size_t s, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver,
+                         double* out) {
+        const int found = search.of(s);
+        const std::size_t row = order[s];
+        fits[row] = detail::fitAndProject(ordered, s, search.positions.data(), found, params, solver, out);
+        if (window) fit_exact[row] = std::sqrt(search.dist_sq[found - 1]) < points.margin[row];
+    };
+    detail::Progress pass(progress, n, detail::kIndexPercent, params.thin_parts ? 90 : 100);
 #pragma omp parallel num_threads(detail::threadCount(params.num_threads))
     {
-        std::vector<std::uint32_t> positions(k), scratch_positions(k + 1);
-        std::vector<double> dist_sq(k), scratch_dist_sq(k + 1);
+        Search search(index, k);
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
 #pragma omp for schedule(dynamic, 256)
-        for (long long s = 0; s < count; ++s) {
-            if (!pass.advance() || (points.margin && points.role && points.role[order[s]] != kOwnPoint)) continue;
-            const int found = index.neighborsOfPosition(s, k, positions.data(), dist_sq.data(),
-                                                        scratch_positions.data(), scratch_dist_sq.data());
-            const std::size_t row = order[s];
-            fits[row] = detail::fitAndProject(ordered, s, positions.data(), found, params, solver, &projected[3 * row]);
-            if (points.margin) result.exact[row] = std::sqrt(dist_sq[found - 1]) < points.margin[row];
-        }
+        for (long long s = 0; s < count; ++s)
+            if (pass.advance() && own(order[s])) fit(search, s, solver, &projected[3 * order[s]]);
     }
     pass.throwIfCancelled();
     result.guard = detail::guardFor(params, fits);
     result.moved = detail::applyGuard(result.guard, fits, points.data, projected.data());
-    if (points.margin)
-        for (const detail::PlaneFit& fit : fits) result.variation.push_back(fit.variation);
+    if (params.thin_parts) {
+        // The second look (ontoNearerSheet) at the points whose surface fails the guard; in a window, whose guard is
+        // the whole cloud's, at every own point with a plane, into sheet_xyz, for the caller to choose from.
+        const auto looksAgain = [&](std::size_t s) {
+            const double variation = fits[order[s]].variation;
+            return own(order[s]) && (window ? !std::isnan(variation) : variation > result.guard);
+        };
+        if (window) {  // the nearest neighbours' planes, where they are not the window's own points
+            std::vector<std::uint8_t> needed(n, 0);
+#pragma omp parallel num_threads(detail::threadCount(params.num_threads))
+            {
+                Search search(index, k);
+                std::vector<std::uint32_t> mine;
+#pragma omp for schedule(dynamic, 256) nowait
+                for (long long s = 0; s < count; ++s)
+                    if (looksAgain(s) && search.of(s) > 0 && !own(order[search.positions[0]]))
+                        mine.push_back(search.positions[0]);
+#pragma omp critical
+                for (const std::uint32_t position : mine) needed[position] = 1;
+            }
+#pragma omp parallel num_threads(detail::threadCount(params.num_threads))
+            {
+                Search search(index, k);
+                Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+                double unused[3];  // a neighbour's own move is not the window's to make
+#pragma omp for schedule(dynamic, 256)
+                for (long long s = 0; s < count; ++s)
+                    if (needed[s]) fit(search, s, solver, unused);
+            }
+            result.sheet_xyz.assign(points.data, points.data + 3 * n);
+        }
+        double* const target = window ? result.sheet_xyz.data() : projected.data();
+        std::size_t moved = 0;
+        std::vector<std::uint8_t> nearest_exact(window ? n : 0, 1);  // by input index
+        detail::Progress again(progress, n, 90, 100);
+#pragma omp parallel num_threads(detail::threadCount(params.num_threads)) reduction(+ : moved)
+        {
+            Search search(index, k);
+            std::vector<std::pair<double, std::uint32_t>> heights;
+#pragma omp for schedule(dynamic, 256)
+            for (long long s = 0; s < count; ++s) {
+                if (!again.advance() || !looksAgain(s)) continue;
+                const int found = search.of(s);
+                const std::size_t row = order[s], nearest = order[search.positions[0]];
+                if (window) nearest_exact[row] = fit_exact[nearest];
+                if (std::isnan(fits[nearest].variation)) continue;
+                moved += detail::ontoNearerSheet(ordered, s, search.positions.data(), found, fits[nearest].normal,
+                                                 params.min_deviation_sigmas, heights, &target[3 * row]);
+            }
+        }
+        again.throwIfCancelled();
+        if (!window) result.moved += moved;
+        for (std::size_t row = 0; row < nearest_exact.size(); ++row) fit_exact[row] = fit_exact[row] && nearest_exact[row];
+    }
+    if (window) {
+        result.exact.resize(n);
+        for (std::size_t row = 0; row < n; ++row) result.exact[row] = own(row) && fit_exact[row];
+        for (std::size_t row = 0; row < n; ++row) result.variation.push_back(own(row) ? fits[row].variation : std::nan(""));
+    }
     return result;
 }
 
 std::size_t estimatedProjectionBytes(std::size_t n) {
     // Index: coordinates, Morton order both ways, nanoflann's permutation and nodes. Output: n × 3,
-    // and each point's surface variation for the guard (and its copy for the median).
-    const std::size_t per_point = 24 + 3 * 4 + 8 + 24 + 2 * 16;
+    // each point's plane fit (detail::PlaneFit) and a copy of its surface variation for the guard's median.
+    const std::size_t per_point = 24 + 3 * 4 + 8 + 24 + sizeof(detail::PlaneFit) + 8;
     return n * per_point + (1u << 20);
 }
 

@@ -3,6 +3,7 @@
 #include "pco/two_stage.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <string>
 
@@ -32,7 +33,7 @@ std::size_t estimatedWorkingBytes(std::size_t n, const DensityParams& density, c
     const int k = std::max(density.k_neighbors, 1);
     const std::size_t block = detail::blockPoints(n, k) * 4 * static_cast<std::size_t>(k);
     const std::size_t veil = density.use_viewpoint || density.estimate_viewpoint ? 3 * 8 + 1 : 0;  // spacing and gap, a copy, flags
-    const std::size_t guard = project ? 4 + 16 + 8 : 0;  // each kept row's input index, plane fit, a variation copy
+    const std::size_t guard = project ? 4 + sizeof(detail::PlaneFit) + 8 : 0;  // each kept row's input index, plane fit, a variation copy
     return n * (per_point + veil + guard) + block + (1u << 20);
 }
 
@@ -88,47 +89,56 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
         // The neighbours the widest plane reads, of the kept points other than the point itself.
         const int k = detail::planeNeighbours(plane, kept);
         const long long count = static_cast<long long>(n);
-        detail::Progress pass(progress, n, 70, 100);
+        detail::Progress pass(progress, n, 70, plane.thin_parts ? 95 : 100);
         std::vector<detail::PlaneFit> fits(kept);  // by row of kept_xyz
+        // Writes position s's k nearest kept points (the kept ones among stage 1's sorted neighbours, or,
+        // when too many of those were removed, among ever wider searches of the full cloud) to chosen;
+        // returns whether, in a window, every point nearer than its k-th is one whose stage 1 is exact (so
+        // kept or not as in the whole cloud).
+        struct Buffers {
+            std::vector<std::uint32_t> wide, scratch;
+            std::vector<double> wide_dist_sq, scratch_dist_sq;
+        };
+        const auto keptNeighbours = [&](std::size_t s, std::uint32_t* chosen, Buffers& buffers) {
+            const std::uint32_t* row = &stage1.neighbors[s * stage1.stored];
+            bool known = true;
+            int found = 0;
+            for (int j = 0; j < stage1.stored && found < k; ++j) {
+                if (window) known = known && exact_stage1[row[j]];
+                if (!removed[row[j]]) chosen[found++] = row[j];
+            }
+            for (std::size_t wanted = 2 * stage1.stored; found < k; wanted *= 2) {
+                const int width = static_cast<int>(std::min(wanted, n - 1));
+                buffers.wide.resize(width);
+                buffers.wide_dist_sq.resize(width);
+                buffers.scratch.resize(width + 1);
+                buffers.scratch_dist_sq.resize(width + 1);
+                const int got = index.neighborsOfPosition(s, width, buffers.wide.data(), buffers.wide_dist_sq.data(),
+                                                          buffers.scratch.data(), buffers.scratch_dist_sq.data());
+                found = 0;
+                known = true;
+                for (int j = 0; j < got && found < k; ++j) {
+                    if (window) known = known && exact_stage1[buffers.wide[j]];
+                    if (!removed[buffers.wide[j]]) chosen[found++] = buffers.wide[j];
+                }
+            }
+            return known;
+        };
 #pragma omp parallel num_threads(detail::threadCount(plane.num_threads))
         {
-            std::vector<std::uint32_t> chosen(k), wide, scratch;
-            std::vector<double> wide_dist_sq, scratch_dist_sq;
+            std::vector<std::uint32_t> chosen(k);
+            Buffers buffers;
             Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
 #pragma omp for schedule(dynamic, 256)
             for (long long s = 0; s < count; ++s) {
                 if (!pass.advance() || removed[s]) continue;
-                // The k nearest kept points: the kept ones among stage 1's sorted neighbours, or, when
-                // too many of those were removed, among ever wider searches of the full cloud.
                 if (window && !fitted[s]) continue;
-                const std::uint32_t* row = &stage1.neighbors[s * stage1.stored];
-                // In a window, a point's plane is the whole cloud's when every point nearer than its k-th
-                // kept neighbour is one whose stage 1 is exact (so kept or not as in the whole cloud).
-                bool known = true;
-                int found = 0;
-                for (int j = 0; j < stage1.stored && found < k; ++j) {
-                    if (window) known = known && exact_stage1[row[j]];
-                    if (!removed[row[j]]) chosen[found++] = row[j];
-                }
-                for (std::size_t wanted = 2 * stage1.stored; found < k; wanted *= 2) {
-                    const int width = static_cast<int>(std::min(wanted, n - 1));
-                    wide.resize(width);
-                    wide_dist_sq.resize(width);
-                    scratch.resize(width + 1);
-                    scratch_dist_sq.resize(width + 1);
-                    const int got = index.neighborsOfPosition(s, width, wide.data(), wide_dist_sq.data(),
-                                                              scratch.data(), scratch_dist_sq.data());
-                    found = 0;
-                    known = true;
-                    for (int j = 0; j < got && found < k; ++j) {
-                        if (window) known = known && exact_stage1[wide[j]];
-                        if (!removed[wide[j]]) chosen[found++] = wide[j];
-                    }
-                }
+                const bool known = keptNeighbours(s, chosen.data(), buffers);
                 const std::size_t out_row = kept_row[order[s]];
                 fits[out_row] =
                     detail::fitAndProject(ordered, s, chosen.data(), k, plane, solver, &result.kept_xyz[3 * out_row]);
                 if (window) {
+                    // In a window, a point's plane is the whole cloud's when its kept neighbours are.
                     const double reach = (Eigen::Map<const Eigen::Vector3d>(ordered.point(chosen[k - 1])) -
                                           Eigen::Map<const Eigen::Vector3d>(ordered.point(s))).norm();
                     plane_exact[s] = known && reach < points.margin[order[s]];
@@ -141,6 +151,45 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             for (const detail::PlaneFit& fit : fits) result.variation.push_back(fit.variation);
         result.projected =
             detail::applyGuard(result.guard, fits, points.data, result.kept_xyz.data(), kept_input.data());
+        if (plane.thin_parts) {
+            // The second look (ontoNearerSheet) at the kept points whose surface fails the guard; in a window, whose
+            // guard is the whole cloud's, at every own point with a plane, into sheet_xyz, for the caller to choose
+            // from (exact where its nearest kept neighbour's plane is, which the window fits only for its own points).
+            if (window) {  // the kept points' own positions, where they stay
+                result.sheet_xyz.resize(3 * kept);
+                for (std::size_t row = 0; row < kept; ++row)
+                    std::copy(points.point(kept_input[row]), points.point(kept_input[row]) + 3, &result.sheet_xyz[3 * row]);
+            }
+            double* const target = window ? result.sheet_xyz.data() : result.kept_xyz.data();
+            std::vector<std::uint8_t> nearest_exact(window ? n : 0, 1);  // by position
+            std::size_t moved = 0;
+            detail::Progress again(progress, n, 95, 100);
+#pragma omp parallel num_threads(detail::threadCount(plane.num_threads)) reduction(+ : moved)
+            {
+                std::vector<std::uint32_t> chosen(k);
+                Buffers buffers;
+                std::vector<std::pair<double, std::uint32_t>> heights;
+#pragma omp for schedule(dynamic, 256)
+                for (long long s = 0; s < count; ++s) {
+                    if (!again.advance() || removed[s] || (window && !fitted[s])) continue;
+                    const std::size_t out_row = kept_row[order[s]];
+                    const double variation = fits[out_row].variation;
+                    if (window ? std::isnan(variation) : !(variation > result.guard)) continue;
+                    keptNeighbours(s, chosen.data(), buffers);
+                    if (window) {
+                        nearest_exact[s] = fitted[chosen[0]] && plane_exact[chosen[0]];
+                        if (!fitted[chosen[0]]) continue;
+                    }
+                    const detail::PlaneFit& nearest = fits[kept_row[order[chosen[0]]]];
+                    if (std::isnan(nearest.variation)) continue;
+                    moved += detail::ontoNearerSheet(ordered, s, chosen.data(), k, nearest.normal,
+                                                     plane.min_deviation_sigmas, heights, &target[3 * out_row]);
+                }
+            }
+            again.throwIfCancelled();
+            if (!window) result.projected += moved;
+            for (std::size_t s = 0; s < nearest_exact.size(); ++s) plane_exact[s] = plane_exact[s] && nearest_exact[s];
+        }
     }
     if (window) {
         result.exact = detail::toCallerOrder(exact_stage1, index);

@@ -20,6 +20,10 @@ struct Projection {
     /// window's own points (PointsView::role) are fitted: the others stay, NaN, 0.
     std::vector<double> variation;
     std::vector<std::uint8_t> exact;
+    /// For a window, with PlaneParams::thin_parts: n×3 row-major, where each own point whose plane fails the
+    /// whole cloud's guard goes (its second look, whatever the window's guard; its position where it stays).
+    /// exact covers it too.
+    std::vector<double> sheet_xyz;
 };
 
 /// Stage 2: moves points onto the least-squares plane of their k nearest neighbours (the point

@@ -27,6 +27,9 @@ struct TwoStageResult {
     /// of kept_xyz, its plane's surface variation (NaN where stage 2 did not fit one). Empty otherwise.
     std::vector<std::uint8_t> exact, plane_exact;
     std::vector<double> variation;
+    /// For a window, with PlaneParams::thin_parts, by row of kept_xyz: where each own point goes when its plane
+    /// fails the whole cloud's guard (its second look; its position where it stays). plane_exact covers it too.
+    std::vector<double> sheet_xyz;
 };
 
 /// Stage 1 (localDensity, outlierMask), removal, then stage 2 on the kept points, on one kd-tree:

@@ -294,6 +294,12 @@ struct PlaneParams {
     /// noise level without the projection bending the inliers onto chords. Where the neighbours' footprints
     /// do not determine a quadric the plane decides alone. false: planes alone (Eq 5–7).
     bool fit_quadrics = true;
+    /// A point whose own surface fails the guard gets a second look: when its neighbours, split along its nearest
+    /// neighbour's normal, form two parallel sheets and it lies in neither (the faces of a thin part, and an attached
+    /// outlier pushed into it, which neither face's fit saw), it moves onto the nearer sheet's plane if it lies off
+    /// it by more than min_deviation_sigmas of the sheet's σ (detail::ontoNearerSheet). Points at edges, with no such
+    /// gap among their neighbours' heights, stay. false: such points stay, as in the paper.
+    bool thin_parts = true;
     int num_threads = 0;  ///< 0: OpenMP's default
 };
 
