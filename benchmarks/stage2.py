@@ -7,18 +7,21 @@ true surface, in noise sigmas σ.
 
 Clouds from benchmarks/labelled_clouds.py (the benchmark's outliers; attached outliers 5–10 σ off the
 surface): the bunny (detailed, curved), the box (sharp edges and corners) and a thin plate (2.3
-spacings thick at 30 000 samples), noise 0.05–0.5 of the sample spacing, 5 000 to 300 000 samples;
+spacings thick at 30 000 samples, 0.9 at 5 000, 7.3 at 300 000), noise 0.05–0.5 of the sample spacing,
+5 000 to 300 000 samples;
 and pymeshlab's cow (detailed), airplane (thin wings) and bone (smooth) at 30 000 samples.
 Settings: the default (planes on 10, 20 and 30 neighbours, the flattest kept, and a quadric over it;
 only points off both by two of their neighbours' sigmas move, onto the quadric; the guard 3 × the
-cloud's median quadric variation, at least 0.002), the default before quadrics (pipelines.PLANES: the
+cloud's median quadric variation, at least 0.002; a point whose fit fails it takes a second look: between
+two parallel sheets of its neighbours, the faces of a thin part, it moves onto the nearer), the default before
+that look (pipelines.OWN_PLANES_ONLY), the default before quadrics (pipelines.PLANES: the
 same on planes alone, the guard at least 0.02), the one before that (one scale of 10, every point within
 the guard moves), the fixed guard 0.02 of before that (noise_guard_factor 0) and the paper's projection
 of every point on its 10 neighbours.
 Measures: the attached outliers' median distance; the inliers' 90th percentile; the mean over the
 inliers within two spacings of a sharp edge (box and plate); the plate's thickness (its top samples'
 mean height minus its bottom ones', over the true thickness); each before → after. Then the time of
-both filters at 1 M points (a noisy unit sphere): one scale moving every point, planes, default.
+both filters at 1 M points (a noisy unit sphere): one scale moving every point, planes, no second look, default.
 Rewrites the stage2 section of benchmarks/RESULTS.md.
 """
 from __future__ import annotations
@@ -42,6 +45,7 @@ from pymeshlab_ext import load, pipelines, reference as ref  # noqa: E402
 
 NOISES = (0.05, 0.1, 0.2, 0.3, 0.5)
 GUARDS = {"default": {},
+          "no second look at thin parts (pipelines.OWN_PLANES_ONLY, the default before it)": pipelines.OWN_PLANES_ONLY,
           "planes (pipelines.PLANES, the default before quadrics)": pipelines.PLANES,
           "one scale, every point off the guard": pipelines.ONE_PLANE_EVERY_POINT,
           "fixed 0.02, one scale, every point": {"noise_guard_factor": 0.0, **pipelines.ONE_PLANE_EVERY_POINT},
@@ -57,6 +61,9 @@ TUNING = {(mesh, 30000, noise) for mesh in ("bunny", "box") for noise in (0.05, 
 # and, at 30 000 samples, the plate, the cow and the airplane; the bone and 5 000 and 300 000 samples were
 # held out.
 QUADRICS_SEEN = TUNING | {(mesh, 30000, noise) for mesh in ("plate", "cow", "airplane") for noise in NOISES}
+# The second look at thin parts (pco::detail::kSheet…) was chosen with a numpy model on the plate at noise 0.05,
+# 0.1, 0.2 and 0.5, the box at 0.05 and 0.1, the bunny at 0.05 and 0.5, the cow at 0.05 and the airplane at 0.5
+# (30 000 samples: all among QUADRICS_SEEN); the bone and the plate at 5 000 and 300 000 samples were held out.
 
 
 def configurations():
@@ -66,7 +73,7 @@ def configurations():
     for mesh in ("cow", "airplane", "bone"):
         for noise in (0.05, 0.2, 0.5):
             yield mesh, 30000, noise
-    for mesh in ("bunny", "box"):
+    for mesh in ("bunny", "box", "plate"):
         for n in (5000, 300000):
             for noise in (0.1, 0.3):
                 yield mesh, n, noise
@@ -84,7 +91,7 @@ def speed(n: int = 1_000_000) -> list[str]:
     points *= 1 + 0.001 * rng.normal(size=(n, 1))
     lines = ["| setting | two-stage filter (s) | projection filter (s) |", "|---|---|---|"]
     for name in ("one scale, every point off the guard", "planes (pipelines.PLANES, the default before quadrics)",
-                 "default"):
+                 "no second look at thin parts (pipelines.OWN_PLANES_ONLY, the default before it)", "default"):
         params = GUARDS[name]
         cells = []
         for filter_name in ("meshing_remove_point_cloud_outliers_two_stage", "apply_coord_point_cloud_plane_projection"):

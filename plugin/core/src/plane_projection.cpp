@@ -135,8 +135,9 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
 
 std::size_t estimatedProjectionBytes(std::size_t n) {
     // Index: coordinates, Morton order both ways, nanoflann's permutation and nodes. Output: n × 3,
-    // each point's plane fit (detail::PlaneFit) and a copy of its surface variation for the guard's median.
-    const std::size_t per_point = 24 + 3 * 4 + 8 + 24 + sizeof(detail::PlaneFit) + 8;
+    // each point's plane fit (detail::PlaneFit), a copy of its surface variation for the guard's median and, in a
+    // window, where its second look sends it.
+    const std::size_t per_point = 24 + 3 * 4 + 8 + 24 + sizeof(detail::PlaneFit) + 8 + 24;
     return n * per_point + (1u << 20);
 }
 
