@@ -20,7 +20,8 @@ the guard moves), the fixed guard 0.02 of before that (noise_guard_factor 0) and
 of every point on its 10 neighbours.
 Measures: the attached outliers' median distance; the inliers' 90th percentile; the mean over the
 inliers within two spacings of a sharp edge (box and plate); the plate's thickness (its top samples'
-mean height minus its bottom ones', over the true thickness); each before → after. Then the time of
+mean height minus its bottom ones', over the true thickness); each before → after. Then what the second look
+moves on scanner-benchmark scans (benchmarks/scanner_scenes.py), and the time of
 both filters at 1 M points (a noisy unit sphere): one scale moving every point, planes, no second look, default.
 Rewrites the stage2 section of benchmarks/RESULTS.md.
 """
@@ -108,6 +109,43 @@ def speed(n: int = 1_000_000) -> list[str]:
     return lines
 
 
+# Scanner-benchmark scans the second look's angle and footprint bounds were chosen on (pco::detail::kSheet…), and
+# those looked at once before the footprint bound; the others were held out.
+SCANS_SEEN = {("facade", "medium", 1), ("facade", "fine", 1), ("facade", "fine", 6), ("facade", "medium", 4),
+              ("street", "fine", 2), ("facade", "coarse", 2), ("street", "medium", 3)}
+SCANS = sorted(SCANS_SEEN) + [("facade", "fine", 8), ("facade", "medium", 9), ("facade", "coarse", 7),
+                              ("facade", "fine", 9), ("street", "fine", 7), ("street", "coarse", 9),
+                              ("objects", "fine", 8), ("airborne", "fine", 8)]
+
+
+def second_look_on_scans() -> list[str]:
+    """What the second look at thin parts moves on simulated scans (benchmarks/scanner_scenes.py): the two-stage
+    filter with and without it, outliers left in place; distances to the true surface in the range noise σ."""
+    import scanner_scenes as ss
+
+    lines = ["| scan | held out | points | moved by the second look | of them surface points | surface points "
+             "farther by > 1 σ | closer by > 1 σ |", "|---|---|---|---|---|---|---|"]
+    for scene, setting, seed in SCANS:
+        scan = ss.scan(scene, ss.SETTINGS[setting], seed)
+        placed = []
+        for thin_parts in (False, True):
+            ms = pymeshlab.MeshSet()
+            ms.add_mesh(pymeshlab.Mesh(vertex_matrix=scan.points))
+            ms.meshing_remove_point_cloud_outliers_two_stage(delete_outliers=False, thin_parts=thin_parts)
+            placed.append(ms.current_mesh().vertex_matrix())
+        moved = np.flatnonzero(np.any(placed[0] != placed[1], axis=1))
+        surface = moved[scan.objects[moved] >= 0]
+        vertices, faces = ss.truth_mesh(scene, seed)
+        cfg = ss.SETTINGS[setting]
+        sigma = cfg.noise_m + cfg.noise_per_m * np.linalg.norm(scan.points[surface] - scan.viewpoint, axis=1)
+        before, after = (ss.distance_to_mesh(p[surface], vertices, faces) / sigma for p in placed)
+        lines.append(f"| {scene} {setting} {seed} | {'no' if (scene, setting, seed) in SCANS_SEEN else 'yes'} | "
+                     f"{len(scan.points)} | {len(moved)} | {len(surface)} | {int((after - before > 1).sum())} | "
+                     f"{int((before - after > 1).sum())} |")
+        print(lines[-1], file=sys.stderr, flush=True)
+    return lines
+
+
 def plate_faces(true_points, inliers, size):
     """The inliers sampled on the plate's top and bottom faces, away from its rims (two spacings of
     the plate's width)."""
@@ -154,6 +192,8 @@ def main() -> None:
                          f"{np.median(after[attached]):.2f} | {np.percentile(before[inliers], 90):.2f} → "
                          f"{np.percentile(after[inliers], 90):.2f} | {edge_cell} | {thickness} |")
             print(lines[-1], file=sys.stderr, flush=True)
+    lines += ["", "The second look at thin parts on simulated scans (the airborne one from its first position):", "",
+              *second_look_on_scans()]
     lines += ["", "Time of the filter call through pymeshlab, 1 M points of a noisy unit sphere (best of 2):", "",
               *speed()]
     replace_section(HERE / "RESULTS.md", "stage2", "\n".join(lines),

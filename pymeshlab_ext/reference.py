@@ -52,8 +52,9 @@ _MIN_THRESHOLD_GAP = 0.05
 _MIN_PLANARITY = 1e-6
 MIN_QUADRIC_PIVOT = 1e-10  # kMinQuadricPivot: below it the footprints do not determine a quadric
 QUADRIC_REACH_SPANS = 2.0  # kQuadricReachSpans
-# A thin part's two sheets (pco::detail::kSheet…): gap over spread, share and count of the neighbours each, cosine.
-SHEET_GAP_SPREADS, SHEET_MIN_SHARE, SHEET_MIN_POINTS, SHEET_MIN_COSINE = 4.0, 0.2, 3, 0.9
+# A thin part's two sheets (pco::detail::kSheet…): gap over spread, share and count of the neighbours each, cosine,
+# and how far off the nearer sheet's centre the point's footprint may lie, in its in-plane spreads.
+SHEET_GAP_SPREADS, SHEET_MIN_SHARE, SHEET_MIN_POINTS, SHEET_MIN_COSINE, SHEET_FOOTPRINT = 4.0, 0.2, 3, 0.966, 0.5
 
 
 def _as_points(points) -> np.ndarray:
@@ -738,7 +739,8 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
 def _onto_nearer_sheet(point, around, across, sigmas):
     """Where ``point`` goes when its neighbours ``around`` (sorted by distance) form two parallel sheets split at
     their heights' widest gap along ``across``, with the point in neither, and it lies off the nearer sheet's plane
-    by more than ``sigmas`` of its √λ0; None where it stays (pco::detail::ontoNearerSheet)."""
+    by more than ``sigmas`` of its √λ0, its footprint near the sheet's centre; None where it stays
+    (pco::detail::ontoNearerSheet)."""
     heights = (around - point) @ across
     order = np.argsort(heights, kind="stable")
     sorted_heights = heights[order]
@@ -760,12 +762,15 @@ def _onto_nearer_sheet(point, around, across, sigmas):
         eigenvalues, eigenvectors = np.linalg.eigh((sheet - centre).T @ (sheet - centre) / len(sheet))
         if not eigenvalues[1] > _MIN_PLANARITY * eigenvalues[2]:
             return None
-        planes.append((centre, eigenvectors[:, 0], eigenvalues[0]))
+        planes.append((centre, eigenvectors[:, 0], eigenvalues))
     (centre, normal, smallest), (_, other, _) = planes
     if not abs(normal @ other) >= SHEET_MIN_COSINE:
         return None
     deviation = (point - centre) @ normal
-    if not abs(deviation) > sigmas * np.sqrt(max(smallest, 0.0)):
+    if not abs(deviation) > sigmas * np.sqrt(max(smallest[0], 0.0)):
+        return None
+    footprint = point - centre - deviation * normal
+    if not footprint @ footprint <= SHEET_FOOTPRINT ** 2 * (smallest[1] + smallest[2]):
         return None
     return point - deviation * normal
 

@@ -101,6 +101,10 @@ bool ontoNearerSheet(PointsView points, std::size_t i, const std::uint32_t* neig
         return false;
     const double deviation = -nearer.centroid_offset.dot(nearer.normal);  // (p − p̄)·n, Eq 6
     if (!(std::abs(deviation) > min_deviation_sigmas * std::sqrt(std::max(nearer.eigenvalues(0), 0.0)))) return false;
+    const Eigen::Vector3d footprint = -nearer.centroid_offset - deviation * nearer.normal;
+    if (!(footprint.squaredNorm() <= kSheetFootprintSpreads * kSheetFootprintSpreads *
+                                         (nearer.eigenvalues(1) + nearer.eigenvalues(2))))
+        return false;
     Eigen::Map<Eigen::Vector3d> moved(out);
     moved = p - deviation * nearer.normal;
     return true;

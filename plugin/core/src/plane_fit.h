@@ -241,21 +241,25 @@ inline PlaneFit fitAndProject(PointsView points, std::size_t i, const std::uint3
 
 // Thin parts: two sheets of a point's neighbours are the faces of one when the widest gap between their heights
 // exceeds kSheetGapSpreads times the larger of their spreads (standard deviations of the heights), each holds at
-// least kSheetMinPoints and kSheetMinShare of the neighbours, and their planes' normals are at most about 26°
-// apart (kSheetMinCosine). Chosen on the stage-2 benchmark's plate (benchmarks/stage2.py) with a throwaway numpy
-// model: gaps of 3–6 spreads and shares of 0.1–0.3 all brought the plate's attached outliers within 0.5–1.2 σ at
-// noise 0.05–0.2 and moved none on the box, bunny or cow; the angle keeps the rails and scan rows of the scanner
-// benchmark's facade (a rail's points split from the next rail's, 39–64° apart) where they are.
+// least kSheetMinPoints and kSheetMinShare of the neighbours, their planes' normals are at most 15° apart
+// (kSheetMinCosine), and the point's footprint on the nearer lies within kSheetFootprintSpreads of its in-plane
+// spread (√(λ1 + λ2)) from its centre: a point pushed into a thin part has both faces around it. Chosen on the
+// stage-2 benchmark's plate (benchmarks/stage2.py) with a throwaway numpy model: gaps of 3–6 spreads and shares
+// of 0.1–0.3 all brought the plate's attached outliers within 0.5–1.2 σ at noise 0.05–0.2 and moved none on the
+// box, bunny or cow; the angle and the footprint on scanner-benchmark scans (facade medium 1, facade fine 1 and
+// 6), where without them rails and scan rows (17–64° apart) and canopy leaves between two others (footprints
+// 0.7–1.0 spreads off) moved 10–19 σ off their surfaces; the plate's moves had footprints of 0.02–0.61.
 constexpr double kSheetGapSpreads = 4.0;
 constexpr double kSheetMinShare = 0.2;
 constexpr int kSheetMinPoints = 3;
-constexpr double kSheetMinCosine = 0.9;
+constexpr double kSheetMinCosine = 0.966;
+constexpr double kSheetFootprintSpreads = 0.5;
 
 /// Stage 2's second look at a point whose own surface fails the guard. Its \p count sorted \p neighbors,
 /// split by their heights along \p across (the normal of its nearest neighbour's plane: its own plane, fitted
 /// across both faces of a thin part, has none to give) at their widest gap, may form two parallel sheets with
-/// the point in neither (between them or beyond both): the faces of a thin part, and the point an attached
-/// outlier pushed into it, which neither face's fit saw. Then the point moves onto the nearer sheet's plane,
+/// the point in neither (between them or beyond both) but over the nearer: the faces of a thin part, and the point
+/// an attached outlier pushed into it, which neither face's fit saw. Then the point moves onto the nearer sheet's plane,
 /// along its normal, when it lies off it by more than \p min_deviation_sigmas of the sheet's √λ0; a point of
 /// either face, or at an edge (whose neighbours' heights leave no such gap), stays. \p heights is scratch.
 /// Writes the move to \p out and returns true, or returns false and leaves \p out.
