@@ -284,9 +284,10 @@ QString FilterPcOutlierPlugin::filterInfo(ActionIDType filter) const {
                    "from both than twice the neighbours' own deviation move, so the surface keeps its scanner "
                    "noise. The guard: a vertex moves only where its neighbourhood fits its surface well for this "
                    "cloud's noise (the edge guard, raised to a multiple of the cloud's median), so edges and "
-                   "corners stay sharp; edge guard 1, 1 plane scale, 0 sigmas and no quadrics project every "
-                   "vertex onto its plane, as in the paper. Vertices whose neighbourhood is a line or a single "
-                   "point stay put. "
+                   "corners stay sharp. A vertex the guard stops because its neighbourhood holds both faces of a "
+                   "thin part, the vertex in neither, moves onto the nearer face (the second look). Edge guard 1, "
+                   "1 plane scale, 0 sigmas, no quadrics and no second look project every vertex onto its plane, "
+                   "as in the paper. Vertices whose neighbourhood is a line or a single point stay put. "
                    "Face normals are recomputed; point-cloud normals are left as they were.") +
                kCitation;
     case FP_PC_TWO_STAGE:
