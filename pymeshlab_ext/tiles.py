@@ -64,6 +64,11 @@ HALO_THINNED = 200_000
 LATE_SHARE = 0.01
 """When at most this share of a tile's points reached beyond its halo (strays far from everything), they are
 judged in windows of their own rather than the tile again with a wider halo."""
+LATE_LAYERS = 2
+"""A late window scores its late points' neighbours, then up to this many layers more around the points whose pro a
+decision read, then all of it: since a point inside a volume of kept points stays (pco::kInsideVolume…), the pro a
+stray's decision reads can spread through its whole window, and a layer at a time took one stage-1 run per layer
+(a generated survey of 4 × 50 000 points: 205 runs in 110 s of clean; with 2 layers 8.1 s)."""
 NEAR_CELLS = 32
 """Windows around scattered points measure distances from cells of their radius over this, not from each point:
 one search a cell, for margins at most two half diagonals (5 % of the radius) short of the exact ones, within
@@ -500,6 +505,7 @@ def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, 
         tree = cKDTree(window["xyz"], balanced_tree=False, compact_nodes=False)
         scored = np.zeros(len(window["ids"]), bool)
         scored[tree.query(window["xyz"][window["own"]], min(k + 1, len(window["ids"])))[1].ravel()] = True
+        layers = 0
         while True:
             ms = _mesh_set(window, np.where(window["own"], OWN, np.where(scored, SCORED, NEIGHBOUR)))
             ms.apply_filter("meshing_remove_duplicate_vertices")
@@ -518,12 +524,14 @@ def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, 
             done |= exact
             if done.all() or (seen >= window["margin"][rows[mine]][~exact]).any() or scored.all():
                 return done  # all judged, or stage 1 looked beyond the window, or read all of it
-            # A decision read the pro of neighbour-only points: score a layer of neighbours more, or all once
-            # the layers stop growing.
+            # A decision read the pro of neighbour-only points: score a layer of neighbours more, LATE_LAYERS
+            # times, or all once the layers stop growing.
             before = scored.sum()
-            seeds = np.concatenate([rows[mine][~exact], np.flatnonzero(scored)])
-            scored[tree.query(window["xyz"][seeds], k + 1)[1].ravel()] = True
-            if scored.sum() == before:
+            layers += 1
+            if layers <= LATE_LAYERS:
+                seeds = np.concatenate([rows[mine][~exact], np.flatnonzero(scored)])
+                scored[tree.query(window["xyz"][seeds], k + 1)[1].ravel()] = True
+            if layers > LATE_LAYERS or scored.sum() == before:
                 scored[:] = True
 
     _until_exact(grid, tile, own["xyz"][late], ids, reach, load, judge)
