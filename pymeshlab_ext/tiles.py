@@ -64,11 +64,19 @@ HALO_THINNED = 200_000
 LATE_SHARE = 0.01
 """When at most this share of a tile's points reached beyond its halo (strays far from everything), they are
 judged in windows of their own rather than the tile again with a wider halo."""
+LATE_WINDOW_REACHES = 2.2
+"""A late window holds the points within this many times the widest reach of its late points' searches: since a
+point inside a volume of kept points stays (pco::kInsideVolume…), a stray's decision reads its neighbours'
+verdicts, each of which reads as far again (two reaches and a tenth; with 1.1, on the benchmark's generated survey,
+benchmarks/tiled.py, a third of an interior tile's late points were left inexact and a second window twice as wide
+judged them: 1 606 late points in 29 s on one thread, 15 s with 2.2)."""
 LATE_LAYERS = 2
 """A late window scores its late points' neighbours, then up to this many layers more around the points whose pro a
-decision read, then all of it: since a point inside a volume of kept points stays (pco::kInsideVolume…), the pro a
-stray's decision reads can spread through its whole window, and a layer at a time took one stage-1 run per layer
-(a generated survey of 4 × 50 000 points: 205 runs in 110 s of clean; with 2 layers 8.1 s)."""
+decision read while each layer judges more points exactly, then all of it (or, short of the whole cloud, a wider
+window once a layer judged no more): the pro a stray's decision reads can spread through its whole window, and a
+layer at a time took one stage-1 run per layer (a generated survey of 4 × 50 000 points: 205 runs in 110 s of
+clean; with 2 layers 8.1 s; an interior tile of the benchmark's survey: 46 s for its late points with the layers
+alone, 29 s stopping where a layer judged no more)."""
 NEAR_CELLS = 32
 """Windows around scattered points measure distances from cells of their radius over this, not from each point:
 one search a cell, for margins at most two half diagonals (5 % of the radius) short of the exact ones, within
@@ -444,7 +452,7 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
             mesh.vertex_custom_scalar_attribute_array(PLANE_EXACT_ATTRIBUTE)[mine] == 0)
     _free_attributes(ms)
     if len(late):
-        reason[late] = _late_stage1(grid, tile, load, own, late, 1.1 * float(reach.max()), params)
+        reason[late] = _late_stage1(grid, tile, load, own, late, LATE_WINDOW_REACHES * float(reach.max()), params)
         moved[late], variation[late], sheet[late] = own["xyz"][late], np.nan, own["xyz"][late]
         pending[late] = params["project"] and reason[late] == 0
     _save(work_path / "tiles" / f"{_tile_name(tile)}.npz", ids=own["ids"], duplicate=duplicate, reason=reason,
@@ -521,9 +529,11 @@ def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, 
             seen = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
             reasons[here[exact]] = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine][exact]
             _free_attributes(ms)
+            progressed = (exact & ~done).any()
             done |= exact
-            if done.all() or (seen >= window["margin"][rows[mine]][~exact]).any() or scored.all():
-                return done  # all judged, or stage 1 looked beyond the window, or read all of it
+            if (done.all() or (seen >= window["margin"][rows[mine]][~exact]).any() or scored.all()
+                    or (layers and not progressed and not whole)):
+                return done  # all judged, or stage 1 looked beyond the window, read all of it or no more
             # A decision read the pro of neighbour-only points: score a layer of neighbours more, LATE_LAYERS
             # times, or all once the layers stop growing.
             before = scored.sum()
