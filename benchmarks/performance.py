@@ -76,22 +76,25 @@ def main() -> None:
             make_cloud(n, path)
             for method in METHODS:
                 if f"{method}:{n}" in args.skip:
+                    results[method, n] = {"skipped": True}
                     continue
                 print(f"{n} {method} ...", file=sys.stderr, flush=True)
                 results[method, n] = run(method, path, args.k)
             path.unlink()
-    write_report(results, args.sizes, args.k)
+    write_report(results, args.sizes, args.k, " ".join([".venv/bin/python", "benchmarks/performance.py", *sys.argv[1:]]))
 
 
 def cell(result, key="seconds"):
     if result is None:
         return "failed"
+    if result.get("skipped"):
+        return "not run"
     if result.get("timeout"):
         return f"> {TIMEOUT_SECONDS} s"
     return f"{result[key]:.2f}"
 
 
-def write_report(results, sizes, k) -> None:
+def write_report(results, sizes, k, command: str) -> None:
     lines = [f"All methods k = {k}, all cores (PCL is single-threaded). Seconds of filtering (loading excluded).", ""]
     lines += ["| method | " + " | ".join(f"{n:,}" for n in sizes) + " |", "|---" * (len(sizes) + 1) + "|"]
     for method in METHODS:
@@ -100,7 +103,7 @@ def write_report(results, sizes, k) -> None:
 
     def ratio(a, b, n):
         ra, rb = results.get((a, n)), results.get((b, n))
-        if not ra or not rb or ra.get("timeout") or rb.get("timeout") or not np.isfinite(rb["seconds"]):
+        if not ra or not rb or any(r.get("timeout") or r.get("skipped") for r in (ra, rb)) or not np.isfinite(rb["seconds"]):
             return "–"
         return f"{ra['seconds'] / rb['seconds']:.2f}"
 
@@ -119,7 +122,7 @@ def write_report(results, sizes, k) -> None:
         row = []
         for n in sizes:
             r = results.get((method, n))
-            if not r or r.get("timeout"):
+            if not r or r.get("timeout") or r.get("skipped"):
                 row.append("–")
             else:
                 extra = r["peak_rss_kb"] - r.get("rss_before_kb", 0)
@@ -128,7 +131,7 @@ def write_report(results, sizes, k) -> None:
     lines += ["", "![time against N](performance.png)"]
     figure(results, sizes)
     replace_section(HERE / "RESULTS.md", "performance", "\n".join(lines),
-                    "Regenerate with `.venv/bin/python benchmarks/performance.py`.")
+                    f"Regenerate with `{command}`.")
 
 
 def figure(results, sizes) -> None:
@@ -141,6 +144,7 @@ def figure(results, sizes) -> None:
     for method in METHODS:
         points = [(n, results[method, n]["seconds"]) for n in sizes
                   if results.get((method, n)) and not results[method, n].get("timeout")
+                  and not results[method, n].get("skipped")
                   and np.isfinite(results[method, n]["seconds"])]
         if points:
             ax.loglog(*zip(*points), marker="o", label=method)

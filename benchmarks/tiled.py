@@ -9,7 +9,8 @@ Generates survey tiles on disk (50 m × 50 m, 2 M points each by default: wavy g
 canopy volume, 0.2 % strays in the air, scanner noise), cleans ``--tiles`` of them as one cloud in tiles
 of ``--tile-size`` (35 m: about 1 M points) on a LocalCluster of ``--workers`` single-threaded workers, and
 ``--one-process-tiles`` of them merged in one process (the two-stage filter on every core). Prints a
-Markdown table. Needs the disk for about 170 bytes per point.
+Markdown table. Needs the disk for about 170 bytes per point. With ``--profile-tile N``, cleans tile N alone
+in this process instead (OMP_NUM_THREADS=1 .venv/bin/python benchmarks/tiled.py --folder F --profile-tile 55).
 """
 from __future__ import annotations
 
@@ -99,6 +100,47 @@ def one_process(paths: list[Path]) -> tuple[int, float]:
     return points, time.perf_counter() - start
 
 
+def profile_tile(paths: list[Path], folder: Path, tile_size: float, tile: int) -> None:
+    """Splits the survey into tiles of ``tile_size`` (in this process) and cleans ``tile`` alone, timing its late
+    windows: where the clean pass's time goes."""
+    import json
+
+    from pymeshlab_ext import pipelines, tiles
+
+    work = folder / "profile-work"
+    shutil.rmtree(work, ignore_errors=True)
+    parts = [(path, start, count) for path in paths for start, count in tiles._read_parts(path)]
+    described = [tiles._bounds_task(str(path), start, count) for path, start, count in parts]
+    counts = [n for n, _, _ in described]
+    grid = tiles.Grid(tuple(np.min([lo for _, lo, _ in described], axis=0)),
+                      tuple(np.max([hi for _, _, hi in described], axis=0)), tile_size)
+    first_ids = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+    for part, (path, start, count) in enumerate(parts):
+        tiles._split_task(str(path), start, count, int(first_ids[part]), part, grid, str(work))
+    (work / "tiles").mkdir()
+    values = pipelines.two_stage_defaults()
+    params = {name: value for name, value in values.items() if name not in ("use_viewpoint", "viewpoint", "delete_outliers")}
+    params.update(project=True, estimate_viewpoint=False,
+                  density_scale=pipelines.DENSITY_SCALE_NAMES.index(values["density_scale"]))
+    late_seconds = []
+    judge_late = tiles._late_stage1
+
+    def timed_late(*arguments):
+        began = time.perf_counter()
+        reasons = judge_late(*arguments)
+        late_seconds.append(time.perf_counter() - began)
+        return reasons
+
+    tiles._late_stage1 = timed_late
+    began = time.perf_counter()
+    result = tiles._clean_tile_task(tile, grid, str(work), params)
+    seconds = time.perf_counter() - began
+    shutil.rmtree(work)
+    print(json.dumps({"tile": tile, "own_points": result["points"], "late_points": result["late"],
+                      "pending_planes": result["pending"], "clean_seconds": round(seconds, 1),
+                      "late_seconds": round(sum(late_seconds), 1)}))
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--tiles", type=int, default=50)
@@ -108,6 +150,9 @@ def main() -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--worker-memory", default="4GB")
     parser.add_argument("--folder", type=Path, help="where to generate (default: a temporary folder, removed)")
+    parser.add_argument("--profile-tile", type=int, metavar="TILE",
+                        help="instead: clean this tile of the survey alone in this process (run it with OMP_NUM_THREADS=1 "
+                             "for one worker's time) and print where its time goes")
     args = parser.parse_args()
 
     from distributed import Client
@@ -125,6 +170,9 @@ def main() -> int:
                    for p, (ix, iy) in zip(paths, positions) if not p.exists()]
         client.gather(futures)
         print(f"generated {len(paths)} tiles in {inputs}", file=sys.stderr)
+        if args.profile_tile is not None:
+            profile_tile(paths, folder, args.tile_size, args.profile_tile)
+            return 0
         out = folder / "cleaned"
         shutil.rmtree(out, ignore_errors=True)
         start = time.perf_counter()

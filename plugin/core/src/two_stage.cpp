@@ -27,8 +27,8 @@ std::size_t estimatedWorkingBytes(std::size_t n, const DensityParams& density, c
         std::min(density.k_neighbors, project ? detail::planeNeighbours(plane, n) + kPlaneSpare : kGraphNeighbors);
     // Index: coordinates, Morton order both ways, nanoflann's permutation and nodes (~64 B per
     // leaf of up to 20 points). Stage 1: d̄, spacing, pro, flags, union-find and grouping, neighbour
-    // rows, and one block of neighbour lists. Output: the kept coordinates. Measured 258–270 B per
-    // point at k = 50 with three plane scales, 100 k to 5 M points (benchmarks/RESULTS.md).
+    // rows, and one block of neighbour lists. Output: the kept coordinates. Measured 284–310 B per
+    // point at k = 50 with three plane scales and the second look, 100 k to 20 M points (benchmarks/RESULTS.md).
     const std::size_t per_point = 24 + 8 + 4 + 8 + 2 * 8 + 8 + 3 + 3 * 4 + 4 * static_cast<std::size_t>(std::max(stored, 1)) + 24;
     const int k = std::max(density.k_neighbors, 1);
     const std::size_t block = detail::blockPoints(n, k) * 4 * static_cast<std::size_t>(k);
