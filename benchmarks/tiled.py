@@ -109,19 +109,11 @@ def profile_tile(paths: list[Path], folder: Path, tile_size: float, tile: int) -
 
     work = folder / "profile-work"
     shutil.rmtree(work, ignore_errors=True)
-    parts = [(path, start, count) for path in paths for start, count in tiles._read_parts(path)]
-    described = [tiles._bounds_task(str(path), start, count) for path, start, count in parts]
-    counts = [n for n, _, _ in described]
-    grid = tiles.Grid(tuple(np.min([lo for _, lo, _ in described], axis=0)),
-                      tuple(np.max([hi for _, _, hi in described], axis=0)), tile_size)
-    first_ids = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-    for part, (path, start, count) in enumerate(parts):
-        tiles._split_task(str(path), start, count, int(first_ids[part]), part, grid, str(work))
+    work.mkdir(parents=True)
+    grid, _ = tiles._split(paths, work, tile_size, lambda _, function, argument_lists: list(
+        tiles._serial(function, argument_lists)))
     (work / "tiles").mkdir()
-    values = pipelines.two_stage_defaults()
-    params = {name: value for name, value in values.items() if name not in ("use_viewpoint", "viewpoint", "delete_outliers")}
-    params.update(project=True, estimate_viewpoint=False,
-                  density_scale=pipelines.DENSITY_SCALE_NAMES.index(values["density_scale"]))
+    params = tiles._filter_params({**pipelines.two_stage_defaults(), "project": True})
     late_seconds = []
     judge_late = tiles._late_stage1
 

@@ -67,16 +67,16 @@ judged in windows of their own rather than the tile again with a wider halo."""
 LATE_WINDOW_REACHES = 2.2
 """A late window holds the points within this many times the widest reach of its late points' searches: since a
 point inside a volume of kept points stays (pco::kInsideVolume…), a stray's decision reads its neighbours'
-verdicts, each of which reads as far again (two reaches and a tenth; with 1.1, on the benchmark's generated survey,
-benchmarks/tiled.py, a third of an interior tile's late points were left inexact and a second window twice as wide
-judged them: 1 606 late points in 29 s on one thread, 15 s with 2.2)."""
+verdicts, each of which reads as far again (two reaches and a tenth; with 1.1, a third of the late points of an
+interior tile of the benchmark's survey were left inexact and a second window twice as wide judged them: its 1 606
+late points took 29 s on one thread, and take 17–19 s with 2.2, benchmarks/tiled.py --profile-tile 55)."""
 LATE_LAYERS = 2
 """A late window scores its late points' neighbours, then up to this many layers more around the points whose pro a
 decision read while each layer judges more points exactly, then all of it (or, short of the whole cloud, a wider
 window once a layer judged no more): the pro a stray's decision reads can spread through its whole window, and a
-layer at a time took one stage-1 run per layer (a generated survey of 4 × 50 000 points: 205 runs in 110 s of
-clean; with 2 layers 8.1 s; an interior tile of the benchmark's survey: 46 s for its late points with the layers
-alone, 29 s stopping where a layer judged no more)."""
+layer at a time took one stage-1 run per layer (a generated survey of 4 × 50 000 points, measured with a throwaway
+script: 205 runs in 110 s of clean, 8.1 s with 2 layers; the interior tile above: 46 s for its late points with
+the layers alone, 29 s stopping where a layer judged no more)."""
 NEAR_CELLS = 32
 """Windows around scattered points measure distances from cells of their radius over this, not from each point:
 one search a cell, for margins at most two half diagonals (5 % of the radius) short of the exact ones, within
@@ -782,6 +782,47 @@ def check_params(params: dict) -> None:
         raise ValueError(f"density_scale must be one of {DENSITY_SCALE_NAMES}, got {scale!r}")
 
 
+def _filter_params(values: dict) -> dict:
+    """The two-stage filter's parameters for a tile's window, from the run's ``values`` (pipelines.two_stage_defaults
+    and the caller's): no viewpoint, the outliers left in place, the density scale as the filter's index."""
+    from .pipelines import DENSITY_SCALE_NAMES
+
+    params = {name: value for name, value in values.items()
+              if name not in ("use_viewpoint", "viewpoint", "delete_outliers")}
+    params["estimate_viewpoint"] = False
+    params["density_scale"] = DENSITY_SCALE_NAMES.index(values["density_scale"])
+    return params
+
+
+def _split(inputs: list[Path], work: Path, tile_size: float, timed: Callable[[str, Callable, list[tuple]], list]
+          ) -> tuple[Grid, int]:
+    """Splits the cloud made of ``inputs`` into tiles of ``tile_size`` under ``work`` (once: a rerun reads the
+    layout it left), running the tasks through ``timed(pass, function, argument_lists)``; returns the grid and the
+    number of points."""
+    # The split: bounds and counts first (LAS headers hold them, but their bounds are rounded), then tiles.
+    parts = [(path, part_start, count) for path in inputs for part_start, count in _read_parts(path)]
+    layout_file = work / "layout.json"
+    if layout_file.exists():
+        layout = json.loads(layout_file.read_text())
+    else:
+        described = timed("bounds", _bounds_task, [(str(p), s, c) for p, s, c in parts])
+        counts = [n for n, _, _ in described]
+        low = np.min([lo for n, lo, _ in described if n], axis=0).tolist() if sum(counts) else [0.0, 0.0]
+        high = np.max([hi for n, _, hi in described if n], axis=0).tolist() if sum(counts) else [0.0, 0.0]
+        layout = {"counts": counts, "low": low, "high": high}
+    counts = layout["counts"]
+    total = int(sum(counts))
+    if total == 0:
+        raise ValueError("the inputs hold no points")
+    grid = Grid(tuple(layout["low"]), tuple(layout["high"]), float(tile_size))
+    if not layout_file.exists():
+        first_ids = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+        timed("split", _split_task, [(str(p), s, c, int(first_ids[i]), i, grid, str(work))
+                                     for i, (p, s, c) in enumerate(parts)])
+        layout_file.write_text(json.dumps(layout))
+    return grid, total
+
+
 def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile_size: float, client=None,
                 work: str | os.PathLike | None = None, keep_work: bool = False, project: bool = True,
                 progress: Callable[[str, int, int, float], None] | None = None, **params) -> TiledRun:
@@ -792,7 +833,7 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     total, seconds, points)`` is called as tasks finish (points: those of the tiles done, where the pass
     counts them). The result equals :func:`pipelines.clean_pipeline` with ``estimate_viewpoint=False``
     on the whole cloud."""
-    from .pipelines import DENSITY_SCALE_NAMES, two_stage_defaults
+    from .pipelines import two_stage_defaults
 
     start = time.perf_counter()
     inputs = [Path(p) for p in inputs]
@@ -813,10 +854,7 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
         raise TypeError(f"clean_tiled: unknown parameters {sorted(unknown)}")
     values = {**defaults, **params}
     values["project"] = project = bool(values["project"]) and project
-    filter_params = {name: value for name, value in values.items()
-                     if name not in ("use_viewpoint", "viewpoint", "delete_outliers")}
-    filter_params["estimate_viewpoint"] = False
-    filter_params["density_scale"] = DENSITY_SCALE_NAMES.index(values["density_scale"])
+    filter_params = _filter_params(values)
 
     output = Path(output)
     output.mkdir(parents=True, exist_ok=True)
@@ -845,27 +883,7 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
         seconds[name] = seconds.get(name, 0.0) + time.perf_counter() - began
         return results
 
-    # The split: bounds and counts first (LAS headers hold them, but their bounds are rounded), then tiles.
-    parts = [(path, part_start, count) for path in inputs for part_start, count in _read_parts(path)]
-    layout_file = work / "layout.json"
-    if layout_file.exists():
-        layout = json.loads(layout_file.read_text())
-    else:
-        described = timed("bounds", _bounds_task, [(str(p), s, c) for p, s, c in parts])
-        counts = [n for n, _, _ in described]
-        low = np.min([lo for n, lo, _ in described if n], axis=0).tolist() if sum(counts) else [0.0, 0.0]
-        high = np.max([hi for n, _, hi in described if n], axis=0).tolist() if sum(counts) else [0.0, 0.0]
-        layout = {"counts": counts, "low": low, "high": high}
-    counts = layout["counts"]
-    total = int(sum(counts))
-    if total == 0:
-        raise ValueError("the inputs hold no points")
-    grid = Grid(tuple(layout["low"]), tuple(layout["high"]), float(tile_size))
-    if not layout_file.exists():
-        first_ids = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-        timed("split", _split_task, [(str(p), s, c, int(first_ids[i]), i, grid, str(work))
-                                     for i, (p, s, c) in enumerate(parts)])
-        layout_file.write_text(json.dumps(layout))
+    grid, total = _split(inputs, work, tile_size, timed)
     tiles = sorted(int(d.name[4:]) for d in (work / "points").iterdir() if d.is_dir())
 
     def pending(stage: str) -> list[int]:
