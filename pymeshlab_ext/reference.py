@@ -35,6 +35,8 @@ _VIEWPOINT_MAX_DISTANCE = 10.0
 VEIL_SHEET_NEIGHBORS, VEIL_SHEET_SPREAD, VEIL_SHEET_COSINE = 10, 0.2, 0.03  # kVeilSheet… in pco/types.h
 VEIL_SHEET_RATIO, VEIL_LINE_DEGREES = 2.0, 150.0
 VEIL_CONTINUATION_STEPS, VEIL_UNCONTINUED_RATIO, VEIL_UNCONTINUED_FLATNESS = 1.5, 1.0, 0.05  # kVeil… in pco/types.h
+VEIL_RAY_NEIGHBORS, VEIL_RAY_RANGE_STEPS, VEIL_RAY_ALIGN_STEPS, VEIL_RAY_FLATNESS = 8, 1.0, 0.5, 0.02  # kVeilRay…
+_RAY_CHUNK = 20000  # points per chunk of the first-order test (its arrays hold 8 × 8 rays per point)
 LINE_NEIGHBORS, LINE_DEGREES, LINE_SIDE_MEMBERS, LINE_SIGHT_DEGREES = 10, 5.0, 2, 20.0  # kLine… in pco/types.h
 VOLUME_VARIATION, VOLUME_REMOVED_SHARE = 0.1, 0.1  # kVolume…
 INSIDE_VOLUME_REMOVED_SHARE, INSIDE_VOLUME_SIGMAS, INSIDE_VOLUME_GAP_RATIO = 0.2, 1.0, 1.25  # kInsideVolume…
@@ -463,7 +465,8 @@ def veil_points(points, k_neighbors: int, viewpoint) -> tuple[np.ndarray, float]
     its mean range difference exceeds ``VEIL_UNCONTINUED_RATIO`` steps where none of its k neighbours continues it
     (its ray, as the chord between unit rays, within ``VEIL_CONTINUATION_STEPS`` steps and its range within
     ``VEIL_RATIO`` steps of the point's) and it and its k neighbours have a surface variation of at most
-    ``VEIL_UNCONTINUED_FLATNESS``."""
+    ``VEIL_UNCONTINUED_FLATNESS``; or, at most ``VEIL_RAY_FLATNESS``, where no adjacent ray continues it either
+    (:func:`_uncontinued_by_rays`)."""
     pts = _as_points(points)
     viewpoint = np.asarray(viewpoint, dtype=np.float64)
     if not np.all(np.isfinite(viewpoint)):
@@ -488,7 +491,43 @@ def veil_points(points, k_neighbors: int, viewpoint) -> tuple[np.ndarray, float]
     uncontinued = np.flatnonzero(~veil & seen & (radial > VEIL_UNCONTINUED_RATIO * step) & (continued_at > step))
     if len(uncontinued):
         veil[uncontinued] = _surface_variation(pts, uncontinued, idx[uncontinued]) <= VEIL_UNCONTINUED_FLATNESS
+    by_rays = np.flatnonzero(~veil & (radial > VEIL_UNCONTINUED_RATIO * step) &
+                               _uncontinued_by_rays(pts, viewpoint, distance, step))
+    if len(by_rays):
+        veil[by_rays] = _surface_variation(pts, by_rays, idx[by_rays]) <= VEIL_RAY_FLATNESS
     return veil, step
+
+
+def _uncontinued_by_rays(pts, viewpoint, distance, step) -> np.ndarray:
+    """The points seen from ``viewpoint`` (at ``distance``) that no adjacent ray continues: of their
+    ``VEIL_RAY_NEIGHBORS`` nearest rays (unit vectors from the viewpoint, the point's own dropped by index) within
+    ``VEIL_CONTINUATION_STEPS`` angular ``step`` s, none returns within ``VEIL_RAY_RANGE_STEPS`` steps (times the
+    range) of the point's range, and none (q1) lines up with the one of its own such rays (q2, the first nearest to
+    the ray beyond q1, 2 q1 − p, within ``VEIL_RAY_ALIGN_STEPS`` steps of it) so that 2 r1 − r2 lies within that of
+    the point's range: the range does not continue, flat or in a straight line, onto any side."""
+    n = len(pts)
+    seen = distance > 0
+    count = min(VEIL_RAY_NEIGHBORS, n - 1)
+    if count < 1:
+        return np.zeros(n, dtype=bool)
+    rays = np.where(seen[:, None], (pts - viewpoint) / np.where(seen, distance, 1.0)[:, None], 0.0)
+    chord, adjacent = neighbors(rays, count)
+    usable = (chord <= VEIL_CONTINUATION_STEPS * step) & seen[adjacent] & seen[:, None]
+    tolerance = VEIL_RAY_RANGE_STEPS * step * distance
+    ranges = distance[adjacent]
+    continued = (usable & (np.abs(ranges - distance[:, None]) <= tolerance[:, None])).any(axis=1)
+    for begin in range(0, n, _RAY_CHUNK):
+        rows = slice(begin, min(n, begin + _RAY_CHUNK))
+        near = adjacent[rows]
+        beyond = adjacent[near]  # each q1's own rays
+        target = 2.0 * rays[near] - rays[rows][:, None, :]
+        gap = np.where(usable[near], np.linalg.norm(rays[beyond] - target[:, :, None, :], axis=3), np.inf)
+        pick = gap.argmin(axis=2)[..., None]
+        q2 = np.take_along_axis(beyond, pick, 2)[..., 0]
+        aligned = np.take_along_axis(gap, pick, 2)[..., 0] <= VEIL_RAY_ALIGN_STEPS * step
+        linear = np.abs(2.0 * ranges[rows] - distance[q2] - distance[rows][:, None]) <= tolerance[rows][:, None]
+        continued[rows] |= (usable[rows] & aligned & linear).any(axis=1)
+    return seen & ~continued
 
 
 def estimate_viewpoint(points) -> dict:

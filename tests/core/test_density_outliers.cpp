@@ -220,6 +220,39 @@ TEST(LocalDensity, APointNoAdjacentRayContinuesIsAVeilPointAndADashedBarIsNot) {
     EXPECT_GE(found[1], total[1] * 9 / 10) << found[1] << " of " << total[1];  // fails without the rule
 }
 
+TEST(LocalDensity, AMixedPixelNoAdjacentRayContinuesIsAVeilPointAmongOthers) {
+    // The scene above with mixed pixels on three columns at the depth edge (80 % of its pixels): a mixed
+    // pixel's nearest neighbours in space are mixed pixels on nearby rays, some at about its range, which
+    // continue it; its adjacent rays hit the plate, the wall or mixed pixels at other ranges.
+    std::mt19937 rng(31);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::normal_distribution<double> noise(0.0, 0.002);
+    std::vector<double> xyz;
+    std::vector<std::uint8_t> mixed;
+    for (int row = 0; row < 75; ++row)
+        for (int column = 0; column < 100; ++column) {
+            const double az = 0.004 * (column - 50), el = 0.004 * (row - 37);
+            const double dx = std::cos(el) * std::cos(az), dy = std::cos(el) * std::sin(az), dz = std::sin(el);
+            const bool is_mixed = column >= 49 && column <= 51 && u(rng) < 0.8;
+            double t = (az >= 0 ? 6.0 : 10.0) / dx;
+            if (is_mixed) t = (6.0 + (0.15 + 0.7 * u(rng)) * 4.0) / dx;
+            t += noise(rng);
+            pco_test::append(xyz, t * dx, t * dy, t * dz);
+            mixed.push_back(is_mixed);
+        }
+    DensityParams params;
+    params.use_viewpoint = true;
+    const DensityResult result = localDensity(view(xyz), params);
+    std::size_t veil_mixed = 0, mixed_total = 0, veil_surface = 0;
+    for (std::size_t i = 0; i < mixed.size(); ++i) {
+        mixed_total += mixed[i];
+        (mixed[i] ? veil_mixed : veil_surface) += result.veil[i];
+    }
+    EXPECT_EQ(veil_surface, 0u) << "the plate, its edge and the wall stay";
+    // 157 of these 182; without the adjacent rays' test (kVeilRay…) 141.
+    EXPECT_GE(veil_mixed, mixed_total * 4 / 5) << veil_mixed << " of " << mixed_total;
+}
+
 TEST(LocalDensity, IsolatedClusterIsFlaggedWithTheNeighborhoodScale) {
     auto xyz = pco_test::noisySphere(3000, 0.002, 4);
     for (int i = 0; i < 8; ++i) pco_test::append(xyz, 0.003 * i, 0.0, 1.5);  // a tight blob above the pole

@@ -136,6 +136,25 @@ def test_a_point_no_adjacent_ray_continues_is_a_veil_point_from_one_step(monkeyp
     assert found >= before + 0.1, (found, before)  # 106 of 123 against 86
 
 
+def test_a_mixed_pixel_no_adjacent_ray_continues_is_a_veil_point_among_others(monkeypatch):
+    points, mixed = scan_with_veil()
+    # Mixed pixels on the two columns beside the edge's too: in space, a mixed pixel's nearest neighbours are then
+    # mostly mixed pixels on nearby rays, some at about its range; its adjacent rays are not.
+    rng = np.random.default_rng(5)
+    rays = points / np.linalg.norm(points, axis=1, keepdims=True)
+    azimuth = np.arctan2(rays[:, 1], rays[:, 0])
+    beside = (np.abs(np.abs(azimuth) - 0.004) < 0.001) & (rng.random(len(points)) < 0.8)
+    near, far = 6.0 / rays[beside, 0], 10.0 / rays[beside, 0]
+    points = points.copy()
+    points[beside] = rays[beside] * (near + rng.uniform(0.15, 0.85, beside.sum()) * (far - near))[:, None]
+    mixed = mixed | beside
+    veil, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
+    assert not veil[~mixed].any()  # the plate, its edge and the wall stay
+    monkeypatch.setattr(ref, "VEIL_RAY_FLATNESS", -1.0)  # without the adjacent rays' test
+    before, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
+    assert veil[mixed].mean() >= before[mixed].mean() + 0.05, (veil[mixed].mean(), before[mixed].mean())  # 172 of 196, 157
+
+
 def test_the_station_of_a_scan_is_estimated_and_evenly_sampled_clouds_have_none():
     points, mixed = station_scan((3.0, -2.0, 1.0))
     estimate = ref.estimate_viewpoint(points)

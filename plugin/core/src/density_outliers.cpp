@@ -266,12 +266,78 @@ void withNearest(const KnnIndex& index, const std::vector<std::uint32_t>& points
     }
 }
 
-/// DensityResult::veil by position, from what each point looks like from the scanner (\p seen) and the
-/// cloud's angular \p step: a range gap over kVeilRatio steps (kVeilSheetRatio on a sheet along the line of
+/// By position: 1 for the points seen from \p viewpoint that no adjacent ray continues (kVeilRay…): of their
+/// kVeilRayNeighbors nearest rays within kVeilContinuationSteps angular \p step s, none returns within
+/// kVeilRayRangeSteps steps of their range, flat or in a straight line with the next ray beyond.
+std::vector<std::uint8_t> uncontinuedByRays(PointsView points, const std::array<double, 3>& viewpoint, double step,
+                                            int threads) {
+    const std::size_t n = points.size;
+    std::vector<double> rays(3 * n, 0.0), range(n);
+    for (std::size_t s = 0; s < n; ++s) {
+        range[s] = distance(points.point(s), viewpoint.data());
+        if (range[s] > 0.0)
+            for (int c = 0; c < 3; ++c) rays[3 * s + c] = (points.point(s)[c] - viewpoint[c]) / range[s];
+    }
+    std::vector<std::uint8_t> uncontinued(n, 0);
+    const int count = static_cast<int>(std::min<std::size_t>(kVeilRayNeighbors, n > 0 ? n - 1 : 0));
+    if (count < 1) return uncontinued;
+    const KnnIndex ray_index(PointsView{rays.data(), n});  // the caller's indices are the points' positions
+    // Each point's usable adjacent rays (seen, within reach), nearest first; the rest of its row is kNoRay.
+    constexpr std::uint32_t kNoRay = std::numeric_limits<std::uint32_t>::max();
+    std::vector<std::uint32_t> adjacent(n * count, kNoRay);
+    const double reach_sq = kVeilContinuationSteps * step * kVeilContinuationSteps * step;
+    const long long total = static_cast<long long>(n);
+#pragma omp parallel num_threads(threads)
+    {
+        std::vector<std::uint32_t> found(count), scratch(count + 1);
+        std::vector<double> dist_sq(count), scratch_sq(count + 1);
+#pragma omp for schedule(dynamic, 256)
+        for (long long s = 0; s < total; ++s) {
+            if (!(range[s] > 0.0)) continue;
+            const int got = ray_index.neighborsOf(static_cast<std::size_t>(s), count, found.data(), dist_sq.data(),
+                                                  scratch.data(), scratch_sq.data());
+            std::uint32_t* row = &adjacent[static_cast<std::size_t>(s) * count];
+            for (int j = 0, kept = 0; j < got; ++j)
+                if (dist_sq[j] <= reach_sq && range[found[j]] > 0.0) row[kept++] = found[j];
+        }
+    }
+    const auto ray = [&](std::uint32_t s) { return Eigen::Map<const Eigen::Vector3d>(&rays[3 * s]); };
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 256)
+    for (long long s = 0; s < total; ++s) {
+        if (!(range[s] > 0.0)) continue;
+        const double tolerance = kVeilRayRangeSteps * step * range[s];
+        const std::uint32_t* row = &adjacent[static_cast<std::size_t>(s) * count];
+        bool continued = false;
+        for (int a = 0; a < count && row[a] != kNoRay && !continued; ++a)
+            continued = std::abs(range[row[a]] - range[s]) <= tolerance;
+        for (int a = 0; a < count && row[a] != kNoRay && !continued; ++a) {
+            const std::uint32_t q1 = row[a];
+            const Eigen::Vector3d beyond = 2.0 * ray(q1) - ray(static_cast<std::uint32_t>(s));
+            const std::uint32_t* next = &adjacent[static_cast<std::size_t>(q1) * count];
+            std::uint32_t q2 = kNoRay;
+            double nearest_sq = std::numeric_limits<double>::infinity();
+            for (int b = 0; b < count && next[b] != kNoRay; ++b) {
+                const double gap_sq = (ray(next[b]) - beyond).squaredNorm();
+                if (gap_sq < nearest_sq) {
+                    nearest_sq = gap_sq;
+                    q2 = next[b];
+                }
+            }
+            continued = q2 != kNoRay && std::sqrt(nearest_sq) <= kVeilRayAlignSteps * step &&
+                        std::abs(2.0 * range[q1] - range[q2] - range[s]) <= tolerance;
+        }
+        uncontinued[s] = !continued;
+    }
+    return uncontinued;
+}
+
+/// DensityResult::veil by position, from what each point looks like from the scanner (\p seen) at \p viewpoint and
+/// the cloud's angular \p step: a range gap over kVeilRatio steps (kVeilSheetRatio on a sheet along the line of
 /// sight), or over kVeilUncontinuedRatio steps where no neighbour continues the point and it and its \p k
-/// nearest neighbours lie nearly on a sheet or a line (kVeilUncontinuedFlatness).
-std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<SeenFromScanner>& seen, double step,
-                                     int k, int threads) {
+/// nearest neighbours lie nearly on a sheet or a line (kVeilUncontinuedFlatness), or, lying flatter
+/// (kVeilRayFlatness), where no adjacent ray continues it either (uncontinuedByRays).
+std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<SeenFromScanner>& seen,
+                                     const std::array<double, 3>& viewpoint, double step, int k, int threads) {
     const std::size_t n = seen.size();
     std::vector<std::uint8_t> veil(n);
     std::vector<std::uint32_t> uncontinued;
@@ -284,6 +350,14 @@ std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<Se
     const PointsView points = index.orderedPoints();
     withNearest(index, uncontinued, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
         veil[s] = surfaceVariationAround(points, s, found, got) <= kVeilUncontinuedFlatness;
+    });
+    const std::vector<std::uint8_t> by_rays = uncontinuedByRays(points, viewpoint, step, threads);
+    std::vector<std::uint32_t> candidates;
+    for (std::size_t s = 0; s < n; ++s)
+        if (!veil[s] && by_rays[s] && seen[s].radial_gap > kVeilUncontinuedRatio * step)
+            candidates.push_back(static_cast<std::uint32_t>(s));
+    withNearest(index, candidates, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
+        veil[s] = surfaceVariationAround(points, s, found, got) <= kVeilRayFlatness;
     });
     return veil;
 }
@@ -931,7 +1005,7 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
         std::vector<double> spacings(n);
         for (std::size_t s = 0; s < n; ++s) spacings[s] = visitor.seen[s].spacing;
         out.density.angular_step = detail::medianOf(spacings);
-        out.density.veil = veilPoints(index, visitor.seen, out.density.angular_step, k, threads);
+        out.density.veil = veilPoints(index, visitor.seen, params.viewpoint, out.density.angular_step, k, threads);
     }
     // In a window, by position: whether dense (below) is the whole cloud's, its pro and structure test both.
     std::vector<std::uint8_t>& dense_exact = visitor.pro_exact;

@@ -3,6 +3,7 @@
 #include "pco/plane_projection.h"
 
 #include <cmath>
+#include <limits>
 
 #include "detail.h"
 #include "pco/knn_index.h"
@@ -12,19 +13,31 @@ namespace pco {
 
 namespace {
 
-/// One thread's buffers for a point's k nearest neighbours, by position.
+/// One thread's buffers for a point's k nearest neighbours, by position. A thread's successive positions are
+/// mostly neighbours: the last full search bounds the next (kNearestBoundSq), which leaves its result unchanged.
 struct Search {
     Search(const KnnIndex& index, int k) : index(index), positions(k), dist_sq(k), scratch_positions(k + 1),
                                            scratch_dist_sq(k + 1) {}
     int of(std::size_t s) {
-        return index.neighborsOfPosition(s, static_cast<int>(positions.size()), positions.data(), dist_sq.data(),
-                                         scratch_positions.data(), scratch_dist_sq.data());
+        const int k = static_cast<int>(positions.size());
+        const PointsView points = index.orderedPoints();
+        const double bound_sq = last >= 0 ? kNearestBoundSq(points.point(s), points.point(last), last_kth_dist_sq)
+                                          : std::numeric_limits<double>::infinity();
+        const int found = index.neighborsOfPosition(s, k, positions.data(), dist_sq.data(), scratch_positions.data(),
+                                                    scratch_dist_sq.data(), bound_sq);
+        if (found == k) {
+            last = static_cast<long long>(s);
+            last_kth_dist_sq = dist_sq[k - 1];
+        }
+        return found;
     }
     const KnnIndex& index;
     std::vector<std::uint32_t> positions;
     std::vector<double> dist_sq;
     std::vector<std::uint32_t> scratch_positions;
     std::vector<double> scratch_dist_sq;
+    long long last = -1;
+    double last_kth_dist_sq = 0.0;
 };
 
 }  // namespace

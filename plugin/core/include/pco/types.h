@@ -128,6 +128,27 @@ constexpr double kVeilRatio = 3.0;
 constexpr double kVeilContinuationSteps = 1.5;
 constexpr double kVeilUncontinuedRatio = 1.0;
 constexpr double kVeilUncontinuedFlatness = 0.05;
+/// The test above reads a point's nearest neighbours in space, and a mixed pixel's are often mixed pixels on
+/// nearby rays at about its range, which continue it. Its adjacent rays do not: a point is also a veil point from
+/// kVeilUncontinuedRatio steps of mean range gap on when it and its k neighbours lie on a sheet or a line (surface
+/// variation at most kVeilRayFlatness) and of its kVeilRayNeighbors nearest rays (unit vectors from the scanner)
+/// within kVeilContinuationSteps steps none returns within kVeilRayRangeSteps steps (times its range) of its range,
+/// and none (q1) lines up with one of its own (q2, the nearest to the ray beyond q1, within kVeilRayAlignSteps
+/// steps of it) so that 2 r1 − r2 does: a surface's range continues onto an adjacent ray, flat or in a straight
+/// line (grazing ground, oblique walls); a mixed pixel's jumps to the surfaces on either side. An object's
+/// silhouette, seen at grazing incidence, curves away in range from one ray to the next: its neighbourhoods are
+/// less flat than the veil's. A wall seen through the gaps of a canopy has no adjacent ray on the wall, but its
+/// nearest neighbours lie at its range (core test WithAViewpointACanopysLeavesStay). Chosen on runs already seen
+/// (street fine, medium and coarse 1, objects fine, medium and coarse 1, facade medium 1) with a throwaway numpy
+/// model, then the reference: F1 with the viewpoint up 0.008, 0.018 and 0.029 on the street runs and 0.013 on the
+/// facade, down 0.002 and 0.001 on objects fine and medium 1, whose silhouettes lost 0.05 and 0.03 % more of their
+/// points; a flatness bound of 0.05 lost 0.09–0.19 %, no first-order continuation 0.5 %, a looser continuation for
+/// silhouettes (a range rising faster along three rays) lost the street's gain and 2.6–3.6 % of its poles, and no
+/// range gap (0.002–0.010 more F1) the wall behind the core test's canopy (benchmarks/RESULTS.md).
+constexpr int kVeilRayNeighbors = 8;
+constexpr double kVeilRayRangeSteps = 1.0;
+constexpr double kVeilRayAlignSteps = 0.5;
+constexpr double kVeilRayFlatness = 0.02;
 constexpr int kVeilSheetNeighbors = 10;
 constexpr double kVeilSheetSpread = 0.2;
 constexpr double kVeilSheetCosine = 0.03;
