@@ -249,7 +249,7 @@ TEST(LocalDensity, AMixedPixelNoAdjacentRayContinuesIsAVeilPointAmongOthers) {
         (mixed[i] ? veil_mixed : veil_surface) += result.veil[i];
     }
     EXPECT_EQ(veil_surface, 0u) << "the plate, its edge and the wall stay";
-    // 157 of these 182; without the adjacent rays' test (kVeilRay…) 141.
+    // 157 of these 182; without the nearest rays' test (kVeilRay…) 141.
     EXPECT_GE(veil_mixed, mixed_total * 4 / 5) << veil_mixed << " of " << mixed_total;
 }
 

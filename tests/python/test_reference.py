@@ -150,7 +150,7 @@ def test_a_mixed_pixel_no_adjacent_ray_continues_is_a_veil_point_among_others(mo
     mixed = mixed | beside
     veil, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
     assert not veil[~mixed].any()  # the plate, its edge and the wall stay
-    monkeypatch.setattr(ref, "VEIL_RAY_FLATNESS", -1.0)  # without the adjacent rays' test
+    monkeypatch.setattr(ref, "VEIL_RAY_FLATNESS", -1.0)  # without the nearest rays' test
     before, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
     assert veil[mixed].mean() >= before[mixed].mean() + 0.05, (veil[mixed].mean(), before[mixed].mean())  # 172 of 196, 157
 
