@@ -266,68 +266,83 @@ void withNearest(const KnnIndex& index, const std::vector<std::uint32_t>& points
     }
 }
 
-/// By position: 1 for the points seen from \p viewpoint that no adjacent ray continues (kVeilRay…): of their
+/// Of the positions \p wanted, those seen from \p viewpoint that no adjacent ray continues (kVeilRay…): of their
 /// kVeilRayNeighbors nearest rays within kVeilContinuationSteps angular \p step s, none returns within
-/// kVeilRayRangeSteps steps of their range, flat or in a straight line with the next ray beyond.
-std::vector<std::uint8_t> uncontinuedByRays(PointsView points, const std::array<double, 3>& viewpoint, double step,
-                                            int threads) {
+/// kVeilRayRangeSteps steps of their range, flat or in a straight line with the next ray beyond. Only the wanted
+/// points' rays and their adjacent rays' are searched.
+std::vector<std::uint32_t> uncontinuedByRays(PointsView points, const std::array<double, 3>& viewpoint, double step,
+                                             const std::vector<std::uint32_t>& wanted, int threads) {
     const std::size_t n = points.size;
+    const int count = static_cast<int>(std::min<std::size_t>(kVeilRayNeighbors, n > 0 ? n - 1 : 0));
+    if (count < 1 || wanted.empty()) return {};
     std::vector<double> rays(3 * n, 0.0), range(n);
     for (std::size_t s = 0; s < n; ++s) {
         range[s] = distance(points.point(s), viewpoint.data());
         if (range[s] > 0.0)
             for (int c = 0; c < 3; ++c) rays[3 * s + c] = (points.point(s)[c] - viewpoint[c]) / range[s];
     }
-    std::vector<std::uint8_t> uncontinued(n, 0);
-    const int count = static_cast<int>(std::min<std::size_t>(kVeilRayNeighbors, n > 0 ? n - 1 : 0));
-    if (count < 1) return uncontinued;
-    const KnnIndex ray_index(PointsView{rays.data(), n});  // the caller's indices are the points' positions
-    // Each point's usable adjacent rays (seen, within reach), nearest first; the rest of its row is kNoRay.
+    const KnnIndex ray_index(PointsView{rays.data(), n});  // its caller's indices are the points' positions
+    // The usable adjacent rays (seen, within reach) of the points searched, nearest first, a row each (kNoRay after
+    // the last); row_of maps a position to its row.
     constexpr std::uint32_t kNoRay = std::numeric_limits<std::uint32_t>::max();
-    std::vector<std::uint32_t> adjacent(n * count, kNoRay);
+    std::vector<std::uint32_t> row_of(n, kNoRay), searched, adjacent;
     const double reach_sq = kVeilContinuationSteps * step * kVeilContinuationSteps * step;
-    const long long total = static_cast<long long>(n);
+    const auto search = [&](const std::vector<std::uint32_t>& more) {
+        const std::size_t first = searched.size();
+        for (const std::uint32_t s : more)
+            if (row_of[s] == kNoRay && range[s] > 0.0) {
+                row_of[s] = static_cast<std::uint32_t>(searched.size());
+                searched.push_back(s);
+            }
+        adjacent.resize(searched.size() * count, kNoRay);
+        const long long total = static_cast<long long>(searched.size() - first);
 #pragma omp parallel num_threads(threads)
-    {
-        std::vector<std::uint32_t> found(count), scratch(count + 1);
-        std::vector<double> dist_sq(count), scratch_sq(count + 1);
-#pragma omp for schedule(dynamic, 256)
-        for (long long s = 0; s < total; ++s) {
-            if (!(range[s] > 0.0)) continue;
-            const int got = ray_index.neighborsOf(static_cast<std::size_t>(s), count, found.data(), dist_sq.data(),
-                                                  scratch.data(), scratch_sq.data());
-            std::uint32_t* row = &adjacent[static_cast<std::size_t>(s) * count];
-            for (int j = 0, kept = 0; j < got; ++j)
-                if (dist_sq[j] <= reach_sq && range[found[j]] > 0.0) row[kept++] = found[j];
+        {
+            std::vector<std::uint32_t> found(count), scratch(count + 1);
+            std::vector<double> dist_sq(count), scratch_sq(count + 1);
+#pragma omp for schedule(dynamic, 64)
+            for (long long c = 0; c < total; ++c) {
+                const std::size_t row = first + static_cast<std::size_t>(c);
+                const int got = ray_index.neighborsOf(searched[row], count, found.data(), dist_sq.data(),
+                                                      scratch.data(), scratch_sq.data());
+                for (int j = 0, kept = 0; j < got; ++j)
+                    if (dist_sq[j] <= reach_sq && range[found[j]] > 0.0) adjacent[row * count + kept++] = found[j];
+            }
         }
-    }
+    };
+    search(wanted);
+    std::vector<std::uint32_t> next;  // the wanted points' adjacent rays, whose own rays the straight line reads
+    for (std::size_t entry = 0; entry < adjacent.size(); ++entry)
+        if (adjacent[entry] != kNoRay) next.push_back(adjacent[entry]);
+    search(next);
     const auto ray = [&](std::uint32_t s) { return Eigen::Map<const Eigen::Vector3d>(&rays[3 * s]); };
-#pragma omp parallel for num_threads(threads) schedule(dynamic, 256)
-    for (long long s = 0; s < total; ++s) {
-        if (!(range[s] > 0.0)) continue;
+    const auto continued = [&](std::uint32_t s) {
         const double tolerance = kVeilRayRangeSteps * step * range[s];
-        const std::uint32_t* row = &adjacent[static_cast<std::size_t>(s) * count];
-        bool continued = false;
-        for (int a = 0; a < count && row[a] != kNoRay && !continued; ++a)
-            continued = std::abs(range[row[a]] - range[s]) <= tolerance;
-        for (int a = 0; a < count && row[a] != kNoRay && !continued; ++a) {
+        const std::uint32_t* row = &adjacent[static_cast<std::size_t>(row_of[s]) * count];
+        for (int a = 0; a < count && row[a] != kNoRay; ++a)
+            if (std::abs(range[row[a]] - range[s]) <= tolerance) return true;
+        for (int a = 0; a < count && row[a] != kNoRay; ++a) {
             const std::uint32_t q1 = row[a];
-            const Eigen::Vector3d beyond = 2.0 * ray(q1) - ray(static_cast<std::uint32_t>(s));
-            const std::uint32_t* next = &adjacent[static_cast<std::size_t>(q1) * count];
+            const Eigen::Vector3d beyond = 2.0 * ray(q1) - ray(s);
+            const std::uint32_t* after = &adjacent[static_cast<std::size_t>(row_of[q1]) * count];
             std::uint32_t q2 = kNoRay;
             double nearest_sq = std::numeric_limits<double>::infinity();
-            for (int b = 0; b < count && next[b] != kNoRay; ++b) {
-                const double gap_sq = (ray(next[b]) - beyond).squaredNorm();
+            for (int b = 0; b < count && after[b] != kNoRay; ++b) {
+                const double gap_sq = (ray(after[b]) - beyond).squaredNorm();
                 if (gap_sq < nearest_sq) {
                     nearest_sq = gap_sq;
-                    q2 = next[b];
+                    q2 = after[b];
                 }
             }
-            continued = q2 != kNoRay && std::sqrt(nearest_sq) <= kVeilRayAlignSteps * step &&
-                        std::abs(2.0 * range[q1] - range[q2] - range[s]) <= tolerance;
+            if (q2 != kNoRay && std::sqrt(nearest_sq) <= kVeilRayAlignSteps * step &&
+                std::abs(2.0 * range[q1] - range[q2] - range[s]) <= tolerance)
+                return true;
         }
-        uncontinued[s] = !continued;
-    }
+        return false;
+    };
+    std::vector<std::uint32_t> uncontinued;
+    for (const std::uint32_t s : wanted)
+        if (range[s] > 0.0 && !continued(s)) uncontinued.push_back(s);
     return uncontinued;
 }
 
@@ -351,11 +366,10 @@ std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<Se
     withNearest(index, uncontinued, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
         veil[s] = surfaceVariationAround(points, s, found, got) <= kVeilUncontinuedFlatness;
     });
-    const std::vector<std::uint8_t> by_rays = uncontinuedByRays(points, viewpoint, step, threads);
-    std::vector<std::uint32_t> candidates;
+    std::vector<std::uint32_t> gapped;
     for (std::size_t s = 0; s < n; ++s)
-        if (!veil[s] && by_rays[s] && seen[s].radial_gap > kVeilUncontinuedRatio * step)
-            candidates.push_back(static_cast<std::uint32_t>(s));
+        if (!veil[s] && seen[s].radial_gap > kVeilUncontinuedRatio * step) gapped.push_back(static_cast<std::uint32_t>(s));
+    const std::vector<std::uint32_t> candidates = uncontinuedByRays(points, viewpoint, step, gapped, threads);
     withNearest(index, candidates, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
         veil[s] = surfaceVariationAround(points, s, found, got) <= kVeilRayFlatness;
     });

@@ -32,9 +32,9 @@ std::size_t estimatedWorkingBytes(std::size_t n, const DensityParams& density, c
     const std::size_t per_point = 24 + 8 + 4 + 8 + 2 * 8 + 8 + 3 + 3 * 4 + 4 * static_cast<std::size_t>(std::max(stored, 1)) + 24;
     const int k = std::max(density.k_neighbors, 1);
     const std::size_t block = detail::blockPoints(n, k) * 4 * static_cast<std::size_t>(k);
-    // Spacing and gap, a copy, flags; the nearest rays' test: rays, ranges, their index (coordinates, order, nodes),
-    // kVeilRayNeighbors rays each and a flag.
-    const std::size_t rays = 24 + 8 + 24 + 8 + 4 + 4 + 4 * static_cast<std::size_t>(kVeilRayNeighbors) + 1;
+    // Spacing and gap, a copy, flags; the nearest rays' test: rays, ranges, their index (coordinates, Morton order
+    // both ways, nanoflann's permutation and nodes) and a row number each (the few rows searched are not counted).
+    const std::size_t rays = 24 + 8 + 24 + 8 + 4 + 4 + 4;
     const std::size_t veil = density.use_viewpoint || density.estimate_viewpoint ? 3 * 8 + 1 + rays : 0;
     const std::size_t guard = project ? 4 + sizeof(detail::PlaneFit) + 8 : 0;  // each kept row's input index, plane fit, a variation copy
     return n * (per_point + veil + guard) + block + (1u << 20);
