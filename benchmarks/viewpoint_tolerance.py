@@ -27,20 +27,23 @@ ERRORS_M = (0.0, 0.2, 0.5, 1.0, 2.0)
 
 
 def main() -> None:
-    lines = ["| run | station moved by (m) | F1 | mixed-pixel recall | surface loss | worst object |", "|---|---|---|---|---|---|"]
+    lines = ["| run | station moved by (m) | F1 | mixed-pixel recall | mixed off leaves | surface loss | worst object |",
+             "|---|---|---|---|---|---|---|"]
     for scene, setting, seed in RUNS:
         scan = ss.scan(scene, ss.SETTINGS[setting], seed)
+        leaf_mixed = scanner.among_leaves(scan)
         rng = np.random.default_rng(seed)
         for error in ERRORS_M:
             direction = rng.normal(size=3)
             station = scan.viewpoint + error * direction / np.linalg.norm(direction)
             removed, _ = anchors.ours(scan.points, use_viewpoint=True, viewpoint=[float(c) for c in station])
-            s = scanner.scores(removed, scan)
+            s = scanner.scores(removed, scan, leaf_mixed)
             lines.append(f"| {scene} {setting} {seed} | {error:.1f} | {s['f1']:.3f} | {s['recall mixed pixel']:.2f} | "
+                         f"{s['recall mixed pixel off leaves']:.2f} | "
                          f"{100 * s['surface_loss']:.3f} % | {100 * s['max_object_loss']:.1f} % |")
             print(lines[-1], flush=True)
-    body = ("The veil test judges range differences between neighbours and the sheet they lie on against the line "
-            "of sight; both change slowly with the station. How far the estimate lies from the station: the scanner "
+    body = ("The veil test judges range differences between neighbours and adjacent rays, and the sheet neighbours lie "
+            "on against the line of sight; all change slowly with the station. How far the estimate lies from the station: the scanner "
             "section, table \"The scanner position estimated\".\n\n" + "\n".join(lines))
     replace_section(HERE / "RESULTS.md", "viewpoint tolerance", body,
                     "`.venv/bin/python benchmarks/viewpoint_tolerance.py`.")
