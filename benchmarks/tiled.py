@@ -186,7 +186,7 @@ def main() -> int:
     print("Tiled passes: " + ", ".join(f"{name} {s:.0f} s" for name, s in run.seconds.items())
           + f"; halos {min(run.halos):.2f}–{max(run.halos):.2f} m (scored bands {min(run.bands):.2f}–"
           f"{max(run.bands):.2f} m); reruns {run.reruns}; points judged late {run.late_points}, planes fitted late "
-          f"{run.late_planes}; {run.kept / 1e6:.2f} M kept "
+          f"{run.late_planes}, second looks taken after the guard {run.late_sheets}; {run.kept / 1e6:.2f} M kept "
           f"({100 * (1 - run.kept / run.points):.2f} % removed).")
     print()
     print(f"Command: `{' '.join(['.venv/bin/python', *sys.argv])}` on {cores} cores.")

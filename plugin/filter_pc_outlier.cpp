@@ -71,8 +71,10 @@ const char* const kMarginAttribute = "tile_margin";
 const char* const kHaloAttribute = "tile_halo";
 const char* const kExactAttribute = "tile_exact";
 const char* const kReachAttribute = "tile_reach";
-/// The two-stage filter's, see pco::TwoStageResult: its stage 2 is exact for a vertex where kPlaneExactAttribute is 1.
+/// The two-stage filter's, see pco::TwoStageResult: its stage 2 is exact for a vertex where kPlaneExactAttribute is 1,
+/// and its second look's target where kSheetExactAttribute is.
 const char* const kPlaneExactAttribute = "tile_plane_exact";
+const char* const kSheetExactAttribute = "tile_sheet_exact";
 const char* const kVariationAttribute = "plane_variation";
 /// With a second look at thin parts, where each vertex goes when its plane fails the whole cloud's guard, one
 /// attribute a coordinate (pco::Projection::sheet_xyz).
@@ -581,7 +583,10 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
             for (std::size_t i = 0, row = 0; i < variation.size() && !result.variation.empty(); ++i)
                 if (!result.outliers[i]) variation[i] = result.variation[row++];
             mesh_bridge::writeVertexAttribute(model.cm, kVariationAttribute, variation);
-            if (!result.sheet_xyz.empty()) writeSheetTargets(model.cm, keptMovedInPlace(xyz, result.outliers, result.sheet_xyz));
+            if (!result.sheet_xyz.empty()) {
+                writeSheetTargets(model.cm, keptMovedInPlace(xyz, result.outliers, result.sheet_xyz));
+                mesh_bridge::writeVertexAttribute(model.cm, kSheetExactAttribute, asDoubles(result.sheet_exact));
+            }
         }
     }
     const double seconds = secondsSince(start);

@@ -84,6 +84,7 @@ the tenth a late window is given beyond the reach it needs."""
 MARGIN_ATTRIBUTE, HALO_ATTRIBUTE = "tile_margin", "tile_halo"
 EXACT_ATTRIBUTE, REACH_ATTRIBUTE = "tile_exact", "tile_reach"
 PLANE_EXACT_ATTRIBUTE = "tile_plane_exact"
+SHEET_EXACT_ATTRIBUTE = "tile_sheet_exact"
 VARIATION_ATTRIBUTE = "plane_variation"
 SHEET_ATTRIBUTES = ("thin_part_x", "thin_part_y", "thin_part_z")
 """Where the filters' second look at thin parts sends each vertex whose plane fails the whole cloud's guard."""
@@ -165,6 +166,7 @@ class TiledRun:
     reruns: int
     late_points: int  # points whose stage 1 reached beyond their tile's halo, judged in windows of their own
     late_planes: int  # kept points whose plane reached beyond their tile's band, fitted after every tile's stage 1
+    late_sheets: int  # kept points failing the guard whose second look read a plane beyond the band: looked at last
     seconds: dict[str, float]
     peak_worker_bytes: int
     worker_processes: int
@@ -445,20 +447,27 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     variation = np.full(len(own["ids"]), np.nan)
     sheet = own["xyz"].copy()
     pending = np.zeros(len(own["ids"]), bool)  # kept points whose plane reached beyond the band
+    # Kept points whose own plane is exact but whose second look read a plane beyond the band: taken again, once the
+    # guard is known, where the plane fails it (_sheets_task).
+    sheet_pending = np.zeros(len(own["ids"]), bool)
     if params["project"]:
         variation[position] = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[mine]
         sheet[position] = _sheet_targets(mesh, params)[mine]
-        pending[position] = (reason[position] == 0) & (
-            mesh.vertex_custom_scalar_attribute_array(PLANE_EXACT_ATTRIBUTE)[mine] == 0)
+        plane_exact = mesh.vertex_custom_scalar_attribute_array(PLANE_EXACT_ATTRIBUTE)[mine] > 0
+        pending[position] = (reason[position] == 0) & ~plane_exact
+        if params["thin_parts"]:
+            sheet_exact = mesh.vertex_custom_scalar_attribute_array(SHEET_EXACT_ATTRIBUTE)[mine] > 0
+            sheet_pending[position] = (reason[position] == 0) & plane_exact & ~sheet_exact
     _free_attributes(ms)
     if len(late):
         reason[late] = _late_stage1(grid, tile, load, own, late, LATE_WINDOW_REACHES * float(reach.max()), params)
         moved[late], variation[late], sheet[late] = own["xyz"][late], np.nan, own["xyz"][late]
         pending[late] = params["project"] and reason[late] == 0
+        sheet_pending[late] = False
     _save(work_path / "tiles" / f"{_tile_name(tile)}.npz", ids=own["ids"], duplicate=duplicate, reason=reason,
-          moved=moved, variation=variation, sheet=sheet, pending=pending)
+          moved=moved, variation=variation, sheet=sheet, pending=pending, sheet_pending=sheet_pending)
     return {"tile": tile, "halo": halo, "band": band, "reruns": reruns,
-            "pending": int(pending.sum()), "late": len(late),
+            "pending": int(pending.sum()), "sheet_pending": int(sheet_pending.sum()), "late": len(late),
             "points": len(own["ids"]), "largest_group": int(result["largest_group_number"]), "peak_bytes": _peak_bytes(),
             "pid": os.getpid()}
 
@@ -587,7 +596,8 @@ def _near_points(grid: Grid, tile: int, centres: np.ndarray, radius: float, load
 
 
 def _tile_result(work: Path, tile: int) -> dict[str, np.ndarray]:
-    """A tile's clean result, with the planes of its pending points (``_planes_task``) when done."""
+    """A tile's clean result, with the planes of its pending points (``_planes_task``) and the second looks of
+    its points pending for that alone (``_sheets_task``) when done."""
     result = dict(np.load(work / "tiles" / f"{_tile_name(tile)}.npz"))
     planes = work / "planes" / f"{_tile_name(tile)}.npz"
     if planes.exists():
@@ -595,6 +605,10 @@ def _tile_result(work: Path, tile: int) -> dict[str, np.ndarray]:
         result["moved"][result["pending"]] = patch["moved"]
         result["variation"][result["pending"]] = patch["variation"]
         result["sheet"][result["pending"]] = patch["sheet"]
+    sheets = work / "sheets" / f"{_tile_name(tile)}.npz"
+    if sheets.exists():
+        patch = np.load(sheets)
+        result["sheet"][patch["rows"]] = patch["sheet"]
     return result
 
 
@@ -614,16 +628,37 @@ def _kept(work: Path, tile: int) -> dict[str, np.ndarray]:
 
 def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) -> dict:
     """The planes of a tile's pending points (kept points whose plane reached beyond the band its clean
-    scored), fitted once every tile's stage 1 is known: the standalone projection, guard open, on those
-    points and the kept points within ``halo`` of them (neighbours only), and on those left inexact in wider
-    windows (_until_exact)."""
+    scored), fitted once every tile's stage 1 is known (_refit)."""
+    work_path = Path(work)
+    chosen = np.load(work_path / "tiles" / f"{_tile_name(tile)}.npz")["pending"]
+    moved, variation, sheet, halo, reruns = _refit(tile, grid, work_path, params, halo, chosen)
+    _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=moved, variation=variation, sheet=sheet)
+    return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes()}
+
+
+def _sheets_task(tile: int, grid: Grid, work: str, params: dict, halo: float, guard: float) -> dict:
+    """The second look at thin parts of a tile's points whose own plane its clean fitted exactly but whose
+    nearest kept neighbour's plane lay beyond the band, where the plane fails the whole cloud's ``guard``
+    (elsewhere the look is not used): once the guard is known (_refit)."""
+    work_path = Path(work)
+    result = _tile_result(work_path, tile)
+    rows = np.flatnonzero(result["sheet_pending"] & (result["variation"] > guard))
+    chosen = np.zeros(len(result["ids"]), bool)
+    chosen[rows] = True
+    sheet = _refit(tile, grid, work_path, params, halo, chosen)[2] if len(rows) else np.zeros((0, 3))
+    _save(work_path / "sheets" / f"{_tile_name(tile)}.npz", rows=rows, sheet=sheet)
+    return {"tile": tile, "sheets": len(rows), "peak_bytes": _peak_bytes()}
+
+
+def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, chosen: np.ndarray):
+    """``(moved, variation, sheet, halo, rounds)`` of the tile's ``chosen`` points (a mask over its own): the
+    standalone projection, guard open, on those points and the kept points within ``halo`` of them (neighbours
+    only), and on those left inexact in wider windows (_until_exact)."""
     from ._plugin import PLANE_PROJECTION
 
     _release_memory()
-    work_path = Path(work)
-    result = np.load(work_path / "tiles" / f"{_tile_name(tile)}.npz")
-    ids = result["ids"][result["pending"]]
-    xyz = _own_points(work_path, tile)["xyz"][result["pending"]]
+    ids = np.load(work_path / "tiles" / f"{_tile_name(tile)}.npz")["ids"][chosen]
+    xyz = _own_points(work_path, tile)["xyz"][chosen]
     moved, variation, sheet = np.empty_like(xyz), np.empty(len(ids)), np.empty_like(xyz)
 
     def judge(window: dict, whole: bool, here: np.ndarray) -> np.ndarray:
@@ -645,8 +680,7 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
         return exact
 
     halo, reruns = _until_exact(grid, tile, xyz, ids, halo, _remembered(lambda t: _kept(work_path, t)), judge)
-    _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=moved, variation=variation, sheet=sheet)
-    return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes()}
+    return moved, variation, sheet, halo, reruns
 
 
 def _sortable(values: np.ndarray) -> np.ndarray:
@@ -909,6 +943,13 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
                 guard = max(guard, values["noise_guard_factor"] * median)
         guard = float(np.float32(guard))  # in single precision, as the core holds it (pco::detail::guardFor)
 
+    late_sheets = 0
+    if guard is not None and values["thin_parts"]:
+        looks = timed("second looks", _sheets_task, [(t, grid, str(work), filter_params, 2.0 * summary[str(t)]["band"],
+                                                     guard) for t in pending("sheets")
+                                                    if summary[str(t)].get("sheet_pending")])
+        late_sheets = sum(s["sheets"] for s in _add_summaries(work, "sheets", looks).values())
+
     suffix = inputs[0].suffix.lower() if all(las) else ".ply"
     finals = timed("write", _final_task, [(t, str(work), guard, str(output), str(inputs[0]) if all(las) else None,
                                            suffix) for t in tiles])
@@ -921,7 +962,7 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
         projected=int(sum(r["moved"] for r in finals)), guard=guard,
         halos=[s["halo"] for s in summary.values()], bands=[s["band"] for s in summary.values()],
         reruns=sum(s["reruns"] for s in summary.values()), late_points=sum(s["late"] for s in summary.values()),
-        late_planes=sum(s["pending"] for s in summary.values()),
+        late_planes=sum(s["pending"] for s in summary.values()), late_sheets=late_sheets,
         seconds={**seconds, "total": time.perf_counter() - start},
         peak_worker_bytes=max([s["peak_bytes"] for s in summary.values()] + [r["peak_bytes"] for r in finals]),
         worker_processes=len({s["pid"] for s in summary.values()}),
@@ -962,7 +1003,8 @@ def write_report(run: TiledRun) -> Path:
         f"- halos {min(run.halos):.4g} to {max(run.halos):.4g}, of which stage 1 scored bands of {min(run.bands):.4g} to "
         f"{max(run.bands):.4g}; reruns with a wider halo or more of it scored: {run.reruns}; points judged in "
         f"windows of their own (they reached beyond the halo): {run.late_points}; planes fitted after the tiles "
-        f"(they reached beyond the band): {run.late_planes}",
+        f"(they reached beyond the band): {run.late_planes}; second looks at thin parts taken after the guard "
+        f"(their nearest neighbour's plane lay beyond the band): {run.late_sheets}",
         "- time: " + ", ".join(f"{n} {s:.1f} s" for n, s in run.seconds.items())
         + f"; {run.points_per_second:,.0f} points/s on {run.worker_processes} worker process(es); peak memory of "
         f"a worker {run.peak_worker_bytes / 2**30:.2f} GiB",

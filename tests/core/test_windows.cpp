@@ -296,6 +296,7 @@ TEST(Window, BothStagesInOneWindowGiveTheWholeCloudsPointsAndPlanes) {
     const TwoStageResult part = removeOutliersTwoStage(window, DensityParams{}, 0.0, PlaneParams{}, true);
     ASSERT_EQ(part.exact.size(), role.size());
     ASSERT_EQ(part.variation.size(), part.kept_xyz.size() / 3);
+    ASSERT_EQ(part.sheet_exact.size(), role.size());  // thin_parts is on by default
     EXPECT_TRUE(std::isinf(part.guard));
     std::size_t own = 0, exact = 0, moved = 0;
     for (std::size_t i = 0, row = 0; i < role.size(); ++i) {
@@ -310,6 +311,7 @@ TEST(Window, BothStagesInOneWindowGiveTheWholeCloudsPointsAndPlanes) {
         if (!part.exact[i]) continue;
         const std::size_t s = w.source[i];
         ASSERT_EQ(part.reasons[i], full.reasons[s]) << i;
+        if (part.sheet_exact[i]) EXPECT_TRUE(part.plane_exact[i]) << "a second look reads the point's own plane too";
         if (kept && !part.plane_exact[i]) continue;
         ++exact;
         if (!kept) continue;

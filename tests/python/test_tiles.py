@@ -94,7 +94,9 @@ def test_the_second_look_at_thin_parts_is_combined_across_tiles(tmp_path_factory
     without = cleaned_in_one_process(slab_file, thin_parts=False)
     np.testing.assert_array_equal(without[0], one[0])
     assert (np.abs(without[1] - one[1]).max(axis=1) > 0.2).sum() >= 20
-    assert_same(tiles.clean_tiled([slab_file], tmp_path / "out", 15.0, keep_work=True), one)
+    run = tiles.clean_tiled([slab_file], tmp_path / "out", 15.0, keep_work=True)
+    assert run.late_sheets > 0, "second looks that read a plane beyond the band are taken once the guard is known"
+    assert_same(run, one)
 
 
 @pytest.mark.parametrize("tile_size", [15.0, 7.0])
@@ -132,7 +134,7 @@ def test_planes_beyond_the_band_are_fitted_after_the_tiles(scene_file, one_proce
     estimate = tiles._first_halos
     monkeypatch.setattr(tiles, "_first_halos", lambda *a: (estimate(*a)[0], estimate(*a)[1] / 20))
     run = tiles.clean_tiled([scene_file], tmp_path / "out", 15.0, keep_work=True)
-    assert run.late_planes > 50
+    assert run.late_planes > 50 and run.late_sheets > 0
     assert_same(run, one_process)
 
 

@@ -191,7 +191,10 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             }
             again.throwIfCancelled();
             if (!window) result.projected += moved;
-            for (std::size_t s = 0; s < nearest_exact.size(); ++s) plane_exact[s] = plane_exact[s] && nearest_exact[s];
+            if (window) {
+                for (std::size_t s = 0; s < n; ++s) nearest_exact[s] = plane_exact[s] && nearest_exact[s];
+                result.sheet_exact = detail::toCallerOrder(nearest_exact, index);
+            }
         }
     }
     if (window) {

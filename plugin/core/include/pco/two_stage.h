@@ -28,8 +28,10 @@ struct TwoStageResult {
     std::vector<std::uint8_t> exact, plane_exact;
     std::vector<double> variation;
     /// For a window, with PlaneParams::thin_parts, by row of kept_xyz: where each own point goes when its plane
-    /// fails the whole cloud's guard (its second look; its position where it stays). plane_exact covers it too.
+    /// fails the whole cloud's guard (its second look; its position where it stays), and by input index 1 where
+    /// that is the whole cloud's (its plane is, and so is its nearest kept neighbour's, whose normal it reads).
     std::vector<double> sheet_xyz;
+    std::vector<std::uint8_t> sheet_exact;
 };
 
 /// Stage 1 (localDensity, outlierMask), removal, then stage 2 on the kept points, on one kd-tree:
