@@ -630,8 +630,9 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
     """The planes of a tile's pending points (kept points whose plane reached beyond the band its clean
     scored), fitted once every tile's stage 1 is known (_refit)."""
     work_path = Path(work)
-    chosen = np.load(work_path / "tiles" / f"{_tile_name(tile)}.npz")["pending"]
-    moved, variation, sheet, halo, reruns = _refit(tile, grid, work_path, params, halo, chosen)
+    result = np.load(work_path / "tiles" / f"{_tile_name(tile)}.npz")
+    moved, variation, sheet, halo, reruns = _refit(tile, grid, work_path, params, halo, result["pending"],
+                                                   result["ids"])
     _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=moved, variation=variation, sheet=sheet)
     return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes()}
 
@@ -645,19 +646,20 @@ def _sheets_task(tile: int, grid: Grid, work: str, params: dict, halo: float, gu
     rows = np.flatnonzero(result["sheet_pending"] & (result["variation"] > guard))
     chosen = np.zeros(len(result["ids"]), bool)
     chosen[rows] = True
-    sheet = _refit(tile, grid, work_path, params, halo, chosen)[2] if len(rows) else np.zeros((0, 3))
+    sheet = _refit(tile, grid, work_path, params, halo, chosen, result["ids"])[2] if len(rows) else np.zeros((0, 3))
     _save(work_path / "sheets" / f"{_tile_name(tile)}.npz", rows=rows, sheet=sheet)
     return {"tile": tile, "sheets": len(rows), "peak_bytes": _peak_bytes()}
 
 
-def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, chosen: np.ndarray):
-    """``(moved, variation, sheet, halo, rounds)`` of the tile's ``chosen`` points (a mask over its own): the
-    standalone projection, guard open, on those points and the kept points within ``halo`` of them (neighbours
-    only), and on those left inexact in wider windows (_until_exact)."""
+def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, chosen: np.ndarray,
+           own_ids: np.ndarray):
+    """``(moved, variation, sheet, halo, rounds)`` of the tile's ``chosen`` points (a mask over its own, whose ids are
+    ``own_ids``): the standalone projection, guard open, on those points and the kept points within ``halo`` of
+    them (neighbours only), and on those left inexact in wider windows (_until_exact)."""
     from ._plugin import PLANE_PROJECTION
 
     _release_memory()
-    ids = np.load(work_path / "tiles" / f"{_tile_name(tile)}.npz")["ids"][chosen]
+    ids = own_ids[chosen]
     xyz = _own_points(work_path, tile)["xyz"][chosen]
     moved, variation, sheet = np.empty_like(xyz), np.empty(len(ids)), np.empty_like(xyz)
 

@@ -25,6 +25,27 @@ DensityParams withScale(DensityScale scale) {
     return params;
 }
 
+/// Rays from the origin 0.004 rad apart (100 columns × 75 rows) onto a wall 10 away, the half with azimuth ≥ 0
+/// blocked by a plate 6 away, 2 mm of range noise; on columns \p first to \p last of the depth edge (50 is the
+/// plate's first), 80 % of the pixels are mixed, at random ranges between plate and wall. Appends to \p xyz and
+/// \p mixed (1 for the mixed pixels).
+void appendDepthEdge(std::vector<double>& xyz, std::vector<std::uint8_t>& mixed, unsigned seed, int first, int last) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::normal_distribution<double> noise(0.0, 0.002);
+    for (int row = 0; row < 75; ++row)
+        for (int column = 0; column < 100; ++column) {
+            const double az = 0.004 * (column - 50), el = 0.004 * (row - 37);
+            const double dx = std::cos(el) * std::cos(az), dy = std::cos(el) * std::sin(az), dz = std::sin(el);
+            const bool is_mixed = column >= first && column <= last && u(rng) < 0.8;
+            double t = (az >= 0 ? 6.0 : 10.0) / dx;
+            if (is_mixed) t = (6.0 + (0.15 + 0.7 * u(rng)) * 4.0) / dx;
+            t += noise(rng);
+            pco_test::append(xyz, t * dx, t * dy, t * dz);
+            mixed.push_back(is_mixed);
+        }
+}
+
 /// A scanner-like grid patch of nx × ny points \p step apart from (x0, y0) in the plane z = 0, with
 /// Gaussian noise of \p noise in z, and in x and y too when \p jitter_xy.
 void appendPatch(std::vector<double>& xyz, std::mt19937& rng, int nx, int ny, double x0, double y0, double step,
@@ -154,22 +175,9 @@ TEST(LocalDensity, WithAViewpointVeilPointsGoAndGrazingSurfacesStay) {
 TEST(LocalDensity, AVeilAlongTheLineOfSightGoesFromFewerSteps) {
     // Rays 0.004 rad apart onto a wall 10 away, half the view blocked by a plate 6 away; along the depth
     // edge 80 % of the pixels are mixed, at random ranges between: a sheet containing the lines of sight.
-    std::mt19937 rng(23);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    std::normal_distribution<double> noise(0.0, 0.002);
     std::vector<double> xyz;
     std::vector<std::uint8_t> mixed;
-    for (int row = 0; row < 75; ++row)
-        for (int column = 0; column < 100; ++column) {
-            const double az = 0.004 * (column - 50), el = 0.004 * (row - 37);
-            const double dx = std::cos(el) * std::cos(az), dy = std::cos(el) * std::sin(az), dz = std::sin(el);
-            const bool is_mixed = column == 50 && u(rng) < 0.8;
-            double t = (az >= 0 ? 6.0 : 10.0) / dx;
-            if (is_mixed) t = (6.0 + (0.15 + 0.7 * u(rng)) * 4.0) / dx;
-            t += noise(rng);
-            pco_test::append(xyz, t * dx, t * dy, t * dz);
-            mixed.push_back(is_mixed);
-        }
+    appendDepthEdge(xyz, mixed, 23, 50, 50);
     DensityParams params;
     params.use_viewpoint = true;
     const DensityResult result = localDensity(view(xyz), params);
@@ -187,22 +195,9 @@ TEST(LocalDensity, APointNoAdjacentRayContinuesIsAVeilPointAndADashedBarIsNot) {
     // The scene above with mixed pixels on two columns at the depth edge, so that a mixed pixel's nearest
     // neighbours are often mixed pixels a few rows away at about its range, and a bar 4 away hit on every
     // other row, whose nearest neighbours, two steps away, do not continue it either.
-    std::mt19937 rng(29);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    std::normal_distribution<double> noise(0.0, 0.002);
     std::vector<double> xyz;
     std::vector<std::uint8_t> kind;  // 0 surface, 1 mixed, 2 bar
-    for (int row = 0; row < 75; ++row)
-        for (int column = 0; column < 100; ++column) {
-            const double az = 0.004 * (column - 50), el = 0.004 * (row - 37);
-            const double dx = std::cos(el) * std::cos(az), dy = std::cos(el) * std::sin(az), dz = std::sin(el);
-            const bool is_mixed = (column == 49 || column == 50) && u(rng) < 0.8;
-            double t = (az >= 0 ? 6.0 : 10.0) / dx;
-            if (is_mixed) t = (6.0 + (0.15 + 0.7 * u(rng)) * 4.0) / dx;
-            t += noise(rng);
-            pco_test::append(xyz, t * dx, t * dy, t * dz);
-            kind.push_back(is_mixed);
-        }
+    appendDepthEdge(xyz, kind, 29, 49, 50);
     for (int row = -12; row < 12; ++row) {
         pco_test::append(xyz, 4.0, 0.4, 4.0 * std::tan(0.008 * row));
         kind.push_back(2);
@@ -224,22 +219,9 @@ TEST(LocalDensity, AMixedPixelNoAdjacentRayContinuesIsAVeilPointAmongOthers) {
     // The scene above with mixed pixels on three columns at the depth edge (80 % of its pixels): a mixed
     // pixel's nearest neighbours in space are mixed pixels on nearby rays, some at about its range, which
     // continue it; its adjacent rays hit the plate, the wall or mixed pixels at other ranges.
-    std::mt19937 rng(31);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    std::normal_distribution<double> noise(0.0, 0.002);
     std::vector<double> xyz;
     std::vector<std::uint8_t> mixed;
-    for (int row = 0; row < 75; ++row)
-        for (int column = 0; column < 100; ++column) {
-            const double az = 0.004 * (column - 50), el = 0.004 * (row - 37);
-            const double dx = std::cos(el) * std::cos(az), dy = std::cos(el) * std::sin(az), dz = std::sin(el);
-            const bool is_mixed = column >= 49 && column <= 51 && u(rng) < 0.8;
-            double t = (az >= 0 ? 6.0 : 10.0) / dx;
-            if (is_mixed) t = (6.0 + (0.15 + 0.7 * u(rng)) * 4.0) / dx;
-            t += noise(rng);
-            pco_test::append(xyz, t * dx, t * dy, t * dz);
-            mixed.push_back(is_mixed);
-        }
+    appendDepthEdge(xyz, mixed, 31, 49, 51);
     DensityParams params;
     params.use_viewpoint = true;
     const DensityResult result = localDensity(view(xyz), params);

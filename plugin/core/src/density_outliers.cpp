@@ -354,24 +354,24 @@ std::vector<std::uint32_t> uncontinuedByRays(PointsView points, const std::array
 std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<SeenFromScanner>& seen,
                                      const std::array<double, 3>& viewpoint, double step, int k, int threads) {
     const std::size_t n = seen.size();
-    std::vector<std::uint8_t> veil(n);
-    std::vector<std::uint32_t> uncontinued;
+    std::vector<std::uint8_t> veil(n), by_neighbours(n);  // by_neighbours: no neighbour in space continues it
+    std::vector<std::uint32_t> gapped;  // not veil by its range gap, but over kVeilUncontinuedRatio steps of it
     for (std::size_t s = 0; s < n; ++s) {
         const double steps = seen[s].on_sheet ? kVeilSheetRatio : kVeilRatio;
         veil[s] = seen[s].radial_gap > steps * step;
-        if (!veil[s] && seen[s].radial_gap > kVeilUncontinuedRatio * step && seen[s].continued_at > step)
-            uncontinued.push_back(static_cast<std::uint32_t>(s));
+        if (veil[s] || !(seen[s].radial_gap > kVeilUncontinuedRatio * step)) continue;
+        by_neighbours[s] = seen[s].continued_at > step;
+        if (!by_neighbours[s]) gapped.push_back(static_cast<std::uint32_t>(s));
     }
     const PointsView points = index.orderedPoints();
-    withNearest(index, uncontinued, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
-        veil[s] = surfaceVariationAround(points, s, found, got) <= kVeilUncontinuedFlatness;
-    });
-    std::vector<std::uint32_t> gapped;
+    // Those no adjacent ray continues either take the flatter bound; a point flat enough for that is flat enough
+    // for kVeilUncontinuedFlatness, so the ones no neighbour continues need no rays. One search for both.
+    std::vector<std::uint32_t> by_flatness = uncontinuedByRays(points, viewpoint, step, gapped, threads);
     for (std::size_t s = 0; s < n; ++s)
-        if (!veil[s] && seen[s].radial_gap > kVeilUncontinuedRatio * step) gapped.push_back(static_cast<std::uint32_t>(s));
-    const std::vector<std::uint32_t> candidates = uncontinuedByRays(points, viewpoint, step, gapped, threads);
-    withNearest(index, candidates, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
-        veil[s] = surfaceVariationAround(points, s, found, got) <= kVeilRayFlatness;
+        if (by_neighbours[s]) by_flatness.push_back(static_cast<std::uint32_t>(s));
+    withNearest(index, by_flatness, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
+        const double bound = by_neighbours[s] ? kVeilUncontinuedFlatness : kVeilRayFlatness;
+        veil[s] = surfaceVariationAround(points, s, found, got) <= bound;
     });
     return veil;
 }
