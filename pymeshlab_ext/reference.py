@@ -40,7 +40,7 @@ _RAY_CHUNK = 20000  # points per chunk of the first-order test (its arrays hold 
 LINE_NEIGHBORS, LINE_DEGREES, LINE_SIDE_MEMBERS, LINE_SIGHT_DEGREES = 10, 5.0, 2, 20.0  # kLine… in pco/types.h
 VOLUME_VARIATION, VOLUME_REMOVED_SHARE = 0.1, 0.1  # kVolume…
 INSIDE_VOLUME_REMOVED_SHARE, INSIDE_VOLUME_SIGMAS, INSIDE_VOLUME_GAP_RATIO = 0.2, 1.0, 1.25  # kInsideVolume…
-STRAY_COMPANY_SHARE, STRAY_COMPANY_VARIATION = 0.3, 0.05  # kStrayCompany…
+STRAY_COMPANY_SHARE, STRAY_COMPANY_VARIATION, STRAY_COMPANY_ROUNDS = 0.3, 0.05, 8  # kStrayCompany…
 DENSE_SURFACE_CANDIDATE = 1.0 - np.exp(-2.0)  # see kDenseSurfaceCandidate and the rest in pco/types.h
 DENSE_SURFACE_FLATNESS = 0.02
 DENSE_SURFACE_SIGMAS = 3.0
@@ -241,7 +241,9 @@ def among_strays(points, pro, prob_threshold: float, structure, k_neighbors: int
     line or a sheet (as local_density's group test reads it), lies among strays: it and its
     ``GRAPH_NEIGHBORS`` nearest fill a volume (surface variation at least ``STRAY_COMPANY_VARIATION``), at least
     ``STRAY_COMPANY_SHARE`` of its k nearest are removed by their density (pro ≥ δ and not kept by
-    ``structure``, structure_points') and it lies on no line itself. None with ``min_component_size=0`` (no graph)."""
+    ``structure``, structure_points') and it lies on no line itself; in up to ``STRAY_COMPANY_ROUNDS`` rounds, each
+    counting the previous round's strays as removed. None
+    with ``min_component_size=0`` (no graph)."""
     pts = _as_points(points)
     pro = np.asarray(pro, dtype=np.float64)
     out = np.zeros(len(pts), dtype=bool)
@@ -255,8 +257,13 @@ def among_strays(points, pro, prob_threshold: float, structure, k_neighbors: int
         return out
     m = min(idx.shape[1], GRAPH_NEIGHBORS)
     chosen = chosen[_surface_variation(pts, chosen, idx[chosen, :m]) >= STRAY_COMPANY_VARIATION]
-    chosen = chosen[(~dense[idx[chosen]]).sum(axis=1) >= STRAY_COMPANY_SHARE * idx.shape[1]]
-    out[chosen] = ~_on_line(pts, idx[chosen, :min(idx.shape[1], LINE_NEIGHBORS)], chosen, viewpoint)
+    for _ in range(STRAY_COMPANY_ROUNDS):
+        judged = chosen[~out[chosen]]
+        judged = judged[(~dense | out)[idx[judged]].sum(axis=1) >= STRAY_COMPANY_SHARE * idx.shape[1]]
+        judged = judged[~_on_line(pts, idx[judged, :min(idx.shape[1], LINE_NEIGHBORS)], judged, viewpoint)]
+        if len(judged) == 0:
+            break
+        out[judged] = True
     return out
 
 

@@ -619,6 +619,31 @@ TEST(LocalDensity, StraysFarFromTheSurfaceGoWithTheirCompanyAndASurfaceAmongThem
     EXPECT_TRUE(localDensity(view(xyz), withScale(DensityScale::Neighborhood)).among_strays.empty());
 }
 
+TEST(LocalDensity, StraysHighAboveTheSurfaceGoRoundByRound) {
+    // A plane sampled 0.01 apart and 300 strays spread evenly over a column 1 high above it: near the plane their
+    // density removes them, above that only their company does, and each round of it reaches about one of their
+    // spacings (0.13) higher: the first reaches 0.3 above the plane, kStrayCompanyRounds the top.
+    std::mt19937 rng(5);
+    std::vector<double> xyz = flatSquare(rng);
+    const std::size_t strays_begin = xyz.size() / 3;
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int i = 0; i < 300; ++i) pco_test::append(xyz, 0.8 * u(rng), 0.8 * u(rng), 0.1 + 1.0 * u(rng));
+    const std::size_t n = xyz.size() / 3;
+
+    const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
+    std::size_t high = 0, high_removed = 0, high_sparse = 0;
+    for (std::size_t i = strays_begin; i < n; ++i) {
+        if (xyz[3 * i + 2] < 0.6) continue;
+        ++high;
+        high_removed += selection.reasons[i] != OutlierReason::Kept;
+        high_sparse += selection.reasons[i] == OutlierReason::Sparse;
+    }
+    EXPECT_GT(high, 120u);
+    EXPECT_LT(4 * high_sparse, high) << "far above the plane the strays' density keeps most of them";
+    EXPECT_GE(10 * high_removed, 8 * high) << high_removed << " of the " << high << " strays 0.5 or more above the plane";
+    for (std::size_t i = 0; i < strays_begin; ++i) ASSERT_EQ(selection.reasons[i], OutlierReason::Kept) << i;
+}
+
 TEST(LocalDensity, LonePointsInsideAVolumeOfKeptPointsStayAndDustInFrontOfASurfaceGoes) {
     // A canopy of 2000 leaves (clusters of 4 points 0.004 apart) filling a ball of radius 1, a leaf hit only
     // once at 40 random places well inside it (sparse for the leaves' sampling), and a plane sampled 0.02 apart

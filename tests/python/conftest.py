@@ -55,6 +55,16 @@ def ground_with_crowns() -> np.ndarray:
     return np.vstack([ground, ball([1.0, 1.0, 0.45]), ball([1.0, 1.6, 0.85]), high, high[:4] + [0.0, 0.0, 0.35]])
 
 
+def strays_over_plane() -> np.ndarray:
+    """A jittered plane grid (6400 points 0.01 apart) under 300 strays spread evenly over a column 1 high above it
+    (indices 6400–6699): near the plane their density removes them, far above only their company does."""
+    rng = np.random.default_rng(5)
+    g = np.arange(80) * 0.01
+    plane = np.array(np.meshgrid(g, g, [0.0])).reshape(3, -1).T + rng.normal(0, 0.0005, (6400, 3))
+    strays = rng.random((300, 3)) * [0.8, 0.8, 1.0] + [0.0, 0.0, 0.1]
+    return np.vstack([plane, strays])
+
+
 def station_scan(station=(3.0, -2.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
     """``(points, mixed)``: one station 0.2° steps apart in azimuth and elevation (±12°, −30° to +5°): a wall 10
     ahead (+x), a panel 5 ahead before part of it, the ground 1.5 down from 2.6 out to 10, and mixed pixels on

@@ -6,7 +6,7 @@ import pytest
 
 from pymeshlab_ext import pipelines, reference as ref
 
-from conftest import ground_with_crowns, scan_with_veil, station_scan
+from conftest import ground_with_crowns, scan_with_veil, station_scan, strays_over_plane
 
 
 def noisy_sphere(n, sigma, seed):
@@ -108,6 +108,17 @@ def test_small_groups_near_a_kept_part_stay():
     assert ref.local_density(points, prob_threshold=0.5)[1][1600:1675].all()
     # The second crown stays only through the first.
     assert ref.local_density(np.delete(points, np.arange(1600, 1625), axis=0))[1][1600:1625].all()
+
+
+def test_strays_far_above_a_surface_go_with_their_company_round_by_round(monkeypatch):
+    points = strays_over_plane()
+    high = np.flatnonzero(points[:, 2] >= 0.6)
+    reasons = ref.select_outliers(points)["reasons"]
+    assert (reasons[:6400] == 0).all()
+    assert (reasons[high] == 1).mean() < 0.25  # far above the plane their density keeps most
+    assert (reasons[high] != 0).mean() >= 0.7
+    monkeypatch.setattr(ref, "STRAY_COMPANY_ROUNDS", 1)  # one neighbourhood from the strays their density removes
+    assert (ref.select_outliers(points)["reasons"][high] != 0).mean() < 0.2
 
 
 def test_a_veil_along_the_line_of_sight_goes_from_fewer_steps(monkeypatch):

@@ -447,15 +447,19 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
 /// DensityResult::among_strays by position: which of the \p scored points (empty: all) that their density keeps
 /// (pro below \p threshold) and that lie in no \p flat_group fill a volume with their \p m nearest (rows of \p neighbors, stride
 /// \p stored) and have at least kStrayCompanyShare of their k neighbours removed by their density (\p dense 0
-/// where scored), on no line. In a window (\p dense_exact set: whether each point's \p dense is the whole
-/// cloud's), \p exact (by position, resized) is 0 for the points it decides that read a \p dense not known
-/// exactly, and \p unseen marks those of them with a neighbour that has no pro (a neighbour-only point).
+/// where scored), on no line; in up to kStrayCompanyRounds rounds, each counting the previous round's strays as
+/// removed. In a window (\p dense_exact set: whether each
+/// point's \p dense is the whole cloud's; \p group_exact: its group's, empty for all), \p exact (by position, resized)
+/// is 0 for the points it decides whose verdict the \p dense or verdicts not known exactly could change, and \p unseen
+/// marks those of them that read, directly or through a neighbour's verdict, a point without pro (a neighbour-only
+/// point).
 std::vector<std::uint8_t> amongStrays(const KnnIndex& index, const std::vector<std::uint32_t>& neighbors, int stored,
                                       int m, const std::vector<std::uint8_t>& dense,
                                       const std::vector<std::uint8_t>& scored,
                                       const std::vector<std::uint8_t>& flat_group, const std::vector<double>& pro,
                                       double threshold, const std::array<double, 3>* viewpoint, int k, int threads,
-                                      const std::vector<std::uint8_t>& dense_exact, std::vector<std::uint8_t>& exact,
+                                      const std::vector<std::uint8_t>& dense_exact,
+                                      const std::vector<std::uint8_t>& group_exact, std::vector<std::uint8_t>& exact,
                                       std::vector<std::uint8_t>& unseen) {
     exact.assign(dense_exact.empty() ? 0 : pro.size(), 1);
     unseen.assign(exact.size(), 0);
@@ -478,18 +482,59 @@ std::vector<std::uint8_t> amongStrays(const KnnIndex& index, const std::vector<s
         if (strays[s]) candidates.push_back(static_cast<std::uint32_t>(s));
     const bool window = !dense_exact.empty();
     const int line = std::min(k, kLineNeighbors);
-    withNearest(index, candidates, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
-        int removed = 0;
+    const auto hasPro = [&](std::uint32_t q) { return scored.empty() || scored[q]; };
+    // A candidate's verdict in a round: strays (the last round's, with the removed by density) among its neighbours.
+    // In a window it is exact when the neighbours whose verdicts are not known exactly (\p known) could not change
+    // it, and unseen when they could and one of them has no pro or read one (\p through).
+    const auto judge = [&](std::uint32_t s, const std::uint32_t* found, int got, const std::vector<std::uint8_t>& known,
+                           const std::vector<std::uint8_t>& through) {
+        int removed = 0, removed_known = 0, unknown = 0;
+        bool via_unseen = false;
         for (int j = 0; j < got; ++j) {
             const std::uint32_t q = found[j];
-            const bool has_pro = scored.empty() || scored[q];
-            removed += has_pro && !dense[q];
+            const bool gone = hasPro(q) && (!dense[q] || strays[q]);
+            removed += gone;
             if (!window) continue;
-            exact[s] = exact[s] && (!has_pro || dense_exact[q]);
-            unseen[s] = unseen[s] || !has_pro;
+            if (hasPro(q) && known[q]) {
+                removed_known += gone;
+            } else {
+                ++unknown;
+                via_unseen = via_unseen || !hasPro(q) || (!through.empty() && through[q]);
+            }
         }
-        strays[s] = removed >= kStrayCompanyShare * got && !onLine(points, s, found, std::min(got, line), viewpoint);
+        const double needed = kStrayCompanyShare * got;
+        if (window) {
+            exact[s] = removed_known >= needed || removed_known + unknown < needed;
+            unseen[s] = !exact[s] && via_unseen;
+        }
+        return removed >= needed && !onLine(points, s, found, std::min(got, line), viewpoint);
+    };
+    std::fill(strays.begin(), strays.end(), 0);
+    // The first round, keeping each candidate's neighbours for the later ones.
+    std::vector<std::uint32_t> rows(candidates.size() * static_cast<std::size_t>(k));
+    std::vector<int> counts(candidates.size());
+    std::vector<std::uint8_t> now(candidates.size());
+    withNearest(index, candidates, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
+        const std::size_t c = std::lower_bound(candidates.begin(), candidates.end(), s) - candidates.begin();
+        std::copy_n(found, got, &rows[c * k]);
+        counts[c] = got;
+        now[c] = judge(s, found, got, dense_exact, {});
     });
+    std::vector<std::uint8_t> known(window ? n : 0), through(window ? n : 0);
+    for (int round = 0;; ++round) {
+        bool grew = false;
+        for (std::size_t c = 0; c < candidates.size(); ++c)
+            if (now[c]) strays[candidates[c]] = grew = true;
+        // A window's verdicts read their neighbours' exactness each round, grown or not.
+        if (round + 1 == kStrayCompanyRounds || (!grew && !window)) break;
+        for (std::size_t s = 0; s < known.size(); ++s) {  // whether s's verdict so far is the whole cloud's
+            known[s] = dense_exact[s] && exact[s] && !unseen[s] && (group_exact.empty() || group_exact[s]);
+            through[s] = unseen[s];
+        }
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 64)
+        for (long long c = 0; c < static_cast<long long>(candidates.size()); ++c)
+            now[c] = !strays[candidates[c]] && judge(candidates[c], &rows[c * k], counts[c], known, through);
+    }
     return strays;
 }
 
@@ -1046,7 +1091,7 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
         out.density.among_strays = amongStrays(index, out.neighbors, out.stored, m, dense, scored,
                                                components.flat_group, pro, out.threshold,
                                                params.use_viewpoint ? &params.viewpoint : nullptr, k, threads,
-                                               dense_exact, company_exact, company_unseen);
+                                               dense_exact, components.exact, company_exact, company_unseen);
     out.density.detached = params.min_component_size > 0 ? std::move(components.detached) : std::vector<std::uint8_t>(n, 0);
     out.density.largest_component = components.largest;
     if (margin) {

@@ -231,6 +231,14 @@ constexpr double kInsideVolumeGapRatio = 1.25;
 /// pixels behind it) removed wire points; the result in benchmarks/RESULTS.md.
 constexpr double kStrayCompanyShare = 0.3;
 constexpr double kStrayCompanyVariation = 0.05;
+/// The test runs in up to kStrayCompanyRounds rounds, each counting the points the last one found among strays as
+/// removed, for the points with a neighbour removed by its density: far from any surface, strays are one another's
+/// surroundings and score as an evenly sampled volume, so only those near a surface go by their density, and the
+/// test then reaches one neighbourhood farther each round. On the tiled benchmark's survey (benchmarks/survey_strays.py,
+/// 0.2 % strays spread 1–30 m above the ground, the first picture of 4 × 250 000 points) the strays removed grew from
+/// 68 % to 96 % in four rounds, the fifth adding none, with no surface point more; on the labelled benchmark and the
+/// scanner runs already seen (benchmarks/RESULTS.md) no surface point more either.
+constexpr int kStrayCompanyRounds = 8;
 /// Under DensityScale::Surroundings the automatic δ is fixed: 1 − exp(−kSurroundingsRatio), reached by
 /// a point whose nearest neighbours lie this many surrounding spacings away.
 constexpr double kSurroundingsRatio = 4.0;
