@@ -619,10 +619,10 @@ TEST(LocalDensity, StraysFarFromTheSurfaceGoWithTheirCompanyAndASurfaceAmongThem
     EXPECT_TRUE(localDensity(view(xyz), withScale(DensityScale::Neighborhood)).among_strays.empty());
 }
 
-TEST(LocalDensity, StraysHighAboveTheSurfaceGoRoundByRound) {
-    // A plane sampled 0.01 apart and 300 strays spread evenly over a column 1 high above it: near the plane their
-    // density removes them, above that only their company does, and each round of it reaches about one of their
-    // spacings (0.13) higher: the first reaches 0.3 above the plane, kStrayCompanyRounds the top.
+TEST(LocalDensity, StraysAboveTheSurfaceGoRoundByRound) {
+    // A plane sampled 0.01 apart and 300 strays spread evenly over a column 1 high above it (about 0.13 apart): their
+    // density removes those within 0.3 of the plane, the first round of their company those up to 0.4, and the
+    // second one stray spacing higher: of the 35 strays 0.4–0.5 above the plane, 8 go in one round, 27 in two.
     std::mt19937 rng(5);
     std::vector<double> xyz = flatSquare(rng);
     const std::size_t strays_begin = xyz.size() / 3;
@@ -631,16 +631,16 @@ TEST(LocalDensity, StraysHighAboveTheSurfaceGoRoundByRound) {
     const std::size_t n = xyz.size() / 3;
 
     const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
-    std::size_t high = 0, high_removed = 0, high_sparse = 0;
+    std::size_t band = 0, removed = 0, sparse = 0;
     for (std::size_t i = strays_begin; i < n; ++i) {
-        if (xyz[3 * i + 2] < 0.6) continue;
-        ++high;
-        high_removed += selection.reasons[i] != OutlierReason::Kept;
-        high_sparse += selection.reasons[i] == OutlierReason::Sparse;
+        if (xyz[3 * i + 2] < 0.4 || xyz[3 * i + 2] >= 0.5) continue;
+        ++band;
+        removed += selection.reasons[i] != OutlierReason::Kept;
+        sparse += selection.reasons[i] == OutlierReason::Sparse;
     }
-    EXPECT_GT(high, 120u);
-    EXPECT_LT(4 * high_sparse, high) << "far above the plane the strays' density keeps most of them";
-    EXPECT_GE(10 * high_removed, 8 * high) << high_removed << " of the " << high << " strays 0.5 or more above the plane";
+    EXPECT_GT(band, 20u);
+    EXPECT_EQ(sparse, 0u) << "0.4 above the plane the strays' density keeps them";
+    EXPECT_GE(10 * removed, 6 * band) << removed << " of the " << band << " strays 0.4–0.5 above the plane";
     for (std::size_t i = 0; i < strays_begin; ++i) ASSERT_EQ(selection.reasons[i], OutlierReason::Kept) << i;
 }
 

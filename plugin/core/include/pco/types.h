@@ -231,14 +231,16 @@ constexpr double kInsideVolumeGapRatio = 1.25;
 /// pixels behind it) removed wire points; the result in benchmarks/RESULTS.md.
 constexpr double kStrayCompanyShare = 0.3;
 constexpr double kStrayCompanyVariation = 0.05;
-/// The test runs in up to kStrayCompanyRounds rounds, each counting the points the last one found among strays as
-/// removed, for the points with a neighbour removed by its density: far from any surface, strays are one another's
-/// surroundings and score as an evenly sampled volume, so only those near a surface go by their density, and the
-/// test then reaches one neighbourhood farther each round. On the tiled benchmark's survey (benchmarks/survey_strays.py,
-/// 0.2 % strays spread 1–30 m above the ground, the first picture of 4 × 250 000 points) the strays removed grew from
-/// 68 % to 96 % in four rounds, the fifth adding none, with no surface point more; on the labelled benchmark and the
-/// scanner runs already seen (benchmarks/RESULTS.md) no surface point more either.
-constexpr int kStrayCompanyRounds = 8;
+/// The test runs in kStrayCompanyRounds rounds, the second counting the points the first found among strays as
+/// removed: far from any surface, strays are one another's surroundings and score as an evenly sampled volume, so
+/// only those near a surface go by their density, and each round reaches about one stray spacing farther (core test
+/// StraysAboveTheSurfaceGoRoundByRound). A canopy or a surface keeps its own points around it, where the rounds stop.
+/// Each round also reads one neighbourhood farther, which tiled runs pay for: on a tile of the tiled benchmark's
+/// survey (benchmarks/tiled.py --tiles 9 --profile-tile 4, one thread) the late windows of its strays took 4.2 s with
+/// two rounds (4.9 s with one, before a verdict's exactness was read from whether unknown neighbours could change it),
+/// 254 s with three and 527 s with eight, which removed 68–74 % of the survey's strays 20 m or more up, not 1–2 % (two rounds)
+/// (benchmarks/survey_strays.py; chosen on a quarter-density sample of that survey and scanner runs already seen).
+constexpr int kStrayCompanyRounds = 2;
 /// Under DensityScale::Surroundings the automatic δ is fixed: 1 − exp(−kSurroundingsRatio), reached by
 /// a point whose nearest neighbours lie this many surrounding spacings away.
 constexpr double kSurroundingsRatio = 4.0;
