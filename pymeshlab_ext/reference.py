@@ -242,8 +242,7 @@ def among_strays(points, pro, prob_threshold: float, structure, k_neighbors: int
     ``GRAPH_NEIGHBORS`` nearest fill a volume (surface variation at least ``STRAY_COMPANY_VARIATION``), at least
     ``STRAY_COMPANY_SHARE`` of its k nearest are removed by their density (pro ≥ δ and not kept by
     ``structure``, structure_points') and it lies on no line itself; in up to ``STRAY_COMPANY_ROUNDS`` rounds, each
-    counting the previous round's strays as removed. None
-    with ``min_component_size=0`` (no graph)."""
+    counting the previous round's strays as removed. None with ``min_component_size=0`` (no graph)."""
     pts = _as_points(points)
     pro = np.asarray(pro, dtype=np.float64)
     out = np.zeros(len(pts), dtype=bool)
