@@ -67,6 +67,12 @@ std::vector<double> flatSquare(std::mt19937& rng) {
     return xyz;
 }
 
+/// \p count strays spread evenly over a column above flatSquare, from 0.1 to 0.1 + \p height over it.
+void appendStraysAbove(std::vector<double>& xyz, std::mt19937& rng, int count, double height) {
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int i = 0; i < count; ++i) pco_test::append(xyz, 0.8 * u(rng), 0.8 * u(rng), 0.1 + height * u(rng));
+}
+
 /// Stage 1 at its defaults and its automatic δ: each point's reason.
 std::vector<OutlierReason> defaultReasons(const std::vector<double>& xyz, DensityResult& result) {
     result = localDensity(view(xyz), DensityParams{});
@@ -576,8 +582,7 @@ TEST(LocalDensity, StraysFarFromTheSurfaceGoWithTheirCompanyAndASurfaceAmongThem
     std::mt19937 rng(11);
     std::vector<double> xyz = flatSquare(rng);
     const std::size_t strays_begin = xyz.size() / 3;
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    for (int i = 0; i < 250; ++i) pco_test::append(xyz, 0.8 * u(rng), 0.8 * u(rng), 0.1 + 1.2 * u(rng));
+    appendStraysAbove(xyz, rng, 250, 1.2);
     const std::size_t blob_begin = xyz.size() / 3;
     std::normal_distribution<double> g(0.0, 0.004);
     for (int i = 0; i < 12; ++i) pco_test::append(xyz, 0.2 + g(rng), 0.6 + g(rng), 1.0 + g(rng));
@@ -626,8 +631,7 @@ TEST(LocalDensity, StraysAboveTheSurfaceGoRoundByRound) {
     std::mt19937 rng(5);
     std::vector<double> xyz = flatSquare(rng);
     const std::size_t strays_begin = xyz.size() / 3;
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    for (int i = 0; i < 300; ++i) pco_test::append(xyz, 0.8 * u(rng), 0.8 * u(rng), 0.1 + 1.0 * u(rng));
+    appendStraysAbove(xyz, rng, 300, 1.0);
     const std::size_t n = xyz.size() / 3;
 
     const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);

@@ -37,9 +37,9 @@ std::size_t estimatedWorkingBytes(std::size_t n, const DensityParams& density, c
     const std::size_t rays = 24 + 8 + 24 + 8 + 4 + 4 + 4;
     const std::size_t veil = density.use_viewpoint || density.estimate_viewpoint ? 3 * 8 + 1 + rays : 0;
     const std::size_t guard = project ? 4 + sizeof(detail::PlaneFit) + 8 : 0;  // each kept row's input index, plane fit, a variation copy
-    // The among-strays test keeps the k neighbours of the points it judges: 10–15 % of the points of the labelled
-    // benchmark's clouds, up to a third on the scanner benchmark's; counted for a third.
-    const std::size_t company = density.min_component_size > 0 ? (4 * static_cast<std::size_t>(k) + 6) / 3 : 0;
+    // The among-strays test keeps the k neighbours, their count and a verdict of the points it judges: 10–15 % of
+    // the points of the labelled benchmark's clouds, up to a third on the scanner benchmark's; counted for a third.
+    const std::size_t company = density.min_component_size > 0 ? (4 * static_cast<std::size_t>(k) + 4 + 1) / 3 : 0;
     return n * (per_point + veil + guard + company) + block + (1u << 20);
 }
 

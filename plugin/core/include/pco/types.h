@@ -236,7 +236,7 @@ constexpr double kStrayCompanyVariation = 0.05;
 /// only those near a surface go by their density, and each round reaches about one stray spacing farther (core test
 /// StraysAboveTheSurfaceGoRoundByRound). A canopy or a surface keeps its own points around it, where the rounds stop.
 /// Each round also reads one neighbourhood farther, which tiled runs pay for: on a tile of the tiled benchmark's
-/// survey (benchmarks/tiled.py --tiles 9 --profile-tile 4, one thread) the late windows of its strays took 4.2 s with
+/// survey (benchmarks/tiled.py --tiles 9 --profile-tile 4, one thread) the late windows of its strays took 3.6–4.2 s (two runs) with
 /// two rounds (4.9 s with one, before a verdict's exactness was read from whether unknown neighbours could change it),
 /// 254 s with three and 527 s with eight, which removed 68–74 % of the survey's strays 20 m or more up, not 1–2 % (two rounds)
 /// (benchmarks/survey_strays.py; chosen on a quarter-density sample of that survey and scanner runs already seen).
