@@ -45,6 +45,8 @@ DENSE_SURFACE_CANDIDATE = 1.0 - np.exp(-2.0)  # see kDenseSurfaceCandidate and t
 DENSE_SURFACE_FLATNESS = 0.02
 DENSE_SURFACE_SIGMAS = 3.0
 DENSE_SURFACE_SLACK = 0.1
+DENSE_SURFACE_MIN_WIDTH = 0.001
+DENSE_SURFACE_CURVED_SHARE = 0.25
 CLOSED_GROUP_SHARE = 0.9
 MIN_GROUP_SCATTER = 0.1
 BLOB_FLATNESS_SCALE = 0.3  # kBlobFlatnessScale
@@ -328,7 +330,9 @@ def _on_dense_surface(pts, idx, spacing, scale, rank, candidates) -> np.ndarray:
     """True for the candidates that lie on the flat plane of their ``rank`` densest neighbours (the
     nearest ones whose spacing is at most ``scale``): surface variation at most
     ``DENSE_SURFACE_FLATNESS`` and an offset of at most ``DENSE_SURFACE_SIGMAS`` of their deviation from
-    it plus ``DENSE_SURFACE_SLACK`` × scale."""
+    it plus ``DENSE_SURFACE_SLACK`` × scale; or, off it, within that tolerance of the quadric over it where the
+    patch is a curved sheet (middle eigenvalue at least ``DENSE_SURFACE_MIN_WIDTH`` of the largest, the quadric's
+    residual variance at most ``DENSE_SURFACE_CURVED_SHARE`` of the plane's; pco::kDenseSurfaceCurvedShare)."""
     out = np.zeros(len(pts), dtype=bool)
     for i in np.flatnonzero(candidates):
         dense = idx[i][spacing[idx[i]] <= scale[i]][:rank]
@@ -339,8 +343,16 @@ def _on_dense_surface(pts, idx, spacing, scale, rank, candidates) -> np.ndarray:
         values, vectors = np.linalg.eigh((q - centroid).T @ (q - centroid) / len(dense))
         if not values.sum() > 0 or values[0] > DENSE_SURFACE_FLATNESS * values.sum():
             continue
-        offset = abs(centroid @ vectors[:, 0])
-        out[i] = offset <= DENSE_SURFACE_SIGMAS * np.sqrt(max(values[0], 0.0)) + DENSE_SURFACE_SLACK * scale[i]
+        smallest = max(values[0], 0.0)
+        tolerance = DENSE_SURFACE_SIGMAS * np.sqrt(smallest) + DENSE_SURFACE_SLACK * scale[i]
+        out[i] = abs(centroid @ vectors[:, 0]) <= tolerance
+        if out[i] or len(dense) <= 6 or values[1] < DENSE_SURFACE_MIN_WIDTH * values[2]:
+            continue
+        # Off the plane: on the quadric, where the patch is a curved sheet.
+        fitted, residual_variance, above = _quadrics((q - centroid)[None], -centroid[None], vectors[None, :, 0],
+                                                     np.array([smallest]), np.inf)
+        out[i] = bool(fitted[0]) and (residual_variance[0] <= DENSE_SURFACE_CURVED_SHARE * smallest * len(dense)
+                                      / (len(dense) - 3) and abs(above[0]) <= tolerance)
     return out
 
 
@@ -828,41 +840,52 @@ def _quadric_fits(offsets, count, mean, normal, smallest, variation, deviation, 
     variation, deviation, off = variation.copy(), deviation.copy(), off.copy()
     for m in np.unique(count[(count > 6) & np.isfinite(variation)]):
         rows = np.flatnonzero((count == m) & np.isfinite(variation))
-        n = normal[rows]
-        axis_u = np.cross(n, np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
-        axis_u /= np.linalg.norm(axis_u, axis=1, keepdims=True)
-        axis_v = np.cross(n, axis_u)
         local = offsets[rows, :m] - mean[rows, None, :]
-        point = -mean[rows]
-
-        def terms(u, v):
-            return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], axis=-1)
-
-        # Tangent coordinates in units of the neighbours' spread (√(λ1 + λ2)), as the plugin scales them.
-        spread = np.sqrt(np.maximum(np.einsum("nki,nki->n", local, local) / m - smallest[rows], 0.0))[:, None]
-        axis_u, axis_v = axis_u / spread, axis_v / spread
-        design = terms(np.einsum("nki,ni->nk", local, axis_u), np.einsum("nki,ni->nk", local, axis_v))
-        height = np.einsum("nki,ni->nk", local, n)
-        gram = np.einsum("nki,nkj->nij", design, design)
-        scale = np.linalg.eigvalsh(gram)
-        determined = scale[:, 0] > MIN_QUADRIC_PIVOT * scale[:, -1]
-        rows, local, point, n, axis_u, axis_v, design, height, gram = (
-            a[determined] for a in (rows, local, point, n, axis_u, axis_v, design, height, gram))
-        coefficients = np.linalg.solve(gram, np.einsum("nki,nk->ni", design, height)[..., None])[..., 0]
-        at_point = terms(np.einsum("ni,ni->n", point, axis_u), np.einsum("ni,ni->n", point, axis_v))
-        surface = (at_point * coefficients).sum(axis=1)
-        # A quadric passing the point's footprint farther outside its neighbours' heights than
-        # QUADRIC_REACH_SPANS of their span extrapolates: the plane decides.
-        lowest, highest = height.min(axis=1), height.max(axis=1)
-        slack = QUADRIC_REACH_SPANS * (highest - lowest)
-        inside = (surface >= lowest - slack) & (surface <= highest + slack)
-        rows, local, point, n, design, height, coefficients, surface = (
-            a[inside] for a in (rows, local, point, n, design, height, coefficients, surface))
-        residual_variance = ((height - np.einsum("nki,ni->nk", design, coefficients)) ** 2).sum(axis=1) / (m - 6)
-        above = np.einsum("ni,ni->n", point, n) - surface
+        fitted, residual_variance, above = _quadrics(local, -mean[rows], normal[rows], smallest[rows],
+                                                     QUADRIC_REACH_SPANS)
+        rows, local = rows[fitted], local[fitted]
         total = np.einsum("nki,nki->n", local, local) / m  # the covariance's trace
         variation[rows] = residual_variance / total
         plane_sigma_sq = np.maximum(smallest[rows], 0.0) * m / (m - 3)
         off[rows] = (deviation[rows] ** 2 > sigmas ** 2 * plane_sigma_sq) & (above ** 2 > sigmas ** 2 * residual_variance)
         deviation[rows] = above
     return variation, deviation, off
+
+
+def _quadrics(local, point, n, smallest, reach_spans):
+    """Per row, the quadric height field least-squares fitted to m neighbours ``local`` (offsets from their
+    centroid) over their plane (normal ``n``, smallest eigenvalue ``smallest``): ``(fitted, residual_variance,
+    above)``, the last two for the fitted rows only, ``above`` the height of ``point`` (offset from the centroid)
+    over it. Not fitted where the footprints do not determine a quadric, or (finite ``reach_spans``) where it
+    passes the point's footprint farther outside the neighbours' heights than ``reach_spans`` of their span."""
+    m = local.shape[1]
+    axis_u = np.cross(n, np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
+    axis_u /= np.linalg.norm(axis_u, axis=1, keepdims=True)
+    axis_v = np.cross(n, axis_u)
+
+    def terms(u, v):
+        return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v], axis=-1)
+
+    # Tangent coordinates in units of the neighbours' spread (√(λ1 + λ2)), as the plugin scales them.
+    spread = np.sqrt(np.maximum(np.einsum("nki,nki->n", local, local) / m - smallest, 0.0))[:, None]
+    axis_u, axis_v = axis_u / spread, axis_v / spread
+    design = terms(np.einsum("nki,ni->nk", local, axis_u), np.einsum("nki,ni->nk", local, axis_v))
+    height = np.einsum("nki,ni->nk", local, n)
+    gram = np.einsum("nki,nkj->nij", design, design)
+    scale = np.linalg.eigvalsh(gram)
+    fitted = scale[:, 0] > MIN_QUADRIC_PIVOT * scale[:, -1]
+    point, n, axis_u, axis_v, design, height, gram = (
+        a[fitted] for a in (point, n, axis_u, axis_v, design, height, gram))
+    coefficients = np.linalg.solve(gram, np.einsum("nki,nk->ni", design, height)[..., None])[..., 0]
+    at_point = terms(np.einsum("ni,ni->n", point, axis_u), np.einsum("ni,ni->n", point, axis_v))
+    surface = (at_point * coefficients).sum(axis=1)
+    if np.isfinite(reach_spans):
+        # A quadric passing the point's footprint farther outside its neighbours' heights extrapolates.
+        lowest, highest = height.min(axis=1), height.max(axis=1)
+        slack = reach_spans * (highest - lowest)
+        inside = (surface >= lowest - slack) & (surface <= highest + slack)
+        fitted[np.flatnonzero(fitted)[~inside]] = False
+        point, n, design, height, coefficients, surface = (
+            a[inside] for a in (point, n, design, height, coefficients, surface))
+    residual_variance = ((height - np.einsum("nki,ni->nk", design, coefficients)) ** 2).sum(axis=1) / (m - 6)
+    return fitted, residual_variance, np.einsum("ni,ni->n", point, n) - surface

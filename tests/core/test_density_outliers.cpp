@@ -148,6 +148,34 @@ TEST(LocalDensity, SurroundingsKeepTheSparseSideOfADensityGradient) {
         EXPECT_EQ(reasons[i], OutlierReason::Sparse) << i << " pro " << result.probability[i];
 }
 
+TEST(LocalDensity, SurroundingsKeepTheSparseSideOfACurvedDensityGradient) {
+    // A unit sphere (a Fibonacci lattice, noise-free) sampled densely above z = 0.5 and at a sixteenth of that
+    // elsewhere, and 20 strays 0.15 outside its sparse part: next to the dense cap the plane of the densest
+    // neighbours misses the sparse points by the sphere's curvature, the quadric over it does not (with the
+    // plane alone, kDenseSurfaceCurvedShare 0, 15 sparse points went as sparse).
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> uniform(0.0, 1.0);
+    std::vector<double> xyz;
+    const int lattice = 40000;
+    for (int i = 0; i < lattice; ++i) {
+        const double z = 1.0 - 2.0 * (i + 0.5) / lattice, r = std::sqrt(1.0 - z * z);
+        const double phi = M_PI * (1.0 + std::sqrt(5.0)) * (i + 0.5);
+        if (z > 0.5 || uniform(rng) < 1.0 / 16) pco_test::append(xyz, r * std::cos(phi), r * std::sin(phi), z);
+    }
+    const std::size_t surface = xyz.size() / 3;
+    for (int i = 0; i < 20; ++i) {
+        const double z = 0.1 + 0.02 * i, phi = 0.7 * i, r = std::sqrt(1.0 - z * z);
+        pco_test::append(xyz, 1.15 * r * std::cos(phi), 1.15 * r * std::sin(phi), 1.15 * z);
+    }
+    DensityResult result;
+    const auto reasons = defaultReasons(xyz, result);
+    int sparse_surface = 0, strays_removed = 0;
+    for (std::size_t i = 0; i < surface; ++i) sparse_surface += reasons[i] == OutlierReason::Sparse;
+    for (std::size_t i = surface; i < xyz.size() / 3; ++i) strays_removed += reasons[i] != OutlierReason::Kept;
+    EXPECT_EQ(sparse_surface, 0);
+    EXPECT_EQ(strays_removed, 20);
+}
+
 TEST(LocalDensity, WithAViewpointVeilPointsGoAndGrazingSurfacesStay) {
     const double step = pco_test::kStationStep;
     std::vector<double> is_veil;  // 1 for the mixed pixels

@@ -65,6 +65,20 @@ def strays_over_plane() -> np.ndarray:
     return np.vstack([plane, strays])
 
 
+def sphere_with_dense_cap() -> np.ndarray:
+    """A unit sphere, noise-free (a Fibonacci lattice of 40 000), sampled fully above z = 0.5 and at a sixteenth
+    elsewhere, then 20 strays 0.15 outside its sparse part (the last 20 points): a density gradient on a curved
+    surface, as on CGAL's radar scan."""
+    rng = np.random.default_rng(3)
+    i = np.arange(40000) + 0.5
+    z = 1 - 2 * i / 40000
+    r, phi = np.sqrt(1 - z * z), np.pi * (1 + np.sqrt(5.0)) * i
+    sphere = np.c_[r * np.cos(phi), r * np.sin(phi), z][(z > 0.5) | (rng.random(40000) < 1 / 16)]
+    z = 0.1 + 0.02 * np.arange(20)
+    r, phi = np.sqrt(1 - z * z), 0.7 * np.arange(20)
+    return np.vstack([sphere, 1.15 * np.c_[r * np.cos(phi), r * np.sin(phi), z]])
+
+
 def station_scan(station=(3.0, -2.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
     """``(points, mixed)``: one station 0.2° steps apart in azimuth and elevation (±12°, −30° to +5°): a wall 10
     ahead (+x), a panel 5 ahead before part of it, the ground 1.5 down from 2.6 out to 10, and mixed pixels on

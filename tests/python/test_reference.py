@@ -6,7 +6,7 @@ import pytest
 
 from pymeshlab_ext import pipelines, reference as ref
 
-from conftest import ground_with_crowns, scan_with_veil, station_scan, strays_over_plane
+from conftest import ground_with_crowns, scan_with_veil, sphere_with_dense_cap, station_scan, strays_over_plane
 
 
 def noisy_sphere(n, sigma, seed):
@@ -120,6 +120,16 @@ def test_strays_above_a_surface_go_with_their_company_round_by_round(monkeypatch
     assert (reasons[strays & (points[:, 2] >= 0.6)] == 0).all()  # the rounds reach so far and no farther (tiled runs)
     monkeypatch.setattr(ref, "STRAY_COMPANY_ROUNDS", 1)
     assert (ref.select_outliers(points)["reasons"][band] != 0).sum() <= 22  # 19
+
+
+def test_the_sparse_side_of_a_curved_density_gradient_stays_on_its_quadric(monkeypatch):
+    points = sphere_with_dense_cap()
+    surface = np.arange(len(points)) < len(points) - 20
+    reasons = ref.select_outliers(points)["reasons"]
+    assert not (reasons[surface] == 1).any()
+    assert (reasons[~surface] != 0).all()
+    monkeypatch.setattr(ref, "DENSE_SURFACE_CURVED_SHARE", 0.0)  # the plane alone
+    assert (ref.select_outliers(points)["reasons"][surface] == 1).sum() >= 8  # 11
 
 
 def test_a_veil_along_the_line_of_sight_goes_from_fewer_steps(monkeypatch):

@@ -34,8 +34,15 @@ bool onDenseSurface(PointsView points, std::size_t s, const std::uint32_t* dense
     const LocalPlane plane = fitLocalPlane(points, s, dense, count, solver);
     const double sum = plane.eigenvalues.sum();
     if (!(sum > 0.0) || plane.eigenvalues(0) > kDenseSurfaceFlatness * sum) return false;
-    const double offset = std::abs(plane.centroid_offset.dot(plane.normal));
-    return offset <= kDenseSurfaceSigmas * std::sqrt(std::max(plane.eigenvalues(0), 0.0)) + kDenseSurfaceSlack * scale;
+    const double smallest = std::max(plane.eigenvalues(0), 0.0);
+    const double tolerance = kDenseSurfaceSigmas * std::sqrt(smallest) + kDenseSurfaceSlack * scale;
+    if (std::abs(plane.centroid_offset.dot(plane.normal)) <= tolerance) return true;
+    // Off the plane: on the quadric, where the patch is a curved sheet (kDenseSurfaceMinWidth, kDenseSurfaceCurvedShare).
+    if (count <= kQuadricTerms || plane.eigenvalues(1) < kDenseSurfaceMinWidth * plane.eigenvalues(2)) return false;
+    const QuadricFit quadric = fitQuadric(points, s, dense, count, plane, std::numeric_limits<double>::infinity());
+    const double plane_residual_variance = smallest * count / (count - 3);
+    return quadric.defined && quadric.residual_variance <= kDenseSurfaceCurvedShare * plane_residual_variance &&
+           std::abs(quadric.deviation) <= tolerance;
 }
 
 namespace {

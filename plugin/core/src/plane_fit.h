@@ -130,9 +130,10 @@ struct QuadricFit {
     double residual_variance = 0.0;
 };
 
-/// The quadric of point \p i's first \p count (> 6) \p neighbors over \p plane, their (defined) plane.
+/// The quadric of point \p i's first \p count (> 6) \p neighbors over \p plane, their (defined) plane;
+/// \p reach_spans replaces kQuadricReachSpans (infinity: any extrapolation).
 inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count,
-                             const LocalPlane& plane) {
+                             const LocalPlane& plane, double reach_spans = kQuadricReachSpans) {
     const Eigen::Vector3d& normal = plane.normal;
     const double spread = std::sqrt(std::max(plane.eigenvalues(1) + plane.eigenvalues(2), 0.0));
     const Eigen::Vector3d tangent = normal.unitOrthogonal();
@@ -174,8 +175,10 @@ inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32
     Eigen::Matrix<double, kQuadricTerms, 1> at_point;
     at_point << 1.0, u, v, u * u, u * v, v * v;
     const double surface = coefficients.dot(at_point);
-    const double slack = kQuadricReachSpans * (highest - lowest);
-    if (!(surface >= lowest - slack && surface <= highest + slack)) return fit;
+    if (std::isfinite(reach_spans)) {
+        const double slack = reach_spans * (highest - lowest);
+        if (!(surface >= lowest - slack && surface <= highest + slack)) return fit;
+    }
     fit.defined = true;
     // Σ r² = Σ h² − cᵀ(Aᵀh) at the least-squares solution.
     fit.residual_variance = std::max(height_sq - coefficients.dot(rhs), 0.0) / (count - kQuadricTerms);

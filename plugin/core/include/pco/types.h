@@ -88,10 +88,22 @@ constexpr int kSurroundingsRankDivisor = 5;
 /// own spacing instead (Eq 2 over the same neighbours with d̄ its own spacing: pro near 0.6). A stray
 /// lies off the plane. Measured on the CGAL scans poste_france and radar, which sample a plane and a
 /// sphere unevenly, and on the labelled benchmark (benchmarks/RESULTS.md).
+/// On a curved surface the plane of a dense patch misses a sparse point several patch widths away (by
+/// distance² / 2 × the radius of curvature): when the point lies off the plane, and the patch is a sheet
+/// (its middle eigenvalue at least kDenseSurfaceMinWidth of its largest: not one scan row, along which a
+/// quadric fits exactly) whose quadric height field (fitQuadric, extrapolated) leaves at most
+/// kDenseSurfaceCurvedShare of the plane's residual variance (curvature, not noise, is what the plane
+/// misses), the quadric's height at the point is judged instead, with the same tolerance. On the CGAL
+/// sphere radar (noise-free, sampled in rows of dense patches) it keeps 666 of the 747 points the plane
+/// removed; on noisy clouds a quadric rarely halves a patch's residual: 0–1 of about 800 sparse outliers
+/// per labelled cloud (bunny, box, cow, bone) were kept so; on the scanner benchmark's tuning runs and
+/// facade medium 1 without a scanner position 1–13 mixed pixels each, with it 0–1 (a throwaway numpy model).
 constexpr double kDenseSurfaceCandidate = 0.8646647167633873;  // 1 − exp(−2)
 constexpr double kDenseSurfaceFlatness = 0.02;
 constexpr double kDenseSurfaceSigmas = 3.0;
 constexpr double kDenseSurfaceSlack = 0.1;
+constexpr double kDenseSurfaceMinWidth = 0.001;
+constexpr double kDenseSurfaceCurvedShare = 0.25;
 /// A real surface always holds a direction across the line of sight, along which the scanner samples
 /// it one angular step apart at nearly the same range; so do wires and poles. A mixed pixel floats
 /// between two surfaces, and its nearest neighbours differ from it in range. The step is estimated as
