@@ -327,33 +327,38 @@ def _eq2(dist, scale) -> np.ndarray:
 
 
 def _on_dense_surface(pts, idx, spacing, scale, rank, candidates) -> np.ndarray:
-    """True for the candidates that lie on the flat plane of their ``rank`` densest neighbours (the
-    nearest ones whose spacing is at most ``scale``): surface variation at most
-    ``DENSE_SURFACE_FLATNESS`` and an offset of at most ``DENSE_SURFACE_SIGMAS`` of their deviation from
-    it plus ``DENSE_SURFACE_SLACK`` × scale; or, off it, within that tolerance of the quadric over it where the
-    patch is a curved sheet (middle eigenvalue at least ``DENSE_SURFACE_MIN_WIDTH`` of the largest, the quadric's
-    residual variance at most ``DENSE_SURFACE_CURVED_SHARE`` of the plane's; pco::kDenseSurfaceCurvedShare)."""
+    """True for the candidates that lie on the surface of their ``rank`` densest neighbours (the nearest ones
+    whose spacing is at most ``scale``): :func:`_on_sheet`."""
     out = np.zeros(len(pts), dtype=bool)
     for i in np.flatnonzero(candidates):
-        dense = idx[i][spacing[idx[i]] <= scale[i]][:rank]
-        if len(dense) < 3:
-            continue
-        q = pts[dense] - pts[i]
-        centroid = q.mean(axis=0)
-        values, vectors = np.linalg.eigh((q - centroid).T @ (q - centroid) / len(dense))
-        if not values.sum() > 0 or values[0] > DENSE_SURFACE_FLATNESS * values.sum():
-            continue
-        smallest = max(values[0], 0.0)
-        tolerance = DENSE_SURFACE_SIGMAS * np.sqrt(smallest) + DENSE_SURFACE_SLACK * scale[i]
-        out[i] = abs(centroid @ vectors[:, 0]) <= tolerance
-        if out[i] or len(dense) <= 6 or values[1] < DENSE_SURFACE_MIN_WIDTH * values[2]:
-            continue
-        # Off the plane: on the quadric, where the patch is a curved sheet.
-        fitted, residual_variance, above = _quadrics((q - centroid)[None], -centroid[None], vectors[None, :, 0],
-                                                     np.array([smallest]), np.inf)
-        out[i] = bool(fitted[0]) and (residual_variance[0] <= DENSE_SURFACE_CURVED_SHARE * smallest * len(dense)
-                                      / (len(dense) - 3) and abs(above[0]) <= tolerance)
+        out[i] = _on_sheet(pts, i, idx[i][spacing[idx[i]] <= scale[i]][:rank], scale[i])
     return out
+
+
+def _on_sheet(pts, i, dense, scale) -> bool:
+    """Whether point ``i`` lies on the surface of the points ``dense`` (3 or more), whose spacing is at most
+    ``scale`` (pco::detail::onDenseSurface): they lie flat (surface variation at most ``DENSE_SURFACE_FLATNESS``)
+    and ``i`` lies within ``DENSE_SURFACE_SIGMAS`` of their deviation from their plane plus ``DENSE_SURFACE_SLACK``
+    × ``scale``; or, off it, within that tolerance of the quadric over it, where they form a curved sheet (middle
+    eigenvalue at least ``DENSE_SURFACE_MIN_WIDTH`` of the largest, the quadric's residual variance at most
+    ``DENSE_SURFACE_CURVED_SHARE`` of the plane's)."""
+    if len(dense) < 3:
+        return False
+    q = pts[dense] - pts[i]
+    centroid = q.mean(axis=0)
+    values, vectors = np.linalg.eigh((q - centroid).T @ (q - centroid) / len(dense))
+    if not values.sum() > 0 or values[0] > DENSE_SURFACE_FLATNESS * values.sum():
+        return False
+    smallest = max(values[0], 0.0)
+    tolerance = DENSE_SURFACE_SIGMAS * np.sqrt(smallest) + DENSE_SURFACE_SLACK * scale
+    if abs(centroid @ vectors[:, 0]) <= tolerance:
+        return True
+    if len(dense) <= 6 or values[1] < DENSE_SURFACE_MIN_WIDTH * values[2]:
+        return False
+    fitted, residual_variance, above = _quadrics((q - centroid)[None], -centroid[None], vectors[None, :, 0],
+                                                 np.array([smallest]), np.inf)
+    return bool(fitted[0]) and bool(residual_variance[0] <= DENSE_SURFACE_CURVED_SHARE * smallest * len(dense)
+                                    / (len(dense) - 3) and abs(above[0]) <= tolerance)
 
 
 def _graph_components(pts, dist, idx):
@@ -430,12 +435,19 @@ def _detached_components(pts, dist, idx, min_component_size, dense) -> np.ndarra
     detached = _unattached(pts, spacing, dense, component, count, order, bounds, apart, kept_anyway)
     tree = cKDTree(pts)
     k = idx.shape[1]
-    for c in np.flatnonzero(detached & (count >= MIN_ATTACHED_GROUP)):
+    rank = max(1, k // SURROUNDINGS_RANK_DIVISOR)
+    for c in np.flatnonzero(detached):
         members = order[bounds[c]:bounds[c + 1]]
         # Each member's k nearest outside its group, the point itself dropped with them.
         _, found = tree.query(pts[members], k=min(k + len(members), len(pts)))
         around = np.array([row[component[row] != c][:k] for row in found])
-        detached[c] = 2 * np.count_nonzero(_inside_volume_of_kept(pts, around, members, ~dense)) < len(members)
+        if count[c] >= MIN_ATTACHED_GROUP:
+            spared = _inside_volume_of_kept(pts, around, members, ~dense)
+        else:  # a lone point or two or three: on the sheet of the first dense ones among them
+            sheets = [row[dense[row]][:rank] for row in around]
+            spared = [_on_sheet(pts, member, sheet, spacing[sheet].max(initial=0.0))
+                      for member, sheet in zip(members, sheets)]
+        detached[c] = 2 * np.count_nonzero(spared) < len(members)
     return detached[component]
 
 

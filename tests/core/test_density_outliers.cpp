@@ -176,6 +176,29 @@ TEST(LocalDensity, SurroundingsKeepTheSparseSideOfACurvedDensityGradient) {
     EXPECT_EQ(strays_removed, 20);
 }
 
+TEST(LocalDensity, ALonePointOfARandomSamplingStaysAndALoneStrayAboveItGoes) {
+    // 20 000 points drawn at random on a unit square (noise 0.001 across it) and 20 strays 1.5–2.5 spacings
+    // above it: a few surface points are none of their neighbours' nearest and the graph links them to nothing
+    // (without the sheet test 5 went, 4 of them as small groups); they lie on the sheet of their dense
+    // neighbours, the strays off it.
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> uniform(0.0, 1.0);
+    std::normal_distribution<double> noise(0.0, 0.001);
+    std::vector<double> xyz;
+    for (int i = 0; i < 20000; ++i) pco_test::append(xyz, uniform(rng), uniform(rng), noise(rng));
+    const std::size_t surface = xyz.size() / 3;
+    for (int i = 0; i < 20; ++i)
+        pco_test::append(xyz, 0.1 + 0.8 * uniform(rng), 0.1 + 0.8 * uniform(rng), 0.012 + 0.006 * uniform(rng));
+    DensityResult result;
+    const auto reasons = defaultReasons(xyz, result);
+    int surface_removed = 0, strays_removed = 0;
+    for (std::size_t i = 0; i < surface; ++i) surface_removed += reasons[i] != OutlierReason::Kept;
+    for (std::size_t i = surface; i < xyz.size() / 3; ++i) strays_removed += reasons[i] != OutlierReason::Kept;
+    for (std::size_t i = 0; i < surface; ++i) EXPECT_NE(reasons[i], OutlierReason::SmallGroup) << i;
+    EXPECT_LE(surface_removed, 1);  // one in a void wide enough for its density to remove it
+    EXPECT_GE(strays_removed, 17);
+}
+
 TEST(LocalDensity, WithAViewpointVeilPointsGoAndGrazingSurfacesStay) {
     const double step = pco_test::kStationStep;
     std::vector<double> is_veil;  // 1 for the mixed pixels

@@ -79,6 +79,15 @@ def sphere_with_dense_cap() -> np.ndarray:
     return np.vstack([sphere, 1.15 * np.c_[r * np.cos(phi), r * np.sin(phi), z]])
 
 
+def random_plane_with_strays() -> np.ndarray:
+    """20 000 points drawn at random on a unit square (noise 0.001 across it), then 20 strays 1.5–2.5 spacings above
+    it (the last 20): a few surface points are none of their neighbours' nearest, and the graph links them to
+    nothing."""
+    rng = np.random.default_rng(0)
+    plane = np.c_[rng.random((20000, 2)), 0.001 * rng.normal(size=20000)]
+    return np.vstack([plane, np.c_[rng.random((20, 2)) * 0.8 + 0.1, 0.012 + 0.006 * rng.random(20)]])
+
+
 def station_scan(station=(3.0, -2.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
     """``(points, mixed)``: one station 0.2° steps apart in azimuth and elevation (±12°, −30° to +5°): a wall 10
     ahead (+x), a panel 5 ahead before part of it, the ground 1.5 down from 2.6 out to 10, and mixed pixels on

@@ -11,8 +11,8 @@ import pytest
 from pymeshlab_ext import pipelines, reference as ref
 from pymeshlab_ext.pipelines import DENSITY_SCALE_NAMES
 
-from conftest import (SAMPLE_NAMES, ground_with_crowns, load_sample, mesh_set, scan_with_veil, sphere_with_dense_cap,
-                      station_scan, strays_over_plane)
+from conftest import (SAMPLE_NAMES, ground_with_crowns, load_sample, mesh_set, random_plane_with_strays,
+                      scan_with_veil, sphere_with_dense_cap, station_scan, strays_over_plane)
 
 
 def random_clouds():
@@ -26,7 +26,8 @@ def random_clouds():
     grid = np.vstack([grid, [[0.5, 0.5, 0.3], [0.1, 0.9, -0.4]]])
     return {"cube": cube, "sphere_with_duplicates": doubled, "grid_with_ties": grid,
             "ground_with_crowns": ground_with_crowns(), "scan_with_veil": scan_with_veil()[0],
-            "strays_over_plane": strays_over_plane(), "sphere_with_dense_cap": sphere_with_dense_cap()}
+            "strays_over_plane": strays_over_plane(), "sphere_with_dense_cap": sphere_with_dense_cap(),
+            "random_plane_with_strays": random_plane_with_strays()}
 
 
 CLOUDS = random_clouds()

@@ -6,7 +6,8 @@ import pytest
 
 from pymeshlab_ext import pipelines, reference as ref
 
-from conftest import ground_with_crowns, scan_with_veil, sphere_with_dense_cap, station_scan, strays_over_plane
+from conftest import (ground_with_crowns, random_plane_with_strays, scan_with_veil, sphere_with_dense_cap,
+                      station_scan, strays_over_plane)
 
 
 def noisy_sphere(n, sigma, seed):
@@ -130,6 +131,16 @@ def test_the_sparse_side_of_a_curved_density_gradient_stays_on_its_quadric(monke
     assert (reasons[~surface] != 0).all()
     monkeypatch.setattr(ref, "DENSE_SURFACE_CURVED_SHARE", 0.0)  # the plane alone
     assert (ref.select_outliers(points)["reasons"][surface] == 1).sum() >= 8  # 11
+
+
+def test_a_lone_point_of_a_random_sampling_stays_on_the_sheet_of_its_neighbours(monkeypatch):
+    points = random_plane_with_strays()
+    surface = np.arange(len(points)) < 20000
+    reasons = ref.select_outliers(points)["reasons"]
+    assert not reasons[surface].any()
+    assert (reasons[~surface] != 0).sum() >= 17  # 19
+    monkeypatch.setattr(ref, "_on_sheet", lambda *args: False)
+    assert (ref.select_outliers(points)["reasons"][surface] == 2).sum() >= 5  # 7
 
 
 def test_a_veil_along_the_line_of_sight_goes_from_fewer_steps(monkeypatch):

@@ -682,11 +682,12 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
     return out;
 }
 
-/// By root of the \p apart groups (roots; \p root, \p start, \p members as the components are grouped): whether a
-/// group of at least kMinAttachedGroup points (fewer have no spacing of their own: a lone stray between two
-/// surfaces is judged by its density) has at least half its members inside a volume of kept points
-/// (insideVolumeOfKept over each one's \p k nearest outside the group, what is not dense counting as removed):
-/// leaves of a tree canopy that the graph's links split off. In a window,
+/// By root of the \p apart groups (roots; \p root, \p start, \p members as the components are grouped): whether
+/// at least half the members of a group lie among their \p k nearest outside the group so: for a group of at least
+/// kMinAttachedGroup points, inside a volume of kept points (insideVolumeOfKept, what is not dense counting as
+/// removed), leaves of a tree canopy that the graph's links split off; for fewer, on the sheet of the first
+/// k / kSurroundingsRankDivisor dense ones (detail::onDenseSurface, their largest spacing the scale), a lone point
+/// in a void of a surface's sampling (pco/types.h, after kInsideVolumeGapRatio). In a window,
 /// \p exact (by root, resized) is 0 where a member's search reached its margin or read a point whose dense is not
 /// the whole cloud's, and \p reach (by position) grows to how far each member's search looked.
 std::vector<std::uint8_t> groupsInsideVolume(const KnnIndex& index, const std::vector<std::uint32_t>& apart,
@@ -703,15 +704,14 @@ std::vector<std::uint8_t> groupsInsideVolume(const KnnIndex& index, const std::v
         if (window) known[s] = scored && in.dense_exact[s];
     }
     std::vector<std::uint32_t> seekers;
-    for (std::uint32_t r : apart)
-        if (start[r + 1] - start[r] >= static_cast<std::uint32_t>(kMinAttachedGroup))
-            seekers.insert(seekers.end(), &members[start[r]], &members[start[r + 1]]);
+    for (std::uint32_t r : apart) seekers.insert(seekers.end(), &members[start[r]], &members[start[r + 1]]);
+    const int sheet_points = std::max(1, k / kSurroundingsRankDivisor);
     std::vector<std::uint8_t> seen(window ? n : 0, 1);  // by position: what its search read is the whole cloud's
     const PointsView points = index.orderedPoints();
     const long long count = static_cast<long long>(seekers.size());
 #pragma omp parallel num_threads(threads)
     {
-        std::vector<std::uint32_t> found, scratch, outside;
+        std::vector<std::uint32_t> found, scratch, outside, sheet;
         std::vector<double> dist_sq, scratch_sq;
 #pragma omp for schedule(dynamic, 16)
         for (long long q = 0; q < count; ++q) {
@@ -732,8 +732,22 @@ std::vector<std::uint8_t> groupsInsideVolume(const KnnIndex& index, const std::v
                     looked = std::sqrt(dist_sq[j]);
                 }
             const int around = static_cast<int>(outside.size());
-            const VolumeVerdict verdict =
-                insideVolumeOfKept(points, s, outside.data(), around, removed, nullptr, window ? known.data() : nullptr);
+            VolumeVerdict verdict;
+            if (start[r + 1] - start[r] >= static_cast<std::uint32_t>(kMinAttachedGroup)) {
+                verdict = insideVolumeOfKept(points, s, outside.data(), around, removed, nullptr,
+                                             window ? known.data() : nullptr);
+            } else {
+                sheet.clear();
+                double scale = 0.0;
+                for (int j = 0; j < around && static_cast<int>(sheet.size()) < sheet_points; ++j) {
+                    const std::uint32_t o = outside[j];
+                    if (window && !(known[o] && in.spacing_exact[o])) verdict.exact = false;
+                    if (!in.dense[o]) continue;
+                    sheet.push_back(o);
+                    scale = std::max(scale, in.spacing[o]);
+                }
+                verdict.inside = detail::onDenseSurface(points, s, sheet.data(), static_cast<int>(sheet.size()), scale);
+            }
             inside_point[s] = verdict.inside;
             if (!window) continue;
             reach[s] = std::max(reach[s], looked);
@@ -774,8 +788,8 @@ struct Components {
 /// exact when all its points are. The largest is not spared there (the cloud's may lie outside).
 /// \p has_row (empty: all) tells which points' rows are known: a context point no visited point needed
 /// has none, and no links. A small group that stands apart and fills a volume is detached unless it is
-/// attached to a kept part (attachGroups) or lies inside a volume of kept points (groupsInsideVolume, over the
-/// \p k nearest of its members).
+/// attached to a kept part (attachGroups) or lies inside a volume of kept points or, under kMinAttachedGroup
+/// points, on a sheet of dense ones (groupsInsideVolume, over the \p k nearest of its members).
 Components detachedComponents(const KnnIndex& index, const std::vector<std::uint32_t>& neighbors, int stored, int m,
                               int k, const PointFacts& in, const std::vector<std::uint32_t>& input_index,
                               int min_component_size, const std::vector<std::uint8_t>& has_row, int threads) {

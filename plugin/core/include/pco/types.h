@@ -230,6 +230,16 @@ constexpr double kVolumeRemovedShare = 0.1;
 constexpr double kInsideVolumeRemovedShare = 0.2;
 constexpr double kInsideVolumeSigmas = 1.0;
 constexpr double kInsideVolumeGapRatio = 1.25;
+/// A group of fewer than kMinAttachedGroup points that stands apart (the graph links a lone point to nothing
+/// when it is none of its neighbours' nearest: one in a void of a random sampling, a coast point of a sparse
+/// ocean, a far object's silhouette point) stays when half its points lie on the sheet of the first
+/// k / kSurroundingsRankDivisor points kept by their density among their k nearest outside the group
+/// (detail::onDenseSurface: flat within kDenseSurfaceFlatness, or curved, the point within kDenseSurfaceSigmas of
+/// their spread plus kDenseSurfaceSlack of their largest spacing off it): a sparser part of that surface. A blob of
+/// birds, a stray or dust lies off the sheet below or behind it. Without a scanner position, mixed pixels that
+/// lie on the veil of other mixed pixels stay too (26–39 on street fine and medium 1 and facade medium 1, a
+/// throwaway count); with it (given or estimated) the veil test removes them anyway. Measured with the
+/// benchmarks (benchmarks/RESULTS.md).
 /// Under DensityScale::Surroundings, a point that its density keeps is removed as lying among strays when at least
 /// kStrayCompanyShare of its k neighbours are removed by their density (pro ≥ δ, not on a line), it and its
 /// kGraphNeighbors nearest fill a volume (surface variation at least kStrayCompanyVariation) and it lies on no
