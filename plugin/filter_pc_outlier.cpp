@@ -363,8 +363,8 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "The length that divides neighbour distances in LD. Surroundings (the default): LD over the 3 "
             "nearest neighbours, divided by the spacing of the densest part of the k neighbours; safe on "
             "scans, where density falls with range and rows stretch at grazing angles; a sparse vertex that "
-            "lies on the flat plane of that densest part is a sparser stretch of the same surface and is "
-            "judged by its own spacing instead. Neighborhood: the mean "
+            "lies on the plane of that densest part (or on its quadric, where the part clearly curves) is a "
+            "sparser stretch of the same surface and is judged by its own spacing instead. Neighborhood: the mean "
             "spacing of the vertex's k neighbours. Global: the mean spacing of the whole cloud. Point: the "
             "vertex's own mean neighbour distance, the paper read literally; it makes pro almost constant "
             "(at most 1 - 1/e) and cannot separate outliers."));
@@ -375,7 +375,8 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "has fewer vertices than this, stands apart (its vertices' nearest neighbours lie in it), fills "
             "a volume rather than a line or a sheet, and lies farther than 4 spacings from any part of the scene "
             "that is kept (a tree crown a few spacings over the ground seen from the air stays) or inside a "
-            "volume of kept points (a few leaves of a canopy stay): small blobs "
+            "volume of kept points (a few leaves of a canopy stay); a group of 1 to 3 vertices stays when it "
+            "lies on the sheet of its dense neighbours (a lone point in a gap of the sampling): small blobs "
             "floating free (birds, insects) that look dense to LD. Larger, linear or flat groups are kept "
             "however sparse or far they are. 0 turns this off."));
         parameters.addParam(RichBool(

@@ -121,7 +121,8 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     structure_points keeps (with the veil test and the line of sight from ``viewpoint`` when given) count as below
     the δ, and an apart group of at least ``MIN_ATTACHED_GROUP`` points is kept when at least half its members lie
     inside a volume of kept points (their k nearest outside the group, what is not below the δ counting as removed;
-    see structure_points).
+    see structure_points), a smaller one when at least half its members lie on the sheet of the first
+    k // ``SURROUNDINGS_RANK_DIVISOR`` of those below the δ (:func:`_on_sheet`, their largest spacing the scale).
     ``min_component_size=0`` turns the test off.
     """
     pts = _checked(points, k_neighbors, density_scale, min_component_size)
