@@ -350,6 +350,8 @@ def _on_sheet(pts, i, dense, scale) -> bool:
     values, vectors = np.linalg.eigh((q - centroid).T @ (q - centroid) / len(dense))
     if not values.sum() > 0 or values[0] > DENSE_SURFACE_FLATNESS * values.sum():
         return False
+    if not values[1] > _MIN_PLANARITY * values[2]:  # a line or a point: no plane
+        return False
     smallest = max(values[0], 0.0)
     tolerance = DENSE_SURFACE_SIGMAS * np.sqrt(smallest) + DENSE_SURFACE_SLACK * scale
     if abs(centroid @ vectors[:, 0]) <= tolerance:

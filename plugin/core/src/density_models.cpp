@@ -34,6 +34,7 @@ bool onDenseSurface(PointsView points, std::size_t s, const std::uint32_t* dense
     const LocalPlane plane = fitLocalPlane(points, s, dense, count, solver);
     const double sum = plane.eigenvalues.sum();
     if (!(sum > 0.0) || plane.eigenvalues(0) > kDenseSurfaceFlatness * sum) return false;
+    if (!(plane.eigenvalues(1) > kMinPlanarity * plane.eigenvalues(2))) return false;  // a line or a point: no plane
     const double smallest = std::max(plane.eigenvalues(0), 0.0);
     const double tolerance = kDenseSurfaceSigmas * std::sqrt(smallest) + kDenseSurfaceSlack * scale;
     if (std::abs(plane.centroid_offset.dot(plane.normal)) <= tolerance) return true;
