@@ -264,7 +264,7 @@ def main() -> None:
             "(not kept) were tried with the reference's stage 1 on every run of seeds 1 and 2 and on facade fine 3. "
             "The runs named are left out of the held-out summaries that follow.\n\n"
             "### Fresh seeds 7–9, never looked at but in the summaries of their first run and of the among-strays "
-            "rule's first run\n\n"
+            "rule's first run, and in a list of their objects losing more than 2 % (nothing was chosen on it)\n\n"
             + table(rows, lambda r: r["fresh"] and r["held_out"])
             + "\n\n### Held-out runs of seeds 1–6 (seen in per-scene means once; the groups' attachment was "
             "chosen on seeds 1–3)\n\n" + table(rows, lambda r: r["held_out"] and not r["fresh"])
