@@ -682,6 +682,25 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
     return out;
 }
 
+/// Whether \p s lies on the sheet of the first \p wanted dense points among its \p count \p nearest
+/// (detail::onDenseSurface, their largest spacing the scale), and whether that is the whole cloud's answer: \p known
+/// (by position; null: all) says whose dense and spacing are. \p sheet is scratch.
+VolumeVerdict onSheetOfDense(PointsView points, std::uint32_t s, const std::uint32_t* nearest, int count, int wanted,
+                             const PointFacts& in, const std::uint8_t* known, std::vector<std::uint32_t>& sheet) {
+    VolumeVerdict verdict;
+    sheet.clear();
+    double scale = 0.0;
+    for (int j = 0; j < count && static_cast<int>(sheet.size()) < wanted; ++j) {
+        const std::uint32_t o = nearest[j];
+        if (known && !(known[o] && in.spacing_exact[o])) verdict.exact = false;
+        if (!in.dense[o]) continue;
+        sheet.push_back(o);
+        scale = std::max(scale, in.spacing[o]);
+    }
+    verdict.inside = detail::onDenseSurface(points, s, sheet.data(), static_cast<int>(sheet.size()), scale);
+    return verdict;
+}
+
 /// By root of the \p apart groups (roots; \p root, \p start, \p members as the components are grouped): whether
 /// at least half the members of a group lie among their \p k nearest outside the group so: for a group of at least
 /// kMinAttachedGroup points, inside a volume of kept points (insideVolumeOfKept, what is not dense counting as
@@ -737,16 +756,8 @@ std::vector<std::uint8_t> groupsInsideVolume(const KnnIndex& index, const std::v
                 verdict = insideVolumeOfKept(points, s, outside.data(), around, removed, nullptr,
                                              window ? known.data() : nullptr);
             } else {
-                sheet.clear();
-                double scale = 0.0;
-                for (int j = 0; j < around && static_cast<int>(sheet.size()) < sheet_points; ++j) {
-                    const std::uint32_t o = outside[j];
-                    if (window && !(known[o] && in.spacing_exact[o])) verdict.exact = false;
-                    if (!in.dense[o]) continue;
-                    sheet.push_back(o);
-                    scale = std::max(scale, in.spacing[o]);
-                }
-                verdict.inside = detail::onDenseSurface(points, s, sheet.data(), static_cast<int>(sheet.size()), scale);
+                verdict = onSheetOfDense(points, s, outside.data(), around, sheet_points, in,
+                                         window ? known.data() : nullptr, sheet);
             }
             inside_point[s] = verdict.inside;
             if (!window) continue;
