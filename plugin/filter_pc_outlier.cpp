@@ -370,12 +370,13 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "(at most 1 - 1/e) and cannot separate outliers."));
         parameters.addParam(RichInt(
             "min_component_size", pco::DensityParams{}.min_component_size, "Smallest kept group (points)",
-            "Vertices are linked to those of their 8 nearest neighbours that are mutual neighbours and "
-            "closer than twice the local spacing. A linked group other than the largest is selected when it "
+            "Vertices that their density keeps are linked to those of their 8 nearest neighbours that it keeps "
+            "too, are mutual neighbours and lie closer than twice the local spacing (a vertex whose density "
+            "selects it links to none, so uniform strays do not join into a large group). A linked group other than the largest is selected when it "
             "has fewer vertices than this, stands apart (its vertices' nearest neighbours lie in it), fills "
             "a volume rather than a line or a sheet, and lies farther than 4 spacings from any part of the scene "
             "that is kept (a tree crown a few spacings over the ground seen from the air stays) or inside a "
-            "volume of kept points (a few leaves of a canopy stay); a group of 1 to 3 vertices stays when it "
+            "volume of kept points (a few leaves of a canopy stay); a group of 1 to 3 vertices also stays when it "
             "lies on the sheet of its dense neighbours (a lone point in a gap of the sampling): small blobs "
             "floating free (birds, insects) that look dense to LD. Larger, linear or flat groups are kept "
             "however sparse or far they are. 0 turns this off."));

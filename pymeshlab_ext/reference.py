@@ -114,14 +114,16 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     has at least ``MIN_ATTACHED_GROUP`` points, within ``GROUP_ATTACH_FACTOR`` times its own spacing, when that
     point's spacing is at most ``ATTACHED_SPACING_RATIO`` times its own, is joined to that point's component,
     and a set so joined is kept when it holds a component of at least ``min_component_size`` points or the
-    largest. The graph links two points that are each among
-    the other's first ``GRAPH_NEIGHBORS`` neighbours and lie within ``GRAPH_LINK_FACTOR`` times the
+    largest. The graph links two points below the δ that are each
+    among the other's first ``GRAPH_NEIGHBORS`` neighbours and lie within ``GRAPH_LINK_FACTOR`` times the
     smaller of their spacings (distance to the ``GRAPH_NEIGHBORS``-th neighbour, or d̄ where that is 0);
-    coincident points are always linked. Under the surroundings scale, points that pro removes but that
+    coincident points below the δ are always linked; a point at or above it is linked to none (and detached by
+    none of this: its density removes it). Under the surroundings scale, points that pro removes but that
     structure_points keeps (with the veil test and the line of sight from ``viewpoint`` when given) count as below
-    the δ, and an apart group of at least ``MIN_ATTACHED_GROUP`` points is kept when at least half its members lie
-    inside a volume of kept points (their k nearest outside the group, what is not below the δ counting as removed;
-    see structure_points), a smaller one when at least half its members lie on the sheet of the first
+    the δ, and an apart group is kept when at least half its members lie inside a volume of kept points (their k
+    nearest outside the group, what is not below the δ counting as removed; see structure_points; for a group of
+    fewer than ``MIN_ATTACHED_GROUP`` points with the gap bound of a lone point), such a group also when at least
+    half its members lie on the sheet of the first
     k // ``SURROUNDINGS_RANK_DIVISOR`` of those below the δ (:func:`_on_sheet`, their largest spacing the scale).
     ``min_component_size=0`` turns the test off.
     """
@@ -240,8 +242,9 @@ def _inside_volume_of_kept(pts, around, chosen, removed, spacing=None) -> np.nda
 
 def among_strays(points, pro, prob_threshold: float, structure, k_neighbors: int = 50, viewpoint=None,
                  min_component_size: int = 30) -> np.ndarray:
-    """True where a point that pro < ``prob_threshold`` keeps, in no small component of the neighbour graph on a
-    line or a sheet (as local_density's group test reads it), lies among strays: it and its
+    """True where a point that pro < ``prob_threshold`` keeps, in no small component on a line or a sheet of the
+    neighbour graph with links whatever the points' density (local_density's group test links dense points only),
+    lies among strays: it and its
     ``GRAPH_NEIGHBORS`` nearest fill a volume (surface variation at least ``STRAY_COMPANY_VARIATION``), at least
     ``STRAY_COMPANY_SHARE`` of its k nearest are removed by their density (pro ≥ δ and not kept by
     ``structure``, structure_points') and it lies on no line itself; in up to ``STRAY_COMPANY_ROUNDS`` rounds, each
@@ -364,9 +367,10 @@ def _on_sheet(pts, i, dense, scale) -> bool:
                                     / (len(dense) - 3) and abs(above[0]) <= tolerance)
 
 
-def _graph_components(pts, dist, idx):
+def _graph_components(pts, dist, idx, dense=None):
     """The neighbour graph's components: ``(spacing, component, count, order, bounds, largest)``, with ``order``
-    the points sorted by component and ``bounds`` each component's slice of it."""
+    the points sorted by component and ``bounds`` each component's slice of it; given ``dense``, links join
+    dense points only."""
     n, k = idx.shape
     m = min(k, GRAPH_NEIGHBORS)
     spacing = _spacing(dist, idx)
@@ -376,6 +380,8 @@ def _graph_components(pts, dist, idx):
     listed = csr_matrix((np.ones(n * m), (rows, cols)), shape=(n, n))
     mutual = np.asarray(listed[cols, rows]).ravel() > 0
     keep = (close & mutual) | (dist[:, :m].ravel() == 0)
+    if dense is not None:
+        keep &= dense[rows] & dense[cols]
     graph = coo_matrix((np.ones(keep.sum()), (rows[keep], cols[keep])), shape=(n, n))
     _, component = connected_components(graph, directed=True, connection="weak")
     count = np.bincount(component)
@@ -422,12 +428,12 @@ def _flat_small_groups(pts, dist, idx, min_component_size) -> np.ndarray:
 
 def _detached_components(pts, dist, idx, min_component_size, dense) -> np.ndarray:
     m = min(idx.shape[1], GRAPH_NEIGHBORS)
-    spacing, component, count, order, bounds, largest = _graph_components(pts, dist, idx)
+    spacing, component, count, order, bounds, largest = _graph_components(pts, dist, idx, dense)
     apart = np.zeros(len(count), dtype=bool)
     for c in np.flatnonzero(count < min_component_size):
-        if c == largest:
-            continue
         members = order[bounds[c]:bounds[c + 1]]
+        if c == largest or not dense[members[0]]:  # a point removed by its density links to none
+            continue
         checked = min(m, len(members) - 1)
         inside = np.count_nonzero(component[idx[members, :checked]] == c)
         if inside < CLOSED_GROUP_SHARE * len(members) * checked or _is_flat_group(pts, members):
@@ -444,12 +450,12 @@ def _detached_components(pts, dist, idx, min_component_size, dense) -> np.ndarra
         # Each member's k nearest outside its group, the point itself dropped with them.
         _, found = tree.query(pts[members], k=min(k + len(members), len(pts)))
         around = np.array([row[component[row] != c][:k] for row in found])
-        if count[c] >= MIN_ATTACHED_GROUP:
-            spared = _inside_volume_of_kept(pts, around, members, ~dense)
-        else:  # a lone point or two or three: on the sheet of the first dense ones among them
+        few = count[c] < MIN_ATTACHED_GROUP  # a lone point or two or three: judged as a lone point, or on a sheet
+        spared = _inside_volume_of_kept(pts, around, members, ~dense, spacing if few else None)
+        if few:
             sheets = [row[dense[row]][:rank] for row in around]
-            spared = [_on_sheet(pts, member, sheet, spacing[sheet].max(initial=0.0))
-                      for member, sheet in zip(members, sheets)]
+            spared |= [_on_sheet(pts, member, sheet, spacing[sheet].max(initial=0.0))
+                       for member, sheet in zip(members, sheets)]
         detached[c] = 2 * np.count_nonzero(spared) < len(members)
     return detached[component]
 

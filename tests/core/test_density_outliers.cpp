@@ -445,13 +445,61 @@ TEST(DetachedComponents, ClusterOfHalfKAndLonePointAreDetached) {
     std::normal_distribution<double> g(0.0, 0.01);
     for (int i = 0; i < 25; ++i) pco_test::append(xyz, g(rng), g(rng), 1.6 + g(rng));
     pco_test::append(xyz, 0.0, 0.0, -1.7);  // a lone point
-    const auto result = localDensity(view(xyz), DensityParams{});
+    const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
+    const auto& result = selection.density;
     EXPECT_EQ(std::count(result.detached.begin(), result.detached.begin() + 4000, 1), 0);
-    EXPECT_EQ(std::count(result.detached.begin() + 4000, result.detached.end(), 1), 26);
+    EXPECT_EQ(std::count(result.detached.begin() + 4000, result.detached.begin() + 4025, 1), 25);
+    // The lone point's density removes it: the graph links it to none and leaves it to that.
+    EXPECT_EQ(result.detached.back(), 0);
+    EXPECT_EQ(selection.reasons.back(), OutlierReason::Sparse);
     DensityParams off;
     off.min_component_size = 0;
     const auto without = localDensity(view(xyz), off);
     EXPECT_EQ(std::count(without.detached.begin(), without.detached.end(), 1), 0);
+}
+
+TEST(DetachedComponents, StraysAndBlobsAroundASurfaceDoNotLinkIntoAKeptPart) {
+    // Uniform strays around a sphere, and blobs of 5 to 8 points among them: strays link to one another into a
+    // part larger than min_component_size, and the blobs and pairs of strays that their density keeps joined it
+    // and stayed when every point linked. Links join points their density keeps only.
+    auto xyz = pco_test::noisySphere(4000, 0.002, 12);
+    std::mt19937 rng(5);
+    std::uniform_real_distribution<double> u(-1.5, 1.5);
+    std::uniform_int_distribution<int> blob_size(5, 8);
+    std::normal_distribution<double> g(0.0, 0.01);
+    int strays = 0;
+    while (xyz.size() < 3 * 4700) {
+        const double x = u(rng), y = u(rng), z = u(rng), r = std::sqrt(x * x + y * y + z * z);
+        if (std::abs(r - 1.0) < 0.25) continue;
+        if (++strays % 40 == 0)
+            for (int i = blob_size(rng); i > 0; --i) pco_test::append(xyz, x + g(rng), y + g(rng), z + g(rng));
+        else
+            pco_test::append(xyz, x, y, z);
+    }
+    const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
+    EXPECT_EQ(std::count(selection.reasons.begin(), selection.reasons.begin() + 4000, OutlierReason::Kept), 4000);
+    // 125 of the 700 stayed with links between all points.
+    EXPECT_LE(std::count(selection.reasons.begin() + 4000, selection.reasons.end(), OutlierReason::Kept), 90);
+}
+
+TEST(DetachedComponents, LeavesOfACanopyInGroupsOfAFewStay) {
+    // A canopy: 800 leaves of 1 to 3 returns each (0.01 across), uniform in a ball 1 wide; a leaf's returns are
+    // one another's nearest, so the graph links many leaves to nothing, yet each lies inside the volume of the
+    // others, as near to them as they lie to one another.
+    std::vector<double> xyz;
+    std::mt19937 rng(8);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    std::uniform_int_distribution<int> returns(1, 3);
+    std::normal_distribution<double> g(0.0, 0.005);
+    while (xyz.size() < 3 * 2000) {
+        const double x = u(rng), y = u(rng), z = u(rng);
+        if (x * x + y * y + z * z > 1.0) continue;
+        for (int i = returns(rng); i > 0; --i) pco_test::append(xyz, x + g(rng), y + g(rng), z + g(rng));
+    }
+    const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
+    const auto inner = std::count(selection.reasons.begin(), selection.reasons.end(), OutlierReason::SmallGroup);
+    // 22 went without the volume test for groups of a few (7 here: outermost leaves lie outside the others).
+    EXPECT_LE(inner, 10) << "small groups removed from the canopy";
 }
 
 TEST(DetachedComponents, SmallGroupsOnALineOrASheetAreKept) {
@@ -483,9 +531,10 @@ TEST(DetachedComponents, SmallGroupsNearAKeptPartStay) {
     const auto detached = localDensity(view(xyz), DensityParams{}).detached;
     EXPECT_EQ(std::count(detached.begin(), detached.begin() + 1650, 1), 0);
     EXPECT_EQ(std::count(detached.begin() + 1650, detached.end(), 1), 25) << "the blob in the air goes";
-    // Only what the δ keeps is a part to attach to: at 0.5 every ground point is sparse.
+    // Only what the δ keeps is a part to attach to: at 0.5 every ground point is sparse, and the crowns go (as
+    // small groups where their density keeps them).
     const Stage1Selection strict = selectOutliers(view(xyz), DensityParams{}, 0.5);
-    EXPECT_EQ(std::count(strict.density.detached.begin() + 1600, strict.density.detached.end(), 1), 75);
+    EXPECT_EQ(std::count(strict.reasons.begin() + 1600, strict.reasons.end(), OutlierReason::Kept), 0);
     // The second crown stays through the first only.
     xyz.erase(xyz.begin() + 3 * 1600, xyz.begin() + 3 * 1625);
     const auto alone = localDensity(view(xyz), DensityParams{}).detached;
@@ -502,9 +551,9 @@ TEST(DetachedComponents, AGroupAttachesPastTheStraysBetweenItAndTheGround) {
         const double angle = a * 2 * 3.14159265358979 / 3;
         pco_test::append(xyz, 1.0 + 0.3 * std::cos(angle), 1.0 + 0.3 * std::sin(angle), 0.22);
     }
-    const auto detached = localDensity(view(xyz), DensityParams{}).detached;
-    EXPECT_EQ(std::count(detached.begin() + 1600, detached.begin() + 1625, 1), 0);
-    EXPECT_EQ(std::count(detached.begin() + 1625, detached.end(), 1), 3);
+    const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
+    EXPECT_EQ(std::count(selection.density.detached.begin() + 1600, selection.density.detached.begin() + 1625, 1), 0);
+    EXPECT_EQ(std::count(selection.reasons.begin() + 1625, selection.reasons.end(), OutlierReason::Kept), 0);
 }
 
 TEST(DetachedComponents, AllIdenticalPointsAreOneComponentNotDetached) {

@@ -39,7 +39,8 @@ def test_neighborhood_scale_separates_far_points():
     pts = np.vstack([noisy_sphere(2000, 0.01, 2), [[3.0, 0, 0], [0, 4.0, 0]]])
     pro, detached = ref.local_density(pts, 30, "neighborhood")
     assert pro[-2:].min() > 0.95 > pro[:-2].max()
-    assert detached[-2:].all() and not detached[:-2].any()
+    assert (pro[-2:] >= ref.automatic_threshold(pro, "neighborhood")).all()
+    assert not detached.any()  # the graph links the far points to none and leaves them to their density
 
 
 def test_duplicate_stacks_have_probability_zero():
@@ -105,8 +106,9 @@ def test_small_groups_near_a_kept_part_stay():
     _, detached = ref.local_density(points)
     assert not detached[:1650].any()
     assert detached[1650:1675].all()  # its own strays (1675–1678) are no part to attach to
-    # Attached only to what the δ keeps: at 0.5 the whole ground is sparse.
-    assert ref.local_density(points, prob_threshold=0.5)[1][1600:1675].all()
+    # Attached only to what the δ keeps: at 0.5 the whole ground is sparse, and the crowns go (as small groups
+    # where their density keeps them).
+    assert ref.select_outliers(points, prob_threshold=0.5)["selected"][1600:1675].all()
     # The second crown stays only through the first.
     assert ref.local_density(np.delete(points, np.arange(1600, 1625), axis=0))[1][1600:1625].all()
 

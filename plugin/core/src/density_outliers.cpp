@@ -702,9 +702,11 @@ VolumeVerdict onSheetOfDense(PointsView points, std::uint32_t s, const std::uint
 }
 
 /// By root of the \p apart groups (roots; \p root, \p start, \p members as the components are grouped): whether
-/// at least half the members of a group lie among their \p k nearest outside the group so: for a group of at least
-/// kMinAttachedGroup points, inside a volume of kept points (insideVolumeOfKept, what is not dense counting as
-/// removed), leaves of a tree canopy that the graph's links split off; for fewer, on the sheet of the first
+/// at least half the members of a group lie among their \p k nearest outside the group so: inside a volume of kept
+/// points (insideVolumeOfKept, what is not dense counting as removed), leaves of a tree canopy that the graph's
+/// links split off; for a group of fewer than kMinAttachedGroup points, as for a lone point (its gap to the nearest
+/// within kInsideVolumeGapRatio of their spacings: a stray between a crown and the ground lies farther), or on the
+/// sheet of the first
 /// k / kSurroundingsRankDivisor dense ones (detail::onDenseSurface, their largest spacing the scale), a lone point
 /// in a void of a surface's sampling (pco/types.h, after kInsideVolumeGapRatio). In a window,
 /// \p exact (by root, resized) is 0 where a member's search reached its margin or read a point whose dense is not
@@ -716,11 +718,14 @@ std::vector<std::uint8_t> groupsInsideVolume(const KnnIndex& index, const std::v
                                              int threads, std::vector<std::uint8_t>& exact, std::vector<double>& reach) {
     const std::size_t n = root.size();
     const bool window = !in.margin.empty();
-    std::vector<std::uint8_t> removed(n), known(window ? n : 0), inside_point(n, 0), inside(n, 0);
+    std::vector<std::uint8_t> removed(n), known(window ? n : 0), known_spacing(window ? n : 0), inside_point(n, 0),
+        inside(n, 0);
     for (std::size_t s = 0; s < n; ++s) {
         const bool scored = in.scored.empty() || in.scored[s];
         removed[s] = scored && !in.dense[s];
-        if (window) known[s] = scored && in.dense_exact[s];
+        if (!window) continue;
+        known[s] = scored && in.dense_exact[s];
+        known_spacing[s] = known[s] && in.spacing_exact[s];
     }
     std::vector<std::uint32_t> seekers;
     for (std::uint32_t r : apart) seekers.insert(seekers.end(), &members[start[r]], &members[start[r + 1]]);
@@ -751,13 +756,15 @@ std::vector<std::uint8_t> groupsInsideVolume(const KnnIndex& index, const std::v
                     looked = std::sqrt(dist_sq[j]);
                 }
             const int around = static_cast<int>(outside.size());
-            VolumeVerdict verdict;
-            if (start[r + 1] - start[r] >= static_cast<std::uint32_t>(kMinAttachedGroup)) {
-                verdict = insideVolumeOfKept(points, s, outside.data(), around, removed, nullptr,
-                                             window ? known.data() : nullptr);
-            } else {
-                verdict = onSheetOfDense(points, s, outside.data(), around, sheet_points, in,
-                                         window ? known.data() : nullptr, sheet);
+            // A group of a few points is judged as a lone point is: near its neighbours, or on their sheet.
+            const bool few = start[r + 1] - start[r] < static_cast<std::uint32_t>(kMinAttachedGroup);
+            VolumeVerdict verdict = insideVolumeOfKept(points, s, outside.data(), around, removed,
+                                                       few ? &in.spacing : nullptr,
+                                                       window ? (few ? known_spacing : known).data() : nullptr);
+            if (few) {
+                const VolumeVerdict on_sheet = onSheetOfDense(points, s, outside.data(), around, sheet_points, in,
+                                                              window ? known.data() : nullptr, sheet);
+                verdict = {verdict.inside || on_sheet.inside, verdict.exact && on_sheet.exact};
             }
             inside_point[s] = verdict.inside;
             if (!window) continue;
@@ -789,11 +796,59 @@ struct Components {
     std::size_t largest = 0;          ///< points in the largest component
 };
 
+/// A neighbour graph's components, grouped by root with a counting sort (roots are component minima).
+struct Grouping {
+    std::vector<std::uint32_t> root, start, members;  ///< by point, by root (offsets into members), by component
+    std::size_t largest = 0;                           ///< the largest component's root
+    std::size_t size(std::size_t r) const { return start[r + 1] - start[r]; }
+};
+
+/// The components of the graph whose links are bit j of \p links[i] for point i's j-th neighbour (row i of
+/// \p neighbors, stride \p stored). Among equally large components the one holding the lowest input index counts
+/// as the largest, so that the answer does not depend on the points' order in the index.
+Grouping groupLinks(const std::vector<std::uint8_t>& links, const std::vector<std::uint32_t>& neighbors, int stored,
+                    int m, const std::vector<std::uint32_t>& input_index) {
+    const std::size_t n = links.size();
+    DisjointSets sets(n);
+    for (std::size_t i = 0; i < n; ++i)
+        for (int j = 0; j < m; ++j)
+            if (links[i] >> j & 1u) sets.unite(static_cast<std::uint32_t>(i), neighbors[i * stored + j]);
+    Grouping g;
+    g.root.resize(n);
+    g.start.assign(n + 1, 0);
+    g.members.resize(n);
+    for (std::size_t i = 0; i < n; ++i) ++g.start[(g.root[i] = sets.find(static_cast<std::uint32_t>(i))) + 1];
+    for (std::size_t r = 0; r < n; ++r) g.start[r + 1] += g.start[r];
+    {
+        std::vector<std::uint32_t> next(g.start.begin(), g.start.end() - 1);
+        for (std::size_t i = 0; i < n; ++i) g.members[next[g.root[i]]++] = static_cast<std::uint32_t>(i);
+    }
+    auto lowestInputIndex = [&](std::size_t r) {
+        std::uint32_t lowest = std::numeric_limits<std::uint32_t>::max();
+        for (std::uint32_t p = g.start[r]; p < g.start[r + 1]; ++p) lowest = std::min(lowest, input_index[g.members[p]]);
+        return lowest;
+    };
+    std::uint32_t largest_lowest = n ? lowestInputIndex(0) : 0;
+    for (std::size_t r = 1; r < n; ++r) {
+        const std::size_t size = g.size(r), largest_size = g.size(g.largest);
+        if (size < largest_size || size == 0) continue;
+        const std::uint32_t lowest = lowestInputIndex(r);
+        if (size > largest_size || lowest < largest_lowest) {
+            g.largest = r;
+            largest_lowest = lowest;
+        }
+    }
+    return g;
+}
+
 /// Finds the components of the neighbour graph and marks those detached from the largest one.
 /// Row i of \p neighbors (stride \p stored) starts with point i's first m neighbours; \p spacing
 /// is its distance to the m-th (d̄_i if that is 0); \p input_index is its index in the caller's cloud.
-/// \p margin (by position) is set in a window: a point's links are exact when its own spacing and row and
-/// those of its m neighbours are the whole cloud's (PointFacts::spacing_exact), a link is
+/// The group test's graph links dense points only (a point its density removes is linked to none and left to
+/// its density); the flat groups the among-strays test spares are read on the graph with links whatever the
+/// density (uniform strays link into one large part there, whose dense blobs the among-strays test then judges).
+/// \p margin (by position) is set in a window: a point's links are exact when its own spacing, dense and row
+/// and those of its m neighbours are the whole cloud's (PointFacts::spacing_exact, dense_exact), a link is
 /// kept only when one of its ends is exact (so every kept link is one of the whole cloud's), a
 /// component of at least min_component_size points is then part of a large one, and a smaller one is
 /// exact when all its points are. The largest is not spared there (the cloud's may lie outside).
@@ -811,92 +866,88 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
     const bool window = !in.margin.empty();
     const std::vector<double>& spacing = in.spacing;
     Components out;
-    std::vector<std::uint8_t> exact_links(window ? n : 0);
+    // In a window, by position: whether the point's links are the whole cloud's, in the graph over all points
+    // and in the one over dense points.
+    std::vector<std::uint8_t> exact_all(window ? n : 0), exact_dense(window ? n : 0);
     if (window) {
 #pragma omp parallel for num_threads(threads) schedule(static)
         for (long long i = 0; i < count; ++i) {
             const std::uint32_t* mine = &neighbors[static_cast<std::size_t>(i) * stored];
             bool exact = in.spacing_exact[i];  // 0 for a point without a row
-            for (int j = 0; j < m && exact; ++j) exact = in.spacing_exact[mine[j]];
-            exact_links[i] = exact;
+            bool dense_exact = in.dense_exact[i];
+            for (int j = 0; j < m && exact; ++j) {
+                exact = in.spacing_exact[mine[j]];
+                dense_exact = dense_exact && in.dense_exact[mine[j]];
+            }
+            exact_all[i] = exact;
+            exact_dense[i] = exact && dense_exact;
         }
     }
-    // Which of its first m neighbours each point links to: in parallel, as it dominates.
-    std::vector<std::uint8_t> links(n, 0);
+    // Which of its first m neighbours each point links to, in each graph: in parallel, as it dominates.
+    std::vector<std::uint8_t> links_all(n, 0), links_dense(n, 0);
 #pragma omp parallel for num_threads(threads) schedule(static)
     for (long long i = 0; i < count; ++i) {
         const std::uint32_t* mine = &neighbors[static_cast<std::size_t>(i) * stored];
-        std::uint8_t bits = 0;
+        std::uint8_t all = 0, dense = 0;
         for (int j = 0; j < m && (has_row.empty() || has_row[i]); ++j) {
             const std::uint32_t other = mine[j];
-            if (window && !exact_links[i] && !exact_links[other]) continue;
             if (!has_row.empty() && !has_row[other]) continue;
             const double d = distance(points.point(i), points.point(other));
             const std::uint32_t* theirs = &neighbors[static_cast<std::size_t>(other) * stored];
             const bool mutual = std::find(theirs, theirs + m, static_cast<std::uint32_t>(i)) != theirs + m;
-            if (d == 0.0 || (mutual && d <= kGraphLinkFactor * std::min(spacing[i], spacing[other])))
-                bits |= static_cast<std::uint8_t>(1u << j);
+            if (d != 0.0 && !(mutual && d <= kGraphLinkFactor * std::min(spacing[i], spacing[other]))) continue;
+            const std::uint8_t bit = static_cast<std::uint8_t>(1u << j);
+            if (!window || exact_all[i] || exact_all[other]) all |= bit;
+            if (in.dense[i] && in.dense[other] && (!window || exact_dense[i] || exact_dense[other])) dense |= bit;
         }
-        links[i] = bits;
+        links_all[i] = all;
+        links_dense[i] = dense;
     }
-    DisjointSets sets(n);
-    for (std::size_t i = 0; i < n; ++i)
-        for (int j = 0; j < m; ++j)
-            if (links[i] >> j & 1u) sets.unite(static_cast<std::uint32_t>(i), neighbors[i * stored + j]);
+    const Grouping any = groupLinks(links_all, neighbors, stored, m, input_index);
+    const Grouping groups = groupLinks(links_dense, neighbors, stored, m, input_index);
+    const std::vector<std::uint32_t>&root = groups.root, &start = groups.start, &members = groups.members;
+    const std::size_t largest = groups.largest;
 
-    // Group the points by component root with a counting sort (roots are component minima).
-    std::vector<std::uint32_t> root(n), start(n + 1, 0), members(n);
-    for (std::size_t i = 0; i < n; ++i) ++start[(root[i] = sets.find(static_cast<std::uint32_t>(i))) + 1];
-    for (std::size_t r = 0; r < n; ++r) start[r + 1] += start[r];
-    {
-        std::vector<std::uint32_t> next(start.begin(), start.end() - 1);
-        for (std::size_t i = 0; i < n; ++i) members[next[root[i]]++] = static_cast<std::uint32_t>(i);
-    }
-    // Among equally large components the one holding the lowest input index counts as the largest,
-    // so that the answer does not depend on the points' order in the index.
-    auto lowestInputIndex = [&](std::size_t r) {
-        std::uint32_t lowest = std::numeric_limits<std::uint32_t>::max();
-        for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) lowest = std::min(lowest, input_index[members[p]]);
-        return lowest;
+    out.detached.assign(n, 0);
+    out.flat_group.assign(n, 0);
+    out.largest = groups.size(largest);
+    if (window) out.exact.assign(n, 1);
+    // A small group whose links are not all seen in a window is not exact.
+    auto small = [&](const Grouping& g, std::size_t r) {
+        const std::size_t size = g.size(r);
+        return size > 0 && !(r == g.largest && !window) && size < static_cast<std::size_t>(min_component_size);
     };
-    std::size_t largest = 0;
-    std::uint32_t largest_lowest = lowestInputIndex(0);
-    for (std::size_t r = 1; r < n; ++r) {
-        const std::size_t size = start[r + 1] - start[r], largest_size = start[largest + 1] - start[largest];
-        if (size < largest_size || size == 0) continue;
-        const std::uint32_t lowest = lowestInputIndex(r);
-        if (size > largest_size || lowest < largest_lowest) {
-            largest = r;
-            largest_lowest = lowest;
-        }
+    auto complete = [&](const Grouping& g, std::size_t r, const std::vector<std::uint8_t>& exact) {
+        bool seen = true;
+        for (std::uint32_t p = g.start[r]; p < g.start[r + 1] && seen; ++p) seen = exact[g.members[p]];
+        if (!seen)
+            for (std::uint32_t p = g.start[r]; p < g.start[r + 1]; ++p) out.exact[g.members[p]] = 0;
+        return seen;
+    };
+    for (std::size_t r = 0; r < n; ++r) {
+        if (!small(any, r)) continue;
+        if (window) complete(any, r, exact_all);
+        const std::size_t size = any.size(r);
+        if (size >= 4 && surfaceVariation(points, &any.members[any.start[r]], size) < flatGroupBound(size))
+            for (std::uint32_t p = any.start[r]; p < any.start[r + 1]; ++p) out.flat_group[any.members[p]] = 1;
     }
-    // A small component is detached only when it stands apart (its points' nearest neighbours lie in
+    // A small group is detached only when it stands apart (its points' nearest neighbours lie in
     // it) and fills a volume. A fragment of a surface that the links split off has neighbours in the
     // rest of the surface; a scan row seen at a grazing angle, a piece of wire or a far object's few
     // points lie on a line or a sheet: they stay.
-    out.detached.assign(n, 0);
-    out.flat_group.assign(n, 0);
-    out.largest = start[largest + 1] - start[largest];
-    if (window) out.exact.assign(n, 1);
-    std::vector<std::uint32_t> apart;          // roots of the small groups that stand apart and fill a volume
-    std::vector<std::uint8_t> complete(n, 1);  // by root, in a window: all the component's links seen
+    std::vector<std::uint32_t> apart;              // roots of the small groups that stand apart and fill a volume
+    std::vector<std::uint8_t> group_complete(n, 1);  // by root, in a window: all the component's links seen
     for (std::size_t r = 0; r < n; ++r) {
-        const std::size_t size = start[r + 1] - start[r];
-        if (size == 0 || (r == largest && !window) || size >= static_cast<std::size_t>(min_component_size)) continue;
-        if (window) {
-            for (std::uint32_t p = start[r]; p < start[r + 1] && complete[r]; ++p)
-                complete[r] = exact_links[members[p]];
-            if (!complete[r])
-                for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.exact[members[p]] = 0;
-        }
-        const bool flat = size >= 4 && surfaceVariation(points, &members[start[r]], size) < flatGroupBound(size);
-        if (flat)
-            for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) out.flat_group[members[p]] = 1;
+        if (!small(groups, r)) continue;
+        if (window) group_complete[r] = complete(groups, r, exact_dense);
+        if (!in.dense[members[start[r]]]) continue;  // a point removed by its density links to none
+        const std::size_t size = groups.size(r);
+        if (size >= 4 && surfaceVariation(points, &members[start[r]], size) < flatGroupBound(size)) continue;
         const int checked = static_cast<int>(std::min<std::size_t>(m, size - 1));
         std::size_t inside = 0;
         for (std::uint32_t p = start[r]; p < start[r + 1]; ++p)
             for (int j = 0; j < checked; ++j) inside += root[neighbors[members[p] * stored + j]] == r;
-        if (inside < kClosedGroupShare * static_cast<double>(size * checked) || flat) continue;
+        if (inside < kClosedGroupShare * static_cast<double>(size * checked)) continue;
         apart.push_back(static_cast<std::uint32_t>(r));
     }
     std::vector<std::uint8_t> kept_anyway(n, 0);  // by root
@@ -904,7 +955,7 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
         kept_anyway[r] =
             start[r + 1] - start[r] >= static_cast<std::size_t>(min_component_size) || (r == largest && !window);
     GroupAttachment attachment =
-        attachGroups(index, apart, root, start, members, in, ComponentRoles{kept_anyway, complete}, threads);
+        attachGroups(index, apart, root, start, members, in, ComponentRoles{kept_anyway, group_complete}, threads);
     std::vector<std::uint8_t> inside_exact;
     const std::vector<std::uint8_t> inside =
         groupsInsideVolume(index, apart, root, start, members, in, k, threads, inside_exact, attachment.reach);

@@ -232,7 +232,8 @@ constexpr double kInsideVolumeSigmas = 1.0;
 constexpr double kInsideVolumeGapRatio = 1.25;
 /// A group of fewer than kMinAttachedGroup points that stands apart (the graph links a lone point to nothing
 /// when it is none of its neighbours' nearest: one in a void of a random sampling, a coast point of a sparse
-/// ocean, a far object's silhouette point) stays when half its points lie on the sheet of the first
+/// ocean, a far object's silhouette point, a leaf or two of a canopy) stays when half its points lie inside a
+/// volume of kept points as a lone point must (within kInsideVolumeGapRatio of their spacings), or on the sheet of the first
 /// k / kSurroundingsRankDivisor points kept by their density among their k nearest outside the group
 /// (detail::onDenseSurface: flat within kDenseSurfaceFlatness, or curved, the point within kDenseSurfaceSigmas of
 /// their spread plus kDenseSurfaceSlack of their largest spacing off it): a sparser part of that surface. A blob of
@@ -288,9 +289,17 @@ struct DensityParams {
     int num_threads = 0;  ///< 0: OpenMP's default
 };
 
-/// The neighbour graph links two points when each is among the other's kGraphNeighbors nearest
-/// (or k, if smaller) and their distance is at most kGraphLinkFactor times the smaller of their
-/// spacings (distance to the kGraphNeighbors-th neighbour); coincident points are always linked.
+/// The neighbour graph links two points that their density keeps (pro below the δ, or kept as a structure) when
+/// each is among the other's kGraphNeighbors nearest (or k, if smaller) and their distance is at most
+/// kGraphLinkFactor times the smaller of their spacings (distance to the kGraphNeighbors-th neighbour); coincident
+/// ones are always linked. A point its density removes links to none: linked, uniform strays form one part larger
+/// than min_component_size, and a blob of a few points among them joined it and stayed (on the labelled
+/// benchmark's box ×10, one such part held 597 strays and 45 blob points; the small-group test now takes those).
+/// Only the small groups that the among-strays test spares (on a line or a sheet) are read on the graph of all
+/// points. Chosen on the labelled benchmark (reference, F1 0.961 → 0.973) and on the scanner runs of seeds 1 and
+/// 2 and facade fine 3 (already seen; every one's F1 rose or stayed, a 9 m bunny lost 3 points more: the points of
+/// its silhouette its density removes no longer bridge the rest); the earlier attempt (the seventeenth session)
+/// lost canopy leaves in groups of 1–3, which the inside-a-volume test now keeps (see kInsideVolumeGapRatio).
 constexpr int kGraphNeighbors = 8;
 constexpr double kGraphLinkFactor = 2.0;
 /// A small group that stands apart and fills a volume is still part of the scene when it lies near a
