@@ -898,7 +898,10 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
             if (d != 0.0 && !(mutual && d <= kGraphLinkFactor * std::min(spacing[i], spacing[other]))) continue;
             const std::uint8_t bit = static_cast<std::uint8_t>(1u << j);
             if (!window || exact_all[i] || exact_all[other]) all |= bit;
-            if (in.dense[i] && in.dense[other] && (!window || exact_dense[i] || exact_dense[other])) dense |= bit;
+            // exact_dense[other] covers i's dense only when i is in its row (not so for coincident points).
+            if (in.dense[i] && in.dense[other] &&
+                (!window || exact_dense[i] || (exact_dense[other] && in.dense_exact[i])))
+                dense |= bit;
         }
         links_all[i] = all;
         links_dense[i] = dense;
@@ -912,11 +915,11 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
     out.flat_group.assign(n, 0);
     out.largest = groups.size(largest);
     if (window) out.exact.assign(n, 1);
-    // A small group whose links are not all seen in a window is not exact.
     auto small = [&](const Grouping& g, std::size_t r) {
         const std::size_t size = g.size(r);
         return size > 0 && !(r == g.largest && !window) && size < static_cast<std::size_t>(min_component_size);
     };
+    // In a window: whether all of a small group's links are seen; if not, its points' results are not exact.
     auto complete = [&](const Grouping& g, std::size_t r, const std::vector<std::uint8_t>& exact) {
         bool seen = true;
         for (std::uint32_t p = g.start[r]; p < g.start[r + 1] && seen; ++p) seen = exact[g.members[p]];

@@ -246,8 +246,8 @@ constexpr double kInsideVolumeGapRatio = 1.25;
 /// kGraphNeighbors nearest fill a volume (surface variation at least kStrayCompanyVariation) and it lies on no
 /// line (kLineNeighbors): sparse outliers far from every surface have only one another around them, as sparse
 /// as themselves, and so do the blobs among them. A surface, a scan row, a wire or a canopy has its own kept
-/// points around it; a small or far object's few points, a small component of the neighbour graph on a line or
-/// a sheet (as the small-group test reads it), are spared: seen among sky returns and mixed pixels, a 20-point
+/// points around it; a small or far object's few points, a small component on a line or a sheet of the neighbour
+/// graph with links whatever the density (the small-group test links kept points only), are spared: seen among sky returns and mixed pixels, a 20-point
 /// bunny at 35 m went (objects coarse 2, 4, 6, 8). With min_component_size 0 the test is off, as the graph is. Chosen on the labelled benchmark and on nine scanner runs already seen (the tuning runs,
 /// facade medium 1, street coarse 1, facade fine 4, objects coarse 1, airborne medium 1) with the reference:
 /// a share of 0.2 removed canopy leaves, the surface variation over all k neighbours (a wire's are the mixed
