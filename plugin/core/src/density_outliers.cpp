@@ -919,6 +919,10 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
         const std::size_t size = g.size(r);
         return size > 0 && !(r == g.largest && !window) && size < static_cast<std::size_t>(min_component_size);
     };
+    auto flat = [&](const Grouping& g, std::size_t r) {  // on a line or a sheet for its size
+        const std::size_t size = g.size(r);
+        return size >= 4 && surfaceVariation(points, &g.members[g.start[r]], size) < flatGroupBound(size);
+    };
     // In a window: whether all of a small group's links are seen; if not, its points' results are not exact.
     auto complete = [&](const Grouping& g, std::size_t r, const std::vector<std::uint8_t>& exact) {
         bool seen = true;
@@ -930,8 +934,7 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
     for (std::size_t r = 0; r < n; ++r) {
         if (!small(any, r)) continue;
         if (window) complete(any, r, exact_all);
-        const std::size_t size = any.size(r);
-        if (size >= 4 && surfaceVariation(points, &any.members[any.start[r]], size) < flatGroupBound(size))
+        if (flat(any, r))
             for (std::uint32_t p = any.start[r]; p < any.start[r + 1]; ++p) out.flat_group[any.members[p]] = 1;
     }
     // A small group is detached only when it stands apart (its points' nearest neighbours lie in
@@ -944,8 +947,8 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
         if (!small(groups, r)) continue;
         if (window) group_complete[r] = complete(groups, r, exact_dense);
         if (!in.dense[members[start[r]]]) continue;  // a point removed by its density links to none
+        if (flat(groups, r)) continue;
         const std::size_t size = groups.size(r);
-        if (size >= 4 && surfaceVariation(points, &members[start[r]], size) < flatGroupBound(size)) continue;
         const int checked = static_cast<int>(std::min<std::size_t>(m, size - 1));
         std::size_t inside = 0;
         for (std::uint32_t p = start[r]; p < start[r + 1]; ++p)

@@ -296,7 +296,7 @@ struct DensityParams {
 /// than min_component_size, and a blob of a few points among them joined it and stayed (on the labelled
 /// benchmark's box ×10, one such part held 597 strays and 45 blob points; the small-group test now takes those).
 /// Only the small groups that the among-strays test spares (on a line or a sheet) are read on the graph of all
-/// points. Chosen on the labelled benchmark (reference, F1 0.961 → 0.973) and on the scanner runs of seeds 1 and
+/// points. Chosen on the labelled benchmark (reference, F1 0.961 → 0.974) and on the scanner runs of seeds 1 and
 /// 2 and facade fine 3 (already seen; every one's F1 rose or stayed, a 9 m bunny lost 3 points more: the points of
 /// its silhouette its density removes no longer bridge the rest); the earlier attempt (the seventeenth session)
 /// lost canopy leaves in groups of 1–3, which the inside-a-volume test now keeps (see kInsideVolumeGapRatio).
