@@ -70,13 +70,17 @@ point inside a volume of kept points stays (pco::kInsideVolume…), a stray's de
 verdicts, each of which reads as far again (two reaches and a tenth; with 1.1, a third of the late points of an
 interior tile of the benchmark's survey were left inexact and a second window twice as wide judged them: its 1 606
 late points took 29 s on one thread, and take 17–19 s with 2.2, benchmarks/tiled.py --profile-tile 55)."""
+LATE_FIRST_LAYERS = 2
+"""A late window's first run scores its late points' neighbours and theirs (this many layers): on the interior
+tile above, scoring one layer left 67 of its 1 529 late points inexact, and the run that judged them (over the
+4.2 M points within reach of them) took 8.3 s; scoring two left 1, for 1.2 s more (one thread)."""
 LATE_LAYERS = 2
-"""A late window scores its late points' neighbours, then up to this many layers more around the points whose pro a
-decision read while each layer judges more points exactly, then all of it (or, short of the whole cloud, a wider
-window once a layer judged no more): the pro a stray's decision reads can spread through its whole window, and a
-layer at a time took one stage-1 run per layer (a generated survey of 4 × 50 000 points, measured with a throwaway
-script: 205 runs in 110 s of clean, 8.1 s with 2 layers; the interior tile above: 46 s for its late points with
-the layers alone, 29 s stopping where a layer judged no more)."""
+"""After its first run (LATE_FIRST_LAYERS), a late window scores up to this many layers more around the points whose
+pro a decision read while each layer judges more points exactly, then all of it (or, short of the whole cloud, a
+wider window once a layer judged no more): the pro a stray's decision reads can spread through its whole window,
+and a layer at a time took one stage-1 run per layer (a generated survey of 4 × 50 000 points, measured with a
+throwaway script: 205 runs in 110 s of clean, 8.1 s with 2 layers; the interior tile above: 46 s for its late
+points with the layers alone, 29 s stopping where a layer judged no more)."""
 NEAR_CELLS = 32
 """Windows around scattered points measure distances from cells of their radius over this, not from each point:
 one search a cell, for margins at most two half diagonals (5 % of the radius) short of the exact ones, within
@@ -502,9 +506,10 @@ def _until_exact(grid: Grid, tile: int, centres: np.ndarray, ids: np.ndarray, ra
 def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, late: np.ndarray, reach: float,
                  params: dict) -> np.ndarray:
     """Stage 1's reasons for the tile's ``late`` points (indices into ``own``; ``load`` reads a tile's points),
-    whose neighbourhoods reached beyond the tile's halo: judged with the points within ``reach`` of them,
-    neighbours only but for those whose pro a decision reads (the late points' neighbours, then those of the
-    points left inexact, a layer at a time), and those left inexact in wider windows (_until_exact)."""
+    whose neighbourhoods reached beyond the tile's halo: judged with the points within ``reach`` of them (their
+    duplicates removed once), neighbours only but for those whose pro a decision reads (the late points'
+    neighbours and theirs, then those of the points left inexact, a layer at a time, each run loading only what
+    lies within ``reach`` of the points still inexact), and those left inexact in wider windows (_until_exact)."""
     from scipy.spatial import cKDTree
 
     from ._plugin import SELECT_BY_DENSITY
@@ -515,43 +520,50 @@ def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, 
 
     def judge(window: dict, whole: bool, here: np.ndarray) -> np.ndarray:
         done = np.zeros(len(here), bool)
+        window = _distinct(window)
         if not whole and len(window["ids"]) <= k:
             return done
-        # A late point is a stray whose decision reads whether its k neighbours are kept: they are scored
-        # from the first run. A tree built fast, not balanced: it answers a few thousand queries.
+        # A late point is a stray whose decision reads whether its k neighbours are kept: they and theirs are
+        # scored from the first run. A tree built fast, not balanced: it answers a few thousand queries.
         tree = cKDTree(window["xyz"], balanced_tree=False, compact_nodes=False)
-        scored = np.zeros(len(window["ids"]), bool)
-        scored[tree.query(window["xyz"][window["own"]], min(k + 1, len(window["ids"])))[1].ravel()] = True
+        scored = window["own"].copy()
+        for _ in range(LATE_FIRST_LAYERS):
+            scored[tree.query(window["xyz"][scored], min(k + 1, len(window["ids"])))[1].ravel()] = True
+        part, margin = np.arange(len(window["ids"])), window["margin"]  # what a run loads (positions), margins
         layers = 0
         while True:
-            ms = _mesh_set(window, np.where(window["own"], OWN, np.where(scored, SCORED, NEIGHBOUR)))
-            ms.apply_filter("meshing_remove_duplicate_vertices")
-            mesh = ms.current_mesh()
-            rows = mesh.vertex_custom_scalar_attribute_array(LOADED_INDEX).astype(np.int64)
-            if len(rows) <= k:
-                _free_attributes(ms)
+            if len(part) <= k:
                 return done
+            mine = window["own"][part]
+            ms = _mesh_set({"xyz": window["xyz"][part], "margin": margin},
+                           np.where(mine, OWN, np.where(scored[part], SCORED, NEIGHBOUR)))
             ms.apply_filter(SELECT_BY_DENSITY, **stage1)
-            mine = window["own"][rows]
-            assert np.array_equal(window["ids"][rows[mine]], ids[here])
+            mesh = ms.current_mesh()
+            waiting = np.flatnonzero(~done)  # the late points this run judges, its own points
+            assert np.array_equal(window["ids"][part[mine]], ids[here[waiting]])
             exact = (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0) | (whole and scored.all())
             seen = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
-            reasons[here[exact]] = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine][exact]
+            reasons[here[waiting[exact]]] = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine][exact]
             _free_attributes(ms)
-            progressed = (exact & ~done).any()
-            done |= exact
-            if (done.all() or (seen >= window["margin"][rows[mine]][~exact]).any() or scored.all()
-                    or (layers and not progressed and not whole)):
+            done[waiting[exact]] = True
+            if (done.all() or (seen >= margin[mine][~exact]).any() or scored[part].all()
+                    or (layers and not exact.any() and not whole)):
                 return done  # all judged, or stage 1 looked beyond the window, read all of it or no more
             # A decision read the pro of neighbour-only points: score a layer of neighbours more, LATE_LAYERS
             # times, or all once the layers stop growing.
             before = scored.sum()
             layers += 1
             if layers <= LATE_LAYERS:
-                seeds = np.concatenate([rows[mine][~exact], np.flatnonzero(scored)])
+                seeds = np.concatenate([part[mine][~exact], np.flatnonzero(scored)])
                 scored[tree.query(window["xyz"][seeds], k + 1)[1].ravel()] = True
             if layers > LATE_LAYERS or scored.sum() == before:
                 scored[:] = True
+            if exact.any() and not whole:  # the next run loads what lies within reach of the rest only
+                window["own"][part[mine][exact]] = False  # scored points from now on
+                distance, half = _cell_distances(window["xyz"][part], window["xyz"][part[mine][~exact]],
+                                                 window["radius"])
+                near = distance <= window["radius"] + half
+                part, margin = part[near], np.minimum(margin[near], window["radius"] - half - distance[near])
 
     _until_exact(grid, tile, own["xyz"][late], ids, reach, load, judge)
     return reasons
@@ -564,12 +576,7 @@ def _near_points(grid: Grid, tile: int, centres: np.ndarray, radius: float, load
     ``radius`` and a half diagonal of one. In the cloud's order, each with a margin, within which all is loaded:
     ``radius`` less its cell centre's distance to the nearest centre and a half diagonal (a point left out lies
     farther than ``radius`` from every centre); infinite, and ``whole`` true, when every point was loaded."""
-    from scipy.spatial import cKDTree
-
-    lowest, highest = centres.min(axis=0), centres.max(axis=0)
-    cell = max(radius / NEAR_CELLS, float((highest - lowest).max() + 4.0 * radius) / 2**20)  # a cell's number fits
-    half = cell * (math.sqrt(3.0) / 2.0 + 1e-6)  # a half diagonal, and a millionth of a cell for rounding
-    low, high = lowest - radius - 2.0 * half, highest + radius + 2.0 * half
+    _, _, low, high = _cells(centres, radius)
     xyz, ids, total = [], [], 0
     near_tiles = grid.tiles_near(tile, radius)
     for other in near_tiles:
@@ -581,18 +588,57 @@ def _near_points(grid: Grid, tile: int, centres: np.ndarray, radius: float, load
         xyz.append(points["xyz"][boxed])
         ids.append(points["ids"][boxed])
     xyz, ids = np.concatenate(xyz), np.concatenate(ids)
-    corner = np.floor((xyz - low) / cell).astype(np.int64)
-    shape = corner.max(axis=0) + 1
-    cells, of_cell = np.unique(np.ravel_multi_index(corner.T, shape), return_inverse=True)
-    cell_centres = low + (np.column_stack(np.unravel_index(cells, shape)) + 0.5) * cell
-    distance = cKDTree(centres).query(cell_centres, distance_upper_bound=radius + half)[0][of_cell]
+    distance, half = _cell_distances(xyz, centres, radius)
     near = distance <= radius + half
     order = np.argsort(ids[near], kind="stable")
     ids = ids[near][order]
     whole = len(near_tiles) == grid.shape[0] * grid.shape[1] and len(ids) == total
     margin = np.full(len(ids), np.inf) if whole else (radius - half - distance[near])[order]
     at = np.minimum(np.searchsorted(own_ids, ids), len(own_ids) - 1)
-    return {"xyz": xyz[near][order], "ids": ids, "own": own_ids[at] == ids, "margin": margin, "whole": whole}
+    return {"xyz": xyz[near][order], "ids": ids, "own": own_ids[at] == ids, "margin": margin, "whole": whole,
+            "radius": radius}
+
+
+def _cells(centres: np.ndarray, radius: float) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """The cells _cell_distances measures from: their side (``radius`` / NEAR_CELLS), half diagonal and the corners
+    of the box they cover, which holds every point within ``radius`` and two half diagonals of ``centres``."""
+    lowest, highest = centres.min(axis=0), centres.max(axis=0)
+    cell = max(radius / NEAR_CELLS, float((highest - lowest).max() + 4.0 * radius) / 2**20)  # a cell's number fits
+    half = cell * (math.sqrt(3.0) / 2.0 + 1e-6)  # a half diagonal, and a millionth of a cell for rounding
+    return cell, half, lowest - radius - 2.0 * half, highest + radius + 2.0 * half
+
+
+def _cell_distances(xyz: np.ndarray, centres: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
+    """For each of ``xyz``, the distance from the centre of its cell (_cells) to the nearest of ``centres``,
+    infinite beyond ``radius`` and a half diagonal, and that half diagonal: a point lies within it of its cell's
+    distance."""
+    from scipy.spatial import cKDTree
+
+    cell, half, low, high = _cells(centres, radius)
+    distance = np.full(len(xyz), np.inf)
+    boxed = np.flatnonzero(((xyz >= low) & (xyz <= high)).all(axis=1))
+    corner = np.floor((xyz[boxed] - low) / cell).astype(np.int64)
+    shape = corner.max(axis=0) + 1
+    cells, of_cell = np.unique(np.ravel_multi_index(corner.T, shape), return_inverse=True)
+    cell_centres = low + (np.column_stack(np.unravel_index(cells, shape)) + 0.5) * cell
+    distance[boxed] = cKDTree(centres).query(cell_centres, distance_upper_bound=radius + half)[0][of_cell]
+    return distance, half
+
+
+def _distinct(window: dict) -> dict:
+    """``window`` without the points at the position of one before them (what meshing_remove_duplicate_vertices
+    removes: it keeps the first)."""
+    xyz = window["xyz"]
+    order = np.argsort(xyz[:, 0], kind="stable")
+    tied = np.flatnonzero(xyz[order[1:], 0] == xyz[order[:-1], 0])
+    keep = np.ones(len(xyz), bool)
+    if len(tied):
+        members = np.unique(np.concatenate([order[tied], order[tied + 1]]))  # ascending
+        by_position = members[np.lexsort(xyz[members].T[::-1])]  # stable: equal points stay in their order
+        same = (xyz[by_position[1:]] == xyz[by_position[:-1]]).all(axis=1)
+        keep[by_position[1:][same]] = False
+    return {**{name: window[name][keep] for name in ("xyz", "ids", "own", "margin")},
+            "radius": window["radius"], "whole": window["whole"]}
 
 
 def _tile_result(work: Path, tile: int) -> dict[str, np.ndarray]:
