@@ -524,7 +524,7 @@ def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, 
         if not whole and len(window["ids"]) <= k:
             return done
         # A late point is a stray whose decision reads whether its k neighbours are kept: they and theirs are
-        # scored from the first run. A tree built fast, not balanced: it answers a few thousand queries.
+        # scored from the first run. A tree built fast, not balanced: it answers some tens of thousands of queries.
         tree = cKDTree(window["xyz"], balanced_tree=False, compact_nodes=False)
         scored = window["own"].copy()
         for _ in range(LATE_FIRST_LAYERS):
