@@ -73,7 +73,8 @@ late points took 29 s on one thread, and take 17–19 s with 2.2, benchmarks/til
 LATE_FIRST_LAYERS = 2
 """A late window's first run scores its late points' neighbours and theirs (this many layers): on the interior
 tile above, scoring one layer left 67 of its 1 529 late points inexact, and the run that judged them (over the
-4.2 M points within reach of them) took 8.3 s; scoring two left 1, for 1.2 s more (one thread)."""
+4.2 M points within reach of them) took 8.3 s; scoring two left 1, for 1.2 s more (one thread; timed with a
+throwaway copy of benchmarks/tiled.py --profile-tile 55 that times each run, /tmp/s27/prof.py)."""
 LATE_LAYERS = 2
 """After its first run (LATE_FIRST_LAYERS), a late window scores up to this many layers more around the points whose
 pro a decision read while each layer judges more points exactly, then all of it (or, short of the whole cloud, a
