@@ -55,6 +55,7 @@ void readPlaneGuards(const RichParameterList& parameters, pco::PlaneParams& para
     params.min_deviation_sigmas = parameters.getFloat("min_deviation_sigmas");
     params.fit_quadrics = parameters.getBool("fit_quadrics");
     params.thin_parts = parameters.getBool("thin_parts");
+    params.neighbour_surfaces = parameters.getBool("neighbour_surfaces");
 }
 
 /// The per-vertex attribute that keeps why stage 1 removed a vertex (pco::OutlierReason, 0 kept), and its legend.
@@ -436,6 +437,12 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "parallel sheets of neighbours, the vertex in neither) moves onto the nearer face when it lies off it "
             "by more than the sigmas above: outliers pushed into a thin plate come back. Vertices of either face, "
             "and at edges, stay. Off: every vertex the guard stops stays, as in the paper."));
+        parameters.addParam(RichBool(
+            "neighbour_surfaces", pco::PlaneParams{}.neighbour_surfaces, "Check against the neighbours' surfaces",
+            "A vertex its own fit leaves in place (other outliers beside it pulled that fit) moves when most of "
+            "its nearest neighbours with surfaces at least as smooth as its own have it more than 3 of their "
+            "sigmas off: onto the nearest such surface. Groups of attached outliers come back at high noise. "
+            "Off: only each vertex's own fit decides, as in the paper."));
     };
     switch (ID(action)) {
     case FP_REMOVE_VERTEX_ATTRIBUTES:

@@ -31,8 +31,10 @@ DENSITY_SCALE_NAMES = tuple(name.capitalize() for name in DENSITY_SCALES)
 
 MESH_DEPENDENT = ("use_viewpoint", "viewpoint")
 """Parameters whose default comes from the mesh (its camera)."""
-OWN_PLANES_ONLY = {"thin_parts": False}
-"""Stage 2 without the second look: a point whose own fit fails the guard stays (the default before it)."""
+OWN_FITS_ONLY = {"neighbour_surfaces": False}
+"""Stage 2 without the check against the neighbours' surfaces: each point's own fit decides (the default before it)."""
+OWN_PLANES_ONLY = {**OWN_FITS_ONLY, "thin_parts": False}
+"""Stage 2 without the second look either: a point whose own fit fails the guard stays (the default before it)."""
 PLANES = {**OWN_PLANES_ONLY, "fit_quadrics": False, "max_surface_variation": 0.02}
 """Stage 2 on planes alone, the guard's bound at 0.02 (the default before quadrics)."""
 ONE_PLANE_EVERY_POINT = {**PLANES, "plane_scales": 1, "min_deviation_sigmas": 0.0}

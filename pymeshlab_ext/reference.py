@@ -56,6 +56,8 @@ _MIN_THRESHOLD_GAP = 0.05
 _MIN_PLANARITY = 1e-6
 MIN_QUADRIC_PIVOT = 1e-10  # kMinQuadricPivot: below it the footprints do not determine a quadric
 QUADRIC_REACH_SPANS = 2.0  # kQuadricReachSpans
+NEIGHBOUR_SURFACE_SIGMAS = 3.0  # kNeighbourSurfaceSigmas
+NEIGHBOUR_SURFACE_MIN_VOTERS = 3  # kNeighbourSurfaceMinVoters
 # A thin part's two sheets (pco::detail::kSheet…): gap over spread, share and count of the neighbours each, cosine,
 # and how far off the nearer sheet's centre the point's footprint may lie, in its in-plane spreads.
 SHEET_GAP_SPREADS, SHEET_MIN_SHARE, SHEET_MIN_POINTS, SHEET_MIN_COSINE, SHEET_FOOTPRINT = 4.0, 0.2, 3, 0.966, 0.5
@@ -735,7 +737,7 @@ def outlier_score(pro, selected, prob_threshold: float) -> np.ndarray:
 def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation: float = 0.002,
                             noise_guard_factor: float = 3.0, plane_scales: int = 3,
                             min_deviation_sigmas: float = 2.0, fit_quadrics: bool = True,
-                            thin_parts: bool = True) -> np.ndarray:
+                            thin_parts: bool = True, neighbour_surfaces: bool = True) -> np.ndarray:
     """Each point moved onto a PCA plane of its nearest neighbours (Eq 5–7).
 
     The plane is the flattest (lowest surface variation λ0 / (λ0 + λ1 + λ2); the first on ties) of those
@@ -756,6 +758,14 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     neighbours split along its nearest neighbour's normal at their heights' widest gap may be two parallel
     sheets, the faces of a thin part, with the point in neither; then it moves onto the nearer sheet's plane
     when it lies off it by more than ``min_deviation_sigmas`` of the sheet's √λ0.
+
+    With ``neighbour_surfaces``, a point its own fit leaves in place is checked against its first ``k_neighbors``
+    neighbours' surfaces (plane or quadric), those apart from it with a residual σ above a thousandth of their reach,
+    whose variation is at most its own and whose farthest fitted
+    neighbour lies at least as far from them as its footprint from their centroid: when at least
+    NEIGHBOUR_SURFACE_MIN_VOTERS vote and more than half have it off by more than NEIGHBOUR_SURFACE_SIGMAS of their
+    residual σ (the quadric's, else √(λ0 m / (m − 3))), it moves along the nearest such neighbour's normal onto its
+    surface; the guard still reads its own variation.
     """
     pts = _as_points(points)
     if len(pts) == 0:
@@ -770,7 +780,7 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     if plane_scales < 1:
         raise ValueError(f"plane_scales must be >= 1, got {plane_scales}")
     widest = min(k_neighbors * plane_scales, len(pts) - 1)
-    _, idx = neighbors(pts, widest)
+    dist, idx = neighbors(pts, widest)
     offsets = pts[idx] - pts[:, None, :]
     best = np.full(len(pts), np.inf)
     best_count = np.zeros(len(pts), dtype=int)
@@ -796,10 +806,20 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     defined = np.isfinite(best)
     deviation = np.einsum("ni,ni->n", -mean, normal)
     off_plane = np.abs(deviation) > min_deviation_sigmas * np.sqrt(np.maximum(smallest, 0.0))
+    sigma_sq = np.maximum(smallest, 0.0) * best_count / np.maximum(best_count - 3, 1)
+    quadric = (np.zeros(len(pts), bool), *(np.zeros((len(pts), 3)),) * 2, np.zeros((len(pts), 6)), sigma_sq)
     if fit_quadrics:
-        best, deviation, off_plane = _quadric_fits(offsets, best_count, mean, normal, smallest, best, deviation,
-                                                   off_plane, min_deviation_sigmas)
+        best, deviation, off_plane, quadric = _quadric_fits(offsets, best_count, mean, normal, smallest, best,
+                                                            deviation, off_plane, min_deviation_sigmas)
+        sigma_sq = np.where(quadric[0], quadric[4], sigma_sq)
     projected = pts - deviation[:, None] * normal
+    if neighbour_surfaces:
+        reach_sq = np.where(defined, dist[np.arange(len(pts)), np.maximum(best_count, 1) - 1] ** 2, 0.0)
+        candidates = np.flatnonzero(defined & ~off_plane)
+        rows, moved = _onto_neighbour_surfaces(pts, idx, min(k_neighbors, widest), np.where(defined, best, np.nan),
+                                               pts + mean, normal, sigma_sq, reach_sq, quadric, candidates)
+        projected[rows] = moved
+        off_plane[rows] = True
     guard = max_surface_variation
     if noise_guard_factor > 0 and defined.any():
         guard = max(guard, noise_guard_factor * np.sort(best[defined])[defined.sum() // 2])
@@ -857,28 +877,62 @@ def _quadric_fits(offsets, count, mean, normal, smallest, variation, deviation, 
     """project_to_local_planes' quadric step: per point, on its chosen plane's ``count`` neighbours (where
     more than 6, the plane is defined, the footprints determine a quadric and it passes the point's footprint
     within the neighbours' heights give or take twice their span), the surface variation, the height above the quadric and whether the
-    point lies off both plane and quadric."""
+    point lies off both plane and quadric; and the quadrics themselves, ``(fitted, axis_u, axis_v, coefficients,
+    residual_variance)`` per point (zeros where none is fitted)."""
     variation, deviation, off = variation.copy(), deviation.copy(), off.copy()
+    n = len(variation)
+    quadric = (np.zeros(n, bool), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 6)), np.zeros(n))
     for m in np.unique(count[(count > 6) & np.isfinite(variation)]):
         rows = np.flatnonzero((count == m) & np.isfinite(variation))
         local = offsets[rows, :m] - mean[rows, None, :]
-        fitted, residual_variance, above = _quadrics(local, -mean[rows], normal[rows], smallest[rows],
-                                                     QUADRIC_REACH_SPANS)
+        fitted, residual_variance, above, surfaces = _quadrics(local, -mean[rows], normal[rows], smallest[rows],
+                                                               QUADRIC_REACH_SPANS, surfaces=True)
         rows, local = rows[fitted], local[fitted]
         total = np.einsum("nki,nki->n", local, local) / m  # the covariance's trace
         variation[rows] = residual_variance / total
         plane_sigma_sq = np.maximum(smallest[rows], 0.0) * m / (m - 3)
         off[rows] = (deviation[rows] ** 2 > sigmas ** 2 * plane_sigma_sq) & (above ** 2 > sigmas ** 2 * residual_variance)
         deviation[rows] = above
-    return variation, deviation, off
+        for whole, part in zip(quadric, (np.ones(len(rows), bool), *surfaces, residual_variance)):
+            whole[rows] = part
+    return variation, deviation, off, quadric
 
 
-def _quadrics(local, point, n, smallest, reach_spans):
+def _onto_neighbour_surfaces(pts, idx, reads, variation, centroid, normal, sigma_sq, reach_sq, quadric, candidates):
+    """project_to_local_planes' look at its ``candidates`` (points their own fit leaves in place) against the
+    surfaces of their first ``reads`` neighbours (pco::detail::ontoNeighbourSurfaces): ``(rows, moved)``, the
+    candidates that move and where to."""
+    fitted, axis_u, axis_v, coefficients, _ = quadric
+    neighbours = idx[candidates, :reads]
+    offset = pts[candidates, None, :] - centroid[neighbours]
+    height = np.einsum("nki,nki->nk", offset, normal[neighbours])
+    u = np.einsum("nki,nki->nk", offset, axis_u[neighbours])
+    v = np.einsum("nki,nki->nk", offset, axis_v[neighbours])
+    c = coefficients[neighbours]
+    surface = c[..., 0] + c[..., 1] * u + c[..., 2] * v + c[..., 3] * u * u + c[..., 4] * u * v + c[..., 5] * v * v
+    above = height - np.where(fitted[neighbours], surface, 0.0)
+    footprint_sq = np.maximum(np.einsum("nki,nki->nk", offset, offset) - height ** 2, 0.0)
+    apart = np.any(pts[neighbours] != pts[candidates, None, :], axis=2)  # a duplicate of the point has its surface
+    residual = sigma_sq > _MIN_PLANARITY * reach_sq  # pco::detail::hasResidual
+    votes = apart & residual[neighbours] & (variation[neighbours] <= variation[candidates, None]) & \
+        (footprint_sq <= reach_sq[neighbours])
+    off = votes & (above ** 2 > NEIGHBOUR_SURFACE_SIGMAS ** 2 * sigma_sq[neighbours])
+    voters, offs = votes.sum(axis=1), off.sum(axis=1)
+    moves = residual[candidates] & (voters >= NEIGHBOUR_SURFACE_MIN_VOTERS) & (2 * offs > voters)
+    nearest = np.argmax(off, axis=1)[moves]
+    rows = np.flatnonzero(moves)
+    chosen = neighbours[rows, nearest]
+    moved = pts[candidates[rows]] - above[rows, nearest][:, None] * normal[chosen]
+    return candidates[rows], moved
+
+
+def _quadrics(local, point, n, smallest, reach_spans, surfaces=False):
     """Per row, the quadric height field least-squares fitted to m neighbours ``local`` (offsets from their
     centroid) over their plane (normal ``n``, smallest eigenvalue ``smallest``): ``(fitted, residual_variance,
     above)``, the last two for the fitted rows only, ``above`` the height of ``point`` (offset from the centroid)
     over it. Not fitted where the footprints do not determine a quadric, or (finite ``reach_spans``) where it
-    passes the point's footprint farther outside the neighbours' heights than ``reach_spans`` of their span."""
+    passes the point's footprint farther outside the neighbours' heights than ``reach_spans`` of their span.
+    With ``surfaces``, also the fitted rows' scaled tangent axes and coefficients, ``(axis_u, axis_v, coefficients)``."""
     m = local.shape[1]
     axis_u = np.cross(n, np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]]))
     axis_u /= np.linalg.norm(axis_u, axis=1, keepdims=True)
@@ -906,7 +960,10 @@ def _quadrics(local, point, n, smallest, reach_spans):
         slack = reach_spans * (highest - lowest)
         inside = (surface >= lowest - slack) & (surface <= highest + slack)
         fitted[np.flatnonzero(fitted)[~inside]] = False
-        point, n, design, height, coefficients, surface = (
-            a[inside] for a in (point, n, design, height, coefficients, surface))
+        point, n, axis_u, axis_v, design, height, coefficients, surface = (
+            a[inside] for a in (point, n, axis_u, axis_v, design, height, coefficients, surface))
     residual_variance = ((height - np.einsum("nki,ni->nk", design, coefficients)) ** 2).sum(axis=1) / (m - 6)
-    return fitted, residual_variance, np.einsum("ni,ni->n", point, n) - surface
+    above = np.einsum("ni,ni->n", point, n) - surface
+    if surfaces:
+        return fitted, residual_variance, above, (axis_u, axis_v, coefficients)
+    return fitted, residual_variance, above

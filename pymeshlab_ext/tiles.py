@@ -718,7 +718,7 @@ def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, ch
         ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
                         noise_guard_factor=0.0, plane_scales=params["plane_scales"],
                         min_deviation_sigmas=params["min_deviation_sigmas"], fit_quadrics=params["fit_quadrics"],
-                        thin_parts=params["thin_parts"])
+                        thin_parts=params["thin_parts"], neighbour_surfaces=params["neighbour_surfaces"])
         mesh = ms.current_mesh()
         assert np.array_equal(window["ids"][window["own"]], ids[here])
         exact = (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[window["own"]] > 0) | whole

@@ -31,6 +31,7 @@ PlaneParams planesAlone() {
     params.fit_quadrics = false;
     params.max_surface_variation = 0.02;
     params.thin_parts = false;
+    params.neighbour_surfaces = false;
     return params;
 }
 
@@ -290,4 +291,43 @@ TEST(PlaneProjection, AnOutlierPushedIntoAThinPlateComesBackOntoAFace) {
     EXPECT_GT(back.moved, stayed.moved);
     // The faces' samples: no farther off than the noise put them.
     EXPECT_LE(p90(off_faces(back.xyz, false)), p90(off_faces(xyz, false)));
+}
+
+TEST(PlaneProjection, AGroupOfAttachedOutliersComesBackOntoItsNeighboursSurface) {
+    // A plane sampled at spacing 1 with noise of 0.5 spacings, and groups of four points 3.5 spacings (7 σ) above
+    // it, on rings of radius 1.5: every member's own fit leans on the other three; the surface points around it,
+    // whose neighbourhoods do not reach the group, have it off.
+    std::mt19937 rng(7);
+    std::normal_distribution<double> noise(0.0, 0.5);
+    std::uniform_real_distribution<double> jitter(-0.3, 0.3);
+    std::vector<double> xyz;
+    for (int i = 0; i < 60; ++i)
+        for (int j = 0; j < 60; ++j) pco_test::append(xyz, i + jitter(rng), j + jitter(rng), noise(rng));
+    const std::size_t surface = xyz.size() / 3;
+    for (int ci = 6; ci < 60; ci += 12)
+        for (int cj = 6; cj < 60; cj += 12)
+            for (int m = 0; m < 4; ++m)
+                pco_test::append(xyz, ci + 0.5 + 1.5 * std::cos(m * M_PI / 2), cj + 0.5 + 1.5 * std::sin(m * M_PI / 2),
+                                 3.5 + 0.3 * jitter(rng));
+    const auto backOnTheSurface = [&](const std::vector<double>& cloud) {
+        int back = 0;
+        for (std::size_t i = surface; i < cloud.size() / 3; ++i) back += std::abs(cloud[3 * i + 2]) < 1.0;
+        return back;
+    };
+    const auto p90 = [&](const std::vector<double>& cloud) {
+        std::vector<double> off;
+        for (std::size_t i = 0; i < surface; ++i) off.push_back(std::abs(cloud[3 * i + 2]));
+        std::sort(off.begin(), off.end());
+        return off[off.size() * 9 / 10];
+    };
+    PlaneParams own_fits;
+    own_fits.neighbour_surfaces = false;
+    const Projection stayed = projectToLocalPlanes(view(xyz), own_fits);
+    const Projection back = projectToLocalPlanes(view(xyz), PlaneParams{});
+    const int members = static_cast<int>(xyz.size() / 3 - surface);
+    // Their own fits bring back 11 of the 100, the neighbours' surfaces 21 (the compact groups' own surfaces fail the
+    // edge guard, which still decides).
+    EXPECT_LT(backOnTheSurface(stayed.xyz), members / 5);
+    EXPECT_GE(backOnTheSurface(back.xyz), backOnTheSurface(stayed.xyz) + members / 20);
+    EXPECT_LE(p90(back.xyz), p90(xyz));  // the plane's samples no farther off than the noise put them
 }

@@ -128,7 +128,21 @@ struct QuadricFit {
     bool defined = false;
     double deviation = 0.0;
     double residual_variance = 0.0;
+    /// c0 … c5 over the tangent axes of quadricAxes (plane's normal, neighbours' spread).
+    Eigen::Matrix<double, 6, 1> coefficients = Eigen::Matrix<double, 6, 1>::Zero();
 };
+
+/// The tangent axes a quadric over a plane of normal \p normal is fitted on, scaled by 1 / \p spread (the
+/// neighbours' √(λ1 + λ2)).
+inline std::pair<Eigen::Vector3d, Eigen::Vector3d> quadricAxes(const Eigen::Vector3d& normal, double spread) {
+    const Eigen::Vector3d tangent = normal.unitOrthogonal();
+    return {tangent / spread, normal.cross(tangent) / spread};
+}
+
+/// The quadric's height at tangent coordinates (u, v).
+inline double quadricHeight(const Eigen::Matrix<double, 6, 1>& c, double u, double v) {
+    return c(0) + c(1) * u + c(2) * v + c(3) * u * u + c(4) * u * v + c(5) * v * v;
+}
 
 /// The quadric of point \p i's first \p count (> 6) \p neighbors over \p plane, their (defined) plane;
 /// \p reach_spans replaces kQuadricReachSpans (infinity: any extrapolation).
@@ -136,9 +150,7 @@ inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32
                              const LocalPlane& plane, double reach_spans = kQuadricReachSpans) {
     const Eigen::Vector3d& normal = plane.normal;
     const double spread = std::sqrt(std::max(plane.eigenvalues(1) + plane.eigenvalues(2), 0.0));
-    const Eigen::Vector3d tangent = normal.unitOrthogonal();
-    const Eigen::Vector3d axis_u = tangent / spread;
-    const Eigen::Vector3d axis_v = normal.cross(tangent) / spread;
+    const auto [axis_u, axis_v] = quadricAxes(normal, spread);
     const Eigen::Vector3d origin = Eigen::Map<const Eigen::Vector3d>(points.point(i)) + plane.centroid_offset;
     // The normal equations from moments: Σ u^a v^b (a + b ≤ 4), Σ h u^a v^b (a + b ≤ 2) and Σ h².
     double uv[5][5] = {}, huv[3][3] = {}, height_sq = 0.0;
@@ -172,9 +184,7 @@ inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32
     const Eigen::Matrix<double, kQuadricTerms, 1> coefficients = solver.solve(rhs);
     const Eigen::Vector3d point = -plane.centroid_offset;
     const double u = point.dot(axis_u), v = point.dot(axis_v);
-    Eigen::Matrix<double, kQuadricTerms, 1> at_point;
-    at_point << 1.0, u, v, u * u, u * v, v * v;
-    const double surface = coefficients.dot(at_point);
+    const double surface = quadricHeight(coefficients, u, v);
     if (std::isfinite(reach_spans)) {
         const double slack = reach_spans * (highest - lowest);
         if (!(surface >= lowest - slack && surface <= highest + slack)) return fit;
@@ -183,6 +193,7 @@ inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32
     // Σ r² = Σ h² − cᵀ(Aᵀh) at the least-squares solution.
     fit.residual_variance = std::max(height_sq - coefficients.dot(rhs), 0.0) / (count - kQuadricTerms);
     fit.deviation = point.dot(normal) - surface;
+    fit.coefficients = coefficients;
     return fit;
 }
 
@@ -190,10 +201,17 @@ inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32
 /// plane's, or its quadric's; NaN where no plane is defined), whether the point lies off its surface
 /// by more than min_deviation_sigmas (off both plane and quadric where a quadric is fitted), and the chosen
 /// plane's normal, along which a neighbour whose own surface fails the guard splits its neighbours (ontoNearerSheet).
+/// The rest is the surface itself, for the neighbours that are checked against it (ontoNeighbourSurfaces).
 struct PlaneFit {
     double variation = std::numeric_limits<double>::quiet_NaN();
     bool off_plane = false;
+    bool quadric = false;                                  ///< the surface is the quadric, else the plane
     Eigen::Vector3d normal = Eigen::Vector3d::Zero();
+    Eigen::Vector3d centroid_offset = Eigen::Vector3d::Zero();  ///< p̄ − p
+    double spread = 0.0;                                   ///< √(λ1 + λ2), the quadric's tangent scale
+    double sigma_sq = 0.0;  ///< the neighbours' residual variance (the quadric's, else λ0 m / (m − 3))
+    double reach_sq = 0.0;  ///< squared distance from the point to the farthest neighbour of the surface
+    Eigen::Matrix<double, 6, 1> coefficients = Eigen::Matrix<double, 6, 1>::Zero();
 };
 
 /// Fits point \p i's planes on its first k, 2k, … plane_scales × k of \p count sorted \p neighbors
@@ -221,13 +239,21 @@ inline PlaneFit fitAndProject(PointsView points, std::size_t i, const std::uint3
     }
     if (std::isnan(fit.variation)) return fit;
     fit.normal = best.normal;
+    fit.centroid_offset = best.centroid_offset;
+    fit.spread = std::sqrt(std::max(best.eigenvalues(1) + best.eigenvalues(2), 0.0));
+    fit.reach_sq = (Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[best_count - 1])) -
+                    Eigen::Map<const Eigen::Vector3d>(points.point(i))).squaredNorm();
+    const double plane_sigma_sq = std::max(best.eigenvalues(0), 0.0) * best_count / std::max(best_count - 3, 1);
+    fit.sigma_sq = plane_sigma_sq;
     const QuadricFit quadric = params.fit_quadrics && best_count > kQuadricTerms
                                    ? fitQuadric(points, i, neighbors, best_count, best) : QuadricFit{};
     if (quadric.defined) {
-        const double plane_sigma_sq = std::max(best.eigenvalues(0), 0.0) * best_count / (best_count - 3);
         const double deviation = std::abs(best.centroid_offset.dot(best.normal));
         const double sigmas_sq = params.min_deviation_sigmas * params.min_deviation_sigmas;
         fit.variation = quadric.residual_variance / best.eigenvalues.sum();
+        fit.quadric = true;
+        fit.coefficients = quadric.coefficients;
+        fit.sigma_sq = quadric.residual_variance;
         fit.off_plane = deviation * deviation > sigmas_sq * plane_sigma_sq &&
                         quadric.deviation * quadric.deviation > sigmas_sq * quadric.residual_variance;
         if (fit.off_plane) {
@@ -270,6 +296,70 @@ bool ontoNearerSheet(PointsView points, std::size_t i, const std::uint32_t* neig
                      const Eigen::Vector3d& across, double min_deviation_sigmas,
                      std::vector<std::pair<double, std::uint32_t>>& heights, double* out);
 
+// The neighbours' surfaces (PlaneParams::neighbour_surfaces): a point its own fit leaves in place moves when more than
+// half of at least kNeighbourSurfaceMinVoters of its k nearest neighbours, each with a surface at least as smooth as
+// its own that reaches over its footprint (duplicates of the point and surfaces without residual aside: hasResidual),
+// have it more than kNeighbourSurfaceSigmas of their residual σ off.
+// Attached outliers come in small groups (stage 1 removes the lone ones), and a group pulls each member's own fit
+// onto itself; the surface points around it, whose neighbourhoods do not reach the group, see it off. Chosen on
+// benchmarks/stage2.py's clouds at noise 0.5 (airplane, bunny, box, bone and cow) and two scanner scans (facade
+// medium 1 and fine 1) with a throwaway numpy model: 3 σ; neighbours of any smoothness moved a few canopy leaves
+// and window-frame points 5–26 σ off their surfaces, those at least as smooth as the point 1–3 points up to 4 σ.
+constexpr double kNeighbourSurfaceSigmas = 3.0;
+constexpr int kNeighbourSurfaceMinVoters = 3;
+
+/// The height of \p q above the surface \p fit of the point \p p (along its normal), and the squared distance of
+/// q's footprint from the surface's centroid.
+inline std::pair<double, double> heightAbove(const PlaneFit& fit, const double* p, const double* q) {
+    const Eigen::Vector3d offset = Eigen::Map<const Eigen::Vector3d>(q) - Eigen::Map<const Eigen::Vector3d>(p) -
+                                   fit.centroid_offset;
+    const double h = offset.dot(fit.normal);
+    double surface = 0.0;
+    if (fit.quadric) {
+        const auto [axis_u, axis_v] = quadricAxes(fit.normal, fit.spread);
+        surface = quadricHeight(fit.coefficients, offset.dot(axis_u), offset.dot(axis_v));
+    }
+    return {h - surface, std::max(offset.squaredNorm() - h * h, 0.0)};
+}
+
+/// Whether a surface's residual σ is more than rounding: above a thousandth of its reach (kMinPlanarity in variance).
+/// One fitted exactly (a quadric through neighbours on few distinct positions, as among duplicates) has none to judge
+/// by, and its variation, zero but for rounding, cannot be compared.
+inline bool hasResidual(const PlaneFit& fit) { return fit.sigma_sq > kMinPlanarity * fit.reach_sq; }
+
+/// Stage 2's look at a point \p i of \p points whose own fit \p own leaves it in place, against the surfaces of
+/// its first \p count sorted \p neighbors (their fits from \p fitOf(neighbour), nullptr where none is known):
+/// where most of those that vote (see kNeighbourSurfaceSigmas) have it off, it moves, along the nearest such
+/// neighbour's normal, onto its surface. Writes the move to \p out and returns true, or returns false.
+template <class FitOf>
+bool ontoNeighbourSurfaces(PointsView points, std::size_t i, const PlaneFit& own, const std::uint32_t* neighbors,
+                           int count, FitOf&& fitOf, double* out) {
+    if (!hasResidual(own)) return false;
+    int voters = 0, off = 0;
+    const PlaneFit* nearest_off = nullptr;
+    double nearest_height = 0.0;
+    for (int j = 0; j < count; ++j) {
+        const PlaneFit* fit = fitOf(neighbors[j]);
+        if (!fit || !(fit->variation <= own.variation) || !hasResidual(*fit)) continue;  // NaN: no surface
+        const double* q = points.point(neighbors[j]);
+        const double* p = points.point(i);
+        if (q[0] == p[0] && q[1] == p[1] && q[2] == p[2]) continue;  // a duplicate of the point has its own surface
+        const auto [height, footprint_sq] = heightAbove(*fit, q, p);
+        if (!(footprint_sq <= fit->reach_sq)) continue;
+        ++voters;
+        if (!(height * height > kNeighbourSurfaceSigmas * kNeighbourSurfaceSigmas * fit->sigma_sq)) continue;
+        ++off;
+        if (!nearest_off) {
+            nearest_off = fit;
+            nearest_height = height;
+        }
+    }
+    if (voters < kNeighbourSurfaceMinVoters || 2 * off <= voters) return false;
+    Eigen::Map<Eigen::Vector3d> moved(out);
+    moved = Eigen::Map<const Eigen::Vector3d>(points.point(i)) - nearest_height * nearest_off->normal;
+    return true;
+}
+
 /// Stage 2's rule, decided once every point's plane is known: a point keeps its move when its surface
 /// variation is at most the guard, max(max_surface_variation, noise_guard_factor × the cloud's
 /// median), so that the guard follows the scanner's noise as the automatic δ of stage 1 follows the
@@ -284,3 +374,4 @@ std::size_t applyGuard(double guard, const std::vector<PlaneFit>& fits, const do
 
 }  // namespace detail
 }  // namespace pco
+

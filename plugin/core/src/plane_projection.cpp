@@ -82,6 +82,67 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
             if (pass.advance() && own(order[s])) fit(search, s, solver, &projected[3 * order[s]]);
     }
     pass.throwIfCancelled();
+    // In a window, the planes of the neighbours (not the window's own points) that a look below reads: the first
+    // \p reads (sorted) of each own point that \p wants, by position.
+    std::vector<std::uint8_t> has_fit(window ? n : 0, 0);
+    for (std::size_t s = 0; s < has_fit.size(); ++s) has_fit[s] = own(order[s]);
+    const auto fitNeighbours = [&](const auto& wants, int reads) {
+        std::vector<std::uint8_t> needed(n, 0);
+#pragma omp parallel num_threads(detail::threadCount(params.num_threads))
+        {
+            Search search(index, reads);
+            std::vector<std::uint32_t> mine;
+#pragma omp for schedule(dynamic, 256) nowait
+            for (long long s = 0; s < count; ++s) {
+                if (!wants(s)) continue;
+                const int found = std::min(search.of(s), reads);
+                for (int j = 0; j < found; ++j)
+                    if (!has_fit[search.positions[j]]) mine.push_back(search.positions[j]);
+            }
+#pragma omp critical
+            for (const std::uint32_t position : mine) needed[position] = 1;
+        }
+#pragma omp parallel num_threads(detail::threadCount(params.num_threads))
+        {
+            Search search(index, k);
+            Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+            double unused[3];  // a neighbour's own move is not the window's to make
+#pragma omp for schedule(dynamic, 256)
+            for (long long s = 0; s < count; ++s)
+                if (needed[s]) {
+                    fit(search, s, solver, unused);
+                    fits[order[s]].off_plane = false;
+                }
+        }
+        for (std::size_t s = 0; s < n; ++s) has_fit[s] = has_fit[s] || needed[s];
+    };
+    // In a window, by input index: 1 where the neighbours' surfaces a point was checked against are the whole cloud's.
+    std::vector<std::uint8_t> surfaces_exact(window ? n : 0, 1);
+    if (params.neighbour_surfaces) {
+        // The points their own fit leaves in place, against their neighbours' surfaces (ontoNeighbourSurfaces).
+        const int reads = std::min(params.k_neighbors, k);
+        const auto stays = [&](std::size_t s) {
+            const detail::PlaneFit& fit = fits[order[s]];
+            return own(order[s]) && !std::isnan(fit.variation) && !fit.off_plane;
+        };
+        if (window) fitNeighbours(stays, reads);
+        std::vector<std::uint8_t> onto(n, 0);  // by input index
+#pragma omp parallel num_threads(detail::threadCount(params.num_threads))
+        {
+            Search search(index, reads);  // the k nearest only: cheaper than all scales'
+#pragma omp for schedule(dynamic, 256)
+            for (long long s = 0; s < count; ++s) {
+                if (!stays(s)) continue;
+                const std::size_t row = order[s];
+                const int found = std::min(search.of(s), reads);
+                for (int j = 0; window && j < found; ++j) surfaces_exact[row] &= fit_exact[order[search.positions[j]]];
+                const auto fitOf = [&](std::uint32_t position) { return &fits[order[position]]; };
+                onto[row] = detail::ontoNeighbourSurfaces(ordered, s, fits[row], search.positions.data(), found,
+                                                          fitOf, &projected[3 * row]);
+            }
+        }
+        for (std::size_t row = 0; row < n; ++row) fits[row].off_plane = fits[row].off_plane || onto[row];
+    }
     result.guard = detail::guardFor(params, fits);
     result.moved = detail::applyGuard(result.guard, fits, points.data, projected.data());
     if (params.thin_parts) {
@@ -92,27 +153,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
             return own(order[s]) && (window ? !std::isnan(variation) : variation > result.guard);
         };
         if (window) {  // the nearest neighbours' planes, where they are not the window's own points
-            std::vector<std::uint8_t> needed(n, 0);
-#pragma omp parallel num_threads(detail::threadCount(params.num_threads))
-            {
-                Search search(index, k);
-                std::vector<std::uint32_t> mine;
-#pragma omp for schedule(dynamic, 256) nowait
-                for (long long s = 0; s < count; ++s)
-                    if (looksAgain(s) && search.of(s) > 0 && !own(order[search.positions[0]]))
-                        mine.push_back(search.positions[0]);
-#pragma omp critical
-                for (const std::uint32_t position : mine) needed[position] = 1;
-            }
-#pragma omp parallel num_threads(detail::threadCount(params.num_threads))
-            {
-                Search search(index, k);
-                Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
-                double unused[3];  // a neighbour's own move is not the window's to make
-#pragma omp for schedule(dynamic, 256)
-                for (long long s = 0; s < count; ++s)
-                    if (needed[s]) fit(search, s, solver, unused);
-            }
+            fitNeighbours(looksAgain, 1);
             result.sheet_xyz.assign(points.data, points.data + 3 * n);
         }
         double* const target = window ? result.sheet_xyz.data() : projected.data();
@@ -140,7 +181,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     }
     if (window) {
         result.exact.resize(n);
-        for (std::size_t row = 0; row < n; ++row) result.exact[row] = own(row) && fit_exact[row];
+        for (std::size_t row = 0; row < n; ++row) result.exact[row] = own(row) && fit_exact[row] && surfaces_exact[row];
         for (std::size_t row = 0; row < n; ++row) result.variation.push_back(own(row) ? fits[row].variation : std::nan(""));
     }
     return result;

@@ -73,6 +73,8 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     const std::vector<std::uint8_t> exact_stage1 = window ? exactReasons(stage1.density, reasons) : std::vector<std::uint8_t>();
     std::vector<std::uint8_t> plane_exact(window ? n : 0, 0);
     std::vector<std::uint8_t> fitted(window ? n : 0, 1);
+    // In a window, by position: 1 where the neighbours' surfaces a kept point was checked against are the whole cloud's.
+    std::vector<std::uint8_t> surfaces_exact(window ? n : 0, 1);
     for (std::size_t s = 0; s < fitted.size(); ++s) fitted[s] = !points.role || points.role[order[s]] == kOwnPoint;
     result.reasons = detail::toCallerOrder(reasons, index);
     result.outliers = detail::toCallerOrder(removed, index);
@@ -152,6 +154,69 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             }
         }
         pass.throwIfCancelled();
+        if (plane.neighbour_surfaces) {
+            // The kept points their own fit leaves in place, against their neighbours' surfaces (ontoNeighbourSurfaces);
+            // in a window, the kept neighbours that are not its own points are fitted for it first.
+            const int reads = std::min(plane.k_neighbors, k);
+            const auto fitOf = [&](std::size_t s) { return &fits[kept_row[order[s]]]; };
+            const auto stays = [&](std::size_t s) {
+                if (removed[s] || (window && !fitted[s])) return false;
+                const detail::PlaneFit& fit = *fitOf(s);
+                return !std::isnan(fit.variation) && !fit.off_plane;
+            };
+            std::vector<std::uint8_t> fit_exact(plane_exact);
+            if (window) {
+                std::vector<std::uint8_t> needed(n, 0);
+#pragma omp parallel num_threads(detail::threadCount(plane.num_threads))
+                {
+                    std::vector<std::uint32_t> chosen(k), mine;
+                    Buffers buffers;
+#pragma omp for schedule(dynamic, 256) nowait
+                    for (long long s = 0; s < count; ++s) {
+                        if (!stays(s)) continue;
+                        keptNeighbours(s, chosen.data(), buffers);
+                        for (int j = 0; j < reads; ++j)
+                            if (!fitted[chosen[j]]) mine.push_back(chosen[j]);
+                    }
+#pragma omp critical
+                    for (const std::uint32_t position : mine) needed[position] = 1;
+                }
+#pragma omp parallel num_threads(detail::threadCount(plane.num_threads))
+                {
+                    std::vector<std::uint32_t> chosen(k);
+                    Buffers buffers;
+                    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+                    double unused[3];  // a neighbour's own move is not the window's to make
+#pragma omp for schedule(dynamic, 256)
+                    for (long long s = 0; s < count; ++s) {
+                        if (!needed[s]) continue;
+                        const bool known = keptNeighbours(s, chosen.data(), buffers);
+                        *fitOf(s) = detail::fitAndProject(ordered, s, chosen.data(), k, plane, solver, unused);
+                        fitOf(s)->off_plane = false;
+                        const double reach = (Eigen::Map<const Eigen::Vector3d>(ordered.point(chosen[k - 1])) -
+                                              Eigen::Map<const Eigen::Vector3d>(ordered.point(s))).norm();
+                        fit_exact[s] = known && reach < points.margin[order[s]];
+                    }
+                }
+            }
+            std::vector<std::uint8_t> onto(n, 0);  // by position
+#pragma omp parallel num_threads(detail::threadCount(plane.num_threads))
+            {
+                std::vector<std::uint32_t> chosen(k);
+                Buffers buffers;
+#pragma omp for schedule(dynamic, 256)
+                for (long long s = 0; s < count; ++s) {
+                    if (!stays(s)) continue;
+                    keptNeighbours(s, chosen.data(), buffers);
+                    for (int j = 0; window && j < reads; ++j) surfaces_exact[s] &= fit_exact[chosen[j]];
+                    const std::size_t out_row = kept_row[order[s]];
+                    onto[s] = detail::ontoNeighbourSurfaces(ordered, s, fits[out_row], chosen.data(), reads,
+                                                            fitOf, &result.kept_xyz[3 * out_row]);
+                }
+            }
+            for (std::size_t s = 0; s < n; ++s)
+                if (onto[s]) fitOf(s)->off_plane = true;
+        }
         result.guard = window ? std::numeric_limits<double>::infinity() : detail::guardFor(plane, fits);
         if (window)
             for (const detail::PlaneFit& fit : fits) result.variation.push_back(fit.variation);
@@ -202,6 +267,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     }
     if (window) {
         result.exact = detail::toCallerOrder(exact_stage1, index);
+        for (std::size_t s = 0; s < surfaces_exact.size(); ++s) plane_exact[s] = plane_exact[s] && surfaces_exact[s];
         result.plane_exact = detail::toCallerOrder(plane_exact, index);
     }
     result.density = detail::toCallerOrder(stage1.density, index);

@@ -16,7 +16,8 @@ struct Projection {
     std::size_t moved = 0;    ///< points within it, moved onto their planes
     /// For a window of a larger cloud (PointsView::margin), by input index: the surface variation of each
     /// point's plane (NaN where none is defined), which the guard compares, and 1 where the plane is the
-    /// whole cloud's (its neighbours lie within the point's margin). Empty for a whole cloud. Only the
+    /// whole cloud's (its neighbours lie within the point's margin), and so are, with neighbour_surfaces, those of
+    /// the neighbours it was checked against. Empty for a whole cloud. Only the
     /// window's own points (PointsView::role) are fitted: the others stay, NaN, 0.
     std::vector<double> variation;
     std::vector<std::uint8_t> exact;
@@ -32,7 +33,8 @@ struct Projection {
 /// input positions, so the result does not depend on the order or the thread count. A point keeps
 /// its position when its neighbourhood spans no plane (all neighbours coincident or collinear) or
 /// is not flat: surface variation above max(params.max_surface_variation,
-/// params.noise_guard_factor × the cloud's median surface variation).
+/// params.noise_guard_factor × the cloud's median surface variation). With params.neighbour_surfaces, a point its
+/// own fit leaves in place may move onto a neighbour's surface instead (PlaneParams::neighbour_surfaces).
 /// \param points the cloud; all coordinates finite, else std::invalid_argument.
 /// \param params k in [3, n − 1], max_surface_variation in (0, 1] and noise_guard_factor ≥ 0, else
 /// std::invalid_argument.

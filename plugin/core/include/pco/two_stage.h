@@ -23,7 +23,8 @@ struct TwoStageResult {
     /// For a window of a larger cloud (PointsView::margin), whose guard is the whole cloud's and so is
     /// left to the caller (the kept points are moved whatever their plane's variation, guard is infinite):
     /// by input index, exactReasons of stage 1, and 1 where the point's plane is the whole cloud's (every
-    /// point nearer than its k-th kept neighbour scored and exact; 0 where stage 2 fitted none); and by row
+    /// point nearer than its k-th kept neighbour scored and exact; with neighbour_surfaces, the planes of the kept
+    /// neighbours it was checked against too; 0 where stage 2 fitted none); and by row
     /// of kept_xyz, its plane's surface variation (NaN where stage 2 did not fit one). Empty otherwise.
     std::vector<std::uint8_t> exact, plane_exact;
     std::vector<double> variation;
