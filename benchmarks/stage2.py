@@ -4,6 +4,9 @@
 true surface, in noise sigmas σ.
 
     .venv/bin/python benchmarks/stage2.py
+    .venv/bin/python benchmarks/stage2.py --fresh-seed 12   (the default and the one before it, fresh clouds)
+    .venv/bin/python benchmarks/stage2.py --neighbours-on-scans   (what the neighbours' check moves on scans)
+    .venv/bin/python benchmarks/stage2.py --speed   (the time of both filters at 1 M points, on an idle machine)
 
 Clouds from benchmarks/labelled_clouds.py (the benchmark's outliers; attached outliers 5–10 σ off the
 surface): the bunny (detailed, curved), the box (sharp edges and corners) and a thin plate (2.3
@@ -13,20 +16,23 @@ and pymeshlab's cow (detailed), airplane (thin wings) and bone (smooth) at 30 00
 Settings: the default (planes on 10, 20 and 30 neighbours, the flattest kept, and a quadric over it;
 only points off both by two of their neighbours' sigmas move, onto the quadric; the guard 3 × the
 cloud's median quadric variation, at least 0.002; a point whose fit fails it takes a second look: between
-two parallel sheets of its neighbours, the faces of a thin part, it moves onto the nearer), the default before
-that look (pipelines.OWN_PLANES_ONLY), the default before quadrics (pipelines.PLANES: the
+two parallel sheets of its neighbours, the faces of a thin part, it moves onto the nearer; a point its own fit
+leaves in place is checked against its neighbours' surfaces), the default before that check
+(pipelines.OWN_FITS_ONLY), the one before the second look (pipelines.OWN_PLANES_ONLY), the default before quadrics (pipelines.PLANES: the
 same on planes alone, the guard at least 0.02), the one before that (one scale of 10, every point within
 the guard moves), the fixed guard 0.02 of before that (noise_guard_factor 0) and the paper's projection
 of every point on its 10 neighbours.
 Measures: the attached outliers' median distance; the inliers' 90th percentile; the mean over the
 inliers within two spacings of a sharp edge (box and plate); the plate's thickness (its top samples'
 mean height minus its bottom ones', over the true thickness); each before → after. Then what the second look
-moves on scanner-benchmark scans (benchmarks/scanner_scenes.py), and the time of
-both filters at 1 M points (a noisy unit sphere): one scale moving every point, planes, no second look, default.
+moves on scanner-benchmark scans (benchmarks/scanner_scenes.py); apart (--speed), the time of
+both filters at 1 M points (a noisy unit sphere): one scale moving every point, planes, no second look, own fits
+only, default.
 Rewrites the stage2 section of benchmarks/RESULTS.md.
 """
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 import warnings
@@ -46,6 +52,7 @@ from pymeshlab_ext import load, pipelines, reference as ref  # noqa: E402
 
 NOISES = (0.05, 0.1, 0.2, 0.3, 0.5)
 GUARDS = {"default": {},
+          "own fits only (pipelines.OWN_FITS_ONLY, the default before the neighbours' surfaces)": pipelines.OWN_FITS_ONLY,
           "no second look at thin parts (pipelines.OWN_PLANES_ONLY, the default before it)": pipelines.OWN_PLANES_ONLY,
           "planes (pipelines.PLANES, the default before quadrics)": pipelines.PLANES,
           "one scale, every point off the guard": pipelines.ONE_PLANE_EVERY_POINT,
@@ -65,6 +72,10 @@ QUADRICS_SEEN = TUNING | {(mesh, 30000, noise) for mesh in ("plate", "cow", "air
 # The second look at thin parts (pco::detail::kSheet…) was chosen with a numpy model on the plate at noise 0.05,
 # 0.1, 0.2 and 0.5, the box at 0.05 and 0.1, the bunny at 0.05 and 0.5, the cow at 0.05 and the airplane at 0.5
 # (30 000 samples: all among QUADRICS_SEEN); the bone and the plate at 5 000 and 300 000 samples were held out.
+# The check against the neighbours' surfaces (pco::detail::kNeighbourSurface…) was chosen with a numpy model on the
+# airplane, bunny, box, bone and cow at noise 0.5 (30 000 samples) and the bunny at 0.05, after one look at every
+# configuration (3 sigmas against none); its voters (at least as smooth as the point) on two scanner scans
+# (facade medium 1 and fine 1). Seed 12 (--fresh-seed) was never looked at while choosing.
 
 
 def configurations():
@@ -80,6 +91,9 @@ def configurations():
                 yield mesh, n, noise
 
 
+NEIGHBOURS_SEEN = {(mesh, n, noise) for mesh, n, noise in configurations()}
+
+
 def near_sharp_edge(true_points, size, within):
     d = np.sort(np.minimum(np.abs(true_points), np.abs(size - true_points)), axis=1)
     return np.hypot(d[:, 0], d[:, 1]) < within
@@ -92,7 +106,8 @@ def speed(n: int = 1_000_000) -> list[str]:
     points *= 1 + 0.001 * rng.normal(size=(n, 1))
     lines = ["| setting | two-stage filter (s) | projection filter (s) |", "|---|---|---|"]
     for name in ("one scale, every point off the guard", "planes (pipelines.PLANES, the default before quadrics)",
-                 "no second look at thin parts (pipelines.OWN_PLANES_ONLY, the default before it)", "default"):
+                 "no second look at thin parts (pipelines.OWN_PLANES_ONLY, the default before it)",
+                 "own fits only (pipelines.OWN_FITS_ONLY, the default before the neighbours' surfaces)", "default"):
         params = GUARDS[name]
         cells = []
         for filter_name in ("meshing_remove_point_cloud_outliers_two_stage", "apply_coord_point_cloud_plane_projection"):
@@ -118,20 +133,26 @@ SCANS = sorted(SCANS_SEEN) + [("facade", "fine", 8), ("facade", "medium", 9), ("
                               ("objects", "fine", 8), ("airborne", "fine", 8)]
 
 
-def second_look_on_scans() -> list[str]:
-    """What the second look at thin parts moves on simulated scans (benchmarks/scanner_scenes.py): the two-stage
-    filter with and without it, outliers left in place; distances to the true surface in the range noise σ."""
+# Scans the neighbours' check's voters were chosen on (pco::detail::kNeighbourSurface…); the others were held out.
+NEIGHBOURS_SCANS_SEEN = {("facade", "medium", 1), ("facade", "fine", 1)}
+
+
+def second_look_on_scans(rule: str = "thin_parts", seen: set = SCANS_SEEN) -> list[str]:
+    """What one of stage 2's looks (the second look at thin parts, or with ``rule`` "neighbour_surfaces" the check
+    against the neighbours' surfaces) moves on simulated scans (benchmarks/scanner_scenes.py): the two-stage filter
+    with and without it, outliers left in place; distances to the true surface in the range noise σ."""
     import scanner_scenes as ss
 
-    lines = ["| scan | held out | points | moved by the second look | of them surface points | surface points "
+    look = "the second look" if rule == "thin_parts" else "the neighbours' check"
+    lines = [f"| scan | held out | points | moved by {look} | of them surface points | surface points "
              "farther by > 1 σ | closer by > 1 σ |", "|---|---|---|---|---|---|---|"]
     for scene, setting, seed in SCANS:
         scan = ss.scan(scene, ss.SETTINGS[setting], seed)
         placed = []
-        for thin_parts in (False, True):
+        for on in (False, True):
             ms = pymeshlab.MeshSet()
             ms.add_mesh(pymeshlab.Mesh(vertex_matrix=scan.points))
-            ms.meshing_remove_point_cloud_outliers_two_stage(delete_outliers=False, thin_parts=thin_parts)
+            ms.meshing_remove_point_cloud_outliers_two_stage(delete_outliers=False, **{rule: on})
             placed.append(ms.current_mesh().vertex_matrix())
         moved = np.flatnonzero(np.any(placed[0] != placed[1], axis=1))
         surface = moved[scan.objects[moved] >= 0]
@@ -139,7 +160,7 @@ def second_look_on_scans() -> list[str]:
         cfg = ss.SETTINGS[setting]
         sigma = cfg.noise_m + cfg.noise_per_m * np.linalg.norm(scan.points[surface] - scan.viewpoint, axis=1)
         before, after = (ss.distance_to_mesh(p[surface], vertices, faces) / sigma for p in placed)
-        lines.append(f"| {scene} {setting} {seed} | {'no' if (scene, setting, seed) in SCANS_SEEN else 'yes'} | "
+        lines.append(f"| {scene} {setting} {seed} | {'no' if (scene, setting, seed) in seen else 'yes'} | "
                      f"{len(scan.points)} | {len(moved)} | {len(surface)} | {int((after - before > 1).sum())} | "
                      f"{int((before - after > 1).sum())} |")
         print(lines[-1], file=sys.stderr, flush=True)
@@ -159,14 +180,17 @@ def thickness_of(points, faces, size) -> float:
     return float((points[top, 2].mean() - points[bottom, 2].mean()) / size[2])
 
 
-def main() -> None:
-    load()
+def quality_rows(seed: int, guards: dict, fresh: bool) -> list[str]:
+    """The table of distances, one row per configuration and setting of ``guards``, on clouds of ``seed`` (held out
+    everywhere when ``fresh``)."""
     meshes = {**source_meshes(), "plate": lc.plate_mesh(), **pymeshlab_samples("cow.obj", "airplane.obj", "bone.ply")}
     lines = ["| mesh | samples | noise (spacings) | held out | guard | guard value | attached outliers median | "
              "inliers p90 | edge inliers mean | plate thickness |", "|---|---|---|---|---|---|---|---|---|---|"]
     for mesh, n, noise in configurations():
+        if fresh and (mesh, n) == ("plate", 5000):
+            continue  # labelled_clouds finds no blob centre 8 spacings off this plate in its box but for seed 11
         v, f = (np.asarray(a) for a in meshes[mesh])
-        spec = lc.CloudSpec(n_surface=n, noise_sigma=noise, seed=11)
+        spec = lc.CloudSpec(n_surface=n, noise_sigma=noise, seed=seed)
         points, labels, true_points = lc.labelled_cloud(v, f, spec)
         tri = v[f]
         h = np.sqrt(0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1).sum() / n)
@@ -177,7 +201,7 @@ def main() -> None:
         edge = inliers & near_sharp_edge(kept_true, v.max(axis=0), 2 * h) if mesh in ("box", "plate") else None
         before = distance_to_surface(kept, v, f) / sigma
         faces = plate_faces(kept_true, inliers, v.max(axis=0)) if mesh == "plate" else None
-        for guard, params in GUARDS.items():
+        for guard, params in guards.items():
             ms = pymeshlab.MeshSet()
             ms.add_mesh(pymeshlab.Mesh(vertex_matrix=kept))
             result = ms.apply_coord_point_cloud_plane_projection(**params)
@@ -186,16 +210,47 @@ def main() -> None:
             thickness = (f"{thickness_of(kept, faces, v.max(axis=0)):.2f} → "
                          f"{thickness_of(ms.current_mesh().vertex_matrix(), faces, v.max(axis=0)):.2f}"
                          if faces is not None else "–")
-            seen = QUADRICS_SEEN if guard == "default" else TUNING
+            seen = set() if fresh else QUADRICS_SEEN | NEIGHBOURS_SEEN if guard == "default" else TUNING
             lines.append(f"| {mesh} | {n} | {noise:g} | {'no' if (mesh, n, noise) in seen else 'yes'} | {guard} | "
                          f"{result['surface_variation_guard']:.3f} | {np.median(before[attached]):.2f} → "
                          f"{np.median(after[attached]):.2f} | {np.percentile(before[inliers], 90):.2f} → "
                          f"{np.percentile(after[inliers], 90):.2f} | {edge_cell} | {thickness} |")
             print(lines[-1], file=sys.stderr, flush=True)
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--fresh-seed", type=int, help="only the default and the one before it, on clouds of this "
+                        "seed (never looked at while choosing; the plate at 5 000 samples left out), into the "
+                        "section 'stage2 fresh seed'")
+    parser.add_argument("--neighbours-on-scans", action="store_true", help="only what the check against the "
+                        "neighbours' surfaces moves on the simulated scans, into the section 'stage2 neighbours on "
+                        "scans'")
+    parser.add_argument("--speed", action="store_true", help="only the time of both filters at 1 M points, into "
+                        "the section 'stage2 speed'")
+    args = parser.parse_args()
+    load()
+    if args.speed:
+        lines = ["Time of the filter call through pymeshlab, 1 M points of a noisy unit sphere (best of 2):", "",
+                 *speed()]
+        replace_section(HERE / "RESULTS.md", "stage2 speed", "\n".join(lines),
+                        "Regenerate with `.venv/bin/python benchmarks/stage2.py --speed` on an idle machine.")
+        return
+    if args.neighbours_on_scans:
+        lines = second_look_on_scans("neighbour_surfaces", NEIGHBOURS_SCANS_SEEN)
+        replace_section(HERE / "RESULTS.md", "stage2 neighbours on scans", "\n".join(lines),
+                        "Regenerate with `.venv/bin/python benchmarks/stage2.py --neighbours-on-scans`.")
+        return
+    if args.fresh_seed is not None:
+        name = "own fits only (pipelines.OWN_FITS_ONLY, the default before the neighbours' surfaces)"
+        lines = quality_rows(args.fresh_seed, {"default": {}, name: GUARDS[name]}, fresh=True)
+        replace_section(HERE / "RESULTS.md", "stage2 fresh seed", "\n".join(lines),
+                        f"Regenerate with `.venv/bin/python benchmarks/stage2.py --fresh-seed {args.fresh_seed}`.")
+        return
+    lines = quality_rows(11, GUARDS, fresh=False)
     lines += ["", "The second look at thin parts on simulated scans (the airborne one from its first position):", "",
               *second_look_on_scans()]
-    lines += ["", "Time of the filter call through pymeshlab, 1 M points of a noisy unit sphere (best of 2):", "",
-              *speed()]
     replace_section(HERE / "RESULTS.md", "stage2", "\n".join(lines),
                     "Regenerate with `.venv/bin/python benchmarks/stage2.py`.")
 
