@@ -440,8 +440,9 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
         parameters.addParam(RichBool(
             "neighbour_surfaces", pco::PlaneParams{}.neighbour_surfaces, "Check against the neighbours' surfaces",
             "A vertex its own fit leaves in place (other outliers beside it pulled that fit) moves when most of "
-            "its nearest neighbours with surfaces at least as smooth as its own have it more than 3 of their "
-            "sigmas off: onto the nearest such surface. Groups of attached outliers come back at high noise. "
+            "its nearest neighbours with surfaces at least as smooth as its own have it 3 to 20 of their sigmas "
+            "off: onto the nearest such surface (farther off, it is on a surface of its own: a frame, a ledge). "
+            "Groups of attached outliers come back at high noise. "
             "Off: only each vertex's own fit decides, as in the paper."));
     };
     switch (ID(action)) {

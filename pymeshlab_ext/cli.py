@@ -70,7 +70,7 @@ FILTER_OPTIONS = (
     ("neighbour_surfaces", dict(action=argparse.BooleanOptionalAction, default=None,
                                 help="stage 2 also checks a point its own fit leaves in place against its nearest "
                                      "neighbours' surfaces, and moves it onto the nearest when most of them have it "
-                                     "more than 3 sigmas off (groups of attached outliers); --no-neighbour-surfaces: "
+                                     "3 to 20 sigmas off (groups of attached outliers); --no-neighbour-surfaces: "
                                      "each point's own fit decides, as in the paper")),
 )
 

@@ -57,6 +57,7 @@ _MIN_PLANARITY = 1e-6
 MIN_QUADRIC_PIVOT = 1e-10  # kMinQuadricPivot: below it the footprints do not determine a quadric
 QUADRIC_REACH_SPANS = 2.0  # kQuadricReachSpans
 NEIGHBOUR_SURFACE_SIGMAS = 3.0  # kNeighbourSurfaceSigmas
+NEIGHBOUR_SURFACE_MAX_SIGMAS = 20.0  # kNeighbourSurfaceMaxSigmas
 NEIGHBOUR_SURFACE_MIN_VOTERS = 3  # kNeighbourSurfaceMinVoters
 # A thin part's two sheets (pco::detail::kSheet…): gap over spread, share and count of the neighbours each, cosine,
 # and how far off the nearer sheet's centre the point's footprint may lie, in its in-plane spreads.
@@ -763,8 +764,8 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     neighbours' surfaces (plane or quadric), those apart from it with a residual σ above a thousandth of their reach,
     whose variation is at most its own and whose farthest fitted
     neighbour lies at least as far from them as its footprint from their centroid: when at least
-    NEIGHBOUR_SURFACE_MIN_VOTERS vote and more than half have it off by more than NEIGHBOUR_SURFACE_SIGMAS of their
-    residual σ (the quadric's, else √(λ0 m / (m − 3))), it moves along the nearest such neighbour's normal onto its
+    NEIGHBOUR_SURFACE_MIN_VOTERS vote and more than half have it off by more than NEIGHBOUR_SURFACE_SIGMAS and at most
+    NEIGHBOUR_SURFACE_MAX_SIGMAS of their residual σ (the quadric's, else √(λ0 m / (m − 3))), it moves along the nearest such neighbour's normal onto its
     surface; the guard still reads its own variation.
     """
     pts = _as_points(points)
@@ -916,7 +917,8 @@ def _onto_neighbour_surfaces(pts, idx, reads, variation, centroid, normal, sigma
     residual = sigma_sq > _MIN_PLANARITY * reach_sq  # pco::detail::hasResidual
     votes = apart & residual[neighbours] & (variation[neighbours] <= variation[candidates, None]) & \
         (footprint_sq <= reach_sq[neighbours])
-    off = votes & (above ** 2 > NEIGHBOUR_SURFACE_SIGMAS ** 2 * sigma_sq[neighbours])
+    off = votes & (above ** 2 > NEIGHBOUR_SURFACE_SIGMAS ** 2 * sigma_sq[neighbours]) & \
+        (above ** 2 <= NEIGHBOUR_SURFACE_MAX_SIGMAS ** 2 * sigma_sq[neighbours])
     voters, offs = votes.sum(axis=1), off.sum(axis=1)
     moves = residual[candidates] & (voters >= NEIGHBOUR_SURFACE_MIN_VOTERS) & (2 * offs > voters)
     nearest = np.argmax(off, axis=1)[moves]

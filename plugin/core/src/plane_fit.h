@@ -150,7 +150,9 @@ inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32
                              const LocalPlane& plane, double reach_spans = kQuadricReachSpans) {
     const Eigen::Vector3d& normal = plane.normal;
     const double spread = std::sqrt(std::max(plane.eigenvalues(1) + plane.eigenvalues(2), 0.0));
-    const auto [axis_u, axis_v] = quadricAxes(normal, spread);
+    const std::pair<Eigen::Vector3d, Eigen::Vector3d> axes = quadricAxes(normal, spread);
+    const Eigen::Vector3d& axis_u = axes.first;
+    const Eigen::Vector3d& axis_v = axes.second;
     const Eigen::Vector3d origin = Eigen::Map<const Eigen::Vector3d>(points.point(i)) + plane.centroid_offset;
     // The normal equations from moments: Σ u^a v^b (a + b ≤ 4), Σ h u^a v^b (a + b ≤ 2) and Σ h².
     double uv[5][5] = {}, huv[3][3] = {}, height_sq = 0.0;
@@ -299,13 +301,19 @@ bool ontoNearerSheet(PointsView points, std::size_t i, const std::uint32_t* neig
 // The neighbours' surfaces (PlaneParams::neighbour_surfaces): a point its own fit leaves in place moves when more than
 // half of at least kNeighbourSurfaceMinVoters of its k nearest neighbours, each with a surface at least as smooth as
 // its own that reaches over its footprint (duplicates of the point and surfaces without residual aside: hasResidual),
-// have it more than kNeighbourSurfaceSigmas of their residual σ off.
+// have it more than kNeighbourSurfaceSigmas and at most kNeighbourSurfaceMaxSigmas of their residual σ off.
 // Attached outliers come in small groups (stage 1 removes the lone ones), and a group pulls each member's own fit
 // onto itself; the surface points around it, whose neighbourhoods do not reach the group, see it off. Chosen on
 // benchmarks/stage2.py's clouds at noise 0.5 (airplane, bunny, box, bone and cow) and two scanner scans (facade
 // medium 1 and fine 1) with a throwaway numpy model: 3 σ; neighbours of any smoothness moved a few canopy leaves
 // and window-frame points 5–26 σ off their surfaces, those at least as smooth as the point 1–3 points up to 4 σ.
+// A point that fits its own surface and lies farther than kNeighbourSurfaceMaxSigmas off its neighbours' is on a
+// surface of its own (a frame, a ledge, a step), not pulled off theirs: such a vote counts against the move. Chosen
+// on the clouds of seed 11 and the 15 scans of stage2.py (throwaway model: 12, 15, 20, 25, 30, 40 σ): at 20 σ, 155 of
+// the 158 attached outliers it moved still move, and of the 52 surface points moved on the scans 5 do (3 of the 20
+// left more than 1 σ farther from the true surface); held out: seed 12 and scans of seeds 10–12.
 constexpr double kNeighbourSurfaceSigmas = 3.0;
+constexpr double kNeighbourSurfaceMaxSigmas = 20.0;
 constexpr int kNeighbourSurfaceMinVoters = 3;
 
 /// The height of \p q above the surface \p fit of the point \p p (along its normal), and the squared distance of
@@ -316,8 +324,8 @@ inline std::pair<double, double> heightAbove(const PlaneFit& fit, const double* 
     const double h = offset.dot(fit.normal);
     double surface = 0.0;
     if (fit.quadric) {
-        const auto [axis_u, axis_v] = quadricAxes(fit.normal, fit.spread);
-        surface = quadricHeight(fit.coefficients, offset.dot(axis_u), offset.dot(axis_v));
+        const std::pair<Eigen::Vector3d, Eigen::Vector3d> axes = quadricAxes(fit.normal, fit.spread);
+        surface = quadricHeight(fit.coefficients, offset.dot(axes.first), offset.dot(axes.second));
     }
     return {h - surface, std::max(offset.squaredNorm() - h * h, 0.0)};
 }
@@ -329,7 +337,7 @@ inline bool hasResidual(const PlaneFit& fit) { return fit.sigma_sq > kMinPlanari
 
 /// Stage 2's look at a point \p i of \p points whose own fit \p own leaves it in place, against the surfaces of
 /// its first \p count sorted \p neighbors (their fits from \p fitOf(neighbour), nullptr where none is known):
-/// where most of those that vote (see kNeighbourSurfaceSigmas) have it off, it moves, along the nearest such
+/// where most of those that vote (see kNeighbourSurfaceSigmas) have it off, but not far off, it moves, along the nearest such
 /// neighbour's normal, onto its surface. Writes the move to \p out and returns true, or returns false.
 template <class FitOf>
 bool ontoNeighbourSurfaces(PointsView points, std::size_t i, const PlaneFit& own, const std::uint32_t* neighbors,
@@ -344,10 +352,14 @@ bool ontoNeighbourSurfaces(PointsView points, std::size_t i, const PlaneFit& own
         const double* q = points.point(neighbors[j]);
         const double* p = points.point(i);
         if (q[0] == p[0] && q[1] == p[1] && q[2] == p[2]) continue;  // a duplicate of the point has its own surface
-        const auto [height, footprint_sq] = heightAbove(*fit, q, p);
-        if (!(footprint_sq <= fit->reach_sq)) continue;
+        const std::pair<double, double> above = heightAbove(*fit, q, p);
+        const double height = above.first;
+        if (!(above.second <= fit->reach_sq)) continue;  // the point's footprint lies beyond the surface's reach
         ++voters;
-        if (!(height * height > kNeighbourSurfaceSigmas * kNeighbourSurfaceSigmas * fit->sigma_sq)) continue;
+        const double height_sq = height * height;
+        if (!(height_sq > kNeighbourSurfaceSigmas * kNeighbourSurfaceSigmas * fit->sigma_sq &&
+              height_sq <= kNeighbourSurfaceMaxSigmas * kNeighbourSurfaceMaxSigmas * fit->sigma_sq))
+            continue;
         ++off;
         if (!nearest_off) {
             nearest_off = fit;
