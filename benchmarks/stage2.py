@@ -75,7 +75,9 @@ QUADRICS_SEEN = TUNING | {(mesh, 30000, noise) for mesh in ("plate", "cow", "air
 # The check against the neighbours' surfaces (pco::detail::kNeighbourSurface…) was chosen with a numpy model on the
 # airplane, bunny, box, bone and cow at noise 0.5 (30 000 samples) and the bunny at 0.05, after one look at every
 # configuration (3 sigmas against none); its voters (at least as smooth as the point) on two scanner scans
-# (facade medium 1 and fine 1). Seed 12 (--fresh-seed) was never looked at while choosing.
+# (facade medium 1 and fine 1); its largest offset (20 sigmas) on the bunny, box, cow, airplane and bone at noise 0.1
+# and 0.5 (30 000 samples) and on SCANS.
+# Seed 12 (--fresh-seed) was never looked at while choosing.
 
 
 def configurations():
@@ -133,11 +135,15 @@ SCANS = sorted(SCANS_SEEN) + [("facade", "fine", 8), ("facade", "medium", 9), ("
                               ("objects", "fine", 8), ("airborne", "fine", 8)]
 
 
-# Scans the neighbours' check's voters were chosen on (pco::detail::kNeighbourSurface…); the others were held out.
-NEIGHBOURS_SCANS_SEEN = {("facade", "medium", 1), ("facade", "fine", 1)}
+# The neighbours' check's voters (pco::detail::kNeighbourSurface…) were chosen on facade medium 1 and fine 1, its
+# largest offset (kNeighbourSurfaceMaxSigmas) on all of SCANS; NEIGHBOURS_FRESH_SCANS (seeds 10-12) were held out.
+NEIGHBOURS_SCANS_SEEN = set(SCANS)
+NEIGHBOURS_FRESH_SCANS = [("facade", "fine", 10), ("facade", "medium", 11), ("facade", "coarse", 12),
+                          ("street", "fine", 11), ("street", "medium", 12), ("objects", "medium", 10),
+                          ("airborne", "medium", 11)]
 
 
-def second_look_on_scans(rule: str = "thin_parts", seen: set = SCANS_SEEN) -> list[str]:
+def second_look_on_scans(rule: str = "thin_parts", seen: set = SCANS_SEEN, scans: list = SCANS) -> list[str]:
     """What one of stage 2's looks (the second look at thin parts, or with ``rule`` "neighbour_surfaces" the check
     against the neighbours' surfaces) moves on simulated scans (benchmarks/scanner_scenes.py): the two-stage filter
     with and without it, outliers left in place; distances to the true surface in the range noise σ."""
@@ -146,7 +152,7 @@ def second_look_on_scans(rule: str = "thin_parts", seen: set = SCANS_SEEN) -> li
     look = "the second look" if rule == "thin_parts" else "the neighbours' check"
     lines = [f"| scan | held out | points | moved by {look} | of them surface points | surface points "
              "farther by > 1 σ | closer by > 1 σ |", "|---|---|---|---|---|---|---|"]
-    for scene, setting, seed in SCANS:
+    for scene, setting, seed in scans:
         scan = ss.scan(scene, ss.SETTINGS[setting], seed)
         placed = []
         for on in (False, True):
@@ -238,7 +244,7 @@ def main() -> None:
                         "Regenerate with `.venv/bin/python benchmarks/stage2.py --speed` on an idle machine.")
         return
     if args.neighbours_on_scans:
-        lines = second_look_on_scans("neighbour_surfaces", NEIGHBOURS_SCANS_SEEN)
+        lines = second_look_on_scans("neighbour_surfaces", NEIGHBOURS_SCANS_SEEN, SCANS + NEIGHBOURS_FRESH_SCANS)
         replace_section(HERE / "RESULTS.md", "stage2 neighbours on scans", "\n".join(lines),
                         "Regenerate with `.venv/bin/python benchmarks/stage2.py --neighbours-on-scans`.")
         return
