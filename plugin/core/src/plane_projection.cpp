@@ -2,6 +2,7 @@
 // Copyright (C) 2026 The pymeshlab_ext authors
 #include "pco/plane_projection.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -64,6 +65,10 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     // In a window, by input index: 1 where the point's plane is the whole cloud's (its neighbours lie within its
     // margin), and its nearest neighbour's, which its second look reads, too.
     std::vector<std::uint8_t> fit_exact(window ? n : 0);
+    // With neighbour_surfaces, by position: the first `reads` of each point's sorted neighbours, whose surfaces it is
+    // checked against (k ≥ reads are found for every point: k < n).
+    const int reads = std::min(params.k_neighbors, k);
+    std::vector<std::uint32_t> nearest(params.neighbour_surfaces ? n * reads : 0);
     // Fits position s's plane, writing its move (if any) to out.
     const auto fit = [&](Search& search, std::size_t s, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver,
                          double* out) {
@@ -71,6 +76,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
         const std::size_t row = order[s];
         fits[row] = detail::fitAndProject(ordered, s, search.positions.data(), found, params, solver, out);
         if (window) fit_exact[row] = std::sqrt(search.dist_sq[found - 1]) < points.margin[row];
+        if (!nearest.empty()) std::copy(search.positions.begin(), search.positions.begin() + reads, &nearest[s * reads]);
     };
     detail::Progress pass(progress, n, detail::kIndexPercent, params.thin_parts ? 90 : 100);
 #pragma omp parallel num_threads(detail::threadCount(params.num_threads))
@@ -120,26 +126,20 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     std::vector<std::uint8_t> surfaces_exact(window ? n : 0, 1);
     if (params.neighbour_surfaces) {
         // The points their own fit leaves in place, against their neighbours' surfaces (ontoNeighbourSurfaces).
-        const int reads = std::min(params.k_neighbors, k);
         const auto stays = [&](std::size_t s) {
             const detail::PlaneFit& fit = fits[order[s]];
             return own(order[s]) && !std::isnan(fit.variation) && !fit.off_plane;
         };
         if (window) fitNeighbours(stays, reads);
         std::vector<std::uint8_t> onto(n, 0);  // by input index
-#pragma omp parallel num_threads(detail::threadCount(params.num_threads))
-        {
-            Search search(index, reads);  // the k nearest only: cheaper than all scales'
-#pragma omp for schedule(dynamic, 256)
-            for (long long s = 0; s < count; ++s) {
-                if (!stays(s)) continue;
-                const std::size_t row = order[s];
-                const int found = std::min(search.of(s), reads);
-                for (int j = 0; window && j < found; ++j) surfaces_exact[row] &= fit_exact[order[search.positions[j]]];
-                const auto fitOf = [&](std::uint32_t position) { return &fits[order[position]]; };
-                onto[row] = detail::ontoNeighbourSurfaces(ordered, s, fits[row], search.positions.data(), found,
-                                                          fitOf, &projected[3 * row]);
-            }
+        const auto fitOf = [&](std::uint32_t position) { return &fits[order[position]]; };
+#pragma omp parallel for schedule(dynamic, 256) num_threads(detail::threadCount(params.num_threads))
+        for (long long s = 0; s < count; ++s) {
+            if (!stays(s)) continue;
+            const std::size_t row = order[s];
+            const std::uint32_t* around = &nearest[s * reads];
+            for (int j = 0; window && j < reads; ++j) surfaces_exact[row] &= fit_exact[order[around[j]]];
+            onto[row] = detail::ontoNeighbourSurfaces(ordered, s, fits[row], around, reads, fitOf, &projected[3 * row]);
         }
         for (std::size_t row = 0; row < n; ++row) fits[row].off_plane = fits[row].off_plane || onto[row];
     }
