@@ -99,7 +99,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
         const long long count = static_cast<long long>(n);
         detail::Progress pass(progress, n, 70, plane.thin_parts ? 95 : 100);
         std::vector<detail::PlaneFit> fits(kept);  // by row of kept_xyz
-        // Writes position s's k nearest kept points (the kept ones among stage 1's sorted neighbours, or,
+        // Writes position s's \p nearest_count (at most k) nearest kept points (the kept ones among stage 1's sorted neighbours, or,
         // when too many of those were removed, among ever wider searches of the full cloud) to chosen;
         // returns whether, in a window, every point nearer than its k-th is one whose stage 1 is exact (so
         // kept or not as in the whole cloud).
@@ -107,15 +107,15 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             std::vector<std::uint32_t> wide, scratch;
             std::vector<double> wide_dist_sq, scratch_dist_sq;
         };
-        const auto keptNeighbours = [&](std::size_t s, std::uint32_t* chosen, Buffers& buffers) {
+        const auto keptNeighbours = [&](std::size_t s, std::uint32_t* chosen, Buffers& buffers, int nearest_count) {
             const std::uint32_t* row = &stage1.neighbors[s * stage1.stored];
             bool known = true;
             int found = 0;
-            for (int j = 0; j < stage1.stored && found < k; ++j) {
+            for (int j = 0; j < stage1.stored && found < nearest_count; ++j) {
                 if (window) known = known && exact_stage1[row[j]];
                 if (!removed[row[j]]) chosen[found++] = row[j];
             }
-            for (std::size_t wanted = 2 * stage1.stored; found < k; wanted *= 2) {
+            for (std::size_t wanted = 2 * stage1.stored; found < nearest_count; wanted *= 2) {
                 const int width = static_cast<int>(std::min(wanted, n - 1));
                 buffers.wide.resize(width);
                 buffers.wide_dist_sq.resize(width);
@@ -125,7 +125,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                                                           buffers.scratch.data(), buffers.scratch_dist_sq.data());
                 found = 0;
                 known = true;
-                for (int j = 0; j < got && found < k; ++j) {
+                for (int j = 0; j < got && found < nearest_count; ++j) {
                     if (window) known = known && exact_stage1[buffers.wide[j]];
                     if (!removed[buffers.wide[j]]) chosen[found++] = buffers.wide[j];
                 }
@@ -141,7 +141,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             for (long long s = 0; s < count; ++s) {
                 if (!pass.advance() || removed[s]) continue;
                 if (window && !fitted[s]) continue;
-                const bool known = keptNeighbours(s, chosen.data(), buffers);
+                const bool known = keptNeighbours(s, chosen.data(), buffers, k);
                 const std::size_t out_row = kept_row[order[s]];
                 fits[out_row] =
                     detail::fitAndProject(ordered, s, chosen.data(), k, plane, solver, &result.kept_xyz[3 * out_row]);
@@ -174,7 +174,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
 #pragma omp for schedule(dynamic, 256) nowait
                     for (long long s = 0; s < count; ++s) {
                         if (!stays(s)) continue;
-                        keptNeighbours(s, chosen.data(), buffers);
+                        keptNeighbours(s, chosen.data(), buffers, reads);
                         for (int j = 0; j < reads; ++j)
                             if (!fitted[chosen[j]]) mine.push_back(chosen[j]);
                     }
@@ -190,7 +190,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
 #pragma omp for schedule(dynamic, 256)
                     for (long long s = 0; s < count; ++s) {
                         if (!needed[s]) continue;
-                        const bool known = keptNeighbours(s, chosen.data(), buffers);
+                        const bool known = keptNeighbours(s, chosen.data(), buffers, k);
                         *fitOf(s) = detail::fitAndProject(ordered, s, chosen.data(), k, plane, solver, unused);
                         fitOf(s)->off_plane = false;
                         const double reach = (Eigen::Map<const Eigen::Vector3d>(ordered.point(chosen[k - 1])) -
@@ -207,7 +207,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
 #pragma omp for schedule(dynamic, 256)
                 for (long long s = 0; s < count; ++s) {
                     if (!stays(s)) continue;
-                    keptNeighbours(s, chosen.data(), buffers);
+                    keptNeighbours(s, chosen.data(), buffers, reads);
                     for (int j = 0; window && j < reads; ++j) surfaces_exact[s] &= fit_exact[chosen[j]];
                     const std::size_t out_row = kept_row[order[s]];
                     onto[s] = detail::ontoNeighbourSurfaces(ordered, s, fits[out_row], chosen.data(), reads,
@@ -246,7 +246,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                     const std::size_t out_row = kept_row[order[s]];
                     const double variation = fits[out_row].variation;
                     if (window ? std::isnan(variation) : !(variation > result.guard)) continue;
-                    keptNeighbours(s, chosen.data(), buffers);
+                    keptNeighbours(s, chosen.data(), buffers, k);
                     if (window) {
                         nearest_exact[s] = fitted[chosen[0]] && plane_exact[chosen[0]];
                         if (!fitted[chosen[0]]) continue;
