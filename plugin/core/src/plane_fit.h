@@ -346,11 +346,11 @@ bool ontoNeighbourSurfaces(PointsView points, std::size_t i, const PlaneFit& own
     int voters = 0, off = 0;
     const PlaneFit* nearest_off = nullptr;
     double nearest_height = 0.0;
+    const double* p = points.point(i);
     for (int j = 0; j < count; ++j) {
         const PlaneFit* fit = fitOf(neighbors[j]);
         if (!fit || !(fit->variation <= own.variation) || !hasResidual(*fit)) continue;  // NaN: no surface
         const double* q = points.point(neighbors[j]);
-        const double* p = points.point(i);
         if (q[0] == p[0] && q[1] == p[1] && q[2] == p[2]) continue;  // a duplicate of the point has its own surface
         const std::pair<double, double> above = heightAbove(*fit, q, p);
         const double height = above.first;

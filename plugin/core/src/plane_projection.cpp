@@ -68,7 +68,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     // With neighbour_surfaces, by position: the first `reads` of each point's sorted neighbours, whose surfaces it is
     // checked against (k ≥ reads are found for every point: k < n).
     const int reads = std::min(params.k_neighbors, k);
-    std::vector<std::uint32_t> nearest(params.neighbour_surfaces ? n * reads : 0);
+    std::vector<std::uint32_t> nearest_positions(params.neighbour_surfaces ? n * reads : 0);
     // Fits position s's plane, writing its move (if any) to out.
     const auto fit = [&](Search& search, std::size_t s, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver,
                          double* out) {
@@ -76,7 +76,8 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
         const std::size_t row = order[s];
         fits[row] = detail::fitAndProject(ordered, s, search.positions.data(), found, params, solver, out);
         if (window) fit_exact[row] = std::sqrt(search.dist_sq[found - 1]) < points.margin[row];
-        if (!nearest.empty()) std::copy(search.positions.begin(), search.positions.begin() + reads, &nearest[s * reads]);
+        if (!nearest_positions.empty())
+            std::copy(search.positions.begin(), search.positions.begin() + reads, &nearest_positions[s * reads]);
     };
     detail::Progress pass(progress, n, detail::kIndexPercent, params.thin_parts ? 90 : 100);
 #pragma omp parallel num_threads(detail::threadCount(params.num_threads))
@@ -89,21 +90,23 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     }
     pass.throwIfCancelled();
     // In a window, the planes of the neighbours (not the window's own points) that a look below reads: the first
-    // \p reads (sorted) of each own point that \p wants, by position.
+    // \p first (sorted, at most reads) of each own point that \p wants, by position; from nearest_positions where they are stored.
     std::vector<std::uint8_t> has_fit(window ? n : 0, 0);
     for (std::size_t s = 0; s < has_fit.size(); ++s) has_fit[s] = own(order[s]);
-    const auto fitNeighbours = [&](const auto& wants, int reads) {
+    const auto fitNeighbours = [&](const auto& wants, int first) {
         std::vector<std::uint8_t> needed(n, 0);
 #pragma omp parallel num_threads(detail::threadCount(params.num_threads))
         {
-            Search search(index, reads);
+            Search search(index, first);
             std::vector<std::uint32_t> mine;
 #pragma omp for schedule(dynamic, 256) nowait
             for (long long s = 0; s < count; ++s) {
                 if (!wants(s)) continue;
-                const int found = std::min(search.of(s), reads);
+                const bool stored = !nearest_positions.empty();
+                const int found = stored ? first : std::min(search.of(s), first);
+                const std::uint32_t* around = stored ? &nearest_positions[s * reads] : search.positions.data();
                 for (int j = 0; j < found; ++j)
-                    if (!has_fit[search.positions[j]]) mine.push_back(search.positions[j]);
+                    if (!has_fit[around[j]]) mine.push_back(around[j]);
             }
 #pragma omp critical
             for (const std::uint32_t position : mine) needed[position] = 1;
@@ -137,7 +140,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
         for (long long s = 0; s < count; ++s) {
             if (!stays(s)) continue;
             const std::size_t row = order[s];
-            const std::uint32_t* around = &nearest[s * reads];
+            const std::uint32_t* around = &nearest_positions[s * reads];
             for (int j = 0; window && j < reads; ++j) surfaces_exact[row] &= fit_exact[order[around[j]]];
             onto[row] = detail::ontoNeighbourSurfaces(ordered, s, fits[row], around, reads, fitOf, &projected[3 * row]);
         }

@@ -99,8 +99,8 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
         const long long count = static_cast<long long>(n);
         detail::Progress pass(progress, n, 70, plane.thin_parts ? 95 : 100);
         std::vector<detail::PlaneFit> fits(kept);  // by row of kept_xyz
-        // Writes position s's \p nearest_count (at most k) nearest kept points (the kept ones among stage 1's sorted neighbours, or,
-        // when too many of those were removed, among ever wider searches of the full cloud) to chosen;
+        // Writes position s's \p nearest_count (at most k) nearest kept points (the kept ones among stage 1's sorted
+        // neighbours, or, when too many of those were removed, among ever wider searches of the full cloud) to chosen;
         // returns whether, in a window, every point nearer than its k-th is one whose stage 1 is exact (so
         // kept or not as in the whole cloud).
         struct Buffers {
@@ -132,6 +132,17 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             }
             return known;
         };
+        // Fits position s's plane on its k nearest kept points, writing its move (if any) to out; returns whether, in
+        // a window, the plane is the whole cloud's: its kept neighbours are, and lie within its margin.
+        const auto fitKept = [&](std::size_t s, std::uint32_t* chosen, Buffers& buffers,
+                                 Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver, double* out) {
+            const bool known = keptNeighbours(s, chosen, buffers, k);
+            fits[kept_row[order[s]]] = detail::fitAndProject(ordered, s, chosen, k, plane, solver, out);
+            if (!window) return false;
+            const double reach = (Eigen::Map<const Eigen::Vector3d>(ordered.point(chosen[k - 1])) -
+                                  Eigen::Map<const Eigen::Vector3d>(ordered.point(s))).norm();
+            return known && reach < points.margin[order[s]];
+        };
 #pragma omp parallel num_threads(detail::threadCount(plane.num_threads))
         {
             std::vector<std::uint32_t> chosen(k);
@@ -141,16 +152,8 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             for (long long s = 0; s < count; ++s) {
                 if (!pass.advance() || removed[s]) continue;
                 if (window && !fitted[s]) continue;
-                const bool known = keptNeighbours(s, chosen.data(), buffers, k);
-                const std::size_t out_row = kept_row[order[s]];
-                fits[out_row] =
-                    detail::fitAndProject(ordered, s, chosen.data(), k, plane, solver, &result.kept_xyz[3 * out_row]);
-                if (window) {
-                    // In a window, a point's plane is the whole cloud's when its kept neighbours are.
-                    const double reach = (Eigen::Map<const Eigen::Vector3d>(ordered.point(chosen[k - 1])) -
-                                          Eigen::Map<const Eigen::Vector3d>(ordered.point(s))).norm();
-                    plane_exact[s] = known && reach < points.margin[order[s]];
-                }
+                const bool exact = fitKept(s, chosen.data(), buffers, solver, &result.kept_xyz[3 * kept_row[order[s]]]);
+                if (window) plane_exact[s] = exact;
             }
         }
         pass.throwIfCancelled();
@@ -190,12 +193,8 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
 #pragma omp for schedule(dynamic, 256)
                     for (long long s = 0; s < count; ++s) {
                         if (!needed[s]) continue;
-                        const bool known = keptNeighbours(s, chosen.data(), buffers, k);
-                        *fitOf(s) = detail::fitAndProject(ordered, s, chosen.data(), k, plane, solver, unused);
+                        fit_exact[s] = fitKept(s, chosen.data(), buffers, solver, unused);
                         fitOf(s)->off_plane = false;
-                        const double reach = (Eigen::Map<const Eigen::Vector3d>(ordered.point(chosen[k - 1])) -
-                                              Eigen::Map<const Eigen::Vector3d>(ordered.point(s))).norm();
-                        fit_exact[s] = known && reach < points.margin[order[s]];
                     }
                 }
             }
