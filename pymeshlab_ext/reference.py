@@ -765,8 +765,8 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     whose variation is at most its own and whose farthest fitted
     neighbour lies at least as far from them as its footprint from their centroid: when at least
     NEIGHBOUR_SURFACE_MIN_VOTERS vote and more than half have it off by more than NEIGHBOUR_SURFACE_SIGMAS and at most
-    NEIGHBOUR_SURFACE_MAX_SIGMAS of their residual σ (the quadric's, else √(λ0 m / (m − 3))), it moves along the nearest such neighbour's normal onto its
-    surface; the guard still reads its own variation.
+    NEIGHBOUR_SURFACE_MAX_SIGMAS of their residual σ (the quadric's, else √(λ0 m / (m − 3))), it moves along the
+    nearest such neighbour's normal onto its surface; the guard still reads its own variation.
     """
     pts = _as_points(points)
     if len(pts) == 0:

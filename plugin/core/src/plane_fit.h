@@ -337,8 +337,8 @@ inline bool hasResidual(const PlaneFit& fit) { return fit.sigma_sq > kMinPlanari
 
 /// Stage 2's look at a point \p i of \p points whose own fit \p own leaves it in place, against the surfaces of
 /// its first \p count sorted \p neighbors (their fits from \p fitOf(neighbour), nullptr where none is known):
-/// where most of those that vote (see kNeighbourSurfaceSigmas) have it off, but not far off, it moves, along the nearest such
-/// neighbour's normal, onto its surface. Writes the move to \p out and returns true, or returns false.
+/// where most of those that vote (see kNeighbourSurfaceSigmas) have it off, but not far off, it moves, along the
+/// nearest such neighbour's normal, onto its surface. Writes the move to \p out and returns true, or returns false.
 template <class FitOf>
 bool ontoNeighbourSurfaces(PointsView points, std::size_t i, const PlaneFit& own, const std::uint32_t* neighbors,
                            int count, FitOf&& fitOf, double* out) {

@@ -90,7 +90,8 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     }
     pass.throwIfCancelled();
     // In a window, the planes of the neighbours (not the window's own points) that a look below reads: the first
-    // \p first (sorted, at most reads) of each own point that \p wants, by position; from nearest_positions where they are stored.
+    // \p first (sorted, at most reads) of each own point that \p wants, by position; from nearest_positions where
+    // they are stored.
     std::vector<std::uint8_t> has_fit(window ? n : 0, 0);
     for (std::size_t s = 0; s < has_fit.size(); ++s) has_fit[s] = own(order[s]);
     const auto fitNeighbours = [&](const auto& wants, int first) {

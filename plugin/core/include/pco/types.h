@@ -366,7 +366,8 @@ struct PlaneParams {
     /// its k nearest neighbours' surfaces, those at least as smooth as its own that reach over its footprint: when
     /// most of at least three have it three to twenty of their residual σ off, it moves onto the nearest of those
     /// (detail::ontoNeighbourSurfaces): attached outliers in small groups, which pull each member's own fit onto
-    /// themselves; farther off, it is on a surface of its own (a frame, a ledge) and stays. The guard still decides by the point's own surface. false: only the point's own fit decides.
+    /// themselves; farther off, it is on a surface of its own (a frame, a ledge) and stays. The guard still decides
+    /// by the point's own surface. false: only the point's own fit decides.
     bool neighbour_surfaces = true;
     int num_threads = 0;  ///< 0: OpenMP's default
 };
