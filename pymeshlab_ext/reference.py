@@ -19,6 +19,7 @@ GRAPH_NEIGHBORS = 8
 GRAPH_LINK_FACTOR = 2.0
 GROUP_ATTACH_FACTOR = 4.0  # kGroupAttachFactor
 MIN_ATTACHED_GROUP = 4  # kMinAttachedGroup
+MIN_SEEKING_GROUP = 2  # kMinSeekingGroup
 ATTACHED_SPACING_RATIO = 1.5  # kAttachedSpacingRatio
 ATTACH_OUTSIDE_CANDIDATES = 8  # kAttachOutsideCandidates
 SPACING_NEIGHBORS = 3
@@ -111,7 +112,7 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     ``CLOSED_GROUP_SHARE`` of its points' first min(``GRAPH_NEIGHBORS``, size − 1) neighbours lie in it)
     and fills a volume (fewer than 4 points, or surface variation at least :func:`flat_group_bound`;
     coincident points count as 1/3), unless it lies near a kept part: a component of
-    at least ``MIN_ATTACHED_GROUP`` points whose point lies within ``GROUP_ATTACH_FACTOR`` times the smaller of
+    at least ``MIN_SEEKING_GROUP`` points whose point lies within ``GROUP_ATTACH_FACTOR`` times the smaller of
     its and an outside point's spacings of that point, the first of its ``ATTACH_OUTSIDE_CANDIDATES`` nearest
     outside points whose pro is below the δ ``prob_threshold`` (0: ``automatic_threshold``) and whose component
     has at least ``MIN_ATTACHED_GROUP`` points, within ``GROUP_ATTACH_FACTOR`` times its own spacing, when that
@@ -474,7 +475,7 @@ def _unattached(pts, spacing, dense, component, count, order, bounds, apart, kep
             c = parent[c]
         return c
 
-    for c in np.flatnonzero(apart & (count >= MIN_ATTACHED_GROUP) & (count < len(pts))):
+    for c in np.flatnonzero(apart & (count >= MIN_SEEKING_GROUP) & (count < len(pts))):
         members = order[bounds[c]:bounds[c + 1]]
         # The point itself, its group and the outside candidates.
         dist, idx = tree.query(pts[members], k=min(count[c] + ATTACH_OUTSIDE_CANDIDATES, len(pts)))

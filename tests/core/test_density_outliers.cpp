@@ -541,6 +541,22 @@ TEST(DetachedComponents, SmallGroupsNearAKeptPartStay) {
     EXPECT_EQ(std::count(alone.begin() + 1600, alone.begin() + 1625, 1), 25);
 }
 
+TEST(DetachedComponents, APairAFewSpacingsOffAKeptPartAttachesAndAPairInTheAirGoes) {
+    // Two points 0.05 apart, 0.25 over a ground sampled 0.1 apart (as the tip of a far object's ear, a scan row
+    // apart from the rest of it), and the same pair 2 up: each pair is its own group, dense for its density.
+    std::vector<double> xyz;
+    for (int i = 0; i < 40; ++i)
+        for (int j = 0; j < 40; ++j) pco_test::append(xyz, 0.1 * i, 0.1 * j, 0.0);
+    for (const double height : {0.25, 2.0}) {
+        pco_test::append(xyz, 2.02, 2.03, height);
+        pco_test::append(xyz, 2.07, 2.03, height);
+    }
+    const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
+    EXPECT_EQ(std::count(selection.reasons.begin(), selection.reasons.begin() + 1602, OutlierReason::Kept), 1602);
+    EXPECT_EQ(selection.reasons[1602], OutlierReason::SmallGroup);
+    EXPECT_EQ(selection.reasons[1603], OutlierReason::SmallGroup);
+}
+
 TEST(DetachedComponents, AGroupAttachesPastTheStraysBetweenItAndTheGround) {
     // Three lone strays around the first crown's foot, each crown point's nearest outside point (as the mixed
     // pixels between a crown's edge and the ground seen from the air): the crown still attaches, past them

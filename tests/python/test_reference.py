@@ -142,6 +142,8 @@ def test_a_lone_point_of_a_random_sampling_stays_on_the_sheet_of_its_neighbours(
     assert not reasons[surface].any()
     assert (reasons[~surface] != 0).sum() >= 17  # 19
     monkeypatch.setattr(ref, "_on_sheet", lambda *args: False)
+    assert (ref.select_outliers(points)["reasons"][surface] == 2).sum() <= 2  # 1: pairs and triples attach
+    monkeypatch.setattr(ref, "MIN_SEEKING_GROUP", ref.MIN_ATTACHED_GROUP)  # as before they could
     assert (ref.select_outliers(points)["reasons"][surface] == 2).sum() >= 5  # 7
 
 

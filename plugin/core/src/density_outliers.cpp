@@ -567,7 +567,7 @@ struct GroupAttachment {
     explicit GroupAttachment(std::size_t n) : sets(n), set_kept(n, 0), set_exact(n, 1) {}
 };
 
-/// Joins each apart group of at least kMinAttachedGroup points (\p apart, roots) to the component of each of
+/// Joins each apart group of at least kMinSeekingGroup points (\p apart, roots) to the component of each of
 /// its points' nearest outside point when that point is dense, lies within kGroupAttachFactor times the
 /// smaller of the two spacings, is sampled about as densely (kAttachedSpacingRatio) and its component has at
 /// least kMinAttachedGroup points. A set so joined is kept when it holds a component kept anyway: the strays
@@ -590,7 +590,7 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
     // The members that look for their nearest outside point, with their group's root.
     std::vector<std::uint32_t> seekers, seeker_root;
     for (std::uint32_t r : apart)
-        if (size(r) >= static_cast<std::size_t>(kMinAttachedGroup) && size(r) < n)
+        if (size(r) >= static_cast<std::size_t>(kMinSeekingGroup) && size(r) < n)
             for (std::uint32_t p = start[r]; p < start[r + 1]; ++p) {
                 seekers.push_back(members[p]);
                 seeker_root.push_back(r);

@@ -308,13 +308,17 @@ constexpr double kGraphLinkFactor = 2.0;
 /// point. Its links miss the rest only because each side's nearest neighbours are its own, as with a
 /// tree crown over the ground seen from the air or a crown's leaves seen apart from the rest of it;
 /// birds and blobs in free air lie tens of their spacings from anything. Groups of at least
-/// kMinAttachedGroup points attach, to parts of at least as many, directly or through other such groups
-/// (fewer points have no spacing of their own: a lone stray by a surface is judged by its density, the
-/// strays around a blob are no part to attach to). On the scanner benchmark (benchmarks/RESULTS.md) 2
-/// keeps some of the airborne crowns, 3 and 4 all of them and the same blobs; 4 also the last of the 20–28
-/// point crowns of the real airborne tile b9_training (3.2).
+/// kMinSeekingGroup points attach, to parts of at least kMinAttachedGroup, directly or through other such
+/// groups (the strays around a blob are no part to attach to; a lone point has no spacing of its own, its
+/// spacing is the gap to the rest: a lone stray by a surface is judged by its density). On the scanner
+/// benchmark (benchmarks/RESULTS.md) 2 keeps some of the airborne crowns, 3 and 4 all of them and the same
+/// blobs; 4 also the last of the 20–28 point crowns of the real airborne tile b9_training (3.2). Pairs and
+/// triples attach too: the tips of a far object's ears, its silhouette's last scan rows (on the fresh scanner
+/// runs of seeds 7–9, 2.6 % of a bunny at 55 m went so, 2.5 % of a canopy); lone points attaching saved no
+/// more object and cost 0.01–0.03 of F1 from the air.
 constexpr double kGroupAttachFactor = 4.0;
 constexpr int kMinAttachedGroup = 4;
+constexpr int kMinSeekingGroup = 2;
 /// The part a group attaches to is sampled about as densely as the group, or more: the outside point's
 /// spacing is at most kAttachedSpacingRatio times the group point's. A crown's ground measured 0.3–1.3
 /// times the crown's spacing; the sparse outliers around a blob, which the blob makes look dense, 2–4 times
