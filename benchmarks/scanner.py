@@ -2,7 +2,7 @@
 # Copyright (C) 2026 The pymeshlab_ext authors
 """Scanner benchmark: simulated scans (benchmarks/scanner_scenes.py), every filter at its defaults.
 
-    .venv/bin/python benchmarks/scanner.py            (about 20 minutes on 2 cores)
+    .venv/bin/python benchmarks/scanner.py            (about 30 minutes on 2 cores)
     .venv/bin/python benchmarks/scanner.py --runs tuning
 
 Rewrites the scanner section of benchmarks/RESULTS.md and the pictures benchmarks/scanner_*.png.
@@ -11,8 +11,10 @@ Runs are (scene, setting, seed). The method was tuned on the TUNING runs only; e
 for the small groups' attachment, chosen on all of them; of seeds 4-6 only the SEEN runs were looked at
 one by one (for the veil-sheet test, the scanner position's estimate and the structure rules), and all
 of seeds 1-6 once in per-scene means (for the structure rules); of the FRESH seeds 7-9 only the summary of
-their first run and SEEN_FRESH, and after the among-strays rule's first full run SEEN_STRAYS; SEEN_GRAPH (seeds
-1 and 2, facade fine 3) with the reference only, trying neighbour graphs that were not kept.
+their first run and SEEN_FRESH, and after the among-strays rule's first full run SEEN_STRAYS, and the list of
+their objects losing more than 2 % that chose pco::kMinSeekingGroup; SEEN_GRAPH (seeds 1 and 2, facade fine 3)
+with the reference only, trying neighbour graphs that were not kept. The NEWEST seeds 10-12 were first run after
+that choice.
 Needs the benchmark extras: pip install -r benchmarks/requirements.txt, and Debian's pcl-tools.
 """
 from __future__ import annotations
@@ -36,6 +38,9 @@ ALL = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS 
 # once while choosing the structure rules (pco::kLine…, kVolume…). FRESH: seeds no one looked at.
 SEEDS_4_TO_6 = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (4, 5, 6)]
 FRESH = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (7, 8, 9)]
+# Seeds 10-12, added when pairs and triples were let attach (pco::kMinSeekingGroup, chosen on the list of seeds
+# 7-9's objects losing more than 2 %): never run before that change.
+NEWEST = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (10, 11, 12)]
 # Runs looked at besides TUNING, left out of the held-out and fresh summaries: while choosing the veil-sheet test
 # (pco::kVeilSheet…), and while building the scanner position's estimate (F1 with it against the true position).
 SEEN_VEIL = [("facade", "medium", 1), ("facade", "fine", 4), ("facade", "medium", 5), ("facade", "coarse", 4),
@@ -159,7 +164,8 @@ def run(runs, names=None):
             s = scores(removed, scan, leaf_mixed)
             rows.append({"scene": scene, "setting": setting, "seed": seed, "method": name, "n": len(scan.points),
                          "seconds": seconds, "held_out": (scene, setting, seed) not in TUNING + SEEN,
-                         "fresh": (scene, setting, seed) in FRESH, **s, **estimate(result, scan)})
+                         "fresh": (scene, setting, seed) in FRESH, "newest": (scene, setting, seed) in NEWEST,
+                         **s, **estimate(result, scan)})
             print(f"{scene:9s} {setting:7s} {seed} {name:24s} n={len(scan.points):7d} F1={s['f1']:.3f} "
                   f"surface loss={100 * s['surface_loss']:.2f}% max object={100 * s['max_object_loss']:.1f}% "
                   f"lost={s['objects_lost']} >2%={s['objects_over_2pct']} thin={100 * s['thin_loss']:.1f}%",
@@ -209,11 +215,12 @@ def per_scene(rows) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", choices=["all", "tuning", "fresh"], default="all",
-                        help="all: seeds 1-6 and the fresh seeds 7-9")
+    parser.add_argument("--runs", choices=["all", "tuning", "fresh", "newest"], default="all",
+                        help="all: seeds 1-6, the fresh seeds 7-9 and the newest seeds 10-12")
     parser.add_argument("--method", action="append", help="only these methods (repeatable)")
     args = parser.parse_args()
-    rows = run({"all": ALL + SEEDS_4_TO_6 + FRESH, "tuning": TUNING, "fresh": FRESH}[args.runs], args.method)
+    rows = run({"all": ALL + SEEDS_4_TO_6 + FRESH + NEWEST, "tuning": TUNING, "fresh": FRESH,
+                "newest": NEWEST}[args.runs], args.method)
     if args.runs != "all" or args.method:
         return
     seeds_1_to_3 = [r for r in rows if r["seed"] <= 3]
@@ -237,7 +244,9 @@ def main() -> None:
             "Tuning runs (looked at while choosing the method): street and objects, fine and medium, seed 1. "
             "All other runs of seeds 1–3 were held out, except for the small groups' attachment "
             "(kGroupAttachFactor), chosen looking at all of them; seeds 4–6 were added then, and looked at only as "
-            "follows; seeds 7–9 were added with the structure rules, and looked at only as follows.\n\n"
+            "follows; seeds 7–9 were added with the structure rules, and looked at only as follows; seeds 10–12 "
+            "were added when pairs and triples were let attach to a kept part (pco::kMinSeekingGroup, chosen on "
+            "the list of seeds 7–9's objects losing more than 2 %), and never run before it.\n\n"
             "The veil-sheet test (with the viewpoint) was chosen on the tuning runs and on "
             + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_VEIL) + "; the scanner position's estimate was checked "
             "on " + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_ESTIMATE) + " (F1; its error on every run); "
@@ -263,13 +272,16 @@ def main() -> None:
             "fine 1 and checked on the tuning runs and airborne medium 1, runs already named. Neighbour graphs over the dense points "
             "(not kept) were tried with the reference's stage 1 on every run of seeds 1 and 2 and on facade fine 3. "
             "The runs named are left out of the held-out summaries that follow.\n\n"
-            "### Fresh seeds 7–9, never looked at but in the summaries of their first run and of the among-strays "
-            "rule's first run, and in a list of their objects losing more than 2 % (nothing was chosen on it)\n\n"
+            "### Newest seeds 10–12, first run with the rule they hold out (pairs and triples attach)\n\n"
+            + table(rows, lambda r: r["newest"])
+            + "\n\n### Fresh seeds 7–9, never looked at but in the summaries of their first run and of the "
+            "among-strays rule's first run, and in two lists of their objects losing more than 2 % (the second "
+            "chose pco::kMinSeekingGroup)\n\n"
             + table(rows, lambda r: r["fresh"] and r["held_out"])
             + "\n\n### Held-out runs of seeds 1–6 (seen in per-scene means once; the groups' attachment was "
-            "chosen on seeds 1–3)\n\n" + table(rows, lambda r: r["held_out"] and not r["fresh"])
+            "chosen on seeds 1–3)\n\n" + table(rows, lambda r: r["held_out"] and not r["fresh"] and not r["newest"])
             + "\n\n### All runs of seeds 1–3\n\n" + table(seeds_1_to_3, lambda r: True)
-            + "\n\n### The scanner position estimated, all runs of seeds 1–9\n\n" + estimates(rows)
+            + "\n\n### The scanner position estimated, all runs of seeds 1–12\n\n" + estimates(rows)
             + "\n\n### Per run of seeds 1–3: F1 / surface loss / worst object's loss\n\n" + per_scene(seeds_1_to_3))
     replace_section(HERE / "RESULTS.md", "scanner", body, "`.venv/bin/python benchmarks/scanner.py`.")
 
