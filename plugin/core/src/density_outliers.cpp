@@ -147,7 +147,9 @@ double surfaceVariation(PointsView points, const std::uint32_t* members, std::si
     Eigen::Vector3d mean;
     const Eigen::Matrix3d covariance =
         scatterAbout(points, members, count, Eigen::Map<const Eigen::Vector3d>(points.point(members[0])), mean);
-    const Eigen::Vector3d eigenvalues = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(covariance, Eigen::EigenvaluesOnly).eigenvalues();
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+    solver.computeDirect(covariance, Eigen::EigenvaluesOnly);  // closed form: run on nearly every point
+    const Eigen::Vector3d& eigenvalues = solver.eigenvalues();
     const double sum = eigenvalues.sum();
     return sum > 0.0 ? eigenvalues(0) / sum : 1.0 / 3.0;
 }
