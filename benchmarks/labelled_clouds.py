@@ -18,6 +18,7 @@ from scipy.spatial import cKDTree
 
 INLIER, SPARSE, CLUSTER, NON_ISOLATED = 0, 1, 2, 3
 LABEL_NAMES = {INLIER: "inlier", SPARSE: "sparse", CLUSTER: "cluster", NON_ISOLATED: "non_isolated"}
+BLOB_TRIES = 1_000_000  # blob centres missed in a row before their box grows (the plate at 5 000 samples, seed 11: 342 k)
 
 
 @dataclass(frozen=True)
@@ -115,10 +116,18 @@ def labelled_cloud(vertices, faces, spec: CloudSpec = CloudSpec()) -> tuple[np.n
 
     blobs = []
     n_cluster = int(spec.cluster_share * spec.n_surface)
+    blob_margin, misses = margin, 0
     while sum(len(b) for b in blobs) < n_cluster:
-        centre = rng.uniform(lo - margin, hi + margin)
+        centre = rng.uniform(lo - blob_margin, hi + blob_margin)
         if not far_from_surface(centre[None], 8.0)[0]:
+            # A box with next to no room 8 spacings off the surface (a thin plate sampled coarsely: only its corners)
+            # grows by half its margin after BLOB_TRIES misses in a row; the clouds that never miss so often are as
+            # they were.
+            misses += 1
+            if misses == BLOB_TRIES:
+                blob_margin, misses = 1.5 * blob_margin, 0
             continue
+        misses = 0
         size = min(int(rng.integers(5, 31)), n_cluster - sum(len(b) for b in blobs))
         blobs.append(centre + rng.normal(0.0, 0.5 * spacing, size=(size, 3)))
     clusters = np.concatenate(blobs) if blobs else np.empty((0, 3))

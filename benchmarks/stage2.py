@@ -193,8 +193,6 @@ def quality_rows(seed: int, guards: dict, fresh: bool) -> list[str]:
     lines = ["| mesh | samples | noise (spacings) | held out | guard | guard value | attached outliers median | "
              "inliers p90 | edge inliers mean | plate thickness |", "|---|---|---|---|---|---|---|---|---|---|"]
     for mesh, n, noise in configurations():
-        if fresh and (mesh, n) == ("plate", 5000):
-            continue  # labelled_clouds finds no blob centre 8 spacings off this plate in its box but for seed 11
         v, f = (np.asarray(a) for a in meshes[mesh])
         spec = lc.CloudSpec(n_surface=n, noise_sigma=noise, seed=seed)
         points, labels, true_points = lc.labelled_cloud(v, f, spec)
