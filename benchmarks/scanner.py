@@ -2,7 +2,7 @@
 # Copyright (C) 2026 The pymeshlab_ext authors
 """Scanner benchmark: simulated scans (benchmarks/scanner_scenes.py), every filter at its defaults.
 
-    .venv/bin/python benchmarks/scanner.py            (about 30 minutes on 2 cores)
+    .venv/bin/python benchmarks/scanner.py            (about 6 minutes on 2 cores of the machine of 2026-12-24)
     .venv/bin/python benchmarks/scanner.py --runs tuning
 
 Rewrites the scanner section of benchmarks/RESULTS.md and the pictures benchmarks/scanner_*.png.
