@@ -96,14 +96,14 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     for (std::size_t s = 0; s < has_fit.size(); ++s) has_fit[s] = own(order[s]);
     const auto fitNeighbours = [&](const auto& wants, int first) {
         std::vector<std::uint8_t> needed(n, 0);
+        const bool stored = !nearest_positions.empty();
 #pragma omp parallel num_threads(detail::threadCount(params.num_threads))
         {
-            Search search(index, first);
+            Search search(index, stored ? 1 : first);  // searches only where the fit pass stored no neighbours
             std::vector<std::uint32_t> mine;
 #pragma omp for schedule(dynamic, 256) nowait
             for (long long s = 0; s < count; ++s) {
                 if (!wants(s)) continue;
-                const bool stored = !nearest_positions.empty();
                 const int found = stored ? first : std::min(search.of(s), first);
                 const std::uint32_t* around = stored ? &nearest_positions[s * reads] : search.positions.data();
                 for (int j = 0; j < found; ++j)
