@@ -111,15 +111,16 @@ bool ontoNearerSheet(PointsView points, std::size_t i, const std::uint32_t* neig
 }
 
 std::size_t applyGuard(double guard, const std::vector<PlaneFit>& fits, const double* original, double* moved,
-                       const std::uint32_t* source) {
+                       const std::uint32_t* source, const std::uint32_t* target) {
     std::size_t kept = 0;
     for (std::size_t i = 0; i < fits.size(); ++i) {
+        if (target[i] == kNoRow) continue;
         if (fits[i].variation <= guard) {  // false for NaN
             kept += fits[i].off_plane;
             continue;
         }
-        const double* from = original + 3 * static_cast<std::size_t>(source ? source[i] : i);
-        std::copy(from, from + 3, moved + 3 * i);
+        const double* from = original + 3 * static_cast<std::size_t>(source[i]);
+        std::copy(from, from + 3, moved + 3 * static_cast<std::size_t>(target[i]));
     }
     return kept;
 }

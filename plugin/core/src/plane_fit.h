@@ -378,11 +378,14 @@ bool ontoNeighbourSurfaces(PointsView points, std::size_t i, const PlaneFit& own
 /// cloud. A new rule replaces guardFor() and the test in applyGuard().
 double guardFor(const PlaneParams& params, const std::vector<PlaneFit>& fits);
 
-/// Puts back every point of \p moved (n × 3, same rows as \p fits) whose variation exceeds \p guard
-/// or is NaN, from row \p source[i] (i without \p source) of \p original; returns how many points
-/// keep a move (off their plane and within the guard).
+/// A row number that marks a point without a row (a removed point, among the kept points' rows).
+constexpr std::uint32_t kNoRow = std::numeric_limits<std::uint32_t>::max();
+
+/// Puts back every point whose variation exceeds \p guard or is NaN: fit i's point is row \p source[i] of
+/// \p original and row \p target[i] of \p moved (kNoRow: a point with no row there, skipped); returns how many
+/// points keep a move (off their surface and within the guard).
 std::size_t applyGuard(double guard, const std::vector<PlaneFit>& fits, const double* original, double* moved,
-                       const std::uint32_t* source = nullptr);
+                       const std::uint32_t* source, const std::uint32_t* target);
 
 }  // namespace detail
 }  // namespace pco

@@ -61,7 +61,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     const std::vector<std::uint32_t>& order = index.spatialOrder();
     std::vector<double>& projected = result.xyz;
     projected.assign(points.data, points.data + 3 * n);
-    std::vector<detail::PlaneFit> fits(n);  // by input index, as projected
+    std::vector<detail::PlaneFit> fits(n);  // by position: a point's neighbours' fits lie nearby in memory
     // In a window, by input index: 1 where the point's plane is the whole cloud's (its neighbours lie within its
     // margin), and its nearest neighbour's, which its second look reads, too.
     std::vector<std::uint8_t> fit_exact(window ? n : 0);
@@ -74,7 +74,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
                          double* out) {
         const int found = search.of(s);
         const std::size_t row = order[s];
-        fits[row] = detail::fitAndProject(ordered, s, search.positions.data(), found, params, solver, out);
+        fits[s] = detail::fitAndProject(ordered, s, search.positions.data(), found, params, solver, out);
         if (window) fit_exact[row] = std::sqrt(search.dist_sq[found - 1]) < points.margin[row];
         if (!nearest_positions.empty())
             std::copy(search.positions.begin(), search.positions.begin() + reads, &nearest_positions[s * reads]);
@@ -121,7 +121,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
             for (long long s = 0; s < count; ++s)
                 if (needed[s]) {
                     fit(search, s, solver, unused);
-                    fits[order[s]].off_plane = false;
+                    fits[s].off_plane = false;
                 }
         }
         for (std::size_t s = 0; s < n; ++s) has_fit[s] = has_fit[s] || needed[s];
@@ -131,29 +131,29 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     if (params.neighbour_surfaces) {
         // The points their own fit leaves in place, against their neighbours' surfaces (ontoNeighbourSurfaces).
         const auto stays = [&](std::size_t s) {
-            const detail::PlaneFit& fit = fits[order[s]];
+            const detail::PlaneFit& fit = fits[s];
             return own(order[s]) && !std::isnan(fit.variation) && !fit.off_plane;
         };
         if (window) fitNeighbours(stays, reads);
-        std::vector<std::uint8_t> onto(n, 0);  // by input index
-        const auto fitOf = [&](std::uint32_t position) { return &fits[order[position]]; };
+        std::vector<std::uint8_t> onto(n, 0);  // by position
+        const auto fitOf = [&](std::uint32_t position) { return &fits[position]; };
 #pragma omp parallel for schedule(dynamic, 256) num_threads(detail::threadCount(params.num_threads))
         for (long long s = 0; s < count; ++s) {
             if (!stays(s)) continue;
             const std::size_t row = order[s];
             const std::uint32_t* around = &nearest_positions[s * reads];
             for (int j = 0; window && j < reads; ++j) surfaces_exact[row] &= fit_exact[order[around[j]]];
-            onto[row] = detail::ontoNeighbourSurfaces(ordered, s, fits[row], around, reads, fitOf, &projected[3 * row]);
+            onto[s] = detail::ontoNeighbourSurfaces(ordered, s, fits[s], around, reads, fitOf, &projected[3 * row]);
         }
-        for (std::size_t row = 0; row < n; ++row) fits[row].off_plane = fits[row].off_plane || onto[row];
+        for (std::size_t s = 0; s < n; ++s) fits[s].off_plane = fits[s].off_plane || onto[s];
     }
     result.guard = detail::guardFor(params, fits);
-    result.moved = detail::applyGuard(result.guard, fits, points.data, projected.data());
+    result.moved = detail::applyGuard(result.guard, fits, points.data, projected.data(), order.data(), order.data());
     if (params.thin_parts) {
         // The second look (ontoNearerSheet) at the points whose surface fails the guard; in a window, whose guard is
         // the whole cloud's, at every own point with a plane, into sheet_xyz, for the caller to choose from.
         const auto looksAgain = [&](std::size_t s) {
-            const double variation = fits[order[s]].variation;
+            const double variation = fits[s].variation;
             return own(order[s]) && (window ? !std::isnan(variation) : variation > result.guard);
         };
         if (window) {  // the nearest neighbours' planes, where they are not the window's own points
@@ -172,8 +172,8 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
             for (long long s = 0; s < count; ++s) {
                 if (!again.advance() || !looksAgain(s)) continue;
                 const int found = search.of(s);
-                const std::size_t row = order[s], nearest = order[search.positions[0]];
-                if (window) nearest_exact[row] = fit_exact[nearest];
+                const std::size_t row = order[s], nearest = search.positions[0];
+                if (window) nearest_exact[row] = fit_exact[order[nearest]];
                 if (std::isnan(fits[nearest].variation)) continue;
                 moved += detail::ontoNearerSheet(ordered, s, search.positions.data(), found, fits[nearest].normal,
                                                  params.min_deviation_sigmas, heights, &target[3 * row]);
@@ -186,7 +186,9 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
     if (window) {
         result.exact.resize(n);
         for (std::size_t row = 0; row < n; ++row) result.exact[row] = own(row) && fit_exact[row] && surfaces_exact[row];
-        for (std::size_t row = 0; row < n; ++row) result.variation.push_back(own(row) ? fits[row].variation : std::nan(""));
+        result.variation.assign(n, std::nan(""));
+        for (std::size_t s = 0; s < n; ++s)
+            if (own(order[s])) result.variation[order[s]] = fits[s].variation;
     }
     return result;
 }

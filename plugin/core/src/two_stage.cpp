@@ -79,7 +79,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
     result.reasons = detail::toCallerOrder(reasons, index);
     result.outliers = detail::toCallerOrder(removed, index);
 
-    std::vector<std::uint32_t> kept_row(n);  // input index -> row in kept_xyz
+    std::vector<std::uint32_t> kept_row(n, detail::kNoRow);  // input index -> row in kept_xyz
     const std::size_t kept = n - static_cast<std::size_t>(std::count(removed.begin(), removed.end(), 1));
     std::vector<std::uint32_t> kept_input(project ? kept : 0);  // row in kept_xyz -> input index
     result.kept_xyz.resize(3 * kept);
@@ -89,6 +89,9 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
         if (project) kept_input[row] = static_cast<std::uint32_t>(i);
         std::copy(points.point(i), points.point(i) + 3, &result.kept_xyz[3 * row++]);
     }
+    // Stage 2's passes run by position and keep their fits so: a point's neighbours' fits lie nearby in memory.
+    std::vector<std::uint32_t> out_row(project ? n : 0);  // position -> row in kept_xyz (kNoRow: removed)
+    for (std::size_t s = 0; s < out_row.size(); ++s) out_row[s] = kept_row[order[s]];
     if (project) {
         if (static_cast<std::size_t>(plane.k_neighbors) + 1 > kept)
             throw std::invalid_argument(std::string(name) + ": only " + std::to_string(kept) +
@@ -98,7 +101,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
         const int k = detail::planeNeighbours(plane, kept);
         const long long count = static_cast<long long>(n);
         detail::Progress pass(progress, n, 70, plane.thin_parts ? 95 : 100);
-        std::vector<detail::PlaneFit> fits(kept);  // by row of kept_xyz
+        std::vector<detail::PlaneFit> fits(n);  // by position
         // Writes position s's \p nearest_count (at most k) nearest kept points (the kept ones among stage 1's sorted
         // neighbours, or, when too many of those were removed, among ever wider searches of the full cloud) to chosen;
         // returns whether, in a window, every point nearer than its k-th is one whose stage 1 is exact (so
@@ -137,7 +140,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
         const auto fitKept = [&](std::size_t s, std::uint32_t* chosen, Buffers& buffers,
                                  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver, double* out) {
             const bool known = keptNeighbours(s, chosen, buffers, k);
-            fits[kept_row[order[s]]] = detail::fitAndProject(ordered, s, chosen, k, plane, solver, out);
+            fits[s] = detail::fitAndProject(ordered, s, chosen, k, plane, solver, out);
             if (!window) return false;
             const double reach = (Eigen::Map<const Eigen::Vector3d>(ordered.point(chosen[k - 1])) -
                                   Eigen::Map<const Eigen::Vector3d>(ordered.point(s))).norm();
@@ -152,7 +155,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             for (long long s = 0; s < count; ++s) {
                 if (!pass.advance() || removed[s]) continue;
                 if (window && !fitted[s]) continue;
-                const bool exact = fitKept(s, chosen.data(), buffers, solver, &result.kept_xyz[3 * kept_row[order[s]]]);
+                const bool exact = fitKept(s, chosen.data(), buffers, solver, &result.kept_xyz[3 * out_row[s]]);
                 if (window) plane_exact[s] = exact;
             }
         }
@@ -161,7 +164,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             // The kept points their own fit leaves in place, against their neighbours' surfaces (ontoNeighbourSurfaces);
             // in a window, the kept neighbours that are not its own points are fitted for it first.
             const int reads = std::min(plane.k_neighbors, k);
-            const auto fitOf = [&](std::size_t s) { return &fits[kept_row[order[s]]]; };
+            const auto fitOf = [&](std::size_t s) { return &fits[s]; };
             const auto stays = [&](std::size_t s) {
                 if (removed[s] || (window && !fitted[s])) return false;
                 const detail::PlaneFit& fit = *fitOf(s);
@@ -208,19 +211,21 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                     if (!stays(s)) continue;
                     keptNeighbours(s, chosen.data(), buffers, reads);
                     for (int j = 0; window && j < reads; ++j) surfaces_exact[s] &= fit_exact[chosen[j]];
-                    const std::size_t out_row = kept_row[order[s]];
-                    onto[s] = detail::ontoNeighbourSurfaces(ordered, s, fits[out_row], chosen.data(), reads,
-                                                            fitOf, &result.kept_xyz[3 * out_row]);
+                    onto[s] = detail::ontoNeighbourSurfaces(ordered, s, fits[s], chosen.data(), reads, fitOf,
+                                                            &result.kept_xyz[3 * out_row[s]]);
                 }
             }
             for (std::size_t s = 0; s < n; ++s)
                 if (onto[s]) fitOf(s)->off_plane = true;
         }
         result.guard = window ? std::numeric_limits<double>::infinity() : detail::guardFor(plane, fits);
-        if (window)
-            for (const detail::PlaneFit& fit : fits) result.variation.push_back(fit.variation);
+        if (window) {
+            result.variation.resize(kept);
+            for (std::size_t s = 0; s < n; ++s)
+                if (!removed[s]) result.variation[out_row[s]] = fits[s].variation;
+        }
         result.projected =
-            detail::applyGuard(result.guard, fits, points.data, result.kept_xyz.data(), kept_input.data());
+            detail::applyGuard(result.guard, fits, points.data, result.kept_xyz.data(), order.data(), out_row.data());
         if (plane.thin_parts) {
             // The second look (ontoNearerSheet) at the kept points whose surface fails the guard; in a window, whose
             // guard is the whole cloud's, at every own point with a plane, into sheet_xyz, for the caller to choose
@@ -242,18 +247,17 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
 #pragma omp for schedule(dynamic, 256)
                 for (long long s = 0; s < count; ++s) {
                     if (!again.advance() || removed[s] || (window && !fitted[s])) continue;
-                    const std::size_t out_row = kept_row[order[s]];
-                    const double variation = fits[out_row].variation;
+                    const double variation = fits[s].variation;
                     if (window ? std::isnan(variation) : !(variation > result.guard)) continue;
                     keptNeighbours(s, chosen.data(), buffers, k);
                     if (window) {
                         nearest_exact[s] = fitted[chosen[0]] && plane_exact[chosen[0]];
                         if (!fitted[chosen[0]]) continue;
                     }
-                    const detail::PlaneFit& nearest = fits[kept_row[order[chosen[0]]]];
+                    const detail::PlaneFit& nearest = fits[chosen[0]];
                     if (std::isnan(nearest.variation)) continue;
                     moved += detail::ontoNearerSheet(ordered, s, chosen.data(), k, nearest.normal,
-                                                     plane.min_deviation_sigmas, heights, &target[3 * out_row]);
+                                                     plane.min_deviation_sigmas, heights, &target[3 * out_row[s]]);
                 }
             }
             again.throwIfCancelled();
