@@ -436,7 +436,9 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "A vertex whose neighbourhood fails the edge guard because it holds both faces of a thin part (two "
             "parallel sheets of neighbours, the vertex in neither) moves onto the nearer face when it lies off it "
             "by more than the sigmas above: outliers pushed into a thin plate come back. Vertices of either face, "
-            "and at edges, stay. Off: every vertex the guard stops stays, as in the paper."));
+            "and at edges, stay. And a vertex whose own fit crosses both faces of a thin part (a plate thinner "
+            "than its sample spacing) goes by the nearer face: it stays on it, or moves onto it. Off: neither "
+            "look, as in the paper."));
         parameters.addParam(RichBool(
             "neighbour_surfaces", pco::PlaneParams{}.neighbour_surfaces, "Check against the neighbours' surfaces",
             "A vertex its own fit leaves in place (other outliers beside it pulled that fit) moves when most of "

@@ -66,7 +66,8 @@ FILTER_OPTIONS = (
     ("thin_parts", dict(action=argparse.BooleanOptionalAction, default=None,
                         help="stage 2 takes a second look at a point whose neighbourhood fails the guard because it "
                              "holds both faces of a thin part, and moves it onto the nearer face when it lies off "
-                             "it; --no-thin-parts: every point the guard stops stays, as in the paper")),
+                             "it, and a point whose own fit crosses both faces goes by the nearer face instead; "
+                             "--no-thin-parts: neither look, as in the paper")),
     ("neighbour_surfaces", dict(action=argparse.BooleanOptionalAction, default=None,
                                 help="stage 2 also checks a point its own fit leaves in place against its nearest "
                                      "neighbours' surfaces, and moves it onto the nearest when most of them have it "

@@ -63,6 +63,9 @@ NEIGHBOUR_SURFACE_MIN_VOTERS = 3  # kNeighbourSurfaceMinVoters
 # A thin part's two sheets (pco::detail::kSheet…): gap over spread, share and count of the neighbours each, cosine,
 # and how far off the nearer sheet's centre the point's footprint may lie, in its in-plane spreads.
 SHEET_GAP_SPREADS, SHEET_MIN_SHARE, SHEET_MIN_POINTS, SHEET_MIN_COSINE, SHEET_FOOTPRINT = 4.0, 0.2, 3, 0.966, 0.5
+# A thin part's two faces around a point its fit moves (pco::detail::kFaces…): how many of their residual σ apart,
+# and how many times the neighbours change sides.
+FACES_APART_SIGMAS, FACES_REFITS = 5.0, 3
 
 
 def _as_points(points) -> np.ndarray:
@@ -759,7 +762,9 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     With ``thin_parts``, a point whose plane fails the guard takes a second look (_onto_nearer_sheet): its
     neighbours split along its nearest neighbour's normal at their heights' widest gap may be two parallel
     sheets, the faces of a thin part, with the point in neither; then it moves onto the nearer sheet's plane
-    when it lies off it by more than ``min_deviation_sigmas`` of the sheet's √λ0.
+    when it lies off it by more than ``min_deviation_sigmas`` of the sheet's √λ0. Before the guard, a point its fit
+    moves (its own or, below, its neighbours') whose own fit crosses both faces of a thin part around it goes by
+    the nearer face instead (_onto_thin_part_face).
 
     With ``neighbour_surfaces``, a point its own fit leaves in place is checked against its first ``k_neighbors``
     neighbours' surfaces (plane or quadric), those apart from it with a residual σ above a thousandth of their reach,
@@ -822,6 +827,11 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
                                                pts + mean, normal, sigma_sq, reach_sq, quadric, candidates)
         projected[rows] = moved
         off_plane[rows] = True
+    if thin_parts:
+        for i in np.flatnonzero(defined & off_plane):
+            look = _onto_thin_part_face(pts[i], pts[idx[i]], best_count[i], min_deviation_sigmas)
+            if look is not None:
+                projected[i], off_plane[i] = look
     guard = max_surface_variation
     if noise_guard_factor > 0 and defined.any():
         guard = max(guard, noise_guard_factor * np.sort(best[defined])[defined.sum() // 2])
@@ -834,6 +844,71 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
             if moved is not None:
                 projected[i] = moved
     return projected
+
+
+def _onto_thin_part_face(point, around, fitted, sigmas):
+    """Where ``point``, which its fit moves, goes when its neighbours ``around`` are the two faces of a thin part: split
+    by their heights along their plane's normal with the least squared deviation from the two sides' means, then
+    given to the nearer side's plane until none changes side (at most FACES_REFITS times), two planes at most 15°
+    apart and FACES_APART_SIGMAS of their larger residual σ apart, with neighbours of each among the first ``fitted``,
+    which the point's own fit read. It stays (its own position) within ``sigmas`` of the nearer face's σ, else moves
+    onto it: (its position, whether it moves), or None where there are no such faces (pco::detail::ontoThinPartFace)."""
+    count = len(around)
+    fewest = int(np.ceil(max(SHEET_MIN_POINTS, SHEET_MIN_SHARE * count)))
+    if count < 2 * fewest:
+        return None
+    offsets = around - point
+    plane = _side_plane(offsets, np.ones(count, bool))
+    if plane is None:
+        return None
+    heights = offsets @ plane[1]
+    order = np.argsort(heights, kind="stable")
+    sorted_heights = heights[order]
+    total, squares = np.cumsum(sorted_heights), np.cumsum(sorted_heights ** 2)
+    splits = np.arange(fewest, count - fewest + 1)
+    below = squares[splits - 1] - total[splits - 1] ** 2 / splits
+    above = (squares[-1] - squares[splits - 1]) - (total[-1] - total[splits - 1]) ** 2 / (count - splits)
+    upper = np.zeros(count, bool)
+    upper[order[splits[np.argmin(below + above)]:]] = True
+    for refit in range(FACES_REFITS + 1):
+        if min(upper.sum(), count - upper.sum()) < fewest:
+            return None
+        faces = [_side_plane(offsets, ~upper), _side_plane(offsets, upper)]
+        if faces[0] is None or faces[1] is None:
+            return None
+        if refit == FACES_REFITS:
+            break
+        off = [np.abs((offsets - centre) @ normal) for centre, normal, _ in faces]
+        nearer_upper = off[1] < off[0]
+        if np.array_equal(nearer_upper, upper):
+            break
+        upper = nearer_upper
+    (lower_centre, lower_normal, lower_sigma_sq), (upper_centre, upper_normal, upper_sigma_sq) = faces
+    cosine = lower_normal @ upper_normal
+    if not abs(cosine) >= SHEET_MIN_COSINE:
+        return None
+    across = (-lower_normal if cosine < 0 else lower_normal) + upper_normal
+    apart = abs((upper_centre - lower_centre) @ (across / np.linalg.norm(across)))
+    if not apart > FACES_APART_SIGMAS * np.sqrt(max(lower_sigma_sq, upper_sigma_sq)):
+        return None
+    if upper[:fitted].sum() in (0, fitted):
+        return None  # its own fit lies on one face: it decides
+    off = [-centre @ normal for centre, normal, _ in faces]
+    nearer = 1 if abs(off[1]) < abs(off[0]) else 0
+    if not abs(off[nearer]) > sigmas * np.sqrt(faces[nearer][2]):
+        return point, False
+    return point - off[nearer] * faces[nearer][1], True
+
+
+def _side_plane(offsets, members):
+    """The plane of the ``members`` of a point's neighbour ``offsets`` (from the point): centroid, normal and residual
+    σ² (λ0 m / (m − 3)); None where it is a line or a point."""
+    side = offsets[members]
+    centre = side.mean(axis=0)
+    eigenvalues, eigenvectors = np.linalg.eigh((side - centre).T @ (side - centre) / len(side))
+    if not eigenvalues[1] > _MIN_PLANARITY * eigenvalues[2]:
+        return None
+    return centre, eigenvectors[:, 0], max(eigenvalues[0], 0.0) * len(side) / max(len(side) - 3, 1)
 
 
 def _onto_nearer_sheet(point, around, across, sigmas):

@@ -293,6 +293,31 @@ TEST(PlaneProjection, AnOutlierPushedIntoAThinPlateComesBackOntoAFace) {
     EXPECT_LE(p90(off_faces(back.xyz, false)), p90(off_faces(xyz, false)));
 }
 
+TEST(PlaneProjection, ThePointsOfAPlateThinnerThanItsSpacingStayOnTheirFaces) {
+    // Both faces of a plate 0.65 apart, each sampled uniformly at random at a mean spacing of 1 with noise 0.07: every
+    // neighbourhood holds both faces, and a point's own fit, across them, moves some points of either face towards
+    // the middle.
+    std::mt19937 rng(3);
+    std::normal_distribution<double> noise(0.0, 0.07);
+    std::uniform_real_distribution<double> across(0.0, 50.0);
+    const double thickness = 0.65;
+    std::vector<double> xyz;
+    for (int face = 0; face < 2; ++face)
+        for (int i = 0; i < 2500; ++i) pco_test::append(xyz, across(rng), across(rng), face * thickness + noise(rng));
+    const auto movedOffTheirFace = [&](const std::vector<double>& cloud) {
+        int count = 0;
+        for (std::size_t i = 0; i < xyz.size() / 3; ++i) {
+            const double face = i < xyz.size() / 6 ? 0.0 : thickness;
+            count += std::abs(cloud[3 * i + 2] - face) > std::abs(xyz[3 * i + 2] - face) + 0.1;
+        }
+        return count;
+    };
+    PlaneParams own_fits;
+    own_fits.thin_parts = false;
+    EXPECT_GT(movedOffTheirFace(projectToLocalPlanes(view(xyz), own_fits).xyz), 40);  // 88 when written
+    EXPECT_LT(movedOffTheirFace(projectToLocalPlanes(view(xyz), PlaneParams{}).xyz), 10);  // 2
+}
+
 TEST(PlaneProjection, AGroupOfAttachedOutliersComesBackOntoItsNeighboursSurface) {
     // A plane sampled at spacing 1 with noise of 0.5 spacings, and groups of four points 3.5 spacings (7 σ) above
     // it, on rings of radius 1.5: every member's own fit leans on the other three; the surface points around it,

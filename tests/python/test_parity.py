@@ -24,7 +24,11 @@ def random_clouds():
     g = np.arange(40) / 40.0
     grid = np.array(np.meshgrid(g, g, [0.0])).reshape(3, -1).T  # equal distances everywhere: ties
     grid = np.vstack([grid, [[0.5, 0.5, 0.3], [0.1, 0.9, -0.4]]])
-    return {"cube": cube, "sphere_with_duplicates": doubled, "grid_with_ties": grid,
+    # Both faces of a plate thinner than their spacing (0.65 of it), noisy, a few points pushed between them: stage 2's
+    # look at a thin part's faces (pco::detail::ontoThinPartFace).
+    plate = np.column_stack([rng.random((5000, 2)), np.repeat([0.0, 0.013], 2500) + rng.normal(0, 0.0014, 5000)])
+    plate[::97, 2] = 0.0065
+    return {"cube": cube, "thin_plate": plate, "sphere_with_duplicates": doubled, "grid_with_ties": grid,
             "ground_with_crowns": ground_with_crowns(), "scan_with_veil": scan_with_veil()[0],
             "strays_over_plane": strays_over_plane(), "sphere_with_dense_cap": sphere_with_dense_cap(),
             "random_plane_with_strays": random_plane_with_strays()}
@@ -120,7 +124,8 @@ def test_small_groups_attach_to_what_the_threshold_keeps(plugin):
         assert result["detached_number"] == expected["detached"].sum()
 
 
-@pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "sphere_with_duplicates", "grid_with_ties"])
+@pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "sphere_with_duplicates", "grid_with_ties",
+                                  "thin_plate"])
 @pytest.mark.parametrize("variation", [None, 0.05, 1.0])
 def test_plane_projection(plugin, name, variation):
     points = cloud(name)

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace pco {
@@ -108,6 +109,99 @@ bool ontoNearerSheet(PointsView points, std::size_t i, const std::uint32_t* neig
     Eigen::Map<Eigen::Vector3d> moved(out);
     moved = p - deviation * nearer.normal;
     return true;
+}
+
+namespace {
+
+/// The plane of the \p count of point \p i's \p neighbors on side \p wanted, and its residual σ² (λ0 m / (m − 3)).
+std::pair<LocalPlane, double> sidePlane(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count,
+                                        const std::vector<std::uint8_t>& side, std::uint8_t wanted,
+                                        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver) {
+    const Eigen::Map<const Eigen::Vector3d> p(points.point(i));
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    int members = 0;
+    for (int j = 0; j < count; ++j)
+        if (side[j] == wanted) {
+            mean += Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - p;
+            ++members;
+        }
+    PlaneSums sums(points, i, mean / members);
+    for (int j = 0; j < count; ++j)
+        if (side[j] == wanted) sums.add(neighbors[j]);
+    const LocalPlane plane = sums.plane(solver);
+    return {plane, std::max(plane.eigenvalues(0), 0.0) * members / std::max(members - 3, 1)};
+}
+
+}  // namespace
+
+FacesLook ontoThinPartFace(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count, int fitted,
+                           double min_deviation_sigmas, std::vector<std::pair<double, std::uint32_t>>& heights,
+                           std::vector<std::uint8_t>& side, double* out) {
+    const int fewest = static_cast<int>(std::ceil(std::max<double>(kSheetMinPoints, kSheetMinShare * count)));
+    if (count < 2 * fewest) return FacesLook::NoFaces;
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+    const LocalPlane all = fitLocalPlane(points, i, neighbors, count, solver);
+    if (std::isnan(surfaceVariation(all))) return FacesLook::NoFaces;
+    const Eigen::Map<const Eigen::Vector3d> p(points.point(i));
+    heights.resize(count);
+    for (int j = 0; j < count; ++j)
+        heights[j] = {(Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - p).dot(all.normal), j};
+    std::sort(heights.begin(), heights.end());
+    // The split of the sorted heights with the least squared deviation from the two sides' means, from prefix sums.
+    std::vector<double> sum(count + 1, 0.0), squares(count + 1, 0.0);
+    for (int j = 0; j < count; ++j) {
+        sum[j + 1] = sum[j] + heights[j].first;
+        squares[j + 1] = squares[j] + heights[j].first * heights[j].first;
+    }
+    int low = fewest;
+    double least = std::numeric_limits<double>::infinity();
+    for (int l = fewest; l <= count - fewest; ++l) {
+        const double below = squares[l] - sum[l] * sum[l] / l;
+        const double above = (squares[count] - squares[l]) - (sum[count] - sum[l]) * (sum[count] - sum[l]) / (count - l);
+        if (below + above < least) {
+            least = below + above;
+            low = l;
+        }
+    }
+    side.assign(count, 0);
+    for (int j = low; j < count; ++j) side[heights[j].second] = 1;
+    std::pair<LocalPlane, double> faces[2];
+    for (int refit = 0;; ++refit) {
+        const int upper = static_cast<int>(std::count(side.begin(), side.end(), 1));
+        if (upper < fewest || count - upper < fewest) return FacesLook::NoFaces;
+        for (std::uint8_t f = 0; f < 2; ++f) faces[f] = sidePlane(points, i, neighbors, count, side, f, solver);
+        if (std::isnan(surfaceVariation(faces[0].first)) || std::isnan(surfaceVariation(faces[1].first)))
+            return FacesLook::NoFaces;
+        if (refit == kFacesRefits) break;
+        bool changed = false;
+        for (int j = 0; j < count; ++j) {
+            const Eigen::Vector3d q = Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - p;
+            const double off_lower = std::abs((q - faces[0].first.centroid_offset).dot(faces[0].first.normal));
+            const double off_upper = std::abs((q - faces[1].first.centroid_offset).dot(faces[1].first.normal));
+            const std::uint8_t nearer = off_upper < off_lower ? 1 : 0;
+            changed = changed || nearer != side[j];
+            side[j] = nearer;
+        }
+        if (!changed) break;
+    }
+    const LocalPlane& lower = faces[0].first;
+    const LocalPlane& upper = faces[1].first;
+    const double cosine = lower.normal.dot(upper.normal);
+    if (!(std::abs(cosine) >= kSheetMinCosine)) return FacesLook::NoFaces;
+    const Eigen::Vector3d across = (cosine < 0.0 ? -lower.normal : lower.normal) + upper.normal;
+    const double apart = std::abs((upper.centroid_offset - lower.centroid_offset).dot(across.normalized()));
+    const double sigma = std::sqrt(std::max(faces[0].second, faces[1].second));
+    if (!(apart > kFacesApartSigmas * sigma)) return FacesLook::NoFaces;
+    // The point's own fit crosses both faces, or it decides.
+    const int fitted_upper = static_cast<int>(std::count(side.begin(), side.begin() + fitted, 1));
+    if (fitted_upper == 0 || fitted_upper == fitted) return FacesLook::NoFaces;
+    // (p − p̄)·n from each face; the nearer decides.
+    const double off[2] = {-lower.centroid_offset.dot(lower.normal), -upper.centroid_offset.dot(upper.normal)};
+    const int nearer = std::abs(off[1]) < std::abs(off[0]) ? 1 : 0;
+    if (!(std::abs(off[nearer]) > min_deviation_sigmas * std::sqrt(faces[nearer].second))) return FacesLook::Stays;
+    Eigen::Map<Eigen::Vector3d> moved(out);
+    moved = p - off[nearer] * faces[nearer].first.normal;
+    return FacesLook::Moves;
 }
 
 std::size_t applyGuard(double guard, const std::vector<PlaneFit>& fits, const double* original, double* moved,

@@ -213,6 +213,7 @@ struct PlaneFit {
     double spread = 0.0;                                   ///< √(λ1 + λ2), the quadric's tangent scale
     double sigma_sq = 0.0;  ///< the neighbours' residual variance (the quadric's, else λ0 m / (m − 3))
     double reach_sq = 0.0;  ///< squared distance from the point to the farthest neighbour of the surface
+    int neighbours = 0;     ///< how many of the point's sorted neighbours the surface is fitted to
     Eigen::Matrix<double, 6, 1> coefficients = Eigen::Matrix<double, 6, 1>::Zero();
 };
 
@@ -243,6 +244,7 @@ inline PlaneFit fitAndProject(PointsView points, std::size_t i, const std::uint3
     fit.normal = best.normal;
     fit.centroid_offset = best.centroid_offset;
     fit.spread = std::sqrt(std::max(best.eigenvalues(1) + best.eigenvalues(2), 0.0));
+    fit.neighbours = best_count;
     fit.reach_sq = (Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[best_count - 1])) -
                     Eigen::Map<const Eigen::Vector3d>(points.point(i))).squaredNorm();
     const double plane_sigma_sq = std::max(best.eigenvalues(0), 0.0) * best_count / std::max(best_count - 3, 1);
@@ -297,6 +299,35 @@ constexpr double kSheetFootprintSpreads = 0.5;
 bool ontoNearerSheet(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count,
                      const Eigen::Vector3d& across, double min_deviation_sigmas,
                      std::vector<std::pair<double, std::uint32_t>>& heights, double* out);
+
+// The faces of a thin part seen from a point its fit moves: its neighbours split in two by their heights along their
+// plane's normal (the split with the least squared deviation from the two means, each side at least kSheetMinPoints and
+// kSheetMinShare of them), then each neighbour given to the nearer of the two sides' planes until none changes side
+// (at most kFacesRefits times), are the two faces when those planes are at most 15° apart (kSheetMinCosine) and
+// kFacesApartSigmas of the larger of their residual σ (√(λ0 m / (m − 3))) apart. They decide where the point's own fit
+// crosses both (reads neighbours of each): a plate thinner than its sample spacing has both faces in every
+// neighbourhood, and such fits move points of either face towards the middle. Chosen on benchmarks/stage2.py's clouds
+// of seed 11 with a throwaway numpy model (3, 4, 5 and 6 σ; refits 0 and 3; the crossing by 0–3 neighbours of each
+// face): the plate at 5 000 samples (0.9 spacings thick, noise 0.1) brought its attached outliers from 1.80 to 0.92 σ
+// and its inliers' p90 from 1.72 to 1.67 σ; at 4 σ and below the bunny's and cow's attached outliers came back less
+// well, and without the crossing the thicker plate's (30 000 samples) inliers stayed noisier; scanner scans (facade medium 1, street
+// coarse 2, objects medium 8, airborne medium 8) changed 1–60 points, one surface point more than 1 σ farther;
+// held out: seed 12.
+constexpr double kFacesApartSigmas = 5.0;
+constexpr int kFacesRefits = 3;
+
+/// What a thin part's faces (see kFacesApartSigmas) make of a point its own fit moves.
+enum class FacesLook {
+    NoFaces,  ///< its neighbours are not two faces: its own fit decides
+    Stays,    ///< it lies on the nearer face, within min_deviation_sigmas of its σ
+    Moves,    ///< it lies off the nearer face: onto its plane, along its normal
+};
+
+/// Stage 2's look at the faces of a thin part around point \p i, over its \p count sorted \p neighbors, the first
+/// \p fitted of which its own fit read; writes a move to \p out. \p heights and \p side are scratch.
+FacesLook ontoThinPartFace(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count, int fitted,
+                           double min_deviation_sigmas, std::vector<std::pair<double, std::uint32_t>>& heights,
+                           std::vector<std::uint8_t>& side, double* out);
 
 // The neighbours' surfaces (PlaneParams::neighbour_surfaces): a point its own fit leaves in place moves when more than
 // half of at least kNeighbourSurfaceMinVoters of its k nearest neighbours, each with a surface at least as smooth as

@@ -147,6 +147,26 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
         }
         for (std::size_t s = 0; s < n; ++s) fits[s].off_plane = fits[s].off_plane || onto[s];
     }
+    if (params.thin_parts) {
+        // The points a fit moves, against the faces of a thin part around them (ontoThinPartFace).
+#pragma omp parallel num_threads(detail::threadCount(params.num_threads))
+        {
+            Search search(index, k);
+            std::vector<std::pair<double, std::uint32_t>> heights;
+            std::vector<std::uint8_t> side;
+#pragma omp for schedule(dynamic, 256)
+            for (long long s = 0; s < count; ++s) {
+                const std::size_t row = order[s];
+                if (!own(row) || !fits[s].off_plane) continue;
+                const int found = search.of(s);
+                if (detail::ontoThinPartFace(ordered, s, search.positions.data(), found, fits[s].neighbours,
+                                             params.min_deviation_sigmas, heights, side, &projected[3 * row]) == detail::FacesLook::Stays) {
+                    std::copy(points.point(row), points.point(row) + 3, &projected[3 * row]);
+                    fits[s].off_plane = false;
+                }
+            }
+        }
+    }
     result.guard = detail::guardFor(params, fits);
     result.moved = detail::applyGuard(result.guard, fits, points.data, projected.data(), order.data(), order.data());
     if (params.thin_parts) {

@@ -218,6 +218,27 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             for (std::size_t s = 0; s < n; ++s)
                 if (onto[s]) fitOf(s)->off_plane = true;
         }
+        if (plane.thin_parts) {
+            // The points a fit moves, against the faces of a thin part around them (ontoThinPartFace).
+#pragma omp parallel num_threads(detail::threadCount(plane.num_threads))
+            {
+                std::vector<std::uint32_t> chosen(k);
+                Buffers buffers;
+                std::vector<std::pair<double, std::uint32_t>> heights;
+                std::vector<std::uint8_t> side;
+#pragma omp for schedule(dynamic, 256)
+                for (long long s = 0; s < count; ++s) {
+                    if (removed[s] || (window && !fitted[s]) || !fits[s].off_plane) continue;
+                    keptNeighbours(s, chosen.data(), buffers, k);
+                    double* const at = &result.kept_xyz[3 * out_row[s]];
+                    if (detail::ontoThinPartFace(ordered, s, chosen.data(), k, fits[s].neighbours,
+                                                 plane.min_deviation_sigmas, heights, side, at) == detail::FacesLook::Stays) {
+                        std::copy(ordered.point(s), ordered.point(s) + 3, at);
+                        fits[s].off_plane = false;
+                    }
+                }
+            }
+        }
         result.guard = window ? std::numeric_limits<double>::infinity() : detail::guardFor(plane, fits);
         if (window) {
             result.variation.resize(kept);
