@@ -198,8 +198,11 @@ FacesLook ontoThinPartFace(PointsView points, std::size_t i, const std::uint32_t
     // (p − p̄)·n from each face; the nearer decides.
     const double off[2] = {-lower.centroid_offset.dot(lower.normal), -upper.centroid_offset.dot(upper.normal)};
     const int nearer = std::abs(off[1]) < std::abs(off[0]) ? 1 : 0;
-    if (!(std::abs(off[nearer]) > min_deviation_sigmas * std::sqrt(faces[nearer].second))) return FacesLook::Stays;
     Eigen::Map<Eigen::Vector3d> moved(out);
+    if (!(std::abs(off[nearer]) > min_deviation_sigmas * std::sqrt(faces[nearer].second))) {
+        moved = p;
+        return FacesLook::Stays;
+    }
     moved = p - off[nearer] * faces[nearer].first.normal;
     return FacesLook::Moves;
 }

@@ -324,7 +324,8 @@ enum class FacesLook {
 };
 
 /// Stage 2's look at the faces of a thin part around point \p i, over its \p count sorted \p neighbors, the first
-/// \p fitted of which its own fit read; writes a move to \p out. \p heights and \p side are scratch.
+/// \p fitted of which its own fit read; where there are faces, writes where the point goes to \p out (its own
+/// position when it stays). \p heights and \p side are scratch.
 FacesLook ontoThinPartFace(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count, int fitted,
                            double min_deviation_sigmas, std::vector<std::pair<double, std::uint32_t>>& heights,
                            std::vector<std::uint8_t>& side, double* out);

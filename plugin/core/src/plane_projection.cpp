@@ -159,11 +159,10 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
                 const std::size_t row = order[s];
                 if (!own(row) || !fits[s].off_plane) continue;
                 const int found = search.of(s);
-                if (detail::ontoThinPartFace(ordered, s, search.positions.data(), found, fits[s].neighbours,
-                                             params.min_deviation_sigmas, heights, side, &projected[3 * row]) == detail::FacesLook::Stays) {
-                    std::copy(points.point(row), points.point(row) + 3, &projected[3 * row]);
-                    fits[s].off_plane = false;
-                }
+                const detail::FacesLook look = detail::ontoThinPartFace(
+                    ordered, s, search.positions.data(), found, fits[s].neighbours, params.min_deviation_sigmas,
+                    heights, side, &projected[3 * row]);
+                if (look == detail::FacesLook::Stays) fits[s].off_plane = false;
             }
         }
     }

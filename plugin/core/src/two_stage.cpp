@@ -230,12 +230,11 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                 for (long long s = 0; s < count; ++s) {
                     if (removed[s] || (window && !fitted[s]) || !fits[s].off_plane) continue;
                     keptNeighbours(s, chosen.data(), buffers, k);
-                    double* const at = &result.kept_xyz[3 * out_row[s]];
-                    if (detail::ontoThinPartFace(ordered, s, chosen.data(), k, fits[s].neighbours,
-                                                 plane.min_deviation_sigmas, heights, side, at) == detail::FacesLook::Stays) {
-                        std::copy(ordered.point(s), ordered.point(s) + 3, at);
-                        fits[s].off_plane = false;
-                    }
+                    const detail::FacesLook look =
+                        detail::ontoThinPartFace(ordered, s, chosen.data(), k, fits[s].neighbours,
+                                                 plane.min_deviation_sigmas, heights, side,
+                                                 &result.kept_xyz[3 * out_row[s]]);
+                    if (look == detail::FacesLook::Stays) fits[s].off_plane = false;
                 }
             }
         }
