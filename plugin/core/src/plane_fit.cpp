@@ -113,30 +113,26 @@ bool ontoNearerSheet(PointsView points, std::size_t i, const std::uint32_t* neig
 
 namespace {
 
-/// The plane of the \p count of point \p i's \p neighbors on side \p wanted, and its residual σ² (λ0 m / (m − 3)).
+/// The plane of point \p i's \p neighbors on side \p wanted (the first \p count of them), and its residual σ²
+/// (λ0 m / (m − 3)); \p members is scratch.
 std::pair<LocalPlane, double> sidePlane(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count,
                                         const std::vector<std::uint8_t>& side, std::uint8_t wanted,
+                                        std::vector<std::uint32_t>& members,
                                         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver) {
-    const Eigen::Map<const Eigen::Vector3d> p(points.point(i));
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    int members = 0;
+    members.clear();
     for (int j = 0; j < count; ++j)
-        if (side[j] == wanted) {
-            mean += Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - p;
-            ++members;
-        }
-    PlaneSums sums(points, i, mean / members);
-    for (int j = 0; j < count; ++j)
-        if (side[j] == wanted) sums.add(neighbors[j]);
-    const LocalPlane plane = sums.plane(solver);
-    return {plane, std::max(plane.eigenvalues(0), 0.0) * members / std::max(members - 3, 1)};
+        if (side[j] == wanted) members.push_back(neighbors[j]);
+    const int m = static_cast<int>(members.size());
+    const LocalPlane plane = fitLocalPlane(points, i, members.data(), m, solver);
+    return {plane, std::max(plane.eigenvalues(0), 0.0) * m / std::max(m - 3, 1)};
 }
 
 }  // namespace
 
 FacesLook ontoThinPartFace(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count, int fitted,
-                           double min_deviation_sigmas, std::vector<std::pair<double, std::uint32_t>>& heights,
-                           std::vector<std::uint8_t>& side, double* out) {
+                           double min_deviation_sigmas, FacesScratch& scratch, double* out) {
+    std::vector<std::pair<double, std::uint32_t>>& heights = scratch.heights;
+    std::vector<std::uint8_t>& side = scratch.side;
     const int fewest = static_cast<int>(std::ceil(std::max<double>(kSheetMinPoints, kSheetMinShare * count)));
     if (count < 2 * fewest) return FacesLook::NoFaces;
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
@@ -147,17 +143,21 @@ FacesLook ontoThinPartFace(PointsView points, std::size_t i, const std::uint32_t
     for (int j = 0; j < count; ++j)
         heights[j] = {(Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - p).dot(all.normal), j};
     std::sort(heights.begin(), heights.end());
-    // The split of the sorted heights with the least squared deviation from the two sides' means, from prefix sums.
-    std::vector<double> sum(count + 1, 0.0), squares(count + 1, 0.0);
+    // The split of the sorted heights with the least squared deviation from the two sides' means, from running sums.
+    double total = 0.0, total_squares = 0.0;
     for (int j = 0; j < count; ++j) {
-        sum[j + 1] = sum[j] + heights[j].first;
-        squares[j + 1] = squares[j] + heights[j].first * heights[j].first;
+        total += heights[j].first;
+        total_squares += heights[j].first * heights[j].first;
     }
     int low = fewest;
-    double least = std::numeric_limits<double>::infinity();
-    for (int l = fewest; l <= count - fewest; ++l) {
-        const double below = squares[l] - sum[l] * sum[l] / l;
-        const double above = (squares[count] - squares[l]) - (sum[count] - sum[l]) * (sum[count] - sum[l]) / (count - l);
+    double least = std::numeric_limits<double>::infinity(), sum = 0.0, squares = 0.0;
+    for (int j = 0; j < count - fewest; ++j) {
+        sum += heights[j].first;
+        squares += heights[j].first * heights[j].first;
+        const int l = j + 1;
+        if (l < fewest) continue;
+        const double below = squares - sum * sum / l;
+        const double above = (total_squares - squares) - (total - sum) * (total - sum) / (count - l);
         if (below + above < least) {
             least = below + above;
             low = l;
@@ -169,7 +169,8 @@ FacesLook ontoThinPartFace(PointsView points, std::size_t i, const std::uint32_t
     for (int refit = 0;; ++refit) {
         const int upper = static_cast<int>(std::count(side.begin(), side.end(), 1));
         if (upper < fewest || count - upper < fewest) return FacesLook::NoFaces;
-        for (std::uint8_t f = 0; f < 2; ++f) faces[f] = sidePlane(points, i, neighbors, count, side, f, solver);
+        for (std::uint8_t f = 0; f < 2; ++f)
+            faces[f] = sidePlane(points, i, neighbors, count, side, f, scratch.members, solver);
         if (std::isnan(surfaceVariation(faces[0].first)) || std::isnan(surfaceVariation(faces[1].first)))
             return FacesLook::NoFaces;
         if (refit == kFacesRefits) break;

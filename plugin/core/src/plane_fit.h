@@ -323,12 +323,18 @@ enum class FacesLook {
     Moves,    ///< it lies off the nearer face: onto its plane, along its normal
 };
 
+/// One thread's buffers for ontoThinPartFace.
+struct FacesScratch {
+    std::vector<std::pair<double, std::uint32_t>> heights;  ///< (height, neighbour's rank)
+    std::vector<std::uint8_t> side;                         ///< by neighbour's rank: 1 on the upper face
+    std::vector<std::uint32_t> members;                     ///< one face's neighbours
+};
+
 /// Stage 2's look at the faces of a thin part around point \p i, over its \p count sorted \p neighbors, the first
 /// \p fitted of which its own fit read; where there are faces, writes where the point goes to \p out (its own
-/// position when it stays). \p heights and \p side are scratch.
+/// position when it stays).
 FacesLook ontoThinPartFace(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count, int fitted,
-                           double min_deviation_sigmas, std::vector<std::pair<double, std::uint32_t>>& heights,
-                           std::vector<std::uint8_t>& side, double* out);
+                           double min_deviation_sigmas, FacesScratch& scratch, double* out);
 
 // The neighbours' surfaces (PlaneParams::neighbour_surfaces): a point its own fit leaves in place moves when more than
 // half of at least kNeighbourSurfaceMinVoters of its k nearest neighbours, each with a surface at least as smooth as

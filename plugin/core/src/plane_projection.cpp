@@ -152,8 +152,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
 #pragma omp parallel num_threads(detail::threadCount(params.num_threads))
         {
             Search search(index, k);
-            std::vector<std::pair<double, std::uint32_t>> heights;
-            std::vector<std::uint8_t> side;
+            detail::FacesScratch scratch;
 #pragma omp for schedule(dynamic, 256)
             for (long long s = 0; s < count; ++s) {
                 const std::size_t row = order[s];
@@ -161,7 +160,7 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
                 const int found = search.of(s);
                 const detail::FacesLook look = detail::ontoThinPartFace(
                     ordered, s, search.positions.data(), found, fits[s].neighbours, params.min_deviation_sigmas,
-                    heights, side, &projected[3 * row]);
+                    scratch, &projected[3 * row]);
                 if (look == detail::FacesLook::Stays) fits[s].off_plane = false;
             }
         }

@@ -224,16 +224,14 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             {
                 std::vector<std::uint32_t> chosen(k);
                 Buffers buffers;
-                std::vector<std::pair<double, std::uint32_t>> heights;
-                std::vector<std::uint8_t> side;
+                detail::FacesScratch scratch;
 #pragma omp for schedule(dynamic, 256)
                 for (long long s = 0; s < count; ++s) {
                     if (removed[s] || (window && !fitted[s]) || !fits[s].off_plane) continue;
                     keptNeighbours(s, chosen.data(), buffers, k);
                     const detail::FacesLook look =
                         detail::ontoThinPartFace(ordered, s, chosen.data(), k, fits[s].neighbours,
-                                                 plane.min_deviation_sigmas, heights, side,
-                                                 &result.kept_xyz[3 * out_row[s]]);
+                                                 plane.min_deviation_sigmas, scratch, &result.kept_xyz[3 * out_row[s]]);
                     if (look == detail::FacesLook::Stays) fits[s].off_plane = false;
                 }
             }
