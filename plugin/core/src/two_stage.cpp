@@ -36,7 +36,7 @@ std::size_t estimatedWorkingBytes(std::size_t n, const DensityParams& density, c
     // both ways, nanoflann's permutation and nodes) and a row number each (the few rows searched are not counted).
     const std::size_t rays = 24 + 8 + 24 + 8 + 4 + 4 + 4;
     const std::size_t veil = density.use_viewpoint || density.estimate_viewpoint ? 3 * 8 + 1 + rays : 0;
-    const std::size_t guard = project ? 4 + sizeof(detail::PlaneFit) + 8 : 0;  // each kept row's input index, plane fit, a variation copy
+    const std::size_t guard = project ? 4 + sizeof(detail::PlaneFit) + 8 : 0;  // each position's kept row, plane fit, a variation copy
     // The among-strays test keeps the k neighbours, their count and a verdict of the points it judges: 10–15 % of
     // the points of the labelled benchmark's clouds, up to a third on the scanner benchmark's; counted for a third.
     const std::size_t company = density.min_component_size > 0 ? (4 * static_cast<std::size_t>(k) + 4 + 1) / 3 : 0;
@@ -81,12 +81,10 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
 
     std::vector<std::uint32_t> kept_row(n, detail::kNoRow);  // input index -> row in kept_xyz
     const std::size_t kept = n - static_cast<std::size_t>(std::count(removed.begin(), removed.end(), 1));
-    std::vector<std::uint32_t> kept_input(project ? kept : 0);  // row in kept_xyz -> input index
     result.kept_xyz.resize(3 * kept);
     for (std::size_t i = 0, row = 0; i < n; ++i) {
         if (result.outliers[i]) continue;
         kept_row[i] = static_cast<std::uint32_t>(row);
-        if (project) kept_input[row] = static_cast<std::uint32_t>(i);
         std::copy(points.point(i), points.point(i) + 3, &result.kept_xyz[3 * row++]);
     }
     // Stage 2's passes run by position and keep their fits so: a point's neighbours' fits lie nearby in memory.
@@ -250,8 +248,8 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             // from (exact where its nearest kept neighbour's plane is, which the window fits only for its own points).
             if (window) {  // the kept points' own positions, where they stay
                 result.sheet_xyz.resize(3 * kept);
-                for (std::size_t row = 0; row < kept; ++row)
-                    std::copy(points.point(kept_input[row]), points.point(kept_input[row]) + 3, &result.sheet_xyz[3 * row]);
+                for (std::size_t s = 0; s < n; ++s)
+                    if (!removed[s]) std::copy(ordered.point(s), ordered.point(s) + 3, &result.sheet_xyz[3 * out_row[s]]);
             }
             double* const target = window ? result.sheet_xyz.data() : result.kept_xyz.data();
             std::vector<std::uint8_t> nearest_exact(window ? n : 0, 1);  // by position
