@@ -55,6 +55,7 @@ BLOB_FLATNESS_POINTS = 3.9
 AUTOMATIC_THRESHOLD_SIGMAS = 4.0
 _MIN_THRESHOLD_GAP = 0.05
 _MIN_PLANARITY = 1e-6
+_MAD_TO_SIGMA = 1.4826  # the median absolute deviation times this is σ for normal values (detail::kMadToSigma)
 MIN_QUADRIC_PIVOT = 1e-10  # kMinQuadricPivot: below it the footprints do not determine a quadric
 QUADRIC_REACH_SPANS = 2.0  # kQuadricReachSpans
 NEIGHBOUR_SURFACE_SIGMAS = 3.0  # kNeighbourSurfaceSigmas
@@ -64,8 +65,8 @@ NEIGHBOUR_SURFACE_MIN_VOTERS = 3  # kNeighbourSurfaceMinVoters
 # and how far off the nearer sheet's centre the point's footprint may lie, in its in-plane spreads.
 SHEET_GAP_SPREADS, SHEET_MIN_SHARE, SHEET_MIN_POINTS, SHEET_MIN_COSINE, SHEET_FOOTPRINT = 4.0, 0.2, 3, 0.966, 0.5
 # A thin part's two faces around a point its fit moves (pco::detail::kFaces…): how many of their residual σ apart,
-# and how many times the neighbours change sides.
-FACES_APART_SIGMAS, FACES_REFITS = 5.0, 3
+# how many times the neighbours change sides, and beyond how many robust σ a neighbour lies on neither.
+FACES_APART_SIGMAS, FACES_REFITS, FACES_TRIM_SPREADS = 5.0, 3, 3.0
 
 
 def _as_points(points) -> np.ndarray:
@@ -636,7 +637,7 @@ def _linear_station(q, gap, diagonal):
         except np.linalg.LinAlgError:  # gaps that do not vary: no station
             return None
         residual = np.abs(rows @ solution - target)
-        scale = 1.4826 * np.median(residual)
+        scale = _MAD_TO_SIGMA * np.median(residual)
         weight = 1.0 / np.maximum(1.0, residual / scale) if scale > 0 else np.ones(len(q))
     station = solution[1:4]
     if not (solution[0] > 0 and np.all(np.isfinite(station))) or np.linalg.norm(station) > _VIEWPOINT_MAX_DISTANCE * diagonal:
@@ -696,7 +697,7 @@ def automatic_threshold(probabilities, density_scale: str = "surroundings") -> f
     if pro.size == 0:
         return 1.0
     center = np.median(pro)
-    spread = max(AUTOMATIC_THRESHOLD_SIGMAS * 1.4826 * np.median(np.abs(pro - center)), _MIN_THRESHOLD_GAP)
+    spread = max(AUTOMATIC_THRESHOLD_SIGMAS * _MAD_TO_SIGMA * np.median(np.abs(pro - center)), _MIN_THRESHOLD_GAP)
     return float(min(1.0, center + spread))
 
 
@@ -848,67 +849,82 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
 
 def _onto_thin_part_face(point, around, fitted, sigmas):
     """Where ``point``, which its fit moves, goes when its neighbours ``around`` are the two faces of a thin part: split
-    by their heights along their plane's normal with the least squared deviation from the two sides' means, then
-    given to the nearer side's plane until none changes side (at most FACES_REFITS times), two planes at most 15°
-    apart and FACES_APART_SIGMAS of their larger residual σ apart, with neighbours of each among the first ``fitted``,
-    which the point's own fit read. It stays (its own position) within ``sigmas`` of the nearer face's σ, else moves
-    onto it: (its position, whether it moves), or None where there are no such faces (pco::detail::ontoThinPartFace)."""
+    by their heights along their plane's normal with the least squared deviation from the two sides' means, fitted as
+    two parallel planes (_parallel_faces), then given to the nearer plane, or to neither beyond FACES_TRIM_SPREADS
+    robust σ of all their distances to it, until none changes (at most FACES_REFITS times); each side's own plane
+    within 15° of the other's, the planes FACES_APART_SIGMAS of their residual σ apart, with neighbours of each among
+    the first ``fitted``, which the point's own fit read. It stays (its own position) within ``sigmas`` of that σ of
+    the nearer face, else moves onto it: (its position, whether it moves), or None where there are no such faces
+    (pco::detail::ontoThinPartFace)."""
     count = len(around)
     fewest = int(np.ceil(max(SHEET_MIN_POINTS, SHEET_MIN_SHARE * count)))
     if count < 2 * fewest:
         return None
     offsets = around - point
-    plane = _side_plane(offsets, np.ones(count, bool))
-    if plane is None:
+    normal = _side_normal(offsets, np.ones(count, bool))
+    if normal is None:
         return None
-    heights = offsets @ plane[1]
+    heights = offsets @ normal
     order = np.argsort(heights, kind="stable")
     sorted_heights = heights[order]
     total, squares = np.cumsum(sorted_heights), np.cumsum(sorted_heights ** 2)
     splits = np.arange(fewest, count - fewest + 1)
     below = squares[splits - 1] - total[splits - 1] ** 2 / splits
     above = (squares[-1] - squares[splits - 1]) - (total[-1] - total[splits - 1]) ** 2 / (count - splits)
-    upper = np.zeros(count, bool)
-    upper[order[splits[np.argmin(below + above)]:]] = True
+    side = np.zeros(count, int)  # 0 lower face, 1 upper, 2 neither
+    side[order[splits[np.argmin(below + above)]:]] = 1
     for refit in range(FACES_REFITS + 1):
-        if min(upper.sum(), count - upper.sum()) < fewest:
+        if min((side == 0).sum(), (side == 1).sum()) < fewest:
             return None
-        faces = [_side_plane(offsets, ~upper), _side_plane(offsets, upper)]
-        if faces[0] is None or faces[1] is None:
+        faces = _parallel_faces(offsets, side)
+        if faces is None:
             return None
+        centres, normal, sigma_sq = faces
         if refit == FACES_REFITS:
             break
-        off = [np.abs((offsets - centre) @ normal) for centre, normal, _ in faces]
-        nearer_upper = off[1] < off[0]
-        if np.array_equal(nearer_upper, upper):
+        off = np.abs([(offsets - centre) @ normal for centre in centres])
+        nearest = off.min(axis=0)
+        moved_side = np.where(nearest > FACES_TRIM_SPREADS * _MAD_TO_SIGMA * np.median(nearest), 2,
+                              (off[1] < off[0]).astype(int))
+        if np.array_equal(moved_side, side):
             break
-        upper = nearer_upper
-    (lower_centre, lower_normal, lower_sigma_sq), (upper_centre, upper_normal, upper_sigma_sq) = faces
-    cosine = lower_normal @ upper_normal
-    if not abs(cosine) >= SHEET_MIN_COSINE:
+        side = moved_side
+    lower, upper = _side_normal(offsets, side == 0), _side_normal(offsets, side == 1)
+    if lower is None or upper is None or not abs(lower @ upper) >= SHEET_MIN_COSINE:
         return None
-    across = (-lower_normal if cosine < 0 else lower_normal) + upper_normal
-    apart = abs((upper_centre - lower_centre) @ (across / np.linalg.norm(across)))
-    if not apart > FACES_APART_SIGMAS * np.sqrt(max(lower_sigma_sq, upper_sigma_sq)):
+    sigma = np.sqrt(sigma_sq)
+    if not abs((centres[1] - centres[0]) @ normal) > FACES_APART_SIGMAS * sigma:
         return None
-    if upper[:fitted].sum() in (0, fitted):
+    if not ((side[:fitted] == 0).any() and (side[:fitted] == 1).any()):
         return None  # its own fit lies on one face: it decides
-    off = [-centre @ normal for centre, normal, _ in faces]
+    off = [-centre @ normal for centre in centres]
     nearer = 1 if abs(off[1]) < abs(off[0]) else 0
-    if not abs(off[nearer]) > sigmas * np.sqrt(faces[nearer][2]):
+    if not abs(off[nearer]) > sigmas * sigma:
         return point, False
-    return point - off[nearer] * faces[nearer][1], True
+    return point - off[nearer] * normal, True
 
 
-def _side_plane(offsets, members):
-    """The plane of the ``members`` of a point's neighbour ``offsets`` (from the point): centroid, normal and residual
-    σ² (λ0 m / (m − 3)); None where it is a line or a point."""
+def _parallel_faces(offsets, side):
+    """Two parallel planes through the centroids of a point's neighbour ``offsets`` on ``side`` 0 and 1: the two
+    centroids, one normal (of both sides' pooled scatter) and the residual σ² (λ0 m / (m − 4)); None where that scatter
+    is a line or a point."""
+    centres = [offsets[side == face].mean(axis=0) for face in (0, 1)]
+    centred = np.concatenate([offsets[side == face] - centres[face] for face in (0, 1)])
+    eigenvalues, eigenvectors = np.linalg.eigh(centred.T @ centred / len(centred))
+    if not eigenvalues[1] > _MIN_PLANARITY * eigenvalues[2]:
+        return None
+    return centres, eigenvectors[:, 0], max(eigenvalues[0], 0.0) * len(centred) / max(len(centred) - 4, 1)
+
+
+def _side_normal(offsets, members):
+    """The normal of the plane of the ``members`` of a point's neighbour ``offsets``; None where it is a line or a
+    point."""
     side = offsets[members]
     centre = side.mean(axis=0)
     eigenvalues, eigenvectors = np.linalg.eigh((side - centre).T @ (side - centre) / len(side))
     if not eigenvalues[1] > _MIN_PLANARITY * eigenvalues[2]:
         return None
-    return centre, eigenvectors[:, 0], max(eigenvalues[0], 0.0) * len(side) / max(len(side) - 3, 1)
+    return eigenvectors[:, 0]
 
 
 def _onto_nearer_sheet(point, around, across, sigmas):

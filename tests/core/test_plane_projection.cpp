@@ -318,6 +318,37 @@ TEST(PlaneProjection, ThePointsOfAPlateThinnerThanItsSpacingStayOnTheirFaces) {
     EXPECT_LT(movedOffTheirFace(projectToLocalPlanes(view(xyz), PlaneParams{}).xyz), 10);  // 2
 }
 
+TEST(PlaneProjection, AttachedOutliersAmongAThinPlatesFacesDoNotHideThem) {
+    // The plate above, with 3 % of its samples pushed 5–10 σ off their face, inwards or outwards: one or two among a
+    // point's neighbours tilt a face's own plane and widen its σ, so that the faces no longer look apart.
+    std::mt19937 rng(5);
+    const double sigma = 0.07, thickness = 0.65;
+    std::normal_distribution<double> noise(0.0, sigma);
+    std::uniform_real_distribution<double> across(0.0, 50.0), push(5 * sigma, 10 * sigma), unit(0.0, 1.0);
+    std::vector<double> xyz;
+    std::vector<bool> attached;
+    for (int face = 0; face < 2; ++face)
+        for (int i = 0; i < 2500; ++i) {
+            const bool pushed = unit(rng) < 0.03;
+            const double off = pushed ? (unit(rng) < 0.5 ? -1.0 : 1.0) * push(rng) : noise(rng);
+            pco_test::append(xyz, across(rng), across(rng), face * thickness + off);
+            attached.push_back(pushed);
+        }
+    const auto movedOffTheirFace = [&](const std::vector<double>& cloud) {
+        int count = 0;
+        for (std::size_t i = 0; i < attached.size(); ++i) {
+            const double face = i < attached.size() / 2 ? 0.0 : thickness;
+            count += !attached[i] && std::abs(cloud[3 * i + 2] - face) > std::abs(xyz[3 * i + 2] - face) + 0.1;
+        }
+        return count;
+    };
+    PlaneParams own_fits;
+    own_fits.thin_parts = false;
+    EXPECT_GT(movedOffTheirFace(projectToLocalPlanes(view(xyz), own_fits).xyz), 40);  // 65 when written
+    // 21 with each face its own plane and σ, untrimmed; 3 when written.
+    EXPECT_LT(movedOffTheirFace(projectToLocalPlanes(view(xyz), PlaneParams{}).xyz), 10);
+}
+
 TEST(PlaneProjection, AGroupOfAttachedOutliersComesBackOntoItsNeighboursSurface) {
     // A plane sampled at spacing 1 with noise of 0.5 spacings, and groups of four points 3.5 spacings (7 σ) above
     // it, on rings of radius 1.5: every member's own fit leans on the other three; the surface points around it,

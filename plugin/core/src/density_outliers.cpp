@@ -1231,7 +1231,8 @@ double automaticThreshold(const std::vector<double>& probabilities, DensityScale
     std::vector<double> deviation(probabilities.size());
     for (std::size_t i = 0; i < probabilities.size(); ++i) deviation[i] = std::abs(probabilities[i] - center);
     // The floor keeps clouds with little spread (regular meshes, MAD 0) from losing their tail.
-    const double spread = std::max(kAutomaticThresholdSigmas * 1.4826 * detail::medianOf(deviation), kMinThresholdGap);
+    const double spread =
+        std::max(kAutomaticThresholdSigmas * detail::kMadToSigma * detail::medianOf(deviation), kMinThresholdGap);
     return std::min(1.0, center + spread);
 }
 

@@ -25,6 +25,9 @@ inline void requireK(const char* function, int k, int min_k, std::size_t n, cons
     }
 }
 
+/// The median absolute deviation times this is σ for normally distributed values.
+constexpr double kMadToSigma = 1.4826;
+
 /// The median of \p values (the mean of the two middle ones for an even count), reordering them; empty: 0.
 inline double medianOf(std::vector<double>& values) {
     if (values.empty()) return 0.0;

@@ -7,6 +7,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "detail.h"
+
 namespace pco {
 namespace detail {
 
@@ -113,18 +115,54 @@ bool ontoNearerSheet(PointsView points, std::size_t i, const std::uint32_t* neig
 
 namespace {
 
-/// The plane of point \p i's \p neighbors on side \p wanted (the first \p count of them), and its residual σ²
-/// (λ0 m / (m − 3)); \p members is scratch.
-std::pair<LocalPlane, double> sidePlane(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count,
-                                        const std::vector<std::uint8_t>& side, std::uint8_t wanted,
-                                        std::vector<std::uint32_t>& members,
-                                        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver) {
+constexpr std::uint8_t kNeitherFace = 2;
+
+/// The plane of point \p i's \p neighbors on side \p wanted (the first \p count of them); \p members is scratch.
+LocalPlane sidePlane(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count,
+                     const std::vector<std::uint8_t>& side, std::uint8_t wanted, std::vector<std::uint32_t>& members,
+                     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver) {
     members.clear();
     for (int j = 0; j < count; ++j)
         if (side[j] == wanted) members.push_back(neighbors[j]);
-    const int m = static_cast<int>(members.size());
-    const LocalPlane plane = fitLocalPlane(points, i, members.data(), m, solver);
-    return {plane, std::max(plane.eigenvalues(0), 0.0) * m / std::max(m - 3, 1)};
+    return fitLocalPlane(points, i, members.data(), static_cast<int>(members.size()), solver);
+}
+
+/// Two parallel planes through the centroids of point \p i's neighbours on sides 0 and 1.
+struct ParallelFaces {
+    Eigen::Vector3d centroid_offset[2];  ///< each side's p̄ − p
+    Eigen::Vector3d normal;              ///< the eigenvector of the smallest eigenvalue of both sides' pooled scatter
+    double sigma_sq;                     ///< residual σ², λ0 m / (m − 4)
+};
+
+/// The faces of sides 0 and 1 of the first \p count \p neighbors, or false where their pooled scatter is a line or a
+/// point.
+bool fitParallelFaces(PointsView points, std::size_t i, const std::uint32_t* neighbors, int count,
+                      const std::vector<std::uint8_t>& side, Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>& solver,
+                      ParallelFaces& faces) {
+    const Eigen::Map<const Eigen::Vector3d> p(points.point(i));
+    int members[2] = {0, 0};
+    faces.centroid_offset[0].setZero();
+    faces.centroid_offset[1].setZero();
+    for (int j = 0; j < count; ++j) {
+        if (side[j] == kNeitherFace) continue;
+        faces.centroid_offset[side[j]] += Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - p;
+        ++members[side[j]];
+    }
+    for (int f = 0; f < 2; ++f) faces.centroid_offset[f] /= members[f];
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (int j = 0; j < count; ++j) {
+        if (side[j] == kNeitherFace) continue;
+        const Eigen::Vector3d d =
+            Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - p - faces.centroid_offset[side[j]];
+        scatter.noalias() += d * d.transpose();
+    }
+    const int m = members[0] + members[1];
+    solver.computeDirect(scatter / m);
+    const Eigen::Vector3d& eigenvalues = solver.eigenvalues();
+    if (!(eigenvalues(1) > kMinPlanarity * eigenvalues(2))) return false;
+    faces.normal = solver.eigenvectors().col(0);
+    faces.sigma_sq = std::max(eigenvalues(0), 0.0) * m / std::max(m - 4, 1);
+    return true;
 }
 
 }  // namespace
@@ -165,46 +203,58 @@ FacesLook ontoThinPartFace(PointsView points, std::size_t i, const std::uint32_t
     }
     side.assign(count, 0);
     for (int j = low; j < count; ++j) side[heights[j].second] = 1;
-    std::pair<LocalPlane, double> faces[2];
+    ParallelFaces faces;
+    std::vector<double>& off = scratch.off;
+    std::vector<double>& sorted_off = scratch.sorted_off;
+    off.resize(count);
     for (int refit = 0;; ++refit) {
         const int upper = static_cast<int>(std::count(side.begin(), side.end(), 1));
-        if (upper < fewest || count - upper < fewest) return FacesLook::NoFaces;
-        for (std::uint8_t f = 0; f < 2; ++f)
-            faces[f] = sidePlane(points, i, neighbors, count, side, f, scratch.members, solver);
-        if (std::isnan(surfaceVariation(faces[0].first)) || std::isnan(surfaceVariation(faces[1].first)))
-            return FacesLook::NoFaces;
+        const int lower = static_cast<int>(std::count(side.begin(), side.end(), 0));
+        if (upper < fewest || lower < fewest) return FacesLook::NoFaces;
+        if (!fitParallelFaces(points, i, neighbors, count, side, solver, faces)) return FacesLook::NoFaces;
         if (refit == kFacesRefits) break;
-        bool changed = false;
+        // Each neighbour to the nearer face, or to neither beyond kFacesTrimSpreads robust σ of them all.
+        std::vector<std::uint8_t>& nearer = scratch.nearer;
+        nearer.resize(count);
         for (int j = 0; j < count; ++j) {
             const Eigen::Vector3d q = Eigen::Map<const Eigen::Vector3d>(points.point(neighbors[j])) - p;
-            const double off_lower = std::abs((q - faces[0].first.centroid_offset).dot(faces[0].first.normal));
-            const double off_upper = std::abs((q - faces[1].first.centroid_offset).dot(faces[1].first.normal));
-            const std::uint8_t nearer = off_upper < off_lower ? 1 : 0;
-            changed = changed || nearer != side[j];
-            side[j] = nearer;
+            const double off_lower = std::abs((q - faces.centroid_offset[0]).dot(faces.normal));
+            const double off_upper = std::abs((q - faces.centroid_offset[1]).dot(faces.normal));
+            nearer[j] = off_upper < off_lower ? 1 : 0;
+            off[j] = std::min(off_lower, off_upper);
+        }
+        sorted_off.assign(off.begin(), off.end());
+        const double limit = kFacesTrimSpreads * kMadToSigma * medianOf(sorted_off);
+        bool changed = false;
+        for (int j = 0; j < count; ++j) {
+            const std::uint8_t now = off[j] > limit ? kNeitherFace : nearer[j];
+            changed = changed || now != side[j];
+            side[j] = now;
         }
         if (!changed) break;
     }
-    const LocalPlane& lower = faces[0].first;
-    const LocalPlane& upper = faces[1].first;
-    const double cosine = lower.normal.dot(upper.normal);
-    if (!(std::abs(cosine) >= kSheetMinCosine)) return FacesLook::NoFaces;
-    const Eigen::Vector3d across = (cosine < 0.0 ? -lower.normal : lower.normal) + upper.normal;
-    const double apart = std::abs((upper.centroid_offset - lower.centroid_offset).dot(across.normalized()));
-    const double sigma = std::sqrt(std::max(faces[0].second, faces[1].second));
+    // The faces are parallel each on its own too.
+    const LocalPlane lower = sidePlane(points, i, neighbors, count, side, 0, scratch.members, solver);
+    const LocalPlane upper = sidePlane(points, i, neighbors, count, side, 1, scratch.members, solver);
+    if (std::isnan(surfaceVariation(lower)) || std::isnan(surfaceVariation(upper)) ||
+        !(std::abs(lower.normal.dot(upper.normal)) >= kSheetMinCosine))
+        return FacesLook::NoFaces;
+    const double sigma = std::sqrt(faces.sigma_sq);
+    const double apart = std::abs((faces.centroid_offset[1] - faces.centroid_offset[0]).dot(faces.normal));
     if (!(apart > kFacesApartSigmas * sigma)) return FacesLook::NoFaces;
     // The point's own fit crosses both faces, or it decides.
     const int fitted_upper = static_cast<int>(std::count(side.begin(), side.begin() + fitted, 1));
-    if (fitted_upper == 0 || fitted_upper == fitted) return FacesLook::NoFaces;
+    const int fitted_lower = static_cast<int>(std::count(side.begin(), side.begin() + fitted, 0));
+    if (fitted_upper == 0 || fitted_lower == 0) return FacesLook::NoFaces;
     // (p − p̄)·n from each face; the nearer decides.
-    const double off[2] = {-lower.centroid_offset.dot(lower.normal), -upper.centroid_offset.dot(upper.normal)};
-    const int nearer = std::abs(off[1]) < std::abs(off[0]) ? 1 : 0;
+    const double from[2] = {-faces.centroid_offset[0].dot(faces.normal), -faces.centroid_offset[1].dot(faces.normal)};
+    const int nearer = std::abs(from[1]) < std::abs(from[0]) ? 1 : 0;
     Eigen::Map<Eigen::Vector3d> moved(out);
-    if (!(std::abs(off[nearer]) > min_deviation_sigmas * std::sqrt(faces[nearer].second))) {
+    if (!(std::abs(from[nearer]) > min_deviation_sigmas * sigma)) {
         moved = p;
         return FacesLook::Stays;
     }
-    moved = p - off[nearer] * faces[nearer].first.normal;
+    moved = p - from[nearer] * faces.normal;
     return FacesLook::Moves;
 }
 

@@ -302,19 +302,24 @@ bool ontoNearerSheet(PointsView points, std::size_t i, const std::uint32_t* neig
 
 // The faces of a thin part seen from a point its fit moves: its neighbours split in two by their heights along their
 // plane's normal (the split with the least squared deviation from the two means, each side at least kSheetMinPoints and
-// kSheetMinShare of them), then each neighbour given to the nearer of the two sides' planes until none changes side
-// (at most kFacesRefits times), are the two faces when those planes are at most 15° apart (kSheetMinCosine) and
-// kFacesApartSigmas of the larger of their residual σ (√(λ0 m / (m − 3))) apart. They decide where the point's own fit
-// crosses both (reads neighbours of each): a plate thinner than its sample spacing has both faces in every
-// neighbourhood, and such fits move points of either face towards the middle. Chosen on benchmarks/stage2.py's clouds
-// of seed 11 with a throwaway numpy model (3, 4, 5 and 6 σ; refits 0 and 3; the crossing by 0–3 neighbours of each
-// face): the plate at 5 000 samples (0.9 spacings thick, noise 0.1) brought its attached outliers from 1.80 to 0.92 σ
-// and its inliers' p90 from 1.72 to 1.67 σ; at 4 σ and below the bunny's and cow's attached outliers came back less
-// well, and without the crossing the thicker plate's (30 000 samples) inliers stayed noisier; scanner scans (facade medium 1, street
-// coarse 2, objects medium 8, airborne medium 8) changed 1–60 points, one surface point more than 1 σ farther;
-// held out: seed 12.
+// kSheetMinShare of them), fitted as two parallel planes (one normal, of both sides' pooled scatter), then each
+// neighbour given to the nearer plane, or to neither when farther than kFacesTrimSpreads robust σ (of all the
+// neighbours' distances to their nearer plane), until none changes (at most kFacesRefits times). They are the two faces
+// when each side's own plane is within 15° of the other's (kSheetMinCosine) and the planes lie kFacesApartSigmas of
+// their residual σ (√(λ0 m / (m − 4))) apart. They decide where the point's own fit crosses both (reads neighbours of
+// each): a plate thinner than its sample spacing has both faces in every neighbourhood, and such fits move points of
+// either face towards the middle.
+// Chosen on benchmarks/stage2.py's clouds of seed 11 with a throwaway numpy model: at first (3, 4, 5 and 6 σ; refits 0
+// and 3; the crossing by 0–3 neighbours of each face) each face its own plane and σ: the plate at 5 000 samples (0.9
+// spacings thick, noise 0.1) brought its attached outliers from 1.80 to 0.92 σ and its inliers' p90 from 1.72 to
+// 1.67 σ; at 4 σ and below the bunny's and cow's attached outliers came back less well, and without the crossing the
+// thicker plate's (30 000 samples) inliers stayed noisier. An attached outlier or two between the faces tilted one face
+// and widened its σ, so the faces looked closer than 5 σ: the parallel planes and the trim (0, 2.5, 3 and 4 spreads)
+// took that plate to 0.72 σ and p90 1.65 (0.84 and 1.66 parallel only; 3 per-face trimmed planes brought the bunny at
+// 5 000 samples and noise 0.3 from 1.42 to 1.54 σ). Held out: seed 12.
 constexpr double kFacesApartSigmas = 5.0;
 constexpr int kFacesRefits = 3;
+constexpr double kFacesTrimSpreads = 3.0;
 
 /// What a thin part's faces (see kFacesApartSigmas) make of a point its own fit moves.
 enum class FacesLook {
@@ -326,8 +331,11 @@ enum class FacesLook {
 /// One thread's buffers for ontoThinPartFace.
 struct FacesScratch {
     std::vector<std::pair<double, std::uint32_t>> heights;  ///< (height, neighbour's rank)
-    std::vector<std::uint8_t> side;                         ///< by neighbour's rank: 1 on the upper face
-    std::vector<std::uint32_t> members;                     ///< one face's neighbours
+    std::vector<std::uint8_t> side;      ///< by neighbour's rank: 0 on the lower face, 1 on the upper, 2 on neither
+    std::vector<std::uint8_t> nearer;    ///< by neighbour's rank: the face it lies nearer
+    std::vector<double> off;             ///< by neighbour's rank: its distance to that face
+    std::vector<double> sorted_off;      ///< off, reordered for its median
+    std::vector<std::uint32_t> members;  ///< one face's neighbours
 };
 
 /// Stage 2's look at the faces of a thin part around point \p i, over its \p count sorted \p neighbors, the first

@@ -78,7 +78,7 @@ bool linearStart(const Sample& s, Eigen::Vector3d& station) {
         for (std::size_t i = 0; i < m; ++i)
             residual[i] = std::abs(row(i).dot(solution) - s.offset[i].squaredNorm()) / s.gap_sq[i];
         std::vector<double> copy(residual);
-        const double robust_scale = 1.4826 * detail::medianOf(copy);
+        const double robust_scale = detail::kMadToSigma * detail::medianOf(copy);
         for (std::size_t i = 0; i < m; ++i)
             weight[i] = robust_scale > 0.0 ? 1.0 / std::max(1.0, residual[i] / robust_scale) : 1.0;
     }

@@ -365,8 +365,9 @@ struct PlaneParams {
     /// outlier pushed into it, which neither face's fit saw), it moves onto the nearer sheet's plane if it lies off
     /// it by more than min_deviation_sigmas of the sheet's σ (detail::ontoNearerSheet). Points at edges, with no such
     /// gap among their neighbours' heights, stay. And a point its own fit moves, when that fit crosses both faces of
-    /// a thin part around it (a plate thinner than its spacing has both in every neighbourhood), stays on the nearer
-    /// face or moves onto it (detail::ontoThinPartFace). false: neither look, as in the paper.
+    /// a thin part around it (a plate thinner than its spacing has both in every neighbourhood; two parallel planes,
+    /// outliers between them set aside), stays on the nearer face or moves onto it (detail::ontoThinPartFace).
+    /// false: neither look, as in the paper.
     bool thin_parts = true;
     /// A point its own fit leaves in place (within min_deviation_sigmas of its surface) is also checked against
     /// its k nearest neighbours' surfaces, those at least as smooth as its own that reach over its footprint: when
