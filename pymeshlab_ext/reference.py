@@ -41,6 +41,7 @@ _RAY_CHUNK = 20000  # points per chunk of the first-order test (its arrays hold 
 LINE_NEIGHBORS, LINE_DEGREES, LINE_SIDE_MEMBERS, LINE_SIGHT_DEGREES = 10, 5.0, 2, 20.0  # kLine… in pco/types.h
 VOLUME_VARIATION, VOLUME_REMOVED_SHARE = 0.1, 0.1  # kVolume…
 INSIDE_VOLUME_REMOVED_SHARE, INSIDE_VOLUME_SIGMAS, INSIDE_VOLUME_GAP_RATIO = 0.2, 1.0, 1.25  # kInsideVolume…
+NEAR_SIDE_STEPS, NEAR_SIDE_SIGMAS, NEAR_SIDE_REMOVED_SHARE, NEAR_SIDE_KEPT_GAP_RATIO = 3.0, 2.0, 0.4, 3.0  # kNearSide…
 STRAY_COMPANY_SHARE, STRAY_COMPANY_VARIATION, STRAY_COMPANY_ROUNDS = 0.3, 0.05, 2  # kStrayCompany…
 DENSE_SURFACE_CANDIDATE = 1.0 - np.exp(-2.0)  # see kDenseSurfaceCandidate and the rest in pco/types.h
 DENSE_SURFACE_FLATNESS = 0.02
@@ -577,6 +578,47 @@ def _uncontinued_by_rays(pts, viewpoint, distance, step) -> np.ndarray:
     return seen & ~continued
 
 
+def _near_side_of_kept(pts, dist, idx, removed, chosen, viewpoint, step) -> np.ndarray:
+    """Whether each ``chosen`` point lies on the near side of a volume of kept points seen from ``viewpoint``
+    (pco::kNearSide…): none of its ``VEIL_RAY_NEIGHBORS`` nearest rays within ``VEIL_CONTINUATION_STEPS`` angular
+    ``step`` s (at least two) returns more than ``NEAR_SIDE_STEPS`` steps (times its range) nearer; its neighbours
+    (``dist``, ``idx``) have their centroid beyond it along its ray and it within ``NEAR_SIDE_SIGMAS`` of their spread
+    across the ray; fewer than ``NEAR_SIDE_REMOVED_SHARE`` of them are ``removed``; and its gap to the nearest is at
+    most ``INSIDE_VOLUME_GAP_RATIO`` times the median of their spacings, to the nearest kept one at most
+    ``NEAR_SIDE_KEPT_GAP_RATIO`` times."""
+    out = np.zeros(len(chosen), dtype=bool)
+    count = min(VEIL_RAY_NEIGHBORS, len(pts) - 1)
+    if len(chosen) == 0 or count < 2:
+        return out
+    viewpoint = np.asarray(viewpoint, dtype=np.float64)
+    distance = np.linalg.norm(pts - viewpoint, axis=1)
+    seen = distance > 0
+    rays = np.where(seen[:, None], (pts - viewpoint) / np.where(seen, distance, 1.0)[:, None], 0.0)
+    chord, adjacent = neighbors(rays, count)
+    chord, adjacent = chord[chosen], adjacent[chosen]
+    usable = (chord <= VEIL_CONTINUATION_STEPS * step) & seen[adjacent]
+    range_ = distance[chosen]
+    hidden = (usable & (distance[adjacent] < (range_ - NEAR_SIDE_STEPS * step * range_)[:, None])).any(axis=1)
+    around, gaps = idx[chosen], dist[chosen]
+    k = around.shape[1]
+    typical = np.median(_spacing(dist, idx)[around], axis=1)
+    kept = ~removed[around]
+    kept_gap = np.where(kept.any(axis=1), gaps[np.arange(len(chosen)), kept.argmax(axis=1)], np.inf)
+    offsets = pts[around] - pts[chosen][:, None, :]
+    mean = offsets.mean(axis=1)
+    ray = rays[chosen]
+    across = offsets - np.einsum("nki,ni->nk", offsets, ray)[:, :, None] * ray[:, None, :]
+    centred = across - across.mean(axis=1)[:, None, :]
+    spread, axes = np.linalg.eigh(np.einsum("nki,nkj->nij", centred, centred) / k)
+    along = np.einsum("nij,ni->nj", axes, across.mean(axis=1))
+    out[:] = (seen[chosen] & (usable.sum(axis=1) >= 2) & ~hidden
+              & (removed[around].sum(axis=1) < NEAR_SIDE_REMOVED_SHARE * k)
+              & (gaps[:, 0] <= INSIDE_VOLUME_GAP_RATIO * typical) & (kept_gap <= NEAR_SIDE_KEPT_GAP_RATIO * typical)
+              & (np.einsum("ni,ni->n", mean, ray) > 0)
+              & np.all(along[:, 1:] ** 2 <= NEAR_SIDE_SIGMAS ** 2 * spread[:, 1:], axis=1))
+    return out
+
+
 def estimate_viewpoint(points) -> dict:
     """The station of a single-station scan, from its sampling: ``found``, ``position``, ``spread`` (median
     absolute deviation of log(nearest gap / range)) and ``range_ratio`` (90th over 10th percentile of the
@@ -719,8 +761,16 @@ def select_outliers(points, k_neighbors: int = 50, density_scale: str = "surroun
                 if len(pts) and min_component_size > 0 else np.zeros(len(pts), dtype=bool))
     strays = (among_strays(pts, pro, threshold, structure, k_neighbors, viewpoint, min_component_size)
               if density_scale == "surroundings" else np.zeros(len(pro), dtype=bool))
-    reasons = np.select([structure, pro >= threshold, np.zeros_like(structure) if veil is None else veil, strays,
-                         detached], [0, 1, 3, 4, 2], 0)
+    def reasons_of(structure):
+        return np.select([structure, pro >= threshold, np.zeros_like(structure) if veil is None else veil, strays,
+                          detached], [0, 1, 3, 4, 2], 0)
+
+    reasons = reasons_of(structure)
+    if viewpoint is not None and density_scale == "surroundings" and len(pts):
+        candidates = np.flatnonzero((reasons != 0) & (reasons != 4))
+        structure = structure.copy()
+        structure[candidates] = _near_side_of_kept(pts, dist, idx, reasons != 0, candidates, viewpoint, step)
+        reasons = reasons_of(structure)
     return {"pro": pro, "detached": detached, "veil": veil, "angular_step": step, "structure": structure,
             "among_strays": strays,
             "threshold": threshold, "reasons": reasons, "selected": reasons != 0}

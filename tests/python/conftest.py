@@ -121,3 +121,45 @@ def scan_with_veil() -> tuple[np.ndarray, np.ndarray]:
     t = np.where(mixed, near + rng.uniform(0.15, 0.85, azimuth.shape) * (far - near), np.where(azimuth >= 0, near, far))
     t = t + rng.normal(0.0, 0.002, azimuth.shape)
     return (rays * t[..., None]).reshape(-1, 3), mixed.ravel()
+
+
+def canopy_before_wall() -> tuple[np.ndarray, np.ndarray]:
+    """``(points, labels)``: rays from the origin 0.004 rad apart onto a crown of 250 leaves (discs 10 cm across,
+    randomly turned) filling a ball of 1 m radius 8 away, and a wall 12 away behind it; 2 mm of range noise; at
+    depth edges (a range jump over 0.5) half the pixels are mixed, at a random range between the two surfaces.
+    Labels: 0 leaf, 1 wall, 2 mixed pixel."""
+    rng = np.random.default_rng(31)
+    azimuth, elevation = np.meshgrid(np.arange(-0.2, 0.2, 0.004), np.arange(-0.2, 0.2, 0.004))
+    rays = np.stack([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)],
+                    axis=-1).reshape(-1, 3)
+    centre = np.array([8.0, 0.0, 0.0])
+    direction = rng.normal(size=(250, 3))
+    leaves = centre + direction / np.linalg.norm(direction, axis=1, keepdims=True) * rng.random((250, 1)) ** (1 / 3)
+    normals = rng.normal(size=(250, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    t = 12.0 / rays[:, 0]  # the wall
+    label = np.ones(len(rays), np.int64)
+    for begin in range(0, len(rays), 2000):
+        chunk = rays[begin:begin + 2000]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            hit = (leaves * normals).sum(axis=1) / (chunk @ normals.T)
+        on = (hit > 0) & (np.linalg.norm(chunk[:, None, :] * hit[..., None] - leaves, axis=2) <= 0.05)
+        nearest = np.where(on, hit, np.inf).min(axis=1)
+        leaf = nearest < t[begin:begin + 2000]
+        t[begin:begin + 2000] = np.where(leaf, nearest, t[begin:begin + 2000])
+        label[begin:begin + 2000][leaf] = 0
+    grid = t.reshape(azimuth.shape)
+    edge = np.zeros(azimuth.shape, bool)
+    other = np.zeros(azimuth.shape)
+    for axis in (0, 1):
+        for shift in (1, -1):
+            beside = np.roll(grid, shift, axis=axis)
+            jump = np.abs(beside - grid) > 0.5
+            other = np.where(jump & ~edge, beside, other)
+            edge |= jump
+    mixed = (edge & (rng.random(azimuth.shape) < 0.5)).ravel()
+    near, far = np.minimum(t, other.ravel()), np.maximum(t, other.ravel())
+    t = np.where(mixed, near + rng.uniform(0.15, 0.85, len(t)) * (far - near), t)
+    label[mixed] = 2
+    t = t + rng.normal(0.0, 0.002, len(t))
+    return rays * t[:, None], label

@@ -6,7 +6,7 @@ import pytest
 
 from pymeshlab_ext import pipelines, reference as ref
 
-from conftest import (ground_with_crowns, random_plane_with_strays, scan_with_veil, sphere_with_dense_cap,
+from conftest import (canopy_before_wall, ground_with_crowns, random_plane_with_strays, scan_with_veil, sphere_with_dense_cap,
                       station_scan, strays_over_plane)
 
 
@@ -190,6 +190,17 @@ def test_a_mixed_pixel_no_adjacent_ray_continues_is_a_veil_point_among_others(mo
     monkeypatch.setattr(ref, "VEIL_RAY_FLATNESS", -1.0)  # without the nearest rays' test
     before, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
     assert veil[mixed].mean() >= before[mixed].mean() + 0.05, (veil[mixed].mean(), before[mixed].mean())  # 172 of 196, 157
+
+
+def test_a_crowns_front_leaves_stay_where_nothing_lies_before_them(monkeypatch):
+    points, labels = canopy_before_wall()
+    leaves, mixed = labels == 0, labels == 2
+    removed = ref.select_outliers(points, viewpoint=[0.0, 0.0, 0.0])["reasons"] != 0
+    monkeypatch.setattr(ref, "NEAR_SIDE_REMOVED_SHARE", 0.0)  # without the near side test
+    before = ref.select_outliers(points, viewpoint=[0.0, 0.0, 0.0])["reasons"] != 0
+    assert removed[leaves].sum() <= 0.5 * before[leaves].sum(), (removed[leaves].sum(), before[leaves].sum())  # 17, 41
+    assert removed[mixed].sum() >= before[mixed].sum() - 3  # 175 of 880 against 176: a mixed pixel has its nearer
+    assert not removed[labels == 1].any()                   # surface on an adjacent ray
 
 
 def test_the_station_of_a_scan_is_estimated_and_evenly_sampled_clouds_have_none():

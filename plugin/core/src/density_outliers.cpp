@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <string>
 
 #include <Eigen/Eigenvalues>
@@ -268,22 +269,40 @@ void withNearest(const KnnIndex& index, const std::vector<std::uint32_t>& points
     }
 }
 
-/// Of the positions \p wanted, those seen from \p viewpoint that no adjacent ray continues (kVeilRay…): of their
+/// Each point's ray (the unit vector from the viewpoint; 0 at the viewpoint itself) and range, by position, and an
+/// index of the rays, whose caller's indices are the points' positions: a point's adjacent rays are its nearest.
+struct SightLines {
+    SightLines(PointsView points, const std::array<double, 3>& viewpoint)
+        : range(points.size), rays(raysFrom(points, viewpoint, range)), index(PointsView{rays.data(), points.size}) {}
+    std::vector<double> range;
+    std::vector<double> rays;
+    KnnIndex index;
+
+private:
+    static std::vector<double> raysFrom(PointsView points, const std::array<double, 3>& viewpoint,
+                                        std::vector<double>& range) {
+        std::vector<double> rays(3 * points.size, 0.0);
+        for (std::size_t s = 0; s < points.size; ++s) {
+            range[s] = distance(points.point(s), viewpoint.data());
+            if (range[s] > 0.0)
+                for (int c = 0; c < 3; ++c) rays[3 * s + c] = (points.point(s)[c] - viewpoint[c]) / range[s];
+        }
+        return rays;
+    }
+};
+
+/// Of the positions \p wanted, those seen from the \p sight lines' viewpoint that no adjacent ray continues (kVeilRay…): of their
 /// kVeilRayNeighbors nearest rays within kVeilContinuationSteps angular \p step s, none returns within
 /// kVeilRayRangeSteps steps of their range, flat or in a straight line with the next ray beyond. Only the wanted
 /// points' rays and their adjacent rays' are searched.
-std::vector<std::uint32_t> uncontinuedByRays(PointsView points, const std::array<double, 3>& viewpoint, double step,
+std::vector<std::uint32_t> uncontinuedByRays(const SightLines& sight, double step,
                                              const std::vector<std::uint32_t>& wanted, int threads) {
-    const std::size_t n = points.size;
+    const std::size_t n = sight.range.size();
     const int count = static_cast<int>(std::min<std::size_t>(kVeilRayNeighbors, n > 0 ? n - 1 : 0));
     if (count < 1 || wanted.empty()) return {};
-    std::vector<double> rays(3 * n, 0.0), range(n);
-    for (std::size_t s = 0; s < n; ++s) {
-        range[s] = distance(points.point(s), viewpoint.data());
-        if (range[s] > 0.0)
-            for (int c = 0; c < 3; ++c) rays[3 * s + c] = (points.point(s)[c] - viewpoint[c]) / range[s];
-    }
-    const KnnIndex ray_index(PointsView{rays.data(), n});  // its caller's indices are the points' positions
+    const std::vector<double>& rays = sight.rays;
+    const std::vector<double>& range = sight.range;
+    const KnnIndex& ray_index = sight.index;
     // The usable adjacent rays (seen, within reach) of the points searched, nearest first, a row each (kNoRay after
     // the last); row_of maps a position to its row.
     constexpr std::uint32_t kNoRay = std::numeric_limits<std::uint32_t>::max();
@@ -348,13 +367,13 @@ std::vector<std::uint32_t> uncontinuedByRays(PointsView points, const std::array
     return uncontinued;
 }
 
-/// DensityResult::veil by position, from what each point looks like from the scanner (\p seen) at \p viewpoint and
+/// DensityResult::veil by position, from what each point looks like from the scanner (\p seen) along its \p sight line and
 /// the cloud's angular \p step: a range gap over kVeilRatio steps (kVeilSheetRatio on a sheet along the line of
 /// sight), or over kVeilUncontinuedRatio steps where no neighbour continues the point and it and its \p k
 /// nearest neighbours lie nearly on a sheet or a line (kVeilUncontinuedFlatness), or, lying flatter
 /// (kVeilRayFlatness), where no adjacent ray continues it either (uncontinuedByRays).
 std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<SeenFromScanner>& seen,
-                                     const std::array<double, 3>& viewpoint, double step, int k, int threads) {
+                                     const SightLines& sight, double step, int k, int threads) {
     const std::size_t n = seen.size();
     std::vector<std::uint8_t> veil(n), by_neighbours(n);  // by_neighbours: no neighbour in space continues it
     std::vector<std::uint32_t> gapped;  // not veil by its range gap, but over kVeilUncontinuedRatio steps of it
@@ -368,7 +387,7 @@ std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<Se
     const PointsView points = index.orderedPoints();
     // Those no adjacent ray continues either take the flatter bound; a point flat enough for that is flat enough
     // for kVeilUncontinuedFlatness, so the ones no neighbour continues need no rays. One search for both.
-    std::vector<std::uint32_t> by_flatness = uncontinuedByRays(points, viewpoint, step, gapped, threads);
+    std::vector<std::uint32_t> by_flatness = uncontinuedByRays(sight, step, gapped, threads);
     for (std::size_t s = 0; s < n; ++s)
         if (by_neighbours[s]) by_flatness.push_back(static_cast<std::uint32_t>(s));
     withNearest(index, by_flatness, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
@@ -444,6 +463,66 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
         structure[s] = endsLine(index, s, found, got, viewpoint, margin, margin.empty() ? nullptr : &exact[s]);
     });
     return structure;
+}
+
+/// Which of the \p candidates (positions) lie on the near side of a volume of kept points seen along their \p sight
+/// lines (kNearSide…), given which points are \p removed, their \p spacing and the angular \p step: a flag by position.
+std::vector<std::uint8_t> onNearSideOfKept(const KnnIndex& index, const SightLines& sight, double step,
+                                           const std::vector<std::uint8_t>& removed,
+                                           const std::vector<std::uint32_t>& candidates,
+                                           const std::vector<double>& spacing, int k, int threads) {
+    const PointsView points = index.orderedPoints();
+    const std::size_t n = removed.size();
+    std::vector<std::uint8_t> near_side(n, 0);
+    const int rays = static_cast<int>(std::min<std::size_t>(kVeilRayNeighbors, n > 0 ? n - 1 : 0));
+    const double reach_sq = kVeilContinuationSteps * step * kVeilContinuationSteps * step;
+    // Nothing in front: at least two adjacent rays, none returning more than kNearSideSteps steps nearer.
+    std::vector<std::uint32_t> unhidden;
+    {
+        std::vector<std::uint32_t> found(rays), scratch(rays + 1);
+        std::vector<double> dist_sq(rays), scratch_sq(rays + 1);
+        for (const std::uint32_t s : candidates) {
+            const double range = sight.range[s];
+            if (!(range > 0.0) || rays < 2) continue;
+            const int got = sight.index.neighborsOf(s, rays, found.data(), dist_sq.data(), scratch.data(),
+                                                    scratch_sq.data());
+            int adjacent = 0;
+            bool hidden = false;
+            for (int j = 0; j < got; ++j) {
+                if (!(dist_sq[j] <= reach_sq) || !(sight.range[found[j]] > 0.0)) continue;
+                ++adjacent;
+                hidden = hidden || sight.range[found[j]] < range - kNearSideSteps * step * range;
+            }
+            if (adjacent >= 2 && !hidden) unhidden.push_back(s);
+        }
+    }
+    withNearest(index, unhidden, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double* dist_sq, int got) {
+        if (got < 1) return;
+        int gone = 0;
+        double kept_gap = std::numeric_limits<double>::infinity();
+        std::vector<double> around(got);
+        for (int j = 0; j < got; ++j) {
+            gone += removed[found[j]];
+            if (!removed[found[j]] && !std::isfinite(kept_gap)) kept_gap = std::sqrt(dist_sq[j]);
+            around[j] = spacing[found[j]];
+        }
+        if (!(gone < kNearSideRemovedShare * got)) return;
+        const double typical = detail::medianOf(around);
+        if (!(std::sqrt(dist_sq[0]) <= kInsideVolumeGapRatio * typical && kept_gap <= kNearSideKeptGapRatio * typical))
+            return;
+        const Eigen::Map<const Eigen::Vector3d> ray(&sight.rays[3 * s]);
+        Eigen::Vector3d mean;  // from s to the centroid
+        const Eigen::Matrix3d scatter = scatterAbout(points, found, got, Eigen::Map<const Eigen::Vector3d>(points.point(s)), mean);
+        if (!(mean.dot(ray) > 0.0)) return;
+        // Across the ray: the spread and the centroid's offset projected on the plane square to it.
+        const Eigen::Matrix3d across = Eigen::Matrix3d::Identity() - ray * ray.transpose();
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(across * scatter * across / static_cast<double>(got));
+        const Eigen::Vector3d offset = solver.eigenvectors().transpose() * (across * mean);
+        for (int axis = 1; axis < 3; ++axis)
+            if (offset(axis) * offset(axis) > kNearSideSigmas * kNearSideSigmas * solver.eigenvalues()(axis)) return;
+        near_side[s] = 1;
+    });
+    return near_side;
 }
 
 /// DensityResult::among_strays by position: which of the \p scored points (empty: all) that their density keeps
@@ -1143,12 +1222,14 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
         has_row[s] = visitor.measured(s);
         scored[s] = visitor.wanted(s);
     }
+    std::unique_ptr<SightLines> sight;
     if (params.use_viewpoint) {
         // Serial, so that the step does not depend on the thread count.
         std::vector<double> spacings(n);
         for (std::size_t s = 0; s < n; ++s) spacings[s] = visitor.seen[s].spacing;
         out.density.angular_step = detail::medianOf(spacings);
-        out.density.veil = veilPoints(index, visitor.seen, params.viewpoint, out.density.angular_step, k, threads);
+        sight = std::make_unique<SightLines>(points, params.viewpoint);
+        out.density.veil = veilPoints(index, visitor.seen, *sight, out.density.angular_step, k, threads);
     }
     // In a window, by position: whether dense (below) is the whole cloud's, its pro and structure test both.
     std::vector<std::uint8_t>& dense_exact = visitor.pro_exact;
@@ -1178,6 +1259,19 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
                                                dense_exact, components.exact, company_exact, company_unseen);
     out.density.detached = params.min_component_size > 0 ? std::move(components.detached) : std::vector<std::uint8_t>(n, 0);
     out.density.largest_component = components.largest;
+    if (sight && !out.density.structure.empty()) {
+        // What the rules above remove, and which of it (not the strays) may lie on the near side of kept points.
+        const std::vector<OutlierReason> reasons = outlierReasons(out.density, out.threshold);
+        std::vector<std::uint8_t> removed(n);
+        std::vector<std::uint32_t> candidates;
+        for (std::size_t s = 0; s < n; ++s) {
+            removed[s] = reasons[s] != OutlierReason::Kept;
+            if (removed[s] && reasons[s] != OutlierReason::AmongStrays) candidates.push_back(static_cast<std::uint32_t>(s));
+        }
+        const std::vector<std::uint8_t> near_side =
+            onNearSideOfKept(index, *sight, out.density.angular_step, removed, candidates, visitor.spacing, k, threads);
+        for (std::size_t s = 0; s < n; ++s) out.density.structure[s] = out.density.structure[s] || near_side[s];
+    }
     if (margin) {
         out.density.pro_exact.assign(n, 0);
         out.density.group_exact.assign(n, 1);

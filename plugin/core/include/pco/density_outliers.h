@@ -26,7 +26,8 @@ struct DensityResult {
     std::vector<std::uint8_t> veil;
     double angular_step = 0.0;
     /// 1 where a point that the δ stage 1 applied or the veil test would remove is kept as part of a line
-    /// (kLineNeighbors) or lies inside a volume of kept points (kVolumeVariation); 0 elsewhere, and
+    /// (kLineNeighbors) or lies inside a volume of kept points (kVolumeVariation), or, with a viewpoint, one that
+    /// those or its small group would remove lies on the near side of such a volume (kNearSideSteps); 0 elsewhere, and
     /// for points another δ would remove. Under DensityScale::Surroundings only (the others read the paper's
     /// Eq 4 alone): empty under the others.
     std::vector<std::uint8_t> structure;

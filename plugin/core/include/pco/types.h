@@ -230,6 +230,22 @@ constexpr double kVolumeRemovedShare = 0.1;
 constexpr double kInsideVolumeRemovedShare = 0.2;
 constexpr double kInsideVolumeSigmas = 1.0;
 constexpr double kInsideVolumeGapRatio = 1.25;
+/// With a viewpoint, a point that its density, the veil test or its small group would remove stays when it lies on
+/// the near side of a volume of kept points, seen from the scanner: none of its kVeilRayNeighbors nearest rays
+/// within kVeilContinuationSteps steps (at least two) returns more than kNearSideSteps steps (times its range)
+/// nearer, so nothing lies in front of it; its k neighbours' centroid lies beyond it along its ray, and across the
+/// ray it lies within kNearSideSigmas of their spread along each axis; fewer than kNearSideRemovedShare of them are
+/// removed; and its gap to the nearest is at most kInsideVolumeGapRatio times the median of their spacings, to the
+/// nearest kept one at most kNearSideKeptGapRatio times. A canopy's front leaves, hit by one to three rays, lie so.
+/// A mixed pixel has the nearer surface of its depth edge on an adjacent ray; dust and sky returns lie farther
+/// from the rest than its spacing, a blob's points nearer to one another than to anything kept. Chosen on facade
+/// fine 1 (a seen run) with a numpy model of the rule after stage 1, and checked on every terrestrial run of seeds
+/// 2–6, with the true position and the estimated one: it spared 486 surface points there (471 of the canopy) and
+/// 70 outliers (36 mixed pixels among the leaves, 26 others, 8 dust). Measured (benchmarks/RESULTS.md).
+constexpr double kNearSideSteps = 3.0;
+constexpr double kNearSideSigmas = 2.0;
+constexpr double kNearSideRemovedShare = 0.4;
+constexpr double kNearSideKeptGapRatio = 3.0;
 /// A group of fewer than kMinAttachedGroup points that stands apart (the graph links a lone point to nothing
 /// when it is none of its neighbours' nearest: one in a void of a random sampling, a coast point of a sparse
 /// ocean, a far object's silhouette point, a leaf or two of a canopy) stays when half its points lie inside a
