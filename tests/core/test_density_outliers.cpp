@@ -691,6 +691,75 @@ TEST(LocalDensity, WithAViewpointACanopysLeavesStay) {
     EXPECT_LE(100 * leaf_removed, leaf_points) << leaf_removed << " of " << leaf_points;
 }
 
+TEST(LocalDensity, WithAViewpointACrownsFrontLeavesStayWhereNothingLiesBeforeThem) {
+    // Rays 0.004 rad apart onto a crown of 250 leaves (discs of radius 0.05, randomly turned) filling a ball of
+    // radius 1 at 8, and a wall at 12; at depth edges (a range jump over 0.5) half the pixels mixed, at a random
+    // range between the two surfaces. Leaves hit once to three times on the crown's near side are sparse for the
+    // leaves around them; nothing lies before them on an adjacent ray, as the near surface does before a mixed pixel.
+    std::mt19937 rng(31);
+    std::normal_distribution<double> g(0.0, 1.0);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    struct Leaf { Eigen::Vector3d centre, normal; };
+    std::vector<Leaf> leaves;
+    for (int l = 0; l < 250; ++l) {
+        Eigen::Vector3d v(g(rng), g(rng), g(rng)), n(g(rng), g(rng), g(rng));
+        leaves.push_back({Eigen::Vector3d(8.0, 0.0, 0.0) + v.normalized() * std::cbrt(u(rng)), n.normalized()});
+    }
+    constexpr int kSide = 100;
+    std::vector<Eigen::Vector3d> rays;
+    std::vector<double> range;
+    std::vector<int> label;  // 0 leaf, 1 wall, 2 mixed pixel
+    for (int i = 0; i < kSide; ++i)
+        for (int j = 0; j < kSide; ++j) {
+            const double el = -0.2 + 0.004 * i, az = -0.2 + 0.004 * j;
+            const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+            double t = 12.0 / d.x();
+            int hit = 1;
+            for (const Leaf& leaf : leaves) {
+                const double along = leaf.normal.dot(d);
+                if (std::abs(along) < 1e-12) continue;
+                const double at = leaf.normal.dot(leaf.centre) / along;
+                if (at > 0.0 && at < t && (at * d - leaf.centre).norm() <= 0.05) {
+                    t = at;
+                    hit = 0;
+                }
+            }
+            rays.push_back(d);
+            range.push_back(t);
+            label.push_back(hit);
+        }
+    std::vector<double> xyz;
+    for (int i = 0; i < kSide; ++i)
+        for (int j = 0; j < kSide; ++j) {
+            const int c = i * kSide + j;
+            double t = range[c];
+            for (const int other : {c - kSide, c + kSide, c - 1, c + 1}) {
+                if (other < 0 || other >= kSide * kSide || (other % kSide != j && other / kSide != i)) continue;
+                if (std::abs(range[other] - range[c]) > 0.5 && label[c] != 2) {
+                    if (u(rng) < 0.5) {
+                        const double near = std::min(range[c], range[other]), far = std::max(range[c], range[other]);
+                        t = near + (0.15 + 0.7 * u(rng)) * (far - near);
+                        label[c] = 2;
+                    }
+                    break;
+                }
+            }
+            t += 0.002 * g(rng);
+            pco_test::append(xyz, t * rays[c].x(), t * rays[c].y(), t * rays[c].z());
+        }
+    DensityParams params;
+    params.use_viewpoint = true;
+    const Stage1Selection selection = selectOutliers(view(xyz), params, 0.0);
+    std::size_t removed[3] = {0, 0, 0}, count[3] = {0, 0, 0};
+    for (std::size_t i = 0; i < label.size(); ++i) {
+        ++count[label[i]];
+        removed[label[i]] += selection.reasons[i] != OutlierReason::Kept;
+    }
+    EXPECT_EQ(removed[1], 0u) << "of the wall's " << count[1];
+    EXPECT_LE(removed[0], 25u) << "of " << count[0] << " leaf returns";  // 18 of 465; 43 without the near side test
+    EXPECT_GE(removed[2], 170u) << "of " << count[2] << " mixed pixels";  // 176 of 807; 179 without
+}
+
 TEST(LocalDensity, StraysFarFromTheSurfaceGoWithTheirCompanyAndASurfaceAmongThemStays) {
     // A plane sampled 0.01 apart, 250 strays over a volume above it (as sparse around one another as around
     // the plane: far from it, their density alone keeps many), a blob of 12 among them and a small square patch

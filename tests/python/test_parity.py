@@ -11,8 +11,8 @@ import pytest
 from pymeshlab_ext import pipelines, reference as ref
 from pymeshlab_ext.pipelines import DENSITY_SCALE_NAMES
 
-from conftest import (SAMPLE_NAMES, canopy_before_wall, ground_with_crowns, load_sample, mesh_set, random_plane_with_strays,
-                      scan_with_veil, sphere_with_dense_cap, station_scan, strays_over_plane)
+from conftest import (SAMPLE_NAMES, canopy_before_wall, ground_with_crowns, load_sample, mesh_set,
+                      random_plane_with_strays, scan_with_veil, sphere_with_dense_cap, station_scan, strays_over_plane)
 
 
 def random_clouds():

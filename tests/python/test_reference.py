@@ -6,8 +6,8 @@ import pytest
 
 from pymeshlab_ext import pipelines, reference as ref
 
-from conftest import (canopy_before_wall, ground_with_crowns, random_plane_with_strays, scan_with_veil, sphere_with_dense_cap,
-                      station_scan, strays_over_plane)
+from conftest import (canopy_before_wall, ground_with_crowns, random_plane_with_strays, scan_with_veil,
+                      sphere_with_dense_cap, station_scan, strays_over_plane)
 
 
 def noisy_sphere(n, sigma, seed):

@@ -291,7 +291,8 @@ private:
     }
 };
 
-/// Of the positions \p wanted, those seen from the \p sight lines' viewpoint that no adjacent ray continues (kVeilRay…): of their
+/// Of the positions \p wanted, those seen from the \p sight lines' viewpoint that no adjacent ray continues
+/// (kVeilRay…): of their
 /// kVeilRayNeighbors nearest rays within kVeilContinuationSteps angular \p step s, none returns within
 /// kVeilRayRangeSteps steps of their range, flat or in a straight line with the next ray beyond. Only the wanted
 /// points' rays and their adjacent rays' are searched.
@@ -367,7 +368,8 @@ std::vector<std::uint32_t> uncontinuedByRays(const SightLines& sight, double ste
     return uncontinued;
 }
 
-/// DensityResult::veil by position, from what each point looks like from the scanner (\p seen) along its \p sight line and
+/// DensityResult::veil by position, from what each point looks like from the scanner (\p seen) along its \p sight
+/// line and
 /// the cloud's angular \p step: a range gap over kVeilRatio steps (kVeilSheetRatio on a sheet along the line of
 /// sight), or over kVeilUncontinuedRatio steps where no neighbour continues the point and it and its \p k
 /// nearest neighbours lie nearly on a sheet or a line (kVeilUncontinuedFlatness), or, lying flatter
@@ -466,7 +468,8 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
 }
 
 /// Which of the \p candidates (positions) lie on the near side of a volume of kept points seen along their \p sight
-/// lines (kNearSide…), given which points are \p removed, their \p spacing and the angular \p step: a flag by position.
+/// lines (kNearSide…), given which points are \p removed, their \p spacing and the angular \p step: a flag by
+/// position.
 std::vector<std::uint8_t> onNearSideOfKept(const KnnIndex& index, const SightLines& sight, double step,
                                            const std::vector<std::uint8_t>& removed,
                                            const std::vector<std::uint32_t>& candidates,
@@ -496,7 +499,8 @@ std::vector<std::uint8_t> onNearSideOfKept(const KnnIndex& index, const SightLin
             if (adjacent >= 2 && !hidden) unhidden.push_back(s);
         }
     }
-    withNearest(index, unhidden, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double* dist_sq, int got) {
+    withNearest(index, unhidden, k, threads,
+                [&](std::uint32_t s, std::uint32_t* found, const double* dist_sq, int got) {
         if (got < 1) return;
         int gone = 0;
         double kept_gap = std::numeric_limits<double>::infinity();
@@ -512,11 +516,13 @@ std::vector<std::uint8_t> onNearSideOfKept(const KnnIndex& index, const SightLin
             return;
         const Eigen::Map<const Eigen::Vector3d> ray(&sight.rays[3 * s]);
         Eigen::Vector3d mean;  // from s to the centroid
-        const Eigen::Matrix3d scatter = scatterAbout(points, found, got, Eigen::Map<const Eigen::Vector3d>(points.point(s)), mean);
+        const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
+        const Eigen::Matrix3d scatter = scatterAbout(points, found, got, p, mean);
         if (!(mean.dot(ray) > 0.0)) return;
         // Across the ray: the spread and the centroid's offset projected on the plane square to it.
         const Eigen::Matrix3d across = Eigen::Matrix3d::Identity() - ray * ray.transpose();
-        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(across * scatter * across / static_cast<double>(got));
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(across * scatter * across /
+                                                                    static_cast<double>(got));
         const Eigen::Vector3d offset = solver.eigenvectors().transpose() * (across * mean);
         for (int axis = 1; axis < 3; ++axis)
             if (offset(axis) * offset(axis) > kNearSideSigmas * kNearSideSigmas * solver.eigenvalues()(axis)) return;
@@ -1266,7 +1272,8 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
         std::vector<std::uint32_t> candidates;
         for (std::size_t s = 0; s < n; ++s) {
             removed[s] = reasons[s] != OutlierReason::Kept;
-            if (removed[s] && reasons[s] != OutlierReason::AmongStrays) candidates.push_back(static_cast<std::uint32_t>(s));
+            if (removed[s] && reasons[s] != OutlierReason::AmongStrays)
+                candidates.push_back(static_cast<std::uint32_t>(s));
         }
         const std::vector<std::uint8_t> near_side =
             onNearSideOfKept(index, *sight, out.density.angular_step, removed, candidates, visitor.spacing, k, threads);
