@@ -93,6 +93,39 @@ std::vector<std::size_t> flagged(const std::vector<std::uint8_t>& mask) {
     return out;
 }
 
+/// A leaf of a tree crown: a disc, randomly turned.
+struct Leaf {
+    Eigen::Vector3d centre, normal;
+};
+
+/// \p count leaves filling a ball of radius 1 around \p centre.
+std::vector<Leaf> crownOfLeaves(std::mt19937& rng, int count, const Eigen::Vector3d& centre) {
+    std::normal_distribution<double> g(0.0, 1.0);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::vector<Leaf> leaves;
+    for (int l = 0; l < count; ++l) {
+        Eigen::Vector3d v(g(rng), g(rng), g(rng)), n(g(rng), g(rng), g(rng));
+        leaves.push_back({centre + v.normalized() * std::cbrt(u(rng)), n.normalized()});
+    }
+    return leaves;
+}
+
+/// Whether the ray from the origin along \p d meets one of the \p leaves (discs of \p radius) nearer than \p t,
+/// which becomes the nearest such range.
+bool nearerLeaf(const std::vector<Leaf>& leaves, double radius, const Eigen::Vector3d& d, double& t) {
+    bool hit = false;
+    for (const Leaf& leaf : leaves) {
+        const double along = leaf.normal.dot(d);
+        if (std::abs(along) < 1e-9) continue;
+        const double at = leaf.normal.dot(leaf.centre) / along;
+        if (at > 0.0 && at < t && (at * d - leaf.centre).norm() <= radius) {
+            t = at;
+            hit = true;
+        }
+    }
+    return hit;
+}
+
 }  // namespace
 
 TEST(LocalDensity, FarPointsScoreHighestAndAreFlaggedWithTheNeighborhoodScale) {
@@ -641,14 +674,7 @@ TEST(LocalDensity, WithAViewpointACanopysLeavesStay) {
     // whose leaves, seen edge-on or alone between others at other ranges, the range test reads as veil points.
     const double step = pco_test::kStationStep;
     std::mt19937 rng(11);
-    std::normal_distribution<double> g(0.0, 1.0);
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    struct Leaf { Eigen::Vector3d centre, normal; };
-    std::vector<Leaf> leaves;
-    for (int l = 0; l < 3000; ++l) {
-        Eigen::Vector3d v(g(rng), g(rng), g(rng)), n(g(rng), g(rng), g(rng));
-        leaves.push_back({Eigen::Vector3d(10.0, 0.0, 0.0) + v.normalized() * std::cbrt(u(rng)), n.normalized()});
-    }
+    const std::vector<Leaf> leaves = crownOfLeaves(rng, 3000, Eigen::Vector3d(10.0, 0.0, 0.0));
     std::vector<double> xyz;
     std::vector<std::uint8_t> on_leaf;
     for (int i = -60; i <= 60; ++i)
@@ -656,16 +682,7 @@ TEST(LocalDensity, WithAViewpointACanopysLeavesStay) {
             const double az = i * step, el = j * step;
             const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
             double t = 15.0 / d.x();
-            bool leaf_hit = false;
-            for (const Leaf& leaf : leaves) {
-                const double along = leaf.normal.dot(d);
-                if (std::abs(along) < 1e-9) continue;
-                const double at = leaf.normal.dot(leaf.centre) / along;
-                if (at > 0.0 && at < t && (at * d - leaf.centre).norm() <= 0.04) {
-                    t = at;
-                    leaf_hit = true;
-                }
-            }
+            const bool leaf_hit = nearerLeaf(leaves, 0.04, d, t);
             pco_test::append(xyz, t * d.x(), t * d.y(), t * d.z());
             on_leaf.push_back(leaf_hit);
         }
@@ -697,14 +714,9 @@ TEST(LocalDensity, WithAViewpointACrownsFrontLeavesStayWhereNothingLiesBeforeThe
     // range between the two surfaces. Leaves hit once to three times on the crown's near side are sparse for the
     // leaves around them; nothing lies before them on an adjacent ray, as the near surface does before a mixed pixel.
     std::mt19937 rng(31);
+    const std::vector<Leaf> leaves = crownOfLeaves(rng, 250, Eigen::Vector3d(8.0, 0.0, 0.0));
     std::normal_distribution<double> g(0.0, 1.0);
     std::uniform_real_distribution<double> u(0.0, 1.0);
-    struct Leaf { Eigen::Vector3d centre, normal; };
-    std::vector<Leaf> leaves;
-    for (int l = 0; l < 250; ++l) {
-        Eigen::Vector3d v(g(rng), g(rng), g(rng)), n(g(rng), g(rng), g(rng));
-        leaves.push_back({Eigen::Vector3d(8.0, 0.0, 0.0) + v.normalized() * std::cbrt(u(rng)), n.normalized()});
-    }
     constexpr int kSide = 100;
     std::vector<Eigen::Vector3d> rays;
     std::vector<double> range;
@@ -714,16 +726,7 @@ TEST(LocalDensity, WithAViewpointACrownsFrontLeavesStayWhereNothingLiesBeforeThe
             const double el = -0.2 + 0.004 * i, az = -0.2 + 0.004 * j;
             const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
             double t = 12.0 / d.x();
-            int hit = 1;
-            for (const Leaf& leaf : leaves) {
-                const double along = leaf.normal.dot(d);
-                if (std::abs(along) < 1e-12) continue;
-                const double at = leaf.normal.dot(leaf.centre) / along;
-                if (at > 0.0 && at < t && (at * d - leaf.centre).norm() <= 0.05) {
-                    t = at;
-                    hit = 0;
-                }
-            }
+            const int hit = nearerLeaf(leaves, 0.05, d, t) ? 0 : 1;
             rays.push_back(d);
             range.push_back(t);
             label.push_back(hit);
