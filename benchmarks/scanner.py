@@ -89,6 +89,16 @@ def among_leaves(scan: ss.Scan) -> np.ndarray:
     return out
 
 
+def ceiling(scan: ss.Scan, leaf_mixed: np.ndarray) -> dict:
+    """The best a filter can score that keeps the canopy whole: every outlier removed but the mixed pixels among
+    its leaves (which lie in its volume, between leaves at random ranges, as leaves do), no surface point."""
+    outlier = scan.labels != ss.SURFACE
+    recall = 1.0 - np.count_nonzero(leaf_mixed) / max(np.count_nonzero(outlier), 1)
+    mixed = scan.labels == ss.MIXED
+    return {"ceiling_f1": 2 * recall / (1 + recall), "ceiling_recall": recall,
+            "ceiling_mixed": 1.0 - np.count_nonzero(leaf_mixed) / max(np.count_nonzero(mixed), 1)}
+
+
 def scores(removed: np.ndarray, scan: ss.Scan, leaf_mixed: np.ndarray) -> dict:
     outlier = scan.labels != ss.SURFACE
     tp = np.count_nonzero(removed & outlier)
@@ -165,7 +175,7 @@ def run(runs, names=None):
             rows.append({"scene": scene, "setting": setting, "seed": seed, "method": name, "n": len(scan.points),
                          "seconds": seconds, "held_out": (scene, setting, seed) not in TUNING + SEEN,
                          "fresh": (scene, setting, seed) in FRESH, "newest": (scene, setting, seed) in NEWEST,
-                         **s, **estimate(result, scan)})
+                         **s, **estimate(result, scan), **ceiling(scan, leaf_mixed)})
             print(f"{scene:9s} {setting:7s} {seed} {name:24s} n={len(scan.points):7d} F1={s['f1']:.3f} "
                   f"surface loss={100 * s['surface_loss']:.2f}% max object={100 * s['max_object_loss']:.1f}% "
                   f"lost={s['objects_lost']} >2%={s['objects_over_2pct']} thin={100 * s['thin_loss']:.1f}%",
@@ -196,6 +206,13 @@ def table(rows, chosen) -> str:
                      f"| {pct(max(r['max_object_loss'] for r in mine))} "
                      f"| {sum(r['objects_over_2pct'] for r in mine)} | {sum(r['objects_lost'] for r in mine)} "
                      f"| {pct(max(r['thin_loss'] for r in mine))} |")
+    # The runs the scanner position applies to: the target with it (F1 0.9) against what keeping the canopy allows.
+    terrestrial = [r for r in rows if r["method"] == "ours + viewpoint" and chosen(r)]
+    if terrestrial:
+        mean = {k: np.mean([r[k] for r in terrestrial]) for k in ("ceiling_f1", "ceiling_recall", "ceiling_mixed")}
+        lines.append(f"| ceiling: all but the mixed pixels among leaves removed | {len(terrestrial)} "
+                     f"| {mean['ceiling_f1']:.3f} | 1.000 | {mean['ceiling_recall']:.3f} | {mean['ceiling_mixed']:.2f} "
+                     "| 1.00 | 1.00 | 1.00 | 1.00 | 0.00 % | 0.00 % | 0 | 0 | 0.00 % |")
     return "\n".join(lines)
 
 
@@ -240,7 +257,8 @@ def main() -> None:
             "(pco::kViewpointSamplePoints) and judges veil points from it where one station explains the "
             "sampling; `ours + viewpoint` is given the true position (terrestrial scenes only). "
             f"An object is lost when ≥ {int(100 * LOST)} % of its points are removed; objects with fewer than 10 "
-            "points are not judged.\n\n"
+            "points are not judged. The ceiling row is what a filter scores on the runs `ours + viewpoint` covers "
+            "if it removes every outlier but the mixed pixels among a canopy's leaves and no surface point.\n\n"
             "Tuning runs (looked at while choosing the method): street and objects, fine and medium, seed 1. "
             "All other runs of seeds 1–3 were held out, except for the small groups' attachment "
             "(kGroupAttachFactor), chosen looking at all of them; seeds 4–6 were added then, and looked at only as "
@@ -269,7 +287,11 @@ def main() -> None:
             "line ends (kept with their line) were checked on runs already named (the tuning runs, street coarse 1, "
             "objects coarse 1 and 2, airborne medium 1, facade medium 1). The inside-a-volume rule "
             "(pco::kInsideVolume…: a point or small group inside a volume of kept points stays) was chosen on facade "
-            "fine 1 and checked on the tuning runs and airborne medium 1, runs already named. Neighbour graphs over the dense points "
+            "fine 1 and checked on the tuning runs and airborne medium 1, runs already named. The near side of "
+            "kept volumes (pco::kNearSide…: with a scanner position, a point nothing lies before on the adjacent "
+            "rays, on the near side of its kept neighbours, stays) was chosen on facade fine 1 and checked run by "
+            "run, with a numpy model of it, on every terrestrial run of seeds 2–6: the summary of seeds 1–6 below is "
+            "not held out for it; seeds 7–12 were not looked at for it. Neighbour graphs over the dense points "
             "(not kept) were tried with the reference's stage 1 on every run of seeds 1 and 2 and on facade fine 3. "
             "The runs named are left out of the held-out summaries that follow.\n\n"
             "### Newest seeds 10–12, first run with the rule they hold out (pairs and triples attach)\n\n"
@@ -279,7 +301,7 @@ def main() -> None:
             "chose pco::kMinSeekingGroup)\n\n"
             + table(rows, lambda r: r["fresh"] and r["held_out"])
             + "\n\n### Held-out runs of seeds 1–6 (seen in per-scene means once; the groups' attachment was "
-            "chosen on seeds 1–3)\n\n" + table(rows, lambda r: r["held_out"] and not r["fresh"] and not r["newest"])
+            "chosen on seeds 1–3; the near side of kept volumes checked on their terrestrial runs)\n\n" + table(rows, lambda r: r["held_out"] and not r["fresh"] and not r["newest"])
             + "\n\n### All runs of seeds 1–3\n\n" + table(seeds_1_to_3, lambda r: True)
             + "\n\n### The scanner position estimated, all runs of seeds 1–12\n\n" + estimates(rows)
             + "\n\n### Per run of seeds 1–3: F1 / surface loss / worst object's loss\n\n" + per_scene(seeds_1_to_3))
