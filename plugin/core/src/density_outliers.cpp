@@ -292,10 +292,9 @@ private:
 };
 
 /// Of the positions \p wanted, those seen from the \p sight lines' viewpoint that no adjacent ray continues
-/// (kVeilRay…): of their
-/// kVeilRayNeighbors nearest rays within kVeilContinuationSteps angular \p step s, none returns within
-/// kVeilRayRangeSteps steps of their range, flat or in a straight line with the next ray beyond. Only the wanted
-/// points' rays and their adjacent rays' are searched.
+/// (kVeilRay…): of their kVeilRayNeighbors nearest rays within kVeilContinuationSteps angular \p step s, none returns
+/// within kVeilRayRangeSteps steps of their range, flat or in a straight line with the next ray beyond. Only the
+/// wanted points' rays and their adjacent rays' are searched.
 std::vector<std::uint32_t> uncontinuedByRays(const SightLines& sight, double step,
                                              const std::vector<std::uint32_t>& wanted, int threads) {
     const std::size_t n = sight.range.size();
@@ -369,9 +368,8 @@ std::vector<std::uint32_t> uncontinuedByRays(const SightLines& sight, double ste
 }
 
 /// DensityResult::veil by position, from what each point looks like from the scanner (\p seen) along its \p sight
-/// line and
-/// the cloud's angular \p step: a range gap over kVeilRatio steps (kVeilSheetRatio on a sheet along the line of
-/// sight), or over kVeilUncontinuedRatio steps where no neighbour continues the point and it and its \p k
+/// line and the cloud's angular \p step: a range gap over kVeilRatio steps (kVeilSheetRatio on a sheet along the
+/// line of sight), or over kVeilUncontinuedRatio steps where no neighbour continues the point and it and its \p k
 /// nearest neighbours lie nearly on a sheet or a line (kVeilUncontinuedFlatness), or, lying flatter
 /// (kVeilRayFlatness), where no adjacent ray continues it either (uncontinuedByRays).
 std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<SeenFromScanner>& seen,
