@@ -88,18 +88,26 @@ def _check_k(name: str, k: int, min_k: int, n: int) -> None:
         raise ValueError(f"{name}: k_neighbors must be in [{min_k}, {n - 1}] for {n} points, got {k}")
 
 
-def neighbors(points, k_neighbors: int) -> tuple[np.ndarray, np.ndarray]:
-    """Distances and indices of the k nearest neighbours of every point, the point itself excluded.
+def neighbors(points, k_neighbors: int, rows=None) -> tuple[np.ndarray, np.ndarray]:
+    """Distances and indices of the k nearest neighbours of every point (or of the points ``rows``), the point
+    itself excluded.
 
     The point is dropped by index; when more than k duplicates hide it, the farthest entry goes.
     """
     pts = _as_points(points)
-    dist, idx = cKDTree(pts).query(pts, k=k_neighbors + 1)
-    is_self = idx == np.arange(len(pts))[:, None]
+    rows = np.arange(len(pts)) if rows is None else np.asarray(rows)
+    dist, idx = cKDTree(pts).query(pts[rows], k=k_neighbors + 1)
+    is_self = idx == rows[:, None]
     has_self = is_self.any(axis=1)
     is_self[~has_self, -1] = True
     keep = ~is_self
-    return dist[keep].reshape(len(pts), k_neighbors), idx[keep].reshape(len(pts), k_neighbors)
+    return dist[keep].reshape(len(rows), k_neighbors), idx[keep].reshape(len(rows), k_neighbors)
+
+
+def _rays(pts, viewpoint, distance) -> np.ndarray:
+    """Each point's ray, the unit vector from ``viewpoint`` (at ``distance``); 0 at the viewpoint itself."""
+    seen = distance > 0
+    return np.where(seen[:, None], (pts - viewpoint) / np.where(seen, distance, 1.0)[:, None], 0.0)
 
 
 def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundings",
@@ -559,7 +567,7 @@ def _uncontinued_by_rays(pts, viewpoint, distance, step) -> np.ndarray:
     count = min(VEIL_RAY_NEIGHBORS, n - 1)
     if count < 1:
         return np.zeros(n, dtype=bool)
-    rays = np.where(seen[:, None], (pts - viewpoint) / np.where(seen, distance, 1.0)[:, None], 0.0)
+    rays = _rays(pts, viewpoint, distance)
     chord, adjacent = neighbors(rays, count)
     usable = (chord <= VEIL_CONTINUATION_STEPS * step) & seen[adjacent] & seen[:, None]
     tolerance = VEIL_RAY_RANGE_STEPS * step * distance
@@ -594,9 +602,8 @@ def _near_side_of_kept(pts, dist, idx, removed, chosen, viewpoint, step) -> np.n
     viewpoint = np.asarray(viewpoint, dtype=np.float64)
     distance = np.linalg.norm(pts - viewpoint, axis=1)
     seen = distance > 0
-    rays = np.where(seen[:, None], (pts - viewpoint) / np.where(seen, distance, 1.0)[:, None], 0.0)
-    chord, adjacent = neighbors(rays, count)
-    chord, adjacent = chord[chosen], adjacent[chosen]
+    rays = _rays(pts, viewpoint, distance)
+    chord, adjacent = neighbors(rays, count, chosen)
     usable = (chord <= VEIL_CONTINUATION_STEPS * step) & seen[adjacent]
     range_ = distance[chosen]
     hidden = (usable & (distance[adjacent] < (range_ - NEAR_SIDE_STEPS * step * range_)[:, None])).any(axis=1)
