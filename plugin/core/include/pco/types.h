@@ -240,8 +240,9 @@ constexpr double kInsideVolumeGapRatio = 1.25;
 /// A mixed pixel has the nearer surface of its depth edge on an adjacent ray; dust and sky returns lie farther
 /// from the rest than its spacing, a blob's points nearer to one another than to anything kept. Chosen on facade
 /// fine 1 (a seen run) with a numpy model of the rule after stage 1, and checked on every terrestrial run of seeds
-/// 2–6, with the true position and the estimated one: it spared 486 surface points there (471 of the canopy) and
-/// 70 outliers (36 mixed pixels among the leaves, 26 others, 8 dust). Measured (benchmarks/RESULTS.md).
+/// 2–6, with the true position and the estimated one: in that throwaway model it spared 486 surface points there
+/// (471 of the canopy) and 70 outliers (36 mixed pixels among the leaves, 26 others, 8 dust). Measured
+/// (benchmarks/RESULTS.md).
 constexpr double kNearSideSteps = 3.0;
 constexpr double kNearSideSigmas = 2.0;
 constexpr double kNearSideRemovedShare = 0.4;
