@@ -37,6 +37,7 @@ VEIL_SHEET_NEIGHBORS, VEIL_SHEET_SPREAD, VEIL_SHEET_COSINE = 10, 0.2, 0.03  # kV
 VEIL_SHEET_RATIO, VEIL_LINE_DEGREES = 2.0, 150.0
 VEIL_CONTINUATION_STEPS, VEIL_UNCONTINUED_RATIO, VEIL_UNCONTINUED_FLATNESS = 1.5, 1.0, 0.05  # kVeil… in pco/types.h
 VEIL_RAY_NEIGHBORS, VEIL_RAY_RANGE_STEPS, VEIL_RAY_ALIGN_STEPS, VEIL_RAY_FLATNESS = 8, 1.0, 0.5, 0.02  # kVeilRay…
+VEIL_PAIR_STEPS = 4.0  # kVeilPairSteps
 _RAY_CHUNK = 20000  # points per chunk of the first-order test (its arrays hold 8 × 8 rays per point)
 LINE_NEIGHBORS, LINE_DEGREES, LINE_SIDE_MEMBERS, LINE_SIGHT_DEGREES = 10, 5.0, 2, 20.0  # kLine… in pco/types.h
 VOLUME_VARIATION, VOLUME_REMOVED_SHARE = 0.1, 0.1  # kVolume…
@@ -561,7 +562,9 @@ def _uncontinued_by_rays(pts, viewpoint, distance, step) -> np.ndarray:
     ``VEIL_CONTINUATION_STEPS`` angular ``step`` s, none returns within ``VEIL_RAY_RANGE_STEPS`` steps (times the
     range) of the point's range, and none (q1) lines up with the one of its own such rays (q2, the first nearest to
     the ray beyond q1, 2 q1 − p, within ``VEIL_RAY_ALIGN_STEPS`` steps of it) so that 2 r1 − r2 lies within that of
-    the point's range: the range does not continue, flat or in a straight line, onto any side."""
+    the point's range: the range does not continue, flat or in a straight line, onto any side. A lone pair's
+    continuation of each other does not count: of each one's usable rays only the other returns within
+    ``VEIL_PAIR_STEPS`` steps of its range."""
     n = len(pts)
     seen = distance > 0
     count = min(VEIL_RAY_NEIGHBORS, n - 1)
@@ -572,7 +575,13 @@ def _uncontinued_by_rays(pts, viewpoint, distance, step) -> np.ndarray:
     usable = (chord <= VEIL_CONTINUATION_STEPS * step) & seen[adjacent] & seen[:, None]
     tolerance = VEIL_RAY_RANGE_STEPS * step * distance
     ranges = distance[adjacent]
-    continued = (usable & (np.abs(ranges - distance[:, None]) <= tolerance[:, None])).any(axis=1)
+    gap = np.abs(ranges - distance[:, None])
+    plain = usable & (gap <= tolerance[:, None])
+    near = usable & (gap <= (VEIL_PAIR_STEPS * step * distance)[:, None])
+    partner = adjacent[np.arange(n), near.argmax(axis=1)]
+    lone = (near.sum(axis=1) == 1) & (near[partner].sum(axis=1) == 1)
+    lone &= adjacent[partner, near[partner].argmax(axis=1)] == np.arange(n)
+    continued = (plain.sum(axis=1) > 1) | (plain.any(axis=1) & ~lone)
     for begin in range(0, n, _RAY_CHUNK):
         rows = slice(begin, min(n, begin + _RAY_CHUNK))
         near = adjacent[rows]

@@ -325,6 +325,47 @@ TEST(LocalDensity, AMixedPixelNoAdjacentRayContinuesIsAVeilPointAmongOthers) {
     EXPECT_GE(veil_mixed, mixed_total * 4 / 5) << veil_mixed << " of " << mixed_total;
 }
 
+TEST(LocalDensity, TwoMixedPixelsThatContinueOnlyEachOtherAreVeilPoints) {
+    // The depth edge's geometry without its mixed pixels, and on the wall's last column (49) lone pairs of mixed
+    // pixels: two adjacent rows at one range, every third row, each pair 8 cm (about 2.5 steps) farther than the
+    // one below, so that a pair's nearest neighbours in space lie at about its range while its adjacent rays hit
+    // the plate, the wall or the other. And a bar 4 away hit on two rows of every four: lone pairs too, but at the
+    // range of their neighbours along it.
+    std::vector<double> xyz;
+    std::vector<std::uint8_t> paired;  // 0 surface, 1 mixed, 2 bar
+    appendDepthEdge(xyz, paired, 7, 1, 0);  // no mixed pixels
+    for (int row = -12; row < 12; ++row)
+        if ((row + 12) % 4 < 2) {
+            pco_test::append(xyz, 4.0, 0.4, 4.0 * std::tan(0.004 * row));
+            paired.push_back(2);
+        }
+    std::mt19937 rng(8);
+    std::normal_distribution<double> noise(0.0, 0.002);
+    for (int row = 0; row + 1 < 75; row += 3)
+        for (int member = 0; member < 2; ++member) {
+            const std::size_t i = static_cast<std::size_t>(row + member) * 100 + 49;
+            const double az = 0.004 * (49 - 50), el = 0.004 * (row + member - 37);
+            const double dx = std::cos(el) * std::cos(az), dy = std::cos(el) * std::sin(az), dz = std::sin(el);
+            const double t = (6.6 + 0.08 * (row / 3)) / dx + noise(rng);
+            xyz[3 * i] = t * dx;
+            xyz[3 * i + 1] = t * dy;
+            xyz[3 * i + 2] = t * dz;
+            paired[i] = 1;
+        }
+    DensityParams params;
+    params.use_viewpoint = true;
+    const DensityResult result = localDensity(view(xyz), params);
+    std::size_t found[3] = {0, 0, 0}, total[3] = {0, 0, 0};
+    for (std::size_t i = 0; i < paired.size(); ++i) {
+        ++total[paired[i]];
+        found[paired[i]] += result.veil[i];
+    }
+    EXPECT_EQ(found[0], 0u) << "the plate, its edge and the wall stay";
+    EXPECT_EQ(found[2], 0u) << "the bar stays";
+    // 0 of the 50 when a lone pair's continuation counts.
+    EXPECT_GE(found[1], total[1] * 9 / 10) << found[1] << " of " << total[1];
+}
+
 TEST(LocalDensity, IsolatedClusterIsFlaggedWithTheNeighborhoodScale) {
     auto xyz = pco_test::noisySphere(3000, 0.002, 4);
     for (int i = 0; i < 8; ++i) pco_test::append(xyz, 0.003 * i, 0.0, 1.5);  // a tight blob above the pole

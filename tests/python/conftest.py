@@ -123,6 +123,27 @@ def scan_with_veil() -> tuple[np.ndarray, np.ndarray]:
     return (rays * t[..., None]).reshape(-1, 3), mixed.ravel()
 
 
+def scan_with_lone_pairs() -> tuple[np.ndarray, np.ndarray]:
+    """``(points, labels)``: :func:`scan_with_veil`'s plate and wall without its mixed pixels, and on the wall's last
+    column before the plate lone pairs of mixed pixels (two adjacent rows at one range, every third row, each pair
+    8 cm farther than the one below), and a bar 4 away hit on two rows of every four. Labels: 0 surface, 1 mixed
+    pixel, 2 bar."""
+    rng = np.random.default_rng(29)
+    azimuth, elevation = np.meshgrid(np.arange(-0.2, 0.2, 0.004), np.arange(-0.15, 0.15, 0.004))
+    rays = np.stack([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)],
+                    axis=-1)
+    t = np.where(azimuth >= -0.002, 6.0, 10.0) / rays[..., 0]
+    label = np.zeros(azimuth.shape, np.int64)
+    column = np.argmin(np.abs(azimuth[0] + 0.004))  # the wall's last column
+    for row in range(0, azimuth.shape[0] - 1, 3):
+        t[row:row + 2, column] = (6.6 + 0.08 * (row // 3)) / rays[row:row + 2, column, 0]
+        label[row:row + 2, column] = 1
+    t = t + rng.normal(0.0, 0.002, t.shape)
+    rows = np.arange(-0.048, 0.048, 0.004)[np.arange(24) % 4 < 2]
+    bar = np.stack([np.full_like(rows, 4.0), np.full_like(rows, 0.4), 4.0 * np.tan(rows)], axis=1)
+    return np.vstack([(rays * t[..., None]).reshape(-1, 3), bar]), np.concatenate([label.ravel(), np.full(len(bar), 2)])
+
+
 def canopy_before_wall() -> tuple[np.ndarray, np.ndarray]:
     """``(points, labels)``: rays from the origin 0.004 rad apart onto a crown of 250 leaves (discs 10 cm across,
     randomly turned) filling a ball of 1 m radius 8 away, and a wall 12 away behind it; 2 mm of range noise; at

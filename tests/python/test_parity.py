@@ -12,7 +12,8 @@ from pymeshlab_ext import pipelines, reference as ref
 from pymeshlab_ext.pipelines import DENSITY_SCALE_NAMES
 
 from conftest import (SAMPLE_NAMES, canopy_before_wall, ground_with_crowns, load_sample, mesh_set,
-                      random_plane_with_strays, scan_with_veil, sphere_with_dense_cap, station_scan, strays_over_plane)
+                      random_plane_with_strays, scan_with_lone_pairs, scan_with_veil, sphere_with_dense_cap, station_scan,
+                      strays_over_plane)
 
 
 def random_clouds():
@@ -31,7 +32,8 @@ def random_clouds():
     return {"cube": cube, "thin_plate": plate, "sphere_with_duplicates": doubled, "grid_with_ties": grid,
             "ground_with_crowns": ground_with_crowns(), "scan_with_veil": scan_with_veil()[0],
             "strays_over_plane": strays_over_plane(), "sphere_with_dense_cap": sphere_with_dense_cap(),
-            "random_plane_with_strays": random_plane_with_strays(), "canopy_before_wall": canopy_before_wall()[0]}
+            "random_plane_with_strays": random_plane_with_strays(), "canopy_before_wall": canopy_before_wall()[0],
+            "scan_with_lone_pairs": scan_with_lone_pairs()[0]}
 
 
 CLOUDS = random_clouds()
@@ -75,11 +77,12 @@ def test_stage1_probabilities_and_selection(plugin, name, scale):
     assert result["among_strays_number"] == (expected["reasons"] == 4).sum()
 
 
-@pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "scan_with_veil", "canopy_before_wall"])
+@pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "scan_with_veil", "canopy_before_wall",
+                                  "scan_with_lone_pairs"])
 def test_viewpoint_veil_points_and_reasons(plugin, name):
     points = cloud(name)
     # A position travels as float32 through pymeshlab, like δ: start from a float32 value.
-    viewpoint = (np.zeros(3) if name in ("scan_with_veil", "canopy_before_wall")
+    viewpoint = (np.zeros(3) if name in ("scan_with_veil", "canopy_before_wall", "scan_with_lone_pairs")
                  else (points.mean(axis=0) + 2 * np.ptp(points, axis=0)).astype(np.float32).astype(np.float64))
     pro, selected, result = plugin_stage1(points, use_viewpoint=True, viewpoint=viewpoint)
     expected = ref.select_outliers(points, 50, viewpoint=viewpoint)

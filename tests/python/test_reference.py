@@ -6,7 +6,8 @@ import pytest
 
 from pymeshlab_ext import pipelines, reference as ref
 
-from conftest import (canopy_before_wall, ground_with_crowns, random_plane_with_strays, scan_with_veil,
+from conftest import (canopy_before_wall, ground_with_crowns, random_plane_with_strays, scan_with_lone_pairs,
+                      scan_with_veil,
                       sphere_with_dense_cap, station_scan, strays_over_plane)
 
 
@@ -190,6 +191,16 @@ def test_a_mixed_pixel_no_adjacent_ray_continues_is_a_veil_point_among_others(mo
     monkeypatch.setattr(ref, "VEIL_RAY_FLATNESS", -1.0)  # without the nearest rays' test
     before, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
     assert veil[mixed].mean() >= before[mixed].mean() + 0.05, (veil[mixed].mean(), before[mixed].mean())  # 172 of 196, 157
+
+
+def test_two_mixed_pixels_that_continue_only_each_other_are_veil_points(monkeypatch):
+    points, labels = scan_with_lone_pairs()
+    veil, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
+    assert not veil[labels != 1].any()  # the plate, its edge, the wall and the bar's lone pairs stay
+    monkeypatch.setattr(ref, "VEIL_PAIR_STEPS", 0.0)  # a lone pair's continuation counts
+    before, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
+    assert veil[labels == 1].mean() >= 0.9 and not before[labels == 1].any(), (veil[labels == 1].mean(),
+                                                                               before[labels == 1].mean())
 
 
 def test_a_crowns_front_leaves_stay_where_nothing_lies_before_them(monkeypatch):

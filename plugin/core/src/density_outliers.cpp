@@ -293,8 +293,8 @@ private:
 
 /// Of the positions \p wanted, those seen from the \p sight lines' viewpoint that no adjacent ray continues
 /// (kVeilRay…): of their kVeilRayNeighbors nearest rays within kVeilContinuationSteps angular \p step s, none returns
-/// within kVeilRayRangeSteps steps of their range, flat or in a straight line with the next ray beyond. Only the
-/// wanted points' rays and their adjacent rays' are searched.
+/// within kVeilRayRangeSteps steps of their range (but the other of a lone pair, kVeilPairSteps), flat or in a
+/// straight line with the next ray beyond. Only the wanted points' rays and their adjacent rays' are searched.
 std::vector<std::uint32_t> uncontinuedByRays(const SightLines& sight, double step,
                                              const std::vector<std::uint32_t>& wanted, int threads) {
     const std::size_t n = sight.range.size();
@@ -337,11 +337,31 @@ std::vector<std::uint32_t> uncontinuedByRays(const SightLines& sight, double ste
         if (adjacent[entry] != kNoRay) next.push_back(adjacent[entry]);
     search(next);
     const auto ray = [&](std::uint32_t s) { return Eigen::Map<const Eigen::Vector3d>(&rays[3 * s]); };
+    // How many of s's adjacent rays return within `steps` steps (times its range) of its range; the last in *last.
+    const auto returnsWithin = [&](std::uint32_t s, double steps, std::uint32_t* last) {
+        const double tolerance = steps * step * range[s];
+        const std::uint32_t* row = &adjacent[static_cast<std::size_t>(row_of[s]) * count];
+        int within = 0;
+        for (int a = 0; a < count && row[a] != kNoRay; ++a)
+            if (std::abs(range[row[a]] - range[s]) <= tolerance) {
+                ++within;
+                *last = row[a];
+            }
+        return within;
+    };
+    // Whether s is one of a lone pair: of its adjacent rays one only returns within kVeilPairSteps steps of its
+    // range, and of that one's adjacent rays s only.
+    const auto lonePair = [&](std::uint32_t s) {
+        std::uint32_t partner = kNoRay, back = kNoRay;
+        return returnsWithin(s, kVeilPairSteps, &partner) == 1 && row_of[partner] != kNoRay &&
+               returnsWithin(partner, kVeilPairSteps, &back) == 1 && back == s;
+    };
     const auto continued = [&](std::uint32_t s) {
         const double tolerance = kVeilRayRangeSteps * step * range[s];
         const std::uint32_t* row = &adjacent[static_cast<std::size_t>(row_of[s]) * count];
-        for (int a = 0; a < count && row[a] != kNoRay; ++a)
-            if (std::abs(range[row[a]] - range[s]) <= tolerance) return true;
+        std::uint32_t partner = kNoRay;
+        const int plain = returnsWithin(s, kVeilRayRangeSteps, &partner);
+        if (plain > 1 || (plain == 1 && !lonePair(s))) return true;
         for (int a = 0; a < count && row[a] != kNoRay; ++a) {
             const std::uint32_t q1 = row[a];
             const Eigen::Vector3d beyond = 2.0 * ray(q1) - ray(s);

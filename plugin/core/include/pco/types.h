@@ -157,6 +157,13 @@ constexpr double kVeilUncontinuedFlatness = 0.05;
 /// points; a flatness bound of 0.05 lost 0.09–0.19 %, no first-order continuation 0.5 %, a looser continuation for
 /// silhouettes (a range rising faster along three rays) lost the street's gain and 2.6–3.6 % of its poles, and no
 /// range gap (0.002–0.010 more F1) the wall behind the core test's canopy (benchmarks/RESULTS.md).
+/// Mixed pixels at one depth edge lie at random ranges between its two surfaces, and two of them on adjacent rays
+/// now and then at about the same range: each continues the other, and nothing else. A continuation by one
+/// adjacent ray does not count when the two are a lone pair: of each one's adjacent rays only the other returns
+/// within kVeilPairSteps steps (times its range). A surface's range continues onto more than one adjacent ray, and
+/// one seen at grazing incidence (a silhouette, whose range rises by a few steps from ray to ray) onto rays within a
+/// few steps. PAIR_CHOSEN_ON
+constexpr double kVeilPairSteps = 4.0;
 constexpr int kVeilRayNeighbors = 8;
 constexpr double kVeilRayRangeSteps = 1.0;
 constexpr double kVeilRayAlignSteps = 0.5;
