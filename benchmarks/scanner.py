@@ -291,7 +291,11 @@ def main() -> None:
             "kept volumes (pco::kNearSide…: with a scanner position, a point nothing lies before on the adjacent "
             "rays, on the near side of its kept neighbours, stays) was chosen on facade fine 1 and checked run by "
             "run, with a numpy model of it, on every terrestrial run of seeds 2–6: the summary of seeds 1–6 below is "
-            "not held out for it; seeds 7–12 were not looked at for it. Neighbour graphs over the dense points "
+            "not held out for it; seeds 7–12 were not looked at for it. The lone pairs (pco::kVeilPairSteps: two "
+            "returns on adjacent rays that continue only each other are no continuation) were chosen on every "
+            "terrestrial run of seed 1 with a numpy model (3 steps lost silhouette points of objects medium 1's "
+            "sphere, 4 none) and checked with the reference on the street runs of seeds 2 and 3 and every terrestrial "
+            "run of seeds 4–6; seeds 7–12 were not looked at for them. Neighbour graphs over the dense points "
             "(not kept) were tried with the reference's stage 1 on every run of seeds 1 and 2 and on facade fine 3. "
             "The runs named are left out of the held-out summaries that follow.\n\n"
             "### Newest seeds 10–12, first run with the rule they hold out (pairs and triples attach)\n\n"
@@ -301,7 +305,8 @@ def main() -> None:
             "chose pco::kMinSeekingGroup)\n\n"
             + table(rows, lambda r: r["fresh"] and r["held_out"])
             + "\n\n### Held-out runs of seeds 1–6 (seen in per-scene means once; the groups' attachment was "
-            "chosen on seeds 1–3; the near side of kept volumes checked on their terrestrial runs)\n\n" + table(rows, lambda r: r["held_out"] and not r["fresh"] and not r["newest"])
+            "chosen on seeds 1–3; the near side of kept volumes and the lone pairs checked on their terrestrial "
+            "runs)\n\n" + table(rows, lambda r: r["held_out"] and not r["fresh"] and not r["newest"])
             + "\n\n### All runs of seeds 1–3\n\n" + table(seeds_1_to_3, lambda r: True)
             + "\n\n### The scanner position estimated, all runs of seeds 1–12\n\n" + estimates(rows)
             + "\n\n### Per run of seeds 1–3: F1 / surface loss / worst object's loss\n\n" + per_scene(seeds_1_to_3))

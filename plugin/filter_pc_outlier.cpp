@@ -390,7 +390,8 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "nearest neighbours lie on a sheet along the line of sight, as a veil does, and from 1 step on where no "
             "neighbour on an adjacent ray lies at its range and its 50 neighbours lie nearly flat (not a canopy's "
             "volume), or where none of its 8 nearest rays continues its range (within a step, flat or in a "
-            "straight line with the ray beyond) and its 50 neighbours lie flatter still. On by default when the mesh "
+            "straight line with the ray beyond; two rays that continue only each other do not count) and its 50 "
+            "neighbours lie flatter still. On by default when the mesh "
             "carries a camera. Costs thin, sparsely hit structures (wires) some points; not for airborne or "
             "merged scans."));
         parameters.addParam(RichPosition("viewpoint", camera, "Scanner position",

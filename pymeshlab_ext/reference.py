@@ -564,7 +564,7 @@ def _uncontinued_by_rays(pts, viewpoint, distance, step) -> np.ndarray:
     the ray beyond q1, 2 q1 − p, within ``VEIL_RAY_ALIGN_STEPS`` steps of it) so that 2 r1 − r2 lies within that of
     the point's range: the range does not continue, flat or in a straight line, onto any side. A lone pair's
     continuation of each other does not count: of each one's usable rays only the other returns within
-    ``VEIL_PAIR_STEPS`` steps of its range."""
+    ``VEIL_PAIR_STEPS`` steps of its range, and another farther than that."""
     n = len(pts)
     seen = distance > 0
     count = min(VEIL_RAY_NEIGHBORS, n - 1)
@@ -581,6 +581,7 @@ def _uncontinued_by_rays(pts, viewpoint, distance, step) -> np.ndarray:
     partner = adjacent[np.arange(n), near.argmax(axis=1)]
     lone = (near.sum(axis=1) == 1) & (near[partner].sum(axis=1) == 1)
     lone &= adjacent[partner, near[partner].argmax(axis=1)] == np.arange(n)
+    lone &= (usable & (ranges - distance[:, None] > (VEIL_PAIR_STEPS * step * distance)[:, None])).any(axis=1)
     continued = (plain.sum(axis=1) > 1) | (plain.any(axis=1) & ~lone)
     for begin in range(0, n, _RAY_CHUNK):
         rows = slice(begin, min(n, begin + _RAY_CHUNK))

@@ -349,12 +349,17 @@ std::vector<std::uint32_t> uncontinuedByRays(const SightLines& sight, double ste
             }
         return within;
     };
-    // Whether s is one of a lone pair: of its adjacent rays one only returns within kVeilPairSteps steps of its
-    // range, and of that one's adjacent rays s only.
+    // Whether s is one of a lone pair between two surfaces: of its adjacent rays one only returns within
+    // kVeilPairSteps steps of its range, and of that one's adjacent rays s only, and another returns farther.
     const auto lonePair = [&](std::uint32_t s) {
         std::uint32_t partner = kNoRay, back = kNoRay;
-        return returnsWithin(s, kVeilPairSteps, &partner) == 1 && row_of[partner] != kNoRay &&
-               returnsWithin(partner, kVeilPairSteps, &back) == 1 && back == s;
+        if (!(returnsWithin(s, kVeilPairSteps, &partner) == 1 && row_of[partner] != kNoRay &&
+              returnsWithin(partner, kVeilPairSteps, &back) == 1 && back == s))
+            return false;
+        const std::uint32_t* row = &adjacent[static_cast<std::size_t>(row_of[s]) * count];
+        for (int a = 0; a < count && row[a] != kNoRay; ++a)
+            if (range[row[a]] - range[s] > kVeilPairSteps * step * range[s]) return true;
+        return false;
     };
     const auto continued = [&](std::uint32_t s) {
         const double tolerance = kVeilRayRangeSteps * step * range[s];

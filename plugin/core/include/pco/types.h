@@ -157,17 +157,23 @@ constexpr double kVeilUncontinuedFlatness = 0.05;
 /// points; a flatness bound of 0.05 lost 0.09–0.19 %, no first-order continuation 0.5 %, a looser continuation for
 /// silhouettes (a range rising faster along three rays) lost the street's gain and 2.6–3.6 % of its poles, and no
 /// range gap (0.002–0.010 more F1) the wall behind the core test's canopy (benchmarks/RESULTS.md).
-/// Mixed pixels at one depth edge lie at random ranges between its two surfaces, and two of them on adjacent rays
-/// now and then at about the same range: each continues the other, and nothing else. A continuation by one
-/// adjacent ray does not count when the two are a lone pair: of each one's adjacent rays only the other returns
-/// within kVeilPairSteps steps (times its range). A surface's range continues onto more than one adjacent ray, and
-/// one seen at grazing incidence (a silhouette, whose range rises by a few steps from ray to ray) onto rays within a
-/// few steps. PAIR_CHOSEN_ON
-constexpr double kVeilPairSteps = 4.0;
 constexpr int kVeilRayNeighbors = 8;
 constexpr double kVeilRayRangeSteps = 1.0;
 constexpr double kVeilRayAlignSteps = 0.5;
 constexpr double kVeilRayFlatness = 0.02;
+/// Mixed pixels at one depth edge lie at random ranges between its two surfaces, and two of them on adjacent rays
+/// now and then at about the same range: each continues the other, and nothing else. A continuation by one
+/// adjacent ray does not count when the two are a lone pair between two surfaces: of each one's adjacent rays only
+/// the other returns within kVeilPairSteps steps (times its range), and another returns farther than that. A
+/// surface's range continues onto more than one adjacent ray, and one seen at grazing incidence (a silhouette,
+/// whose range rises by a few steps from ray to ray) onto rays within a few steps; a surface seen through a gap
+/// in a nearer one (two rays between rail bars) has no farther return beside it. Chosen on every terrestrial run
+/// of the scanner benchmark's seed 1 with a throwaway numpy model (3 steps removed silhouette points of objects
+/// medium 1's sphere, 4 none), checked with the reference on the street runs of seeds 2 and 3 and the terrestrial
+/// runs of seeds 4–6, and, after the first full run, on objects medium 3, where two points of a sphere seen
+/// between rail bars went (the farther return); core test TwoMixedPixelsThatContinueOnlyEachOtherAreVeilPoints
+/// (0 of its 50 paired mixed pixels without the rule).
+constexpr double kVeilPairSteps = 4.0;
 constexpr int kVeilSheetNeighbors = 10;
 constexpr double kVeilSheetSpread = 0.2;
 constexpr double kVeilSheetCosine = 0.03;
