@@ -144,6 +144,22 @@ def scan_with_lone_pairs() -> tuple[np.ndarray, np.ndarray]:
     return np.vstack([(rays * t[..., None]).reshape(-1, 3), bar]), np.concatenate([label.ravel(), np.full(len(bar), 2)])
 
 
+def wall_through_a_slot() -> np.ndarray:
+    """Rays from the origin 0.004 rad apart onto a wall 10 away, turned so that its range grows half a step a column,
+    and a panel 4 away before part of it (7 columns, 40 rows) with a slot of two rows in its middle column: the two
+    returns through the slot continue only each other, their nearest wall points lie 4 columns away, 2 steps
+    farther, and every other ray beside them is nearer."""
+    rng = np.random.default_rng(3)
+    azimuth, elevation = np.meshgrid(np.arange(-0.2, 0.2, 0.004), np.arange(-0.15, 0.15, 0.004))
+    rays = np.stack([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)],
+                    axis=-1)
+    panel = np.zeros(azimuth.shape, bool)
+    panel[15:55, 47:54] = True
+    panel[35:37, 50] = False  # the slot
+    t = np.where(panel, 4.0, 10.0 + 5.0 * azimuth) + rng.normal(0.0, 0.002, azimuth.shape)
+    return (rays * t[..., None]).reshape(-1, 3)
+
+
 def canopy_before_wall() -> tuple[np.ndarray, np.ndarray]:
     """``(points, labels)``: rays from the origin 0.004 rad apart onto a crown of 250 leaves (discs 10 cm across,
     randomly turned) filling a ball of 1 m radius 8 away, and a wall 12 away behind it; 2 mm of range noise; at

@@ -13,7 +13,7 @@ from pymeshlab_ext.pipelines import DENSITY_SCALE_NAMES
 
 from conftest import (SAMPLE_NAMES, canopy_before_wall, ground_with_crowns, load_sample, mesh_set,
                       random_plane_with_strays, scan_with_lone_pairs, scan_with_veil, sphere_with_dense_cap, station_scan,
-                      strays_over_plane)
+                      strays_over_plane, wall_through_a_slot)
 
 
 def random_clouds():
@@ -33,7 +33,7 @@ def random_clouds():
             "ground_with_crowns": ground_with_crowns(), "scan_with_veil": scan_with_veil()[0],
             "strays_over_plane": strays_over_plane(), "sphere_with_dense_cap": sphere_with_dense_cap(),
             "random_plane_with_strays": random_plane_with_strays(), "canopy_before_wall": canopy_before_wall()[0],
-            "scan_with_lone_pairs": scan_with_lone_pairs()[0]}
+            "scan_with_lone_pairs": scan_with_lone_pairs()[0], "wall_through_a_slot": wall_through_a_slot()}
 
 
 CLOUDS = random_clouds()
@@ -78,11 +78,12 @@ def test_stage1_probabilities_and_selection(plugin, name, scale):
 
 
 @pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "cube", "scan_with_veil", "canopy_before_wall",
-                                  "scan_with_lone_pairs"])
+                                  "scan_with_lone_pairs", "wall_through_a_slot"])
 def test_viewpoint_veil_points_and_reasons(plugin, name):
     points = cloud(name)
     # A position travels as float32 through pymeshlab, like δ: start from a float32 value.
-    viewpoint = (np.zeros(3) if name in ("scan_with_veil", "canopy_before_wall", "scan_with_lone_pairs")
+    viewpoint = (np.zeros(3) if name in ("scan_with_veil", "canopy_before_wall", "scan_with_lone_pairs",
+                                         "wall_through_a_slot")
                  else (points.mean(axis=0) + 2 * np.ptp(points, axis=0)).astype(np.float32).astype(np.float64))
     pro, selected, result = plugin_stage1(points, use_viewpoint=True, viewpoint=viewpoint)
     expected = ref.select_outliers(points, 50, viewpoint=viewpoint)
@@ -91,7 +92,8 @@ def test_viewpoint_veil_points_and_reasons(plugin, name):
     for code, key in ((1, "sparse_number"), (2, "small_group_number"), (3, "veil_number"), (4, "among_strays_number")):
         assert result[key] == (expected["reasons"] == code).sum()
     assert result["structure_number"] == expected["structure"].sum()
-    assert expected["veil"].any() == (name != "cube")  # the samples' sparse outliers are veil points seen from afar
+    # The samples' sparse outliers are veil points seen from afar; nothing is a veil point through the slot.
+    assert expected["veil"].any() == (name not in ("cube", "wall_through_a_slot"))
 
 
 @pytest.mark.parametrize("name", ["station_scan", "cube", "bunny_noisy", "scan_with_veil"])

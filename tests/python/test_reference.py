@@ -7,7 +7,7 @@ import pytest
 from pymeshlab_ext import pipelines, reference as ref
 
 from conftest import (canopy_before_wall, ground_with_crowns, random_plane_with_strays, scan_with_lone_pairs,
-                      scan_with_veil,
+                      scan_with_veil, wall_through_a_slot,
                       sphere_with_dense_cap, station_scan, strays_over_plane)
 
 
@@ -201,6 +201,12 @@ def test_two_mixed_pixels_that_continue_only_each_other_are_veil_points(monkeypa
     before, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
     assert veil[labels == 1].mean() >= 0.9 and not before[labels == 1].any(), (veil[labels == 1].mean(),
                                                                                before[labels == 1].mean())
+
+
+def test_two_returns_seen_through_a_slot_in_a_nearer_panel_stay():
+    points = wall_through_a_slot()
+    veil, _ = ref.veil_points(points, 50, [0.0, 0.0, 0.0])
+    assert not veil.any(), np.flatnonzero(veil)  # without the farther return a lone pair needs, the slot's two go
 
 
 def test_a_crowns_front_leaves_stay_where_nothing_lies_before_them(monkeypatch):
