@@ -58,7 +58,10 @@ SEEN_STRAYS = [("objects", "coarse", 2), ("objects", "coarse", 6), ("objects", "
 # (none kept; the seventeenth session's closing note): every run of seeds 1 and 2, and facade fine 3.
 SEEN_GRAPH = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (1, 2)] + [
     ("facade", "fine", 3)]
-SEEN = SEEN_VEIL + SEEN_ESTIMATE + SEEN_STRUCTURE + SEEN_FRESH + SEEN_STRAYS + SEEN_GRAPH
+# Looked at one by one after the lone pairs' first full run (pco::kVeilPairSteps): a sphere seen between rail bars
+# lost two points there, which led to the farther return the rule now asks for.
+SEEN_PAIRS = [("objects", "medium", 3)]
+SEEN = SEEN_VEIL + SEEN_ESTIMATE + SEEN_STRUCTURE + SEEN_FRESH + SEEN_STRAYS + SEEN_GRAPH + SEEN_PAIRS
 LOST = 0.5  # an object counts as lost when at least half its points are removed
 
 
@@ -295,7 +298,9 @@ def main() -> None:
             "returns on adjacent rays that continue only each other are no continuation) were chosen on every "
             "terrestrial run of seed 1 with a numpy model (3 steps lost silhouette points of objects medium 1's "
             "sphere, 4 none) and checked with the reference on the street runs of seeds 2 and 3 and every terrestrial "
-            "run of seeds 4–6; seeds 7–12 were not looked at for them. Neighbour graphs over the dense points "
+            "run of seeds 4–6; after their first full run, on " + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_PAIRS)
+            + " (a sphere seen between rail bars lost two points: a lone pair must now have a farther return "
+            "beside it); seeds 7–12 were not looked at for them. Neighbour graphs over the dense points "
             "(not kept) were tried with the reference's stage 1 on every run of seeds 1 and 2 and on facade fine 3. "
             "The runs named are left out of the held-out summaries that follow.\n\n"
             "### Newest seeds 10–12, first run with the rule they hold out (pairs and triples attach)\n\n"
