@@ -46,6 +46,25 @@ void appendDepthEdge(std::vector<double>& xyz, std::vector<std::uint8_t>& mixed,
         }
 }
 
+/// Stage 1's veil points with the viewpoint at the origin, and the points, per kind of \p kind (0 surface, 1 mixed
+/// pixel, 2 bar).
+struct VeilByKind {
+    std::size_t found[3] = {0, 0, 0};
+    std::size_t total[3] = {0, 0, 0};
+};
+
+VeilByKind veilByKind(const std::vector<double>& xyz, const std::vector<std::uint8_t>& kind) {
+    DensityParams params;
+    params.use_viewpoint = true;
+    const DensityResult result = localDensity(view(xyz), params);
+    VeilByKind counts;
+    for (std::size_t i = 0; i < kind.size(); ++i) {
+        ++counts.total[kind[i]];
+        counts.found[kind[i]] += result.veil[i];
+    }
+    return counts;
+}
+
 /// A scanner-like grid patch of nx × ny points \p step apart from (x0, y0) in the plane z = 0, with
 /// Gaussian noise of \p noise in z, and in x and y too when \p jitter_xy.
 void appendPatch(std::vector<double>& xyz, std::mt19937& rng, int nx, int ny, double x0, double y0, double step,
@@ -292,17 +311,11 @@ TEST(LocalDensity, APointNoAdjacentRayContinuesIsAVeilPointAndADashedBarIsNot) {
         pco_test::append(xyz, 4.0, 0.4, 4.0 * std::tan(0.008 * row));
         kind.push_back(2);
     }
-    DensityParams params;
-    params.use_viewpoint = true;
-    const DensityResult result = localDensity(view(xyz), params);
-    std::size_t found[3] = {0, 0, 0}, total[3] = {0, 0, 0};
-    for (std::size_t i = 0; i < kind.size(); ++i) {
-        ++total[kind[i]];
-        found[kind[i]] += result.veil[i];
-    }
-    EXPECT_EQ(found[0], 0u) << "the plate, its edge and the wall stay";
-    EXPECT_EQ(found[2], 0u) << "the bar stays";
-    EXPECT_GE(found[1], total[1] * 9 / 10) << found[1] << " of " << total[1];  // fails without the rule
+    const VeilByKind veil = veilByKind(xyz, kind);
+    EXPECT_EQ(veil.found[0], 0u) << "the plate, its edge and the wall stay";
+    EXPECT_EQ(veil.found[2], 0u) << "the bar stays";
+    // Fails without the rule.
+    EXPECT_GE(veil.found[1], veil.total[1] * 9 / 10) << veil.found[1] << " of " << veil.total[1];
 }
 
 TEST(LocalDensity, AMixedPixelNoAdjacentRayContinuesIsAVeilPointAmongOthers) {
@@ -352,18 +365,11 @@ TEST(LocalDensity, TwoMixedPixelsThatContinueOnlyEachOtherAreVeilPoints) {
             xyz[3 * i + 2] = t * dz;
             paired[i] = 1;
         }
-    DensityParams params;
-    params.use_viewpoint = true;
-    const DensityResult result = localDensity(view(xyz), params);
-    std::size_t found[3] = {0, 0, 0}, total[3] = {0, 0, 0};
-    for (std::size_t i = 0; i < paired.size(); ++i) {
-        ++total[paired[i]];
-        found[paired[i]] += result.veil[i];
-    }
-    EXPECT_EQ(found[0], 0u) << "the plate, its edge and the wall stay";
-    EXPECT_EQ(found[2], 0u) << "the bar stays";
+    const VeilByKind veil = veilByKind(xyz, paired);
+    EXPECT_EQ(veil.found[0], 0u) << "the plate, its edge and the wall stay";
+    EXPECT_EQ(veil.found[2], 0u) << "the bar stays";
     // 0 of the 50 when a lone pair's continuation counts.
-    EXPECT_GE(found[1], total[1] * 9 / 10) << found[1] << " of " << total[1];
+    EXPECT_GE(veil.found[1], veil.total[1] * 9 / 10) << veil.found[1] << " of " << veil.total[1];
 }
 
 TEST(LocalDensity, IsolatedClusterIsFlaggedWithTheNeighborhoodScale) {
