@@ -577,10 +577,10 @@ def _uncontinued_by_rays(pts, viewpoint, distance, step) -> np.ndarray:
     ranges = distance[adjacent]
     gap = np.abs(ranges - distance[:, None])
     plain = usable & (gap <= tolerance[:, None])
-    near = usable & (gap <= (VEIL_PAIR_STEPS * step * distance)[:, None])
-    partner = adjacent[np.arange(n), near.argmax(axis=1)]
-    lone = (near.sum(axis=1) == 1) & (near[partner].sum(axis=1) == 1)
-    lone &= adjacent[partner, near[partner].argmax(axis=1)] == np.arange(n)
+    close = usable & (gap <= (VEIL_PAIR_STEPS * step * distance)[:, None])
+    partner = adjacent[np.arange(n), close.argmax(axis=1)]
+    lone = (close.sum(axis=1) == 1) & (close[partner].sum(axis=1) == 1)
+    lone &= adjacent[partner, close[partner].argmax(axis=1)] == np.arange(n)
     lone &= (usable & (ranges - distance[:, None] > (VEIL_PAIR_STEPS * step * distance)[:, None])).any(axis=1)
     continued = (plain.sum(axis=1) > 1) | (plain.any(axis=1) & ~lone)
     for begin in range(0, n, _RAY_CHUNK):

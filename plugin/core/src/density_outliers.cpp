@@ -337,7 +337,8 @@ std::vector<std::uint32_t> uncontinuedByRays(const SightLines& sight, double ste
         if (adjacent[entry] != kNoRay) next.push_back(adjacent[entry]);
     search(next);
     const auto ray = [&](std::uint32_t s) { return Eigen::Map<const Eigen::Vector3d>(&rays[3 * s]); };
-    // How many of s's adjacent rays return within `steps` steps (times its range) of its range; the last in *last.
+    // How many of s's adjacent rays return within `steps` steps (times its range) of its range; the last in *last
+    // (when not null).
     const auto returnsWithin = [&](std::uint32_t s, double steps, std::uint32_t* last) {
         const double tolerance = steps * step * range[s];
         const std::uint32_t* row = &adjacent[static_cast<std::size_t>(row_of[s]) * count];
@@ -345,7 +346,7 @@ std::vector<std::uint32_t> uncontinuedByRays(const SightLines& sight, double ste
         for (int a = 0; a < count && row[a] != kNoRay; ++a)
             if (std::abs(range[row[a]] - range[s]) <= tolerance) {
                 ++within;
-                *last = row[a];
+                if (last) *last = row[a];
             }
         return within;
     };
@@ -364,8 +365,7 @@ std::vector<std::uint32_t> uncontinuedByRays(const SightLines& sight, double ste
     const auto continued = [&](std::uint32_t s) {
         const double tolerance = kVeilRayRangeSteps * step * range[s];
         const std::uint32_t* row = &adjacent[static_cast<std::size_t>(row_of[s]) * count];
-        std::uint32_t partner = kNoRay;
-        const int plain = returnsWithin(s, kVeilRayRangeSteps, &partner);
+        const int plain = returnsWithin(s, kVeilRayRangeSteps, nullptr);
         if (plain > 1 || (plain == 1 && !lonePair(s))) return true;
         for (int a = 0; a < count && row[a] != kNoRay; ++a) {
             const std::uint32_t q1 = row[a];
