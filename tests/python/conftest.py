@@ -108,14 +108,21 @@ def station_scan(station=(3.0, -2.0, 1.0)) -> tuple[np.ndarray, np.ndarray]:
     return (np.asarray(station) + rays * t[..., None]).reshape(-1, 3), mixed.ravel()
 
 
+def ray_grid(elevation: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(azimuth, rays)`` of a scanner at the origin: rows of unit rays 0.004 rad apart, azimuths from −0.2 and
+    elevations from −``elevation``, up to (not including) 0.2 and ``elevation``."""
+    azimuth, elevations = np.meshgrid(np.arange(-0.2, 0.2, 0.004), np.arange(-elevation, elevation, 0.004))
+    rays = np.stack([np.cos(elevations) * np.cos(azimuth), np.cos(elevations) * np.sin(azimuth), np.sin(elevations)],
+                    axis=-1)
+    return azimuth, rays
+
+
 def scan_with_veil() -> tuple[np.ndarray, np.ndarray]:
     """``(points, mixed)``: rays from the origin 0.004 rad apart onto a wall 10 away, the half of the view
     with azimuth ≥ 0 blocked by a plate 6 away, 2 mm of range noise; along the depth edge 80 % of the pixels
     are mixed, at a random range between the plate and the wall: a veil along the line of sight."""
     rng = np.random.default_rng(23)
-    azimuth, elevation = np.meshgrid(np.arange(-0.2, 0.2, 0.004), np.arange(-0.15, 0.15, 0.004))
-    rays = np.stack([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)],
-                    axis=-1)
+    azimuth, rays = ray_grid(0.15)
     near, far = 6.0 / rays[..., 0], 10.0 / rays[..., 0]
     mixed = (np.abs(azimuth) < 0.004) & (rng.random(azimuth.shape) < 0.8)
     t = np.where(mixed, near + rng.uniform(0.15, 0.85, azimuth.shape) * (far - near), np.where(azimuth >= 0, near, far))
@@ -129,9 +136,7 @@ def scan_with_lone_pairs() -> tuple[np.ndarray, np.ndarray]:
     8 cm farther than the one below), and a bar 4 away hit on two rows of every four. Labels: 0 surface, 1 mixed
     pixel, 2 bar."""
     rng = np.random.default_rng(29)
-    azimuth, elevation = np.meshgrid(np.arange(-0.2, 0.2, 0.004), np.arange(-0.15, 0.15, 0.004))
-    rays = np.stack([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)],
-                    axis=-1)
+    azimuth, rays = ray_grid(0.15)
     t = np.where(azimuth >= -0.002, 6.0, 10.0) / rays[..., 0]
     label = np.zeros(azimuth.shape, np.int64)
     column = np.argmin(np.abs(azimuth[0] + 0.004))  # the wall's last column
@@ -150,9 +155,7 @@ def wall_through_a_slot() -> np.ndarray:
     returns through the slot continue only each other, their nearest wall points lie 4 columns away, 2 steps
     farther, and every other ray beside them is nearer."""
     rng = np.random.default_rng(3)
-    azimuth, elevation = np.meshgrid(np.arange(-0.2, 0.2, 0.004), np.arange(-0.15, 0.15, 0.004))
-    rays = np.stack([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)],
-                    axis=-1)
+    azimuth, rays = ray_grid(0.15)
     panel = np.zeros(azimuth.shape, bool)
     panel[15:55, 47:54] = True
     panel[35:37, 50] = False  # the slot
@@ -166,9 +169,8 @@ def canopy_before_wall() -> tuple[np.ndarray, np.ndarray]:
     depth edges (a range jump over 0.5) half the pixels are mixed, at a random range between the two surfaces.
     Labels: 0 leaf, 1 wall, 2 mixed pixel."""
     rng = np.random.default_rng(31)
-    azimuth, elevation = np.meshgrid(np.arange(-0.2, 0.2, 0.004), np.arange(-0.2, 0.2, 0.004))
-    rays = np.stack([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)],
-                    axis=-1).reshape(-1, 3)
+    azimuth, rays = ray_grid(0.2)
+    rays = rays.reshape(-1, 3)
     centre = np.array([8.0, 0.0, 0.0])
     direction = rng.normal(size=(250, 3))
     leaves = centre + direction / np.linalg.norm(direction, axis=1, keepdims=True) * rng.random((250, 1)) ** (1 / 3)
