@@ -84,8 +84,10 @@ def one_process(paths: list[Path]) -> tuple[int, float]:
     """Loads and merges the tiles, then cleans them in this process; returns points and seconds."""
     import pymeshlab
 
-    from pymeshlab_ext import pipelines
+    from pymeshlab_ext import memory, pipelines
 
+    memory.release_freed_memory()  # each run starts from what it needs, as the command line's files do,
+    memory.reuse_freed_memory()  # and reuses what it frees, as they and the tiled runner's tasks do
     start = time.perf_counter()
     xyz = []
     for path in paths:

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import e57_io, files, las_io, pipelines, progress
+from . import e57_io, files, las_io, memory, pipelines, progress
 
 
 def _defaults_text() -> str | None:
@@ -287,11 +287,14 @@ def process(source: Path, target: Path, args) -> str:
 
 
 def _process_safely(source: Path, target: Path, args) -> tuple[bool, str]:
+    memory.reuse_freed_memory()
     try:
         return True, process(source, target, args)
     except Exception as error:  # one bad file must not stop the batch
         message = " ".join(str(error).split())
         return False, f"pymeshlab-ext: {source}: {message}"
+    finally:
+        memory.release_freed_memory()  # the next file starts from what it needs
 
 
 def _tiled(args) -> int:
