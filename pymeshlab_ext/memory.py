@@ -19,10 +19,11 @@ def _glibc():
 
 def reuse_freed_memory() -> None:
     """Serves large blocks from the heap and keeps what is freed there (until :func:`release_freed_memory`), rather
-    than mapping fresh memory for each block: the filters and the tiled runner allocate and free arrays the size of
-    the cloud step after step, and the kernel zeroes every page of a fresh mapping again (15–17 % of an interior
-    tile's clean under perf; benchmarks/tiled.md has the times). For processes that clean and exit, or release
-    between tasks: the command line's files and the tiled runner's tasks."""
+    than mapping fresh memory for each block: the filters allocate and free arrays the size of the cloud step after
+    step, and the kernel zeroes every page of a fresh mapping again (15–17 % of an interior tile's clean under perf).
+    For processes that clean in their main thread and exit, or release between files: the command line's. A thread
+    other than the main one gains nothing, as glibc maps blocks larger than a thread's 64 MB heaps afresh whatever
+    the policy; so the tiled runner's tasks, which Dask runs in threads, do not set it (README, tiled runs)."""
     libc = _glibc()
     if libc is not None:
         libc.mallopt(_M_MMAP_MAX, 0)

@@ -273,13 +273,6 @@ def _peak_bytes() -> int:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 
 
-def _start_task() -> None:
-    """A worker's memory as a task begins: what earlier tasks freed handed back, freed memory reused within the task
-    (pymeshlab_ext.memory)."""
-    memory.release_freed_memory()
-    memory.reuse_freed_memory()
-
-
 def _window(grid: Grid, tile: int, halo: float, load: Callable[[int], dict]) -> dict[str, np.ndarray]:
     """The tile's points and those of its neighbours within ``halo``, in the cloud's order, with their
     margins and which are the tile's own."""
@@ -382,7 +375,7 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     Writes each own point's reason, and for the kept ones the projected position, its plane's surface
     variation, which the guard compares once the whole cloud's median is known, and where it goes when its
     plane fails the guard (the second look at thin parts)."""
-    _start_task()
+    memory.release_freed_memory()
     work_path = Path(work)
     own = _own_points(work_path, tile)
     k = params["k_neighbors"]
@@ -699,7 +692,7 @@ def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, ch
     them (neighbours only), and on those left inexact in wider windows (_until_exact)."""
     from ._plugin import PLANE_PROJECTION
 
-    _start_task()
+    memory.release_freed_memory()
     ids = own_ids[chosen]
     xyz = _own_points(work_path, tile)["xyz"][chosen]
     moved, variation, sheet = np.empty_like(xyz), np.empty(len(ids)), np.empty_like(xyz)
@@ -760,7 +753,7 @@ def _final_task(tile: int, work: str, guard: float | None, output: str, las_head
                 suffix: str) -> dict:
     """The tile's kept points, moved where their plane passes the guard (else where the second look at thin
     parts sends them), written to the output."""
-    _start_task()
+    memory.release_freed_memory()
     work_path = Path(work)
     points = _own_points(work_path, tile, ("xyz", "ids", "records") if las_header else ("xyz", "ids"))
     result = _tile_result(work_path, tile)
