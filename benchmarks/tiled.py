@@ -10,7 +10,9 @@ canopy volume, 0.2 % strays in the air, scanner noise), cleans ``--tiles`` of th
 of ``--tile-size`` (35 m: about 1 M points) on a LocalCluster of ``--workers`` single-threaded workers, and
 ``--one-process-tiles`` of them merged in one process (the two-stage filter on every core). Prints a
 Markdown table. Needs the disk for about 170 bytes per point. With ``--profile-tile N``, cleans tile N alone
-in this process instead (OMP_NUM_THREADS=1 .venv/bin/python benchmarks/tiled.py --folder F --profile-tile 55).
+in this process instead (OMP_NUM_THREADS=1 .venv/bin/python benchmarks/tiled.py --folder F --profile-tile 55;
+``--repeat``, ``--reuse-freed-memory`` and ``--in-thread`` time it again, with the command line's allocation policy,
+in a thread as Dask runs tasks).
 """
 from __future__ import annotations
 
@@ -102,12 +104,16 @@ def one_process(paths: list[Path]) -> tuple[int, float]:
     return points, time.perf_counter() - start
 
 
-def profile_tile(paths: list[Path], folder: Path, tile_size: float, tile: int) -> None:
-    """Splits the survey into tiles of ``tile_size`` (in this process) and cleans ``tile`` alone, timing its late
-    windows: where the clean pass's time goes."""
+def profile_tile(paths: list[Path], folder: Path, tile_size: float, tile: int, repeat: int = 1,
+                 reuse_memory: bool = False, in_thread: bool = False) -> None:
+    """Splits the survey into tiles of ``tile_size`` (in this process) and cleans ``tile`` alone ``repeat`` times,
+    timing its late windows: where the clean pass's time goes. ``reuse_memory`` sets the command line's allocation
+    policy first (pymeshlab_ext.memory); ``in_thread`` cleans in a thread other than the main one, as Dask runs
+    tasks."""
     import json
+    import threading
 
-    from pymeshlab_ext import pipelines, tiles
+    from pymeshlab_ext import memory, pipelines, tiles
 
     work = folder / "profile-work"
     shutil.rmtree(work, ignore_errors=True)
@@ -126,13 +132,26 @@ def profile_tile(paths: list[Path], folder: Path, tile_size: float, tile: int) -
         return reasons
 
     tiles._late_stage1 = timed_late
-    began = time.perf_counter()
-    result = tiles._clean_tile_task(tile, grid, str(work), params)
-    seconds = time.perf_counter() - began
+
+    def clean() -> None:
+        if reuse_memory:
+            memory.reuse_freed_memory()
+        for _ in range(repeat):
+            late_seconds.clear()
+            began = time.perf_counter()
+            result = tiles._clean_tile_task(tile, grid, str(work), params)
+            seconds = time.perf_counter() - began
+            print(json.dumps({"tile": tile, "own_points": result["points"], "late_points": result["late"],
+                              "pending_planes": result["pending"], "clean_seconds": round(seconds, 1),
+                              "late_seconds": round(sum(late_seconds), 1)}), flush=True)
+
+    if in_thread:
+        cleaner = threading.Thread(target=clean)
+        cleaner.start()
+        cleaner.join()
+    else:
+        clean()
     shutil.rmtree(work)
-    print(json.dumps({"tile": tile, "own_points": result["points"], "late_points": result["late"],
-                      "pending_planes": result["pending"], "clean_seconds": round(seconds, 1),
-                      "late_seconds": round(sum(late_seconds), 1)}))
 
 
 def main() -> int:
@@ -147,6 +166,11 @@ def main() -> int:
     parser.add_argument("--profile-tile", type=int, metavar="TILE",
                         help="instead: clean this tile of the survey alone in this process (run it with OMP_NUM_THREADS=1 "
                              "for one worker's time) and print where its time goes")
+    parser.add_argument("--repeat", type=int, default=1, help="with --profile-tile: clean the tile this many times")
+    parser.add_argument("--reuse-freed-memory", action="store_true",
+                        help="with --profile-tile: the command line's allocation policy (pymeshlab_ext.memory)")
+    parser.add_argument("--in-thread", action="store_true",
+                        help="with --profile-tile: clean in a thread other than the main one, as Dask runs tasks")
     args = parser.parse_args()
 
     from distributed import Client
@@ -165,7 +189,8 @@ def main() -> int:
         client.gather(futures)
         print(f"generated {len(paths)} tiles in {inputs}", file=sys.stderr)
         if args.profile_tile is not None:
-            profile_tile(paths, folder, args.tile_size, args.profile_tile)
+            profile_tile(paths, folder, args.tile_size, args.profile_tile, args.repeat, args.reuse_freed_memory,
+                         args.in_thread)
             return 0
         out = folder / "cleaned"
         shutil.rmtree(out, ignore_errors=True)

@@ -21,13 +21,18 @@ def reuse_freed_memory() -> None:
     """Serves large blocks from the heap and keeps what is freed there (until :func:`release_freed_memory`), rather
     than mapping fresh memory for each block: the filters allocate and free arrays the size of the cloud step after
     step, and the kernel zeroes every page of a fresh mapping again (15–17 % of an interior tile's clean under perf).
-    For processes that clean in their main thread and exit, or release between files: the command line's. A thread
-    other than the main one gains nothing, as glibc maps blocks larger than a thread's 64 MB heaps afresh whatever
-    the policy; so the tiled runner's tasks, which Dask runs in threads, do not set it (README, tiled runs)."""
+    For processes that clean in their main thread: the command line's files. Other threads allocate from arenas of
+    their own, whose blocks larger than their 64 MB heaps glibc maps afresh whatever the policy: a process whose
+    work runs in other threads takes it from WORKER_ENVIRONMENT when it starts."""
     libc = _glibc()
     if libc is not None:
         libc.mallopt(_M_MMAP_MAX, 0)
         libc.mallopt(_M_TRIM_THRESHOLD, -1)  # -1: never trimmed on free
+
+
+WORKER_ENVIRONMENT = {"MALLOC_ARENA_MAX": "1", "MALLOC_MMAP_MAX_": "0", "MALLOC_TRIM_THRESHOLD_": str(2**64 - 1)}
+"""reuse_freed_memory's policy for a process about to start whose work runs in threads other than the main one (a
+Dask worker's tasks): one arena for all threads, so that they too allocate from the heap. Read by glibc at start."""
 
 
 def release_freed_memory() -> None:

@@ -801,14 +801,17 @@ def _write_las_tile(path: str, header_source: str, records: np.ndarray, xyz: np.
 def local_cluster(workers: int, memory_limit: str):
     """A ``distributed.LocalCluster`` of single-threaded worker processes for tiled runs. A worker is killed
     (and its task run again) above 95 % of ``memory_limit``; Dask's pausing and spilling at 80 % and 60 % are
-    off, as the tasks hold their tiles themselves, not in Dask's memory (a paused worker would only wait)."""
+    off, as the tasks hold their tiles themselves, not in Dask's memory (a paused worker would only wait). The
+    workers reuse the memory they free (pymeshlab_ext.memory.WORKER_ENVIRONMENT, in place of Dask's own trim
+    threshold: each task hands back what the last one freed as it starts)."""
     import logging
 
     import dask
     from distributed import LocalCluster
 
+    environment = {**dask.config.get("distributed.nanny.pre-spawn-environ"), **memory.WORKER_ENVIRONMENT}
     settings = {"distributed.worker.memory.target": False, "distributed.worker.memory.spill": False,
-                "distributed.worker.memory.pause": False}
+                "distributed.worker.memory.pause": False, "distributed.nanny.pre-spawn-environ": environment}
     with dask.config.set(settings):
         return LocalCluster(n_workers=workers, threads_per_worker=1, memory_limit=memory_limit,
                             dashboard_address=None, silence_logs=logging.ERROR)

@@ -37,3 +37,17 @@ def test_freed_memory_is_reused_and_handed_back_on_release():
     assert faults_default > 100  # a fresh mapping for the second block, its pages zeroed and faulted in again
     assert faults_reused < faults_default / 10  # the first block's pages, kept
     assert held > 150 and released < held - 150  # kept until released
+
+
+def test_local_cluster_workers_start_with_the_reuse_policy():
+    from distributed import Client
+
+    from pymeshlab_ext import memory, tiles
+
+    def environment():
+        import os
+        return {name: os.environ.get(name) for name in memory.WORKER_ENVIRONMENT}
+
+    with tiles.local_cluster(1, "1GB") as cluster, Client(cluster) as client:
+        (seen,) = client.run(environment).values()
+    assert seen == memory.WORKER_ENVIRONMENT
