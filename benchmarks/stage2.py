@@ -15,10 +15,11 @@ spacings thick at 30 000 samples, 0.9 at 5 000, 7.3 at 300 000), noise 0.05–0.
 and pymeshlab's cow (detailed), airplane (thin wings) and bone (smooth) at 30 000 samples.
 Settings: the default (planes on 10, 20 and 30 neighbours, the flattest kept, and a quadric over it;
 only points off both by two of their neighbours' sigmas move, onto the quadric; the guard 3 × the
-cloud's median quadric variation, at least 0.002; a point whose fit fails it takes a second look: between
+cloud's median quadric variation, at least 0.002, and the plane guard: the plane under the quadric at most 5 × the
+cloud's median for those; a point whose fit fails either takes a second look: between
 two parallel sheets of its neighbours, the faces of a thin part, it moves onto the nearer; a point its own fit
-leaves in place is checked against its neighbours' surfaces), the default before that check
-(pipelines.OWN_FITS_ONLY), the one before the second look (pipelines.OWN_PLANES_ONLY), the default before quadrics (pipelines.PLANES: the
+leaves in place is checked against its neighbours' surfaces), the default before the plane guard
+(pipelines.QUADRIC_GUARD_ONLY), the one before the neighbours' check (pipelines.OWN_FITS_ONLY), the one before the second look (pipelines.OWN_PLANES_ONLY), the default before quadrics (pipelines.PLANES: the
 same on planes alone, the guard at least 0.02), the one before that (one scale of 10, every point within
 the guard moves), the fixed guard 0.02 of before that (noise_guard_factor 0) and the paper's projection
 of every point on its 10 neighbours.
@@ -27,7 +28,7 @@ inliers within two spacings of a sharp edge (box and plate); the plate's thickne
 mean height minus its bottom ones', over the true thickness); each before → after. Then what the second look
 moves on scanner-benchmark scans (benchmarks/scanner_scenes.py); apart (--speed), the time of
 both filters at 1 M points (a noisy unit sphere): one scale moving every point, planes, no second look, own fits
-only, default.
+only, the quadric's guard alone, default.
 Rewrites the stage2 section of benchmarks/RESULTS.md.
 """
 from __future__ import annotations
@@ -52,6 +53,8 @@ from pymeshlab_ext import load, pipelines, reference as ref  # noqa: E402
 
 NOISES = (0.05, 0.1, 0.2, 0.3, 0.5)
 GUARDS = {"default": {},
+          "the quadric's guard alone (pipelines.QUADRIC_GUARD_ONLY, the default before the plane guard)":
+              pipelines.QUADRIC_GUARD_ONLY,
           "own fits only (pipelines.OWN_FITS_ONLY, the default before the neighbours' surfaces)": pipelines.OWN_FITS_ONLY,
           "no second look at thin parts (pipelines.OWN_PLANES_ONLY, the default before it)": pipelines.OWN_PLANES_ONLY,
           "planes (pipelines.PLANES, the default before quadrics)": pipelines.PLANES,
@@ -77,7 +80,11 @@ QUADRICS_SEEN = TUNING | {(mesh, 30000, noise) for mesh in ("plate", "cow", "air
 # configuration (3 sigmas against none); its voters (at least as smooth as the point) on two scanner scans
 # (facade medium 1 and fine 1); its largest offset (20 sigmas) on the bunny, box, cow, airplane and bone at noise 0.1
 # and 0.5 (30 000 samples) and on SCANS.
-# Seed 12 (--fresh-seed) was never looked at while choosing.
+# The plane guard (pco::PlaneParams::plane_guard_factor) was chosen with a throwaway numpy model on the clouds of
+# seed 11 (every configuration but 300 000 samples; factors 3, 4, 5, 7, 10, 20, 40), after a look at the plate's edge
+# samples at noise 0.05 (seeds 11 and 12) that a quadric moved 4–11 σ off; a look at thin parts' creases (two planes
+# per neighbourhood) was tried first and left (it kept attached outliers on the bunny at noise 0.5).
+# Seed 12 (--fresh-seed) was never looked at while choosing, but for that look at the plate's edge at noise 0.05.
 
 
 def configurations():
@@ -94,6 +101,7 @@ def configurations():
 
 
 NEIGHBOURS_SEEN = {(mesh, n, noise) for mesh, n, noise in configurations()}
+FRESH_SEEN = {("plate", 30000, 0.05)}  # of seed 12, looked at before the plane guard (its edge samples)
 
 
 def near_sharp_edge(true_points, size, within):
@@ -109,7 +117,9 @@ def speed(n: int = 1_000_000) -> list[str]:
     lines = ["| setting | two-stage filter (s) | projection filter (s) |", "|---|---|---|"]
     for name in ("one scale, every point off the guard", "planes (pipelines.PLANES, the default before quadrics)",
                  "no second look at thin parts (pipelines.OWN_PLANES_ONLY, the default before it)",
-                 "own fits only (pipelines.OWN_FITS_ONLY, the default before the neighbours' surfaces)", "default"):
+                 "own fits only (pipelines.OWN_FITS_ONLY, the default before the neighbours' surfaces)",
+                 "the quadric's guard alone (pipelines.QUADRIC_GUARD_ONLY, the default before the plane guard)",
+                 "default"):
         params = GUARDS[name]
         cells = []
         for filter_name in ("meshing_remove_point_cloud_outliers_two_stage", "apply_coord_point_cloud_plane_projection"):
@@ -214,7 +224,9 @@ def quality_rows(seed: int, guards: dict, fresh: bool) -> list[str]:
             thickness = (f"{thickness_of(kept, faces, v.max(axis=0)):.2f} → "
                          f"{thickness_of(ms.current_mesh().vertex_matrix(), faces, v.max(axis=0)):.2f}"
                          if faces is not None else "–")
-            seen = set() if fresh else QUADRICS_SEEN | NEIGHBOURS_SEEN if guard == "default" else TUNING
+            defaults = ("default", "the quadric's guard alone (pipelines.QUADRIC_GUARD_ONLY, the default before the "
+                        "plane guard)")
+            seen = FRESH_SEEN if fresh else QUADRICS_SEEN | NEIGHBOURS_SEEN if guard in defaults else TUNING
             lines.append(f"| {mesh} | {n} | {noise:g} | {'no' if (mesh, n, noise) in seen else 'yes'} | {guard} | "
                          f"{result['surface_variation_guard']:.3f} | {np.median(before[attached]):.2f} → "
                          f"{np.median(after[attached]):.2f} | {np.percentile(before[inliers], 90):.2f} → "
@@ -247,7 +259,7 @@ def main() -> None:
                         "Regenerate with `.venv/bin/python benchmarks/stage2.py --neighbours-on-scans`.")
         return
     if args.fresh_seed is not None:
-        name = "own fits only (pipelines.OWN_FITS_ONLY, the default before the neighbours' surfaces)"
+        name = "the quadric's guard alone (pipelines.QUADRIC_GUARD_ONLY, the default before the plane guard)"
         lines = quality_rows(args.fresh_seed, {"default": {}, name: GUARDS[name]}, fresh=True)
         replace_section(HERE / "RESULTS.md", "stage2 fresh seed", "\n".join(lines),
                         f"Regenerate with `.venv/bin/python benchmarks/stage2.py --fresh-seed {args.fresh_seed}`.")

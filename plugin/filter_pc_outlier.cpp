@@ -51,6 +51,7 @@ pco::DensityParams densityParams(const RichParameterList& parameters) {
 void readPlaneGuards(const RichParameterList& parameters, pco::PlaneParams& params) {
     params.max_surface_variation = parameters.getFloat("max_surface_variation");
     params.noise_guard_factor = parameters.getFloat("noise_guard_factor");
+    params.plane_guard_factor = parameters.getFloat("plane_guard_factor");
     params.plane_scales = parameters.getInt("plane_scales");
     params.min_deviation_sigmas = parameters.getFloat("min_deviation_sigmas");
     params.fit_quadrics = parameters.getBool("fit_quadrics");
@@ -65,7 +66,8 @@ const char* const kReasonAttribute = "outlier_reason";
 /// A per-vertex attribute pymeshlab_ext's tiled runner adds to a tile loaded with a halo of its neighbours'
 /// points: each vertex's distance to the edge of what was loaded (pco::PointsView::margin). The stage-1 and
 /// projection filters then write kExactAttribute (1 where the vertex's result is the whole cloud's), and the
-/// projection filter kVariationAttribute, the surface variation its guard compares; stage 1 also writes
+/// projection filter kVariationAttribute and kPlaneVariationAttribute, the surface and plane variations its guard
+/// compares; stage 1 also writes
 /// kReachAttribute, how far each vertex's own searches looked (so that a halo too narrow can be widened enough).
 const char* const kMarginAttribute = "tile_margin";
 /// For the halo's vertices, what they are for (pco::WindowRole: 1 scored, 2 neighbour only); 0 for the tile's own.
@@ -77,6 +79,7 @@ const char* const kReachAttribute = "tile_reach";
 const char* const kPlaneExactAttribute = "tile_plane_exact";
 const char* const kSheetExactAttribute = "tile_sheet_exact";
 const char* const kVariationAttribute = "plane_variation";
+const char* const kPlaneVariationAttribute = "plane_guard_variation";  ///< pco::Projection::plane_variation
 /// With a second look at thin parts, where each vertex goes when its plane fails the whole cloud's guard, one
 /// attribute a coordinate (pco::Projection::sheet_xyz).
 const char* const kSheetAttributes[3] = {"thin_part_x", "thin_part_y", "thin_part_z"};
@@ -416,6 +419,12 @@ RichParameterList FilterPcOutlierPlugin::initParameterList(const QAction* action
             "The edge guard rises to this many times the cloud's median surface variation when the scanner's "
             "noise alone makes flat patches score above it, so attached outliers on noisy scans are still "
             "pulled back; the value used is logged. 0 keeps the edge guard fixed."));
+        parameters.addParam(RichFloat(
+            "plane_guard_factor", pco::PlaneParams{}.plane_guard_factor, "Plane guard (factor)",
+            "With quadrics, a vertex also stays where its plane fits this many times worse than the cloud's median "
+            "plane does (and worse than the edge guard's bound): a quadric over a few neighbours bends round a "
+            "sharp edge, and would round it off at low noise; the value used is logged. 0: the quadric's edge guard "
+            "alone."));
         parameters.addParam(RichInt(
             "plane_scales", pco::PlaneParams{}.plane_scales, "Plane scales",
             "Each vertex's plane is the flattest of those fitted to its k, 2k, ... this many times k nearest "
@@ -543,14 +552,16 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::projectOntoPlanes(const R
     if (!window.margin.empty()) {
         mesh_bridge::writeVertexAttribute(model.cm, kExactAttribute, asDoubles(projection.exact));
         mesh_bridge::writeVertexAttribute(model.cm, kVariationAttribute, projection.variation);
+        mesh_bridge::writeVertexAttribute(model.cm, kPlaneVariationAttribute, projection.plane_variation);
         writeSheetTargets(model.cm, projection.sheet_xyz);
     }
     const int moved = static_cast<int>(projection.moved);
-    log("Projected %d of %d vertices onto their local %s (k = %d, %d scales, guard %.4f: the others lie within "
-        "the noise or at edges and corners)",
+    log("Projected %d of %d vertices onto their local %s (k = %d, %d scales, guard %.4f, plane guard %.4f: the "
+        "others lie within the noise or at edges and corners)",
         moved, model.cm.vn, params.fit_quadrics ? "quadrics" : "planes", params.k_neighbors, params.plane_scales,
-        projection.guard);
-    return {{"moved_number", moved}, {"surface_variation_guard", projection.guard}};
+        projection.guard, projection.plane_guard);
+    return {{"moved_number", moved}, {"surface_variation_guard", projection.guard},
+            {"plane_variation_guard", projection.plane_guard}};
 }
 
 std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const RichParameterList& parameters,
@@ -595,9 +606,14 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
             mesh_bridge::writeVertexAttribute(model.cm, kReachAttribute, result.density.reach);
             if (project) mesh_bridge::writeVertexAttribute(model.cm, kPlaneExactAttribute, asDoubles(result.plane_exact));
             std::vector<double> variation(result.outliers.size(), std::numeric_limits<double>::quiet_NaN());
+            std::vector<double> plane_variation(variation);
             for (std::size_t i = 0, row = 0; i < variation.size() && !result.variation.empty(); ++i)
-                if (!result.outliers[i]) variation[i] = result.variation[row++];
+                if (!result.outliers[i]) {
+                    variation[i] = result.variation[row];
+                    plane_variation[i] = result.plane_variation[row++];
+                }
             mesh_bridge::writeVertexAttribute(model.cm, kVariationAttribute, variation);
+            mesh_bridge::writeVertexAttribute(model.cm, kPlaneVariationAttribute, plane_variation);
             if (!result.sheet_xyz.empty()) {
                 writeSheetTargets(model.cm, keptMovedInPlace(xyz, result.outliers, result.sheet_xyz));
                 mesh_bridge::writeVertexAttribute(model.cm, kSheetExactAttribute, asDoubles(result.sheet_exact));
@@ -617,10 +633,10 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
             "(per-vertex attribute %s)",
             params.k_neighbors, outlier_number, input_number, qUtf8Printable(summary.text()), kReasonAttribute);
     if (project)
-        log("Stage 2 (projection onto %s, k = %d, %d scales, guard %.4f): %d of %d vertices projected (the "
-            "others lie within the noise or at edges and corners)",
+        log("Stage 2 (projection onto %s, k = %d, %d scales, guard %.4f, plane guard %.4f): %d of %d vertices "
+            "projected (the others lie within the noise or at edges and corners)",
             plane.fit_quadrics ? "quadrics" : "planes", plane.k_neighbors, plane.plane_scales, result.guard,
-            projected_number, stage1_number);
+            result.plane_guard, projected_number, stage1_number);
     log("%s %.2f%% of the points in %.3f s", delete_outliers ? "Removed" : "Selected", removed_percentage, seconds);
     std::map<std::string, QVariant> results{{"input_vertex_number", input_number},
                                             {"outlier_number", outlier_number},
@@ -629,6 +645,7 @@ std::map<std::string, QVariant> FilterPcOutlierPlugin::removeTwoStage(const Rich
                                             {"deleted_face_number", deleted.faces},
                                             {"projected_number", projected_number},
                                             {"surface_variation_guard", result.guard},
+                                            {"plane_variation_guard", result.plane_guard},
                                             {"removed_percentage", removed_percentage},
                                             {"time_seconds", seconds}};
     summary.addTo(results);

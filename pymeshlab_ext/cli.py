@@ -51,6 +51,9 @@ FILTER_OPTIONS = (
                                                     "projects every point, as in the paper")),
     ("noise_guard_factor", dict(type=float, help="the edge guard rises to this many times the cloud's median surface "
                                                  "variation on noisy scans; 0 keeps it fixed")),
+    ("plane_guard_factor", dict(type=float, help="with quadrics, a point also stays where its plane fits this many "
+                                                 "times worse than the cloud's median plane (a sharp edge); 0: the "
+                                                 "quadric's guard alone")),
     ("plane_scales", dict(type=int, help="stage 2 fits planes on k, 2k, ... this many times k neighbours and keeps "
                                          "the flattest; 1 = k only, as in the paper")),
     ("min_deviation_sigmas", dict(type=float, help="stage 2 moves a point only when it lies farther from its plane "

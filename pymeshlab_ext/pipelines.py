@@ -31,8 +31,11 @@ DENSITY_SCALE_NAMES = tuple(name.capitalize() for name in DENSITY_SCALES)
 
 MESH_DEPENDENT = ("use_viewpoint", "viewpoint")
 """Parameters whose default comes from the mesh (its camera)."""
-OWN_FITS_ONLY = {"neighbour_surfaces": False}
-"""Stage 2 without the check against the neighbours' surfaces: each point's own fit decides (the default before it)."""
+QUADRIC_GUARD_ONLY = {"plane_guard_factor": 0.0}
+"""Stage 2 without the plane guard: under a quadric, the quadric's guard alone decides (the default before it)."""
+OWN_FITS_ONLY = {**QUADRIC_GUARD_ONLY, "neighbour_surfaces": False}
+"""Stage 2 without the check against the neighbours' surfaces either: each point's own fit decides (the default before
+it)."""
 OWN_PLANES_ONLY = {**OWN_FITS_ONLY, "thin_parts": False}
 """Stage 2 without the second look either: a point whose own fit fails the guard stays (the default before it)."""
 PLANES = {**OWN_PLANES_ONLY, "fit_quadrics": False, "max_surface_variation": 0.02}

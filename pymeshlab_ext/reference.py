@@ -811,7 +811,8 @@ def outlier_score(pro, selected, prob_threshold: float) -> np.ndarray:
 def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation: float = 0.002,
                             noise_guard_factor: float = 3.0, plane_scales: int = 3,
                             min_deviation_sigmas: float = 2.0, fit_quadrics: bool = True,
-                            thin_parts: bool = True, neighbour_surfaces: bool = True) -> np.ndarray:
+                            thin_parts: bool = True, neighbour_surfaces: bool = True,
+                            plane_guard_factor: float = 5.0) -> np.ndarray:
     """Each point moved onto a PCA plane of its nearest neighbours (Eq 5–7).
 
     The plane is the flattest (lowest surface variation λ0 / (λ0 + λ1 + λ2); the first on ties) of those
@@ -826,7 +827,9 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     over the chosen plane: the point moves, along the plane's normal onto the quadric, only when it lies
     off both by more than ``min_deviation_sigmas`` of their residuals' standard deviations (over m − 3
     and m − 6 degrees of freedom), and its surface variation is the quadric's residual variance over the
-    covariance's trace.
+    covariance's trace. Such a point also fails the guard when its plane's surface variation exceeds
+    max(``max_surface_variation``, ``plane_guard_factor`` × the median of those planes over the points with a quadric;
+    the upper median; none with 0): a quadric over a few neighbours bends round a sharp edge.
 
     With ``thin_parts``, a point whose plane fails the guard takes a second look (_onto_nearer_sheet): its
     neighbours split along its nearest neighbour's normal at their heights' widest gap may be two parallel
@@ -851,6 +854,8 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
         raise ValueError(f"max_surface_variation must be in (0, 1], got {max_surface_variation}")
     if not (np.isfinite(noise_guard_factor) and noise_guard_factor >= 0):
         raise ValueError(f"noise_guard_factor must be finite and >= 0, got {noise_guard_factor}")
+    if not (np.isfinite(plane_guard_factor) and plane_guard_factor >= 0):
+        raise ValueError(f"plane_guard_factor must be finite and >= 0, got {plane_guard_factor}")
     if not (np.isfinite(min_deviation_sigmas) and min_deviation_sigmas >= 0):
         raise ValueError(f"min_deviation_sigmas must be finite and >= 0, got {min_deviation_sigmas}")
     if plane_scales < 1:
@@ -884,6 +889,7 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     off_plane = np.abs(deviation) > min_deviation_sigmas * np.sqrt(np.maximum(smallest, 0.0))
     sigma_sq = np.maximum(smallest, 0.0) * best_count / np.maximum(best_count - 3, 1)
     quadric = (np.zeros(len(pts), bool), *(np.zeros((len(pts), 3)),) * 2, np.zeros((len(pts), 6)), sigma_sq)
+    plane_variation = best.copy()
     if fit_quadrics:
         best, deviation, off_plane, quadric = _quadric_fits(offsets, best_count, mean, normal, smallest, best,
                                                             deviation, off_plane, min_deviation_sigmas)
@@ -905,10 +911,16 @@ def project_to_local_planes(points, k_neighbors: int = 10, max_surface_variation
     if noise_guard_factor > 0 and defined.any():
         guard = max(guard, noise_guard_factor * np.sort(best[defined])[defined.sum() // 2])
     guard = float(np.float32(guard))  # in single precision, as the plugin holds it
-    stay = ~defined | (best > guard) | ~off_plane
+    fails = best > guard
+    under_quadric = quadric[0]
+    if plane_guard_factor > 0 and under_quadric.any():
+        planes = np.sort(plane_variation[under_quadric])
+        plane_guard = float(np.float32(max(max_surface_variation, plane_guard_factor * planes[len(planes) // 2])))
+        fails |= under_quadric & (plane_variation > plane_guard)
+    stay = ~defined | fails | ~off_plane
     projected[stay] = pts[stay]
     if thin_parts:
-        for i in np.flatnonzero(defined & (best > guard) & defined[idx[:, 0]]):
+        for i in np.flatnonzero(defined & fails & defined[idx[:, 0]]):
             moved = _onto_nearer_sheet(pts[i], pts[idx[i]], normal[idx[i, 0]], min_deviation_sigmas)
             if moved is not None:
                 projected[i] = moved

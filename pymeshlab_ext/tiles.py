@@ -15,9 +15,9 @@ points, and only its own points are kept:
    around them, scoring only the neighbours their decisions read.
 2. stage 2 (``apply_coord_point_cloud_plane_projection``) on the points every tile kept, the tile's
    and its halo's, with the guard open, the same check on the planes' neighbours and halo doubling.
-3. the guard: the whole cloud's median surface variation, selected exactly from all tiles (radix
-   selection on the values' bits, 16 bits a round), then each tile's points move where their plane is
-   flat enough, and the tile is written.
+3. the guard: the whole cloud's median surface variation, and that of the planes under quadrics for the
+   plane guard, selected exactly from all tiles (radix selection on the values' bits, 16 bits a round),
+   then each tile's points move where their plane is flat enough, and the tile is written.
 
 What is not local in the method is combined so: small groups are judged in the window that holds
 them whole (a window never spares its largest component, which the whole cloud would spare only if
@@ -91,6 +91,7 @@ EXACT_ATTRIBUTE, REACH_ATTRIBUTE = "tile_exact", "tile_reach"
 PLANE_EXACT_ATTRIBUTE = "tile_plane_exact"
 SHEET_EXACT_ATTRIBUTE = "tile_sheet_exact"
 VARIATION_ATTRIBUTE = "plane_variation"
+PLANE_VARIATION_ATTRIBUTE = "plane_guard_variation"
 SHEET_ATTRIBUTES = ("thin_part_x", "thin_part_y", "thin_part_z")
 """Where the filters' second look at thin parts sends each vertex whose plane fails the whole cloud's guard."""
 LOADED_INDEX = "loaded_index"
@@ -166,6 +167,7 @@ class TiledRun:
     duplicates: int
     projected: int
     guard: float | None
+    plane_guard: float | None  # the plane guard's bound (infinite without it)
     halos: list[float]
     bands: list[float]
     reruns: int
@@ -437,6 +439,7 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     moved = own["xyz"].copy()
     moved[position] = mesh.vertex_matrix()[mine]
     variation = np.full(len(own["ids"]), np.nan)
+    plane_variation = np.full(len(own["ids"]), np.nan)
     sheet = own["xyz"].copy()
     pending = np.zeros(len(own["ids"]), bool)  # kept points whose plane reached beyond the band
     # Kept points whose own plane is exact but whose second look read a plane beyond the band: taken again, once the
@@ -444,6 +447,7 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     sheet_pending = np.zeros(len(own["ids"]), bool)
     if params["project"]:
         variation[position] = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[mine]
+        plane_variation[position] = mesh.vertex_custom_scalar_attribute_array(PLANE_VARIATION_ATTRIBUTE)[mine]
         sheet[position] = _sheet_targets(mesh, params)[mine]
         plane_exact = mesh.vertex_custom_scalar_attribute_array(PLANE_EXACT_ATTRIBUTE)[mine] > 0
         pending[position] = (reason[position] == 0) & ~plane_exact
@@ -453,11 +457,13 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
     _free_attributes(ms)
     if len(late):
         reason[late] = _late_stage1(grid, tile, load, own, late, LATE_WINDOW_REACHES * float(reach.max()), params)
-        moved[late], variation[late], sheet[late] = own["xyz"][late], np.nan, own["xyz"][late]
+        moved[late], variation[late], plane_variation[late], sheet[late] = own["xyz"][late], np.nan, np.nan, \
+            own["xyz"][late]
         pending[late] = params["project"] and reason[late] == 0
         sheet_pending[late] = False
     _save(work_path / "tiles" / f"{_tile_name(tile)}.npz", ids=own["ids"], duplicate=duplicate, reason=reason,
-          moved=moved, variation=variation, sheet=sheet, pending=pending, sheet_pending=sheet_pending)
+          moved=moved, variation=variation, plane_variation=plane_variation, sheet=sheet, pending=pending,
+          sheet_pending=sheet_pending)
     return {"tile": tile, "halo": halo, "band": band, "reruns": reruns,
             "pending": int(pending.sum()), "sheet_pending": int(sheet_pending.sum()), "late": len(late),
             "points": len(own["ids"]), "largest_group": int(result["largest_group_number"]), "peak_bytes": _peak_bytes(),
@@ -638,6 +644,7 @@ def _tile_result(work: Path, tile: int) -> dict[str, np.ndarray]:
         patch = np.load(planes)
         result["moved"][result["pending"]] = patch["moved"]
         result["variation"][result["pending"]] = patch["variation"]
+        result["plane_variation"][result["pending"]] = patch["plane_variation"]
         result["sheet"][result["pending"]] = patch["sheet"]
     sheets = work / "sheets" / f"{_tile_name(tile)}.npz"
     if sheets.exists():
@@ -665,29 +672,30 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
     scored), fitted once every tile's stage 1 is known (_refit)."""
     work_path = Path(work)
     result = np.load(work_path / "tiles" / f"{_tile_name(tile)}.npz")
-    moved, variation, sheet, halo, reruns = _refit(tile, grid, work_path, params, halo, result["pending"],
-                                                   result["ids"])
-    _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=moved, variation=variation, sheet=sheet)
+    moved, variation, plane_variation, sheet, halo, reruns = _refit(tile, grid, work_path, params, halo,
+                                                                    result["pending"], result["ids"])
+    _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=moved, variation=variation,
+          plane_variation=plane_variation, sheet=sheet)
     return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes()}
 
 
-def _sheets_task(tile: int, grid: Grid, work: str, params: dict, halo: float, guard: float) -> dict:
+def _sheets_task(tile: int, grid: Grid, work: str, params: dict, halo: float, guard: tuple[float, float]) -> dict:
     """The second look at thin parts of a tile's points whose own plane its clean fitted exactly but whose
     nearest kept neighbour's plane lay beyond the band, where the plane fails the whole cloud's ``guard``
     (elsewhere the look is not used): once the guard is known (_refit)."""
     work_path = Path(work)
     result = _tile_result(work_path, tile)
-    rows = np.flatnonzero(result["sheet_pending"] & (result["variation"] > guard))
+    rows = np.flatnonzero(result["sheet_pending"] & _fails_guard(result, guard))
     chosen = np.zeros(len(result["ids"]), bool)
     chosen[rows] = True
-    sheet = _refit(tile, grid, work_path, params, halo, chosen, result["ids"])[2] if len(rows) else np.zeros((0, 3))
+    sheet = _refit(tile, grid, work_path, params, halo, chosen, result["ids"])[3] if len(rows) else np.zeros((0, 3))
     _save(work_path / "sheets" / f"{_tile_name(tile)}.npz", rows=rows, sheet=sheet)
     return {"tile": tile, "sheets": len(rows), "peak_bytes": _peak_bytes()}
 
 
 def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, chosen: np.ndarray,
            own_ids: np.ndarray):
-    """``(moved, variation, sheet, halo, rounds)`` of the tile's ``chosen`` points (a mask over its own, whose ids are
+    """``(moved, variation, plane_variation, sheet, halo, rounds)`` of the tile's ``chosen`` points (a mask over its own, whose ids are
     ``own_ids``): the standalone projection, guard open, on those points and the kept points within ``halo`` of
     them (neighbours only), and on those left inexact in wider windows (_until_exact)."""
     from ._plugin import PLANE_PROJECTION
@@ -695,7 +703,8 @@ def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, ch
     memory.release_freed_memory()
     ids = own_ids[chosen]
     xyz = _own_points(work_path, tile)["xyz"][chosen]
-    moved, variation, sheet = np.empty_like(xyz), np.empty(len(ids)), np.empty_like(xyz)
+    moved, variation, plane_variation, sheet = np.empty_like(xyz), np.empty(len(ids)), np.empty(len(ids)), \
+        np.empty_like(xyz)
 
     def judge(window: dict, whole: bool, here: np.ndarray) -> np.ndarray:
         # Below this many points the filter would read fewer neighbours than the whole cloud gives.
@@ -703,7 +712,7 @@ def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, ch
             return np.zeros(len(here), bool)
         ms = _mesh_set(window, np.where(window["own"], OWN, NEIGHBOUR))
         ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
-                        noise_guard_factor=0.0, plane_scales=params["plane_scales"],
+                        noise_guard_factor=0.0, plane_guard_factor=0.0, plane_scales=params["plane_scales"],
                         min_deviation_sigmas=params["min_deviation_sigmas"], fit_quadrics=params["fit_quadrics"],
                         thin_parts=params["thin_parts"], neighbour_surfaces=params["neighbour_surfaces"])
         mesh = ms.current_mesh()
@@ -711,12 +720,14 @@ def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, ch
         exact = (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[window["own"]] > 0) | whole
         moved[here[exact]] = mesh.vertex_matrix()[window["own"]][exact]
         variation[here[exact]] = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[window["own"]][exact]
+        plane_variation[here[exact]] = \
+            mesh.vertex_custom_scalar_attribute_array(PLANE_VARIATION_ATTRIBUTE)[window["own"]][exact]
         sheet[here[exact]] = _sheet_targets(mesh, params)[window["own"]][exact]
         _free_attributes(ms)
         return exact
 
     halo, reruns = _until_exact(grid, tile, xyz, ids, halo, _remembered(lambda t: _kept(work_path, t)), judge)
-    return moved, variation, sheet, halo, reruns
+    return moved, variation, plane_variation, sheet, halo, reruns
 
 
 def _sortable(values: np.ndarray) -> np.ndarray:
@@ -725,21 +736,21 @@ def _sortable(values: np.ndarray) -> np.ndarray:
     return np.where(bits >> np.uint64(63), ~bits, bits | np.uint64(1 << 63))
 
 
-def _digit_counts_task(tile: int, work: str, prefix: int, shift: int) -> np.ndarray:
-    """How many of the tile's defined surface variations fall in each of the 65536 values of the 16 bits
-    below ``shift``, among those whose bits above it equal ``prefix``."""
-    variation = _tile_result(Path(work), tile)["variation"]  # NaN for the points stage 1 removes
+def _digit_counts_task(tile: int, work: str, prefix: int, shift: int, field: str) -> np.ndarray:
+    """How many of the tile's defined values of ``field`` (a surface variation) fall in each of the 65536 values of
+    the 16 bits below ``shift``, among those whose bits above it equal ``prefix``."""
+    variation = _tile_result(Path(work), tile)[field]  # NaN for the points stage 1 removes
     keys = _sortable(variation[~np.isnan(variation)])
     if shift < 48:
         keys = keys[(keys >> np.uint64(shift + 16)) == np.uint64(prefix)]
     return np.bincount(((keys >> np.uint64(shift)) & np.uint64(0xFFFF)).astype(np.int64), minlength=1 << 16)
 
 
-def _kth_defined_variation(run_tasks, tiles: list[int], work: str, rank: int) -> float:
-    """The ``rank``-th smallest (from 0) defined surface variation over all tiles, exactly."""
+def _kth_defined_variation(run_tasks, tiles: list[int], work: str, rank: int, field: str) -> float:
+    """The ``rank``-th smallest (from 0) defined value of ``field`` (a surface variation) over all tiles, exactly."""
     prefix = 0
     for shift in (48, 32, 16, 0):
-        counts = sum(run_tasks(_digit_counts_task, [(tile, work, prefix, shift) for tile in tiles]))
+        counts = sum(run_tasks(_digit_counts_task, [(tile, work, prefix, shift, field) for tile in tiles]))
         cumulative = np.cumsum(counts)
         digit = int(np.searchsorted(cumulative, rank, side="right"))
         rank -= int(cumulative[digit - 1]) if digit else 0
@@ -749,7 +760,14 @@ def _kth_defined_variation(run_tasks, tiles: list[int], work: str, rank: int) ->
     return float(np.array([bits], dtype=np.uint64).view(np.float64)[0])
 
 
-def _final_task(tile: int, work: str, guard: float | None, output: str, las_header: str | None,
+def _fails_guard(result, guard: tuple[float, float], rows=slice(None)) -> np.ndarray:
+    """Which of a tile's points (``rows`` of its clean ``result``) fail the whole cloud's ``guard`` (on the surface's
+    variation and on the plane's under a quadric), as pco::detail::failsGuard; False where NaN."""
+    surface, plane = guard
+    return (result["variation"][rows] > surface) | (result["plane_variation"][rows] > plane)
+
+
+def _final_task(tile: int, work: str, guard: tuple[float, float] | None, output: str, las_header: str | None,
                 suffix: str) -> dict:
     """The tile's kept points, moved where their plane passes the guard (else where the second look at thin
     parts sends them), written to the output."""
@@ -761,7 +779,7 @@ def _final_task(tile: int, work: str, guard: float | None, output: str, las_head
     xyz, ids = points["xyz"][kept], points["ids"][kept]
     moved = 0
     if guard is not None and len(ids):
-        flat = result["variation"][kept] <= guard  # the core's guard (pco::detail::applyGuard); False for NaN
+        flat = ~np.isnan(result["variation"][kept]) & ~_fails_guard(result, guard, kept)  # pco::detail::applyGuard
         placed = np.where(flat[:, None], result["moved"][kept], result["sheet"][kept])
         moved = int(np.any(placed != xyz, axis=1).sum())
         xyz = placed
@@ -974,13 +992,17 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
 
     guard = None
     if project:
-        guard = values["max_surface_variation"]
-        if values["noise_guard_factor"] > 0:
-            defined = sum(run_tasks(_defined_count_task, [(t, str(work)) for t in tiles]))
-            if defined:
-                median = _kth_defined_variation(run_tasks, tiles, str(work), defined // 2)  # as pco::detail::guardFor
-                guard = max(guard, values["noise_guard_factor"] * median)
-        guard = float(np.float32(guard))  # in single precision, as the core holds it (pco::detail::guardFor)
+        # The whole cloud's guard, as pco::detail::guardFor: upper medians, in single precision as the core holds it.
+        def median(field: str) -> float | None:
+            defined = sum(run_tasks(_defined_count_task, [(t, str(work), field) for t in tiles]))
+            return _kth_defined_variation(run_tasks, tiles, str(work), defined // 2, field) if defined else None
+
+        surface, plane = values["max_surface_variation"], math.inf
+        if values["noise_guard_factor"] > 0 and (surfaces := median("variation")) is not None:
+            surface = max(surface, values["noise_guard_factor"] * surfaces)
+        if values["plane_guard_factor"] > 0 and (planes := median("plane_variation")) is not None:
+            plane = max(values["max_surface_variation"], values["plane_guard_factor"] * planes)
+        guard = (float(np.float32(surface)), float(np.float32(plane)))
 
     late_sheets = 0
     if guard is not None and values["thin_parts"]:
@@ -998,7 +1020,8 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
         inputs=[str(p) for p in inputs], output=str(output), work=str(work), tile_size=float(tile_size),
         tiles=len(tiles), points=total, kept=int(sum(r["kept"] for r in finals)),
         reasons={REASON_NAMES[i]: int(c) for i, c in enumerate(reasons) if i}, duplicates=int(sum(r["duplicates"] for r in finals)),
-        projected=int(sum(r["moved"] for r in finals)), guard=guard,
+        projected=int(sum(r["moved"] for r in finals)), guard=guard[0] if guard else None,
+        plane_guard=guard[1] if guard else None,
         halos=[s["halo"] for s in summary.values()], bands=[s["band"] for s in summary.values()],
         reruns=sum(s["reruns"] for s in summary.values()), late_points=sum(s["late"] for s in summary.values()),
         late_planes=sum(s["pending"] for s in summary.values()), late_sheets=late_sheets,
@@ -1013,8 +1036,8 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     return run
 
 
-def _defined_count_task(tile: int, work: str) -> int:
-    return int((~np.isnan(_tile_result(Path(work), tile)["variation"])).sum())
+def _defined_count_task(tile: int, work: str, field: str) -> int:
+    return int((~np.isnan(_tile_result(Path(work), tile)[field])).sum())
 
 
 def _add_summaries(work: Path, stage: str, results: list[dict]) -> dict:
@@ -1038,7 +1061,8 @@ def write_report(run: TiledRun) -> Path:
         f"- {run.points} points in {run.tiles} tiles of {run.tile_size:g}; {run.kept} kept "
         f"({100 * (1 - run.kept / run.points):.2f} % removed: " + ", ".join(f"{n} {c}" for n, c in run.reasons.items())
         + f", {run.duplicates} duplicates)",
-        f"- stage 2: {run.projected} points projected" + (f", guard {run.guard:.4f}" if run.guard is not None else ""),
+        f"- stage 2: {run.projected} points projected"
+        + (f", guard {run.guard:.4f}, plane guard {run.plane_guard:.4f}" if run.guard is not None else ""),
         f"- halos {min(run.halos):.4g} to {max(run.halos):.4g}, of which stage 1 scored bands of {min(run.bands):.4g} to "
         f"{max(run.bands):.4g}; reruns with a wider halo or more of it scored: {run.reruns}; points judged in "
         f"windows of their own (they reached beyond the halo): {run.late_points}; planes fitted after the tiles "

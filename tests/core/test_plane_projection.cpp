@@ -387,3 +387,70 @@ TEST(PlaneProjection, AGroupOfAttachedOutliersComesBackOntoItsNeighboursSurface)
     EXPECT_GE(backOnTheSurface(back.xyz), backOnTheSurface(stayed.xyz) + members / 20);
     EXPECT_LE(p90(back.xyz), p90(xyz));  // the plane's samples no farther off than the noise put them
 }
+
+TEST(PlaneProjection, ThePlaneGuardKeepsASharpEdgeAtLowNoise) {
+    // A strip 1 × 0.3, 2.3 spacings thick (the stage-2 benchmark's plate), sampled by area, with noise of 0.05
+    // spacings along each face's normal. On its edges a quadric over ten neighbours bends round the corner and passes
+    // the quadric's guard, which would move those samples several σ off the box; their planes fit no face.
+    std::mt19937 rng(3);
+    const double length = 1.0, width = 0.3;
+    const int n = 30000;
+    const double spacing = std::sqrt(2.0 * length * width / n), thickness = 2.3 * spacing, sigma = 0.05 * spacing;
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::normal_distribution<double> noise(0.0, sigma);
+    const double faces = 2.0 * width + 2.0 * thickness;
+    std::vector<double> xyz, truth;
+    for (int i = 0; i < n; ++i) {
+        const double x = length * u(rng), along = faces * u(rng), off = noise(rng);
+        double y, z, dy = 0.0, dz = 0.0;
+        if (along < width) y = along, z = 0.0, dz = 1.0;  // bottom
+        else if (along < 2.0 * width) y = along - width, z = thickness, dz = 1.0;  // top
+        else if (along < 2.0 * width + thickness) y = 0.0, z = along - 2.0 * width, dy = 1.0;  // a rim
+        else y = width, z = along - 2.0 * width - thickness, dy = 1.0;  // the other
+        pco_test::append(truth, x, y, z);
+        pco_test::append(xyz, x, y + off * dy, z + off * dz);
+    }
+    // Distance to the box's surface in the y–z section, inside or outside.
+    const auto offBox = [&](const double* p) {
+        const double y = p[1], z = p[2];
+        if (y > 0 && y < width && z > 0 && z < thickness)
+            return std::min(std::min(y, width - y), std::min(z, thickness - z));
+        return std::hypot(std::max({-y, y - width, 0.0}), std::max({-z, z - thickness, 0.0}));
+    };
+    std::vector<std::size_t> edge;  // samples within half a spacing of an edge, away from the strip's ends
+    for (std::size_t i = 0; i < truth.size() / 3; ++i) {
+        const double* t = &truth[3 * i];
+        const double y = std::min(t[1], width - t[1]), z = std::min(t[2], thickness - t[2]);
+        if (std::hypot(y, z) < 0.5 * spacing && t[0] > 3 * spacing && t[0] < length - 3 * spacing) edge.push_back(i);
+    }
+    const auto pushedOff = [&](const std::vector<double>& out) {  // edge samples moved over 3 σ farther off
+        int count = 0;
+        for (std::size_t i : edge) count += offBox(&out[3 * i]) - offBox(&xyz[3 * i]) > 3.0 * sigma;
+        return count;
+    };
+    const auto meanOff = [&](const std::vector<double>& cloud) {
+        double sum = 0.0;
+        for (std::size_t i : edge) sum += offBox(&cloud[3 * i]);
+        return sum / edge.size();
+    };
+    PlaneParams quadric_guard_only;
+    quadric_guard_only.plane_guard_factor = 0.0;
+    const Projection rounded = projectToLocalPlanes(view(xyz), quadric_guard_only);
+    const Projection kept = projectToLocalPlanes(view(xyz), PlaneParams{});
+    ASSERT_GT(edge.size(), 500u);
+    EXPECT_GE(pushedOff(rounded.xyz), 5);  // 9 of some 900 here
+    EXPECT_LE(pushedOff(kept.xyz), 2);     // 1
+    EXPECT_LT(meanOff(kept.xyz), meanOff(rounded.xyz));
+    EXPECT_LE(meanOff(kept.xyz), 1.02 * meanOff(xyz));  // the edge's samples about where the scanner put them
+    EXPECT_TRUE(std::isinf(rounded.plane_guard));
+    EXPECT_GT(kept.plane_guard, 0.0);
+}
+
+TEST(PlaneProjection, RejectsABadPlaneGuardFactor) {
+    const auto xyz = pco_test::noisyPlane(100, 0.01, 2);
+    PlaneParams params;
+    params.plane_guard_factor = -1.0;
+    EXPECT_THROW(projectToLocalPlanes(view(xyz), params), std::invalid_argument);
+    params.plane_guard_factor = std::nan("");
+    EXPECT_THROW(projectToLocalPlanes(view(xyz), params), std::invalid_argument);
+}

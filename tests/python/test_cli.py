@@ -152,7 +152,8 @@ def test_defaults_are_the_filters_own(plugin):
                                              "viewpoint": [1.0, 2.0, 3.0]}
     args = cli._parser().parse_args(["clean", "in.ply", "-o", "out", "--max-surface-variation", "1",
                                      "--plane-scales", "1", "--min-deviation-sigmas", "0",
-                                     "--no-fit-quadrics", "--no-thin-parts", "--no-neighbour-surfaces"])  # the paper's
+                                     "--no-fit-quadrics", "--no-thin-parts", "--no-neighbour-surfaces",
+                                     "--plane-guard-factor", "0"])  # the paper's
     assert cli._given_clean_params(args) == pipelines.PAPER_PROJECTION
     steps = pipelines.clean_pipeline(plane_k_neighbors=12).steps
     defaults = pipelines.two_stage_defaults()

@@ -15,14 +15,14 @@ EXPECTED_PARAMETERS = {
         "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 3, "min_component_size": 30,
         "use_viewpoint": False, "estimate_viewpoint": True},
     "apply_coord_point_cloud_plane_projection": {"k_neighbors": 10, "max_surface_variation": 0.002,
-                                                 "noise_guard_factor": 3.0,
+                                                 "noise_guard_factor": 3.0, "plane_guard_factor": 5.0,
                                                  "plane_scales": 3, "min_deviation_sigmas": 2.0,
                                                  "fit_quadrics": True, "thin_parts": True,
                                                  "neighbour_surfaces": True},
     "meshing_remove_point_cloud_outliers_two_stage": {
         "k_neighbors": 50, "prob_threshold": 0.0, "density_scale": 3, "min_component_size": 30,
         "use_viewpoint": False, "estimate_viewpoint": True, "plane_k_neighbors": 10, "max_surface_variation": 0.002, "noise_guard_factor": 3.0,
-        "plane_scales": 3, "min_deviation_sigmas": 2.0, "fit_quadrics": True, "thin_parts": True,
+        "plane_guard_factor": 5.0, "plane_scales": 3, "min_deviation_sigmas": 2.0, "fit_quadrics": True, "thin_parts": True,
         "neighbour_surfaces": True, "project": True, "delete_outliers": True},
     "meshing_remove_custom_vertex_attributes": {"attribute_names": ""},
 }

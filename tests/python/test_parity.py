@@ -156,6 +156,24 @@ def test_plane_projection_with_planes_alone(plugin, name):
     np.testing.assert_allclose(ms.current_mesh().vertex_matrix(), expected, rtol=0, atol=1e-9 * size)
 
 
+@pytest.mark.parametrize("name", ["bunny_noisy", "box_noisy", "thin_plate"])
+def test_plane_projection_with_the_quadric_guard_alone(plugin, name):
+    """Without the plane guard the plugin still matches the reference, and on the box's edges the guard is what
+    keeps some points in place."""
+    points = cloud(name)
+    placed = {}
+    for factor in (0.0, 5.0):
+        ms = mesh_set(points)
+        result = ms.apply_coord_point_cloud_plane_projection(plane_guard_factor=factor)
+        placed[factor] = ms.current_mesh().vertex_matrix()
+        expected = ref.project_to_local_planes(points, plane_guard_factor=factor)
+        size = np.ptp(points, axis=0).max()
+        np.testing.assert_allclose(placed[factor], expected, rtol=0, atol=1e-9 * size)
+        assert np.isinf(result["plane_variation_guard"]) == (factor == 0.0)
+    if name == "box_noisy":
+        assert np.any(placed[0.0] != placed[5.0])
+
+
 def test_two_stage_equals_stage1_then_projection_of_the_survivors(plugin):
     _, points, _ = load_sample("bunny_noisy")
     keep = ~ref.select_outliers(points, 50)["selected"]

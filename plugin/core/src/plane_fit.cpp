@@ -22,24 +22,42 @@ void requirePlaneGuards(const char* function, const PlaneParams& params) {
     if (!(params.min_deviation_sigmas >= 0.0 && std::isfinite(params.min_deviation_sigmas)))
         throw std::invalid_argument(std::string(function) + ": min_deviation_sigmas must be finite and >= 0, got " +
                                     std::to_string(params.min_deviation_sigmas));
+    if (!(params.plane_guard_factor >= 0.0 && std::isfinite(params.plane_guard_factor)))
+        throw std::invalid_argument(std::string(function) + ": plane_guard_factor must be finite and >= 0, got " +
+                                    std::to_string(params.plane_guard_factor));
     if (params.plane_scales < 1)
         throw std::invalid_argument(std::string(function) + ": plane_scales must be >= 1, got " +
                                     std::to_string(params.plane_scales));
 }
 
-double guardFor(const PlaneParams& params, const std::vector<PlaneFit>& fits) {
+Guard guardFor(const PlaneParams& params, const std::vector<PlaneFit>& fits) {
     // In single precision, as MeshLab's float parameters are: a tiled run hands the whole cloud's guard to
     // each window's filter exactly.
     const auto single = [](double guard) { return static_cast<double>(static_cast<float>(guard)); };
-    if (params.noise_guard_factor == 0.0) return single(params.max_surface_variation);
-    std::vector<double> defined;
-    defined.reserve(fits.size());
-    for (const PlaneFit& fit : fits)
-        if (!std::isnan(fit.variation)) defined.push_back(fit.variation);
-    if (defined.empty()) return single(params.max_surface_variation);
-    const std::size_t mid = defined.size() / 2;
-    std::nth_element(defined.begin(), defined.begin() + mid, defined.end());
-    return single(std::max(params.max_surface_variation, params.noise_guard_factor * defined[mid]));
+    // The upper median of the defined values of \p field, or NaN where none is.
+    const auto median = [&](double PlaneFit::*field) {
+        std::vector<double> defined;
+        defined.reserve(fits.size());
+        for (const PlaneFit& fit : fits)
+            if (!std::isnan(fit.*field)) defined.push_back(fit.*field);
+        if (defined.empty()) return std::numeric_limits<double>::quiet_NaN();
+        const std::size_t mid = defined.size() / 2;
+        std::nth_element(defined.begin(), defined.begin() + mid, defined.end());
+        return defined[mid];
+    };
+    Guard guard;
+    guard.surface = single(params.max_surface_variation);
+    if (params.noise_guard_factor > 0.0) {
+        const double surfaces = median(&PlaneFit::variation);
+        if (!std::isnan(surfaces)) guard.surface = single(std::max(params.max_surface_variation,
+                                                                   params.noise_guard_factor * surfaces));
+    }
+    if (params.plane_guard_factor > 0.0) {
+        const double planes = median(&PlaneFit::plane_variation);
+        if (!std::isnan(planes))
+            guard.plane = single(std::max(params.max_surface_variation, params.plane_guard_factor * planes));
+    }
+    return guard;
 }
 
 namespace {
@@ -258,12 +276,12 @@ FacesLook ontoThinPartFace(PointsView points, std::size_t i, const std::uint32_t
     return FacesLook::Moves;
 }
 
-std::size_t applyGuard(double guard, const std::vector<PlaneFit>& fits, const double* original, double* moved,
+std::size_t applyGuard(const Guard& guard, const std::vector<PlaneFit>& fits, const double* original, double* moved,
                        const std::uint32_t* source, const std::uint32_t* target) {
     std::size_t kept = 0;
     for (std::size_t i = 0; i < fits.size(); ++i) {
         if (target[i] == kNoRow) continue;
-        if (fits[i].variation <= guard) {  // false for NaN
+        if (!std::isnan(fits[i].variation) && !failsGuard(guard, fits[i])) {
             kept += fits[i].off_plane;
             continue;
         }

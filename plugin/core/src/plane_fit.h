@@ -26,8 +26,8 @@ namespace detail {
 // largest, so a smaller bound would let rounding pick a plane.)
 constexpr double kMinPlanarity = 1e-6;
 
-/// Throws std::invalid_argument unless max_surface_variation is in (0, 1], noise_guard_factor and
-/// min_deviation_sigmas finite and ≥ 0, and plane_scales ≥ 1.
+/// Throws std::invalid_argument unless max_surface_variation is in (0, 1], noise_guard_factor,
+/// plane_guard_factor and min_deviation_sigmas finite and ≥ 0, and plane_scales ≥ 1.
 void requirePlaneGuards(const char* function, const PlaneParams& params);
 
 /// The neighbours stage 2 reads per point in a cloud of \p n: k × plane_scales, at most n − 1 (in 64 bits,
@@ -206,6 +206,9 @@ inline QuadricFit fitQuadric(PointsView points, std::size_t i, const std::uint32
 /// The rest is the surface itself, for the neighbours that are checked against it (ontoNeighbourSurfaces).
 struct PlaneFit {
     double variation = std::numeric_limits<double>::quiet_NaN();
+    /// Where the surface is a quadric, the chosen plane's surface variation, which the plane guard compares (NaN
+    /// elsewhere: the variation is the plane's).
+    double plane_variation = std::numeric_limits<double>::quiet_NaN();
     bool off_plane = false;
     bool quadric = false;                                  ///< the surface is the quadric, else the plane
     Eigen::Vector3d normal = Eigen::Vector3d::Zero();
@@ -254,6 +257,7 @@ inline PlaneFit fitAndProject(PointsView points, std::size_t i, const std::uint3
     if (quadric.defined) {
         const double deviation = std::abs(best.centroid_offset.dot(best.normal));
         const double sigmas_sq = params.min_deviation_sigmas * params.min_deviation_sigmas;
+        fit.plane_variation = fit.variation;
         fit.variation = quadric.residual_variance / best.eigenvalues.sum();
         fit.quadric = true;
         fit.coefficients = quadric.coefficients;
@@ -418,19 +422,32 @@ bool ontoNeighbourSurfaces(PointsView points, std::size_t i, const PlaneFit& own
     return true;
 }
 
+/// The bounds stage 2's rule compares: on the surface's variation, and where it is a quadric on its plane's.
+struct Guard {
+    double surface = std::numeric_limits<double>::infinity();
+    double plane = std::numeric_limits<double>::infinity();
+};
+
 /// Stage 2's rule, decided once every point's plane is known: a point keeps its move when its surface
 /// variation is at most the guard, max(max_surface_variation, noise_guard_factor × the cloud's
 /// median), so that the guard follows the scanner's noise as the automatic δ of stage 1 follows the
-/// cloud. A new rule replaces guardFor() and the test in applyGuard().
-double guardFor(const PlaneParams& params, const std::vector<PlaneFit>& fits);
+/// cloud, and where its surface is a quadric its plane's variation at most max(max_surface_variation,
+/// plane_guard_factor × the median of those; none with 0): on an exact plane both medians are rounding, and the bound
+/// holds the guards above it. A new rule replaces guardFor() and failsGuard().
+Guard guardFor(const PlaneParams& params, const std::vector<PlaneFit>& fits);
+
+/// Whether \p fit fails \p guard (false where no plane is defined: such a point stays whatever the guard).
+inline bool failsGuard(const Guard& guard, const PlaneFit& fit) {
+    return fit.variation > guard.surface || fit.plane_variation > guard.plane;  // false for NaN
+}
 
 /// A row number that marks a point without a row (a removed point, among the kept points' rows).
 constexpr std::uint32_t kNoRow = std::numeric_limits<std::uint32_t>::max();
 
-/// Puts back every point whose variation exceeds \p guard or is NaN: fit i's point is row \p source[i] of
+/// Puts back every point without a plane or failing \p guard: fit i's point is row \p source[i] of
 /// \p original and row \p target[i] of \p moved (kNoRow: a point with no row there, skipped); returns how many
 /// points keep a move (off their surface and within the guard).
-std::size_t applyGuard(double guard, const std::vector<PlaneFit>& fits, const double* original, double* moved,
+std::size_t applyGuard(const Guard& guard, const std::vector<PlaneFit>& fits, const double* original, double* moved,
                        const std::uint32_t* source, const std::uint32_t* target);
 
 }  // namespace detail

@@ -165,14 +165,16 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
             }
         }
     }
-    result.guard = detail::guardFor(params, fits);
-    result.moved = detail::applyGuard(result.guard, fits, points.data, projected.data(), order.data(), order.data());
+    const detail::Guard guard = detail::guardFor(params, fits);
+    result.guard = guard.surface;
+    result.plane_guard = guard.plane;
+    result.moved = detail::applyGuard(guard, fits, points.data, projected.data(), order.data(), order.data());
     if (params.thin_parts) {
         // The second look (ontoNearerSheet) at the points whose surface fails the guard; in a window, whose guard is
         // the whole cloud's, at every own point with a plane, into sheet_xyz, for the caller to choose from.
         const auto looksAgain = [&](std::size_t s) {
             const double variation = fits[s].variation;
-            return own(order[s]) && (window ? !std::isnan(variation) : variation > result.guard);
+            return own(order[s]) && (window ? !std::isnan(variation) : detail::failsGuard(guard, fits[s]));
         };
         if (window) {  // the nearest neighbours' planes, where they are not the window's own points
             fitNeighbours(looksAgain, 1);
@@ -205,8 +207,12 @@ Projection projectToLocalPlanes(PointsView points, const PlaneParams& params, co
         result.exact.resize(n);
         for (std::size_t row = 0; row < n; ++row) result.exact[row] = own(row) && fit_exact[row] && surfaces_exact[row];
         result.variation.assign(n, std::nan(""));
+        result.plane_variation.assign(n, std::nan(""));
         for (std::size_t s = 0; s < n; ++s)
-            if (own(order[s])) result.variation[order[s]] = fits[s].variation;
+            if (own(order[s])) {
+                result.variation[order[s]] = fits[s].variation;
+                result.plane_variation[order[s]] = fits[s].plane_variation;
+            }
     }
     return result;
 }

@@ -234,14 +234,20 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
                 }
             }
         }
-        result.guard = window ? std::numeric_limits<double>::infinity() : detail::guardFor(plane, fits);
+        const detail::Guard guard = window ? detail::Guard{} : detail::guardFor(plane, fits);
+        result.guard = guard.surface;
+        result.plane_guard = guard.plane;
         if (window) {
             result.variation.resize(kept);
+            result.plane_variation.resize(kept);
             for (std::size_t s = 0; s < n; ++s)
-                if (!removed[s]) result.variation[out_row[s]] = fits[s].variation;
+                if (!removed[s]) {
+                    result.variation[out_row[s]] = fits[s].variation;
+                    result.plane_variation[out_row[s]] = fits[s].plane_variation;
+                }
         }
         result.projected =
-            detail::applyGuard(result.guard, fits, points.data, result.kept_xyz.data(), order.data(), out_row.data());
+            detail::applyGuard(guard, fits, points.data, result.kept_xyz.data(), order.data(), out_row.data());
         if (plane.thin_parts) {
             // The second look (ontoNearerSheet) at the kept points whose surface fails the guard; in a window, whose
             // guard is the whole cloud's, at every own point with a plane, into sheet_xyz, for the caller to choose
@@ -263,8 +269,7 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
 #pragma omp for schedule(dynamic, 256)
                 for (long long s = 0; s < count; ++s) {
                     if (!again.advance() || removed[s] || (window && !fitted[s])) continue;
-                    const double variation = fits[s].variation;
-                    if (window ? std::isnan(variation) : !(variation > result.guard)) continue;
+                    if (window ? std::isnan(fits[s].variation) : !detail::failsGuard(guard, fits[s])) continue;
                     keptNeighbours(s, chosen.data(), buffers, k);
                     if (window) {
                         nearest_exact[s] = fitted[chosen[0]] && plane_exact[chosen[0]];

@@ -20,14 +20,16 @@ struct TwoStageResult {
     std::vector<double> kept_xyz;
     std::size_t projected = 0;  ///< kept points stage 2 projected (the others sit at edges or corners)
     double guard = 0.0;         ///< the surface-variation bound stage 2 applied (PlaneParams)
+    double plane_guard = 0.0;   ///< its bound on the planes under quadrics (PlaneParams::plane_guard_factor)
     /// For a window of a larger cloud (PointsView::margin), whose guard is the whole cloud's and so is
-    /// left to the caller (the kept points are moved whatever their plane's variation, guard is infinite):
+    /// left to the caller (the kept points are moved whatever their plane's variation, both guards infinite):
     /// by input index, exactReasons of stage 1, and 1 where the point's plane is the whole cloud's (every
     /// point nearer than its k-th kept neighbour scored and exact; with neighbour_surfaces, the planes of the kept
     /// neighbours it was checked against too; 0 where stage 2 fitted none); and by row
-    /// of kept_xyz, its plane's surface variation (NaN where stage 2 did not fit one). Empty otherwise.
+    /// of kept_xyz, its plane's surface variation (NaN where stage 2 did not fit one) and, under a quadric, the
+    /// plane's own, which the plane guard compares (NaN elsewhere). Empty otherwise.
     std::vector<std::uint8_t> exact, plane_exact;
-    std::vector<double> variation;
+    std::vector<double> variation, plane_variation;
     /// For a window, with PlaneParams::thin_parts, by row of kept_xyz: where each own point goes when its plane
     /// fails the whole cloud's guard (its second look; its position where it stays), and by input index 1 where
     /// that is the whole cloud's (its plane is, and so is its nearest kept neighbour's, whose normal it reads).

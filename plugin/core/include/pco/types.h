@@ -374,6 +374,16 @@ struct PlaneParams {
     /// ≥ 0; 0 keeps the guard at max_surface_variation whatever the noise. 3: a point moves where its
     /// neighbourhood fits its surface no worse than three times the cloud's median does.
     double noise_guard_factor = 3.0;
+    /// ≥ 0. With fit_quadrics, a point whose surface is a quadric also fails the guard where its plane's surface
+    /// variation exceeds this many times the median of those planes over the cloud, and max_surface_variation (the
+    /// plane guard): at low noise a
+    /// quadric over ten neighbours bends round a sharp edge well enough to pass, and moved the samples on the edge
+    /// 4–11 σ off it (benchmarks/stage2.py's plate), where no plane fits. Chosen there with a throwaway numpy model on
+    /// the clouds of seed 11 (3, 4, 5, 7, 10, 20, 40): 5 is the largest that kept the plate's edge samples at noise
+    /// 0.05 and 0.1 no farther from the true surface than before, moving the attached outliers' medians by at most
+    /// 0.02 σ; 3 kept up to 47 attached outliers on the airplane and cow. Seed 12 was held out. 0: the quadric's guard
+    /// alone (the default before it).
+    double plane_guard_factor = 5.0;
     /// ≥ 1. Each point's plane is the flattest (lowest λ0 / (λ0 + λ1 + λ2)) of those fitted to its k, 2k, …,
     /// plane_scales × k nearest neighbours: on flat, noisy patches the larger neighbourhood averages the
     /// noise away, near edges, thin parts and curved detail the smaller one fits. 1: k only, as in the paper.
