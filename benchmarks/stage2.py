@@ -6,6 +6,7 @@ true surface, in noise sigmas σ.
     .venv/bin/python benchmarks/stage2.py
     .venv/bin/python benchmarks/stage2.py --fresh-seed 12   (the default and the one before it, fresh clouds)
     .venv/bin/python benchmarks/stage2.py --neighbours-on-scans   (what the neighbours' check moves on scans)
+    .venv/bin/python benchmarks/stage2.py --plane-guard-on-scans   (what the plane guard keeps in place on scans)
     .venv/bin/python benchmarks/stage2.py --speed   (the time of both filters at 1 M points, on an idle machine)
 
 Clouds from benchmarks/labelled_clouds.py (the benchmark's outliers; attached outliers 5–10 σ off the
@@ -153,22 +154,29 @@ NEIGHBOURS_FRESH_SCANS = [("facade", "fine", 10), ("facade", "medium", 11), ("fa
                           ("airborne", "medium", 11)]
 
 
+LOOKS = {"thin_parts": ("moved by the second look", {"thin_parts": False}),
+         "neighbour_surfaces": ("moved by the neighbours' check", {"neighbour_surfaces": False}),
+         "plane_guard": ("placed otherwise with the plane guard", pipelines.QUADRIC_GUARD_ONLY)}
+"""Stage 2's rules whose effect on scans second_look_on_scans measures: the points it changes, and the setting
+without it."""
+
+
 def second_look_on_scans(rule: str = "thin_parts", seen: set = SCANS_SEEN, scans: list = SCANS) -> list[str]:
-    """What one of stage 2's looks (the second look at thin parts, or with ``rule`` "neighbour_surfaces" the check
-    against the neighbours' surfaces) moves on simulated scans (benchmarks/scanner_scenes.py): the two-stage filter
-    with and without it, outliers left in place; distances to the true surface in the range noise σ."""
+    """What one of stage 2's rules (LOOKS: the second look at thin parts, the check against the neighbours' surfaces,
+    the plane guard) changes on simulated scans (benchmarks/scanner_scenes.py): the two-stage filter with and without
+    it, outliers left in place; distances to the true surface in the range noise σ, with it against without."""
     import scanner_scenes as ss
 
-    look = "the second look" if rule == "thin_parts" else "the neighbours' check"
-    lines = [f"| scan | held out | points | moved by {look} | of them surface points | surface points "
+    changed, without = LOOKS[rule]
+    lines = [f"| scan | held out | points | {changed} | of them surface points | surface points "
              "farther by > 1 σ | closer by > 1 σ |", "|---|---|---|---|---|---|---|"]
     for scene, setting, seed in scans:
         scan = ss.scan(scene, ss.SETTINGS[setting], seed)
         placed = []
-        for on in (False, True):
+        for params in (without, {}):
             ms = pymeshlab.MeshSet()
             ms.add_mesh(pymeshlab.Mesh(vertex_matrix=scan.points))
-            ms.meshing_remove_point_cloud_outliers_two_stage(delete_outliers=False, **{rule: on})
+            ms.meshing_remove_point_cloud_outliers_two_stage(delete_outliers=False, **params)
             placed.append(ms.current_mesh().vertex_matrix())
         moved = np.flatnonzero(np.any(placed[0] != placed[1], axis=1))
         surface = moved[scan.objects[moved] >= 0]
@@ -243,6 +251,8 @@ def main() -> None:
     parser.add_argument("--neighbours-on-scans", action="store_true", help="only what the check against the "
                         "neighbours' surfaces moves on the simulated scans, into the section 'stage2 neighbours on "
                         "scans'")
+    parser.add_argument("--plane-guard-on-scans", action="store_true", help="only what the plane guard changes on "
+                        "the simulated scans, into the section 'stage2 plane guard on scans'")
     parser.add_argument("--speed", action="store_true", help="only the time of both filters at 1 M points, into "
                         "the section 'stage2 speed'")
     args = parser.parse_args()
@@ -257,6 +267,11 @@ def main() -> None:
         lines = second_look_on_scans("neighbour_surfaces", NEIGHBOURS_SCANS_SEEN, SCANS + NEIGHBOURS_FRESH_SCANS)
         replace_section(HERE / "RESULTS.md", "stage2 neighbours on scans", "\n".join(lines),
                         "Regenerate with `.venv/bin/python benchmarks/stage2.py --neighbours-on-scans`.")
+        return
+    if args.plane_guard_on_scans:
+        lines = second_look_on_scans("plane_guard", set(), SCANS + NEIGHBOURS_FRESH_SCANS)
+        replace_section(HERE / "RESULTS.md", "stage2 plane guard on scans", "\n".join(lines),
+                        "Regenerate with `.venv/bin/python benchmarks/stage2.py --plane-guard-on-scans`.")
         return
     if args.fresh_seed is not None:
         name = "the quadric's guard alone (pipelines.QUADRIC_GUARD_ONLY, the default before the plane guard)"

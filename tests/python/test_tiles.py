@@ -41,6 +41,25 @@ def slab_scene(n: int = 12000, seed: int = 2) -> np.ndarray:
     return np.vstack([ground, slab])
 
 
+def block_scene(n: int = 12000, seed: int = 3, noise: float = 0.01) -> np.ndarray:
+    """A 40 × 40 ground and a block 2 m high on it across the tiles' borders at x = 15 and 30 and y = 15, its top and
+    sides sampled as densely as the ground, with noise of a thirtieth of the spacing: edges that only stage 2's plane
+    guard keeps sharp."""
+    rng = np.random.default_rng(seed)
+    ground = np.column_stack([rng.uniform(0, 40, (n, 2)), rng.normal(0, noise, n)])
+    ground = ground[~((ground[:, 0] > 10) & (ground[:, 0] < 34) & (ground[:, 1] > 10) & (ground[:, 1] < 24))]
+    density = n / 1600
+    m = int(24 * 14 * density)
+    parts = [ground, np.column_stack([rng.uniform(10, 34, m), rng.uniform(10, 24, m), 2 + rng.normal(0, noise, m)])]
+    for x0, y0, x1, y1 in ((10, 10, 34, 10), (10, 24, 34, 24), (10, 10, 10, 24), (34, 10, 34, 24)):
+        m = int(np.hypot(x1 - x0, y1 - y0) * 2 * density)
+        t = rng.uniform(0, 1, m)
+        side = np.column_stack([x0 + t * (x1 - x0), y0 + t * (y1 - y0), rng.uniform(0, 2, m)])
+        side[:, 0 if x0 == x1 else 1] += rng.normal(0, noise, m)
+        parts.append(side)
+    return np.vstack(parts)
+
+
 def saved(tmp_path_factory, name: str, xyz: np.ndarray) -> Path:
     path = tmp_path_factory.mktemp(name) / f"{name}.ply"
     ms = pymeshlab.MeshSet()
@@ -96,6 +115,22 @@ def test_the_second_look_at_thin_parts_is_combined_across_tiles(tmp_path_factory
     assert (np.abs(without[1] - one[1]).max(axis=1) > 0.2).sum() >= 20
     run = tiles.clean_tiled([slab_file], tmp_path / "out", 15.0, keep_work=True)
     assert run.late_sheets > 0, "second looks that read a plane beyond the band are taken once the guard is known"
+    assert_same(run, one)
+
+
+def test_the_plane_guard_is_combined_across_tiles(tmp_path_factory, tmp_path, plugin):
+    """The block's edge samples stay only with the plane guard (which reads the whole cloud's median plane); tiled,
+    they stay as in one process."""
+    block_file = saved(tmp_path_factory, "block", block_scene())
+    one = cleaned_in_one_process(block_file)
+    without = cleaned_in_one_process(block_file, plane_guard_factor=0.0)
+    np.testing.assert_array_equal(without[0], one[0])
+    assert (np.abs(without[1] - one[1]).max(axis=1) > 0.03).sum() >= 5
+    ms = pymeshlab.MeshSet()
+    ms.load_new_mesh(str(block_file))
+    whole = ms.meshing_remove_point_cloud_outliers_two_stage(estimate_viewpoint=False)
+    run = tiles.clean_tiled([block_file], tmp_path / "out", 15.0, keep_work=True)
+    assert (run.guard, run.plane_guard) == (whole["surface_variation_guard"], whole["plane_variation_guard"])
     assert_same(run, one)
 
 
