@@ -695,9 +695,9 @@ def _sheets_task(tile: int, grid: Grid, work: str, params: dict, halo: float, gu
 
 def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, chosen: np.ndarray,
            own_ids: np.ndarray):
-    """``(moved, variation, plane_variation, sheet, halo, rounds)`` of the tile's ``chosen`` points (a mask over its own, whose ids are
-    ``own_ids``): the standalone projection, guard open, on those points and the kept points within ``halo`` of
-    them (neighbours only), and on those left inexact in wider windows (_until_exact)."""
+    """``(moved, variation, plane_variation, sheet, halo, rounds)`` of the tile's ``chosen`` points (a mask over its
+    own, whose ids are ``own_ids``): the standalone projection, guard open, on those points and the kept points
+    within ``halo`` of them (neighbours only), and on those left inexact in wider windows (_until_exact)."""
     from ._plugin import PLANE_PROJECTION
 
     memory.release_freed_memory()
@@ -736,28 +736,37 @@ def _sortable(values: np.ndarray) -> np.ndarray:
     return np.where(bits >> np.uint64(63), ~bits, bits | np.uint64(1 << 63))
 
 
-def _digit_counts_task(tile: int, work: str, prefix: int, shift: int, field: str) -> np.ndarray:
-    """How many of the tile's defined values of ``field`` (a surface variation) fall in each of the 65536 values of
-    the 16 bits below ``shift``, among those whose bits above it equal ``prefix``."""
-    variation = _tile_result(Path(work), tile)[field]  # NaN for the points stage 1 removes
-    keys = _sortable(variation[~np.isnan(variation)])
-    if shift < 48:
-        keys = keys[(keys >> np.uint64(shift + 16)) == np.uint64(prefix)]
-    return np.bincount(((keys >> np.uint64(shift)) & np.uint64(0xFFFF)).astype(np.int64), minlength=1 << 16)
+def _digit_counts_task(tile: int, work: str, prefixes: dict[str, int], shift: int) -> np.ndarray:
+    """For each field of ``prefixes`` (a surface variation), how many of the tile's defined values fall in each of the
+    65536 values of the 16 bits below ``shift``, among those whose bits above it equal its prefix: one row a field."""
+    result = _tile_result(Path(work), tile)
+    rows = []
+    for field, prefix in prefixes.items():
+        variation = result[field]  # NaN for the points stage 1 removes
+        keys = _sortable(variation[~np.isnan(variation)])
+        if shift < 48:
+            keys = keys[(keys >> np.uint64(shift + 16)) == np.uint64(prefix)]
+        rows.append(np.bincount(((keys >> np.uint64(shift)) & np.uint64(0xFFFF)).astype(np.int64), minlength=1 << 16))
+    return np.array(rows)
 
 
-def _kth_defined_variation(run_tasks, tiles: list[int], work: str, rank: int, field: str) -> float:
-    """The ``rank``-th smallest (from 0) defined value of ``field`` (a surface variation) over all tiles, exactly."""
-    prefix = 0
+def _kth_defined_variations(run_tasks, tiles: list[int], work: str, ranks: dict[str, int]) -> dict[str, float]:
+    """For each field of ``ranks`` (a surface variation), its ``rank``-th smallest (from 0) defined value over all
+    tiles, exactly; every round reads each tile once for all the fields."""
+    ranks, prefixes = dict(ranks), dict.fromkeys(ranks, 0)
     for shift in (48, 32, 16, 0):
-        counts = sum(run_tasks(_digit_counts_task, [(tile, work, prefix, shift, field) for tile in tiles]))
-        cumulative = np.cumsum(counts)
-        digit = int(np.searchsorted(cumulative, rank, side="right"))
-        rank -= int(cumulative[digit - 1]) if digit else 0
-        prefix = (prefix << 16) | digit
-    key = np.uint64(prefix)
-    bits = key & ~np.uint64(1 << 63) if key >> np.uint64(63) else ~key
-    return float(np.array([bits], dtype=np.uint64).view(np.float64)[0])
+        counts = sum(run_tasks(_digit_counts_task, [(tile, work, prefixes, shift) for tile in tiles]))
+        for field, field_counts in zip(ranks, counts):
+            cumulative = np.cumsum(field_counts)
+            digit = int(np.searchsorted(cumulative, ranks[field], side="right"))
+            ranks[field] -= int(cumulative[digit - 1]) if digit else 0
+            prefixes[field] = (prefixes[field] << 16) | digit
+    values = {}
+    for field, prefix in prefixes.items():
+        key = np.uint64(prefix)
+        bits = key & ~np.uint64(1 << 63) if key >> np.uint64(63) else ~key
+        values[field] = float(np.array([bits], dtype=np.uint64).view(np.float64)[0])
+    return values
 
 
 def _fails_guard(result, guard: tuple[float, float], rows=slice(None)) -> np.ndarray:
@@ -993,15 +1002,16 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     guard = None
     if project:
         # The whole cloud's guard, as pco::detail::guardFor: upper medians, in single precision as the core holds it.
-        def median(field: str) -> float | None:
-            defined = sum(run_tasks(_defined_count_task, [(t, str(work), field) for t in tiles]))
-            return _kth_defined_variation(run_tasks, tiles, str(work), defined // 2, field) if defined else None
-
+        factors = {"variation": values["noise_guard_factor"], "plane_variation": values["plane_guard_factor"]}
+        fields = [field for field, factor in factors.items() if factor > 0]
+        defined = sum(run_tasks(_defined_count_task, [(t, str(work), fields) for t in tiles])) if fields else []
+        ranks = {field: int(count) // 2 for field, count in zip(fields, defined) if count}
+        medians = _kth_defined_variations(run_tasks, tiles, str(work), ranks) if ranks else {}
         surface, plane = values["max_surface_variation"], math.inf
-        if values["noise_guard_factor"] > 0 and (surfaces := median("variation")) is not None:
-            surface = max(surface, values["noise_guard_factor"] * surfaces)
-        if values["plane_guard_factor"] > 0 and (planes := median("plane_variation")) is not None:
-            plane = max(values["max_surface_variation"], values["plane_guard_factor"] * planes)
+        if "variation" in medians:
+            surface = max(surface, factors["variation"] * medians["variation"])
+        if "plane_variation" in medians:
+            plane = max(values["max_surface_variation"], factors["plane_variation"] * medians["plane_variation"])
         guard = (float(np.float32(surface)), float(np.float32(plane)))
 
     late_sheets = 0
@@ -1036,8 +1046,10 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     return run
 
 
-def _defined_count_task(tile: int, work: str, field: str) -> int:
-    return int((~np.isnan(_tile_result(Path(work), tile)[field])).sum())
+def _defined_count_task(tile: int, work: str, fields: list[str]) -> np.ndarray:
+    """How many of the tile's values of each of ``fields`` are defined."""
+    result = _tile_result(Path(work), tile)
+    return np.array([int((~np.isnan(result[field])).sum()) for field in fields])
 
 
 def _add_summaries(work: Path, stage: str, results: list[dict]) -> dict:
