@@ -38,6 +38,7 @@ VEIL_SHEET_RATIO, VEIL_LINE_DEGREES = 2.0, 150.0
 VEIL_CONTINUATION_STEPS, VEIL_UNCONTINUED_RATIO, VEIL_UNCONTINUED_FLATNESS = 1.5, 1.0, 0.05  # kVeil… in pco/types.h
 VEIL_RAY_NEIGHBORS, VEIL_RAY_RANGE_STEPS, VEIL_RAY_ALIGN_STEPS, VEIL_RAY_FLATNESS = 8, 1.0, 0.5, 0.02  # kVeilRay…
 VEIL_PAIR_STEPS = 4.0  # kVeilPairSteps
+VEIL_VOLUME_CONTINUED_SHARE = 0.15  # kVeilVolumeContinuedShare
 _RAY_CHUNK = 20000  # points per chunk of the first-order test (its arrays hold 8 × 8 rays per point)
 LINE_NEIGHBORS, LINE_DEGREES, LINE_SIDE_MEMBERS, LINE_SIGHT_DEGREES = 10, 5.0, 2, 20.0  # kLine… in pco/types.h
 VOLUME_VARIATION, VOLUME_REMOVED_SHARE = 0.1, 0.1  # kVolume…
@@ -523,8 +524,9 @@ def veil_points(points, k_neighbors: int, viewpoint) -> tuple[np.ndarray, float]
     its mean range difference exceeds ``VEIL_UNCONTINUED_RATIO`` steps where none of its k neighbours continues it
     (its ray, as the chord between unit rays, within ``VEIL_CONTINUATION_STEPS`` steps and its range within
     ``VEIL_RATIO`` steps of the point's) and it and its k neighbours have a surface variation of at most
-    ``VEIL_UNCONTINUED_FLATNESS``; or, at most ``VEIL_RAY_FLATNESS``, where no adjacent ray continues it either
-    (:func:`_uncontinued_by_rays`)."""
+    ``VEIL_UNCONTINUED_FLATNESS``, or fewer than ``VEIL_VOLUME_CONTINUED_SHARE`` of its k neighbours are continued so
+    (a veil filling the volume behind a canopy); or, at most ``VEIL_RAY_FLATNESS``, where no adjacent ray continues
+    it either (:func:`_uncontinued_by_rays`)."""
     pts = _as_points(points)
     viewpoint = np.asarray(viewpoint, dtype=np.float64)
     if not np.all(np.isfinite(viewpoint)):
@@ -546,9 +548,11 @@ def veil_points(points, k_neighbors: int, viewpoint) -> tuple[np.ndarray, float]
         chord = np.linalg.norm(rays[idx] - rays[:, None, :], axis=2)
         continued_at = np.where(distance[idx] > 0, np.maximum(chord / VEIL_CONTINUATION_STEPS, range_gap / VEIL_RATIO),
                                 np.inf).min(axis=1)
-    uncontinued = np.flatnonzero(~veil & seen & (radial > VEIL_UNCONTINUED_RATIO * step) & (continued_at > step))
+        continued = ~seen | (continued_at <= step)  # a point at the viewpoint itself counts as continued
+    uncontinued = np.flatnonzero(~veil & seen & (radial > VEIL_UNCONTINUED_RATIO * step) & ~continued)
     if len(uncontinued):
-        veil[uncontinued] = _surface_variation(pts, uncontinued, idx[uncontinued]) <= VEIL_UNCONTINUED_FLATNESS
+        veil[uncontinued] = ((_surface_variation(pts, uncontinued, idx[uncontinued]) <= VEIL_UNCONTINUED_FLATNESS) |
+                             (continued[idx[uncontinued]].mean(axis=1) < VEIL_VOLUME_CONTINUED_SHARE))
     by_rays = np.flatnonzero(~veil & (radial > VEIL_UNCONTINUED_RATIO * step) &
                                _uncontinued_by_rays(pts, viewpoint, distance, step))
     if len(by_rays):

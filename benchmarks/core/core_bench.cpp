@@ -3,7 +3,9 @@
 // Times the core against the floor: one bare nanoflann kNN pass over all points (OpenMP), on the
 // points as given (floor) or through pco::KnnIndex, which orders them along a Morton curve first
 // (floor_sorted).
-//   pco_core_bench POINTS.f64 K THREADS floor|floor_sorted|core [neighborhood|global|point] [min_component_size]
+// projection times stage 2 alone (pco::projectToLocalPlanes at its defaults, k neighbours).
+//   pco_core_bench POINTS.f64 K THREADS floor|floor_sorted|core|projection [neighborhood|global|point]
+//                  [min_component_size]
 //   -> one JSON line
 // POINTS.f64 is n×3 raw little-endian doubles.
 #include <chrono>
@@ -15,6 +17,7 @@
 #include <string>
 
 #include "pco/knn_index.h"
+#include "pco/plane_projection.h"
 #include "pco/two_stage.h"
 
 namespace {
@@ -52,7 +55,7 @@ long peakRssKb() { return statusKb("VmHWM"); }
 
 int main(int argc, char** argv) {
     if (argc < 5) {
-        std::fprintf(stderr, "usage: %s POINTS.f64 K THREADS floor|core [SCALE] [MIN_COMPONENT_SIZE]\n", argv[0]);
+        std::fprintf(stderr, "usage: %s POINTS.f64 K THREADS floor|floor_sorted|core|projection [SCALE] [MIN_COMPONENT_SIZE]\n", argv[0]);
         return 2;
     }
     Cloud cloud;
@@ -105,6 +108,17 @@ int main(int argc, char** argv) {
         std::printf("{\"what\": \"floor_sorted\", \"n\": %ld, \"seconds\": %.4f, \"checksum\": %.6g, "
                     "\"peak_rss_kb\": %ld, \"rss_before_kb\": %ld}\n",
                     n, secondsSince(start), checksum, peakRssKb(), rss_before);
+        return 0;
+    }
+    if (what == "projection") {
+        pco::PlaneParams plane;
+        plane.k_neighbors = k;
+        plane.num_threads = threads;
+        const auto start = std::chrono::steady_clock::now();
+        const pco::Projection result = pco::projectToLocalPlanes(view, plane);
+        std::printf("{\"what\": \"projection\", \"n\": %ld, \"seconds\": %.4f, \"moved\": %zu, "
+                    "\"peak_rss_kb\": %ld, \"rss_before_kb\": %ld}\n",
+                    n, secondsSince(start), result.moved, peakRssKb(), rss_before);
         return 0;
     }
     pco::DensityParams density;

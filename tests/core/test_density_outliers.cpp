@@ -755,11 +755,15 @@ TEST(LocalDensity, WithAViewpointACanopysLeavesStay) {
     EXPECT_LE(100 * leaf_removed, leaf_points) << leaf_removed << " of " << leaf_points;
 }
 
-TEST(LocalDensity, WithAViewpointACrownsFrontLeavesStayWhereNothingLiesBeforeThem) {
-    // Rays 0.004 rad apart onto a crown of 250 leaves (discs of radius 0.05, randomly turned) filling a ball of
-    // radius 1 at 8, and a wall at 12; at depth edges (a range jump over 0.5) half the pixels mixed, at a random
-    // range between the two surfaces. Leaves hit once to three times on the crown's near side are sparse for the
-    // leaves around them; nothing lies before them on an adjacent ray, as the near surface does before a mixed pixel.
+/// A station's rays 0.004 rad apart onto a crown of 250 leaves (discs of radius 0.05, randomly turned) filling a ball
+/// of radius 1 at 8, and a wall at 12; at depth edges (a range jump over 0.5) half the pixels mixed, at a random range
+/// between the two surfaces. Each return's label: 0 leaf, 1 wall, 2 mixed pixel.
+struct CrownScan {
+    std::vector<double> xyz;
+    std::vector<int> label;
+};
+
+CrownScan crownBeforeAWall() {
     std::mt19937 rng(31);
     const std::vector<Leaf> leaves = crownOfLeaves(rng, 250, Eigen::Vector3d(8.0, 0.0, 0.0));
     std::normal_distribution<double> g(0.0, 1.0);
@@ -767,7 +771,8 @@ TEST(LocalDensity, WithAViewpointACrownsFrontLeavesStayWhereNothingLiesBeforeThe
     constexpr int kSide = 100;
     std::vector<Eigen::Vector3d> rays;
     std::vector<double> range;
-    std::vector<int> label;  // 0 leaf, 1 wall, 2 mixed pixel
+    CrownScan scan;
+    std::vector<int>& label = scan.label;
     for (int i = 0; i < kSide; ++i)
         for (int j = 0; j < kSide; ++j) {
             const double el = -0.2 + 0.004 * i, az = -0.2 + 0.004 * j;
@@ -778,7 +783,6 @@ TEST(LocalDensity, WithAViewpointACrownsFrontLeavesStayWhereNothingLiesBeforeThe
             range.push_back(t);
             label.push_back(hit);
         }
-    std::vector<double> xyz;
     for (int i = 0; i < kSide; ++i)
         for (int j = 0; j < kSide; ++j) {
             const int c = i * kSide + j;
@@ -795,8 +799,17 @@ TEST(LocalDensity, WithAViewpointACrownsFrontLeavesStayWhereNothingLiesBeforeThe
                 }
             }
             t += 0.002 * g(rng);
-            pco_test::append(xyz, t * rays[c].x(), t * rays[c].y(), t * rays[c].z());
+            pco_test::append(scan.xyz, t * rays[c].x(), t * rays[c].y(), t * rays[c].z());
         }
+    return scan;
+}
+
+TEST(LocalDensity, WithAViewpointACrownsFrontLeavesStayWhereNothingLiesBeforeThem) {
+    // Leaves hit once to three times on the crown's near side are sparse for the leaves around them; nothing lies
+    // before them on an adjacent ray, as the near surface does before a mixed pixel.
+    const CrownScan scan = crownBeforeAWall();
+    const std::vector<double>& xyz = scan.xyz;
+    const std::vector<int>& label = scan.label;
     DensityParams params;
     params.use_viewpoint = true;
     const Stage1Selection selection = selectOutliers(view(xyz), params, 0.0);
@@ -807,7 +820,32 @@ TEST(LocalDensity, WithAViewpointACrownsFrontLeavesStayWhereNothingLiesBeforeThe
     }
     EXPECT_EQ(removed[1], 0u) << "of the wall's " << count[1];
     EXPECT_LE(removed[0], 25u) << "of " << count[0] << " leaf returns";  // 18 of 465; 43 without the near side test
-    EXPECT_GE(removed[2], 170u) << "of " << count[2] << " mixed pixels";  // 176 of 807; 179 without
+    // 288 of 807; 176 before the veil volume test (kVeilVolumeContinuedShare), 179 without the near side test then
+    EXPECT_GE(removed[2], 270u) << "of " << count[2] << " mixed pixels";
+}
+
+TEST(LocalDensity, WithAViewpointTheMixedPixelsFillingTheVolumeBehindACrownAreVeilPoints) {
+    // Behind the crown nearly every pixel is a depth edge: its mixed pixels fill the volume between the leaves and
+    // the wall, as a canopy fills its own, and no neighbour continues them (kVeilVolumeContinuedShare); the leaves,
+    // hit by several adjacent rays, continue one another.
+    const CrownScan scan = crownBeforeAWall();
+    DensityParams params;
+    params.use_viewpoint = true;
+    const Stage1Selection selection = selectOutliers(view(scan.xyz), params, 0.0);
+    std::size_t behind = 0, behind_veil = 0, leaves = 0, leaves_veil = 0;
+    for (std::size_t i = 0; i < scan.label.size(); ++i) {
+        const double range = Eigen::Map<const Eigen::Vector3d>(&scan.xyz[3 * i]).norm();
+        const bool veil = selection.reasons[i] == OutlierReason::Veil;
+        if (scan.label[i] == 2 && range > 9.0) {  // beyond the crown's ball
+            ++behind;
+            behind_veil += veil;
+        } else if (scan.label[i] == 0) {
+            ++leaves;
+            leaves_veil += veil;
+        }
+    }
+    EXPECT_GE(behind_veil, 200u) << "of " << behind;   // 242 of 659; 134 without the test
+    EXPECT_LE(leaves_veil, 20u) << "of " << leaves;    // 15 of 465, as without it
 }
 
 TEST(LocalDensity, StraysFarFromTheSurfaceGoWithTheirCompanyAndASurfaceAmongThemStays) {

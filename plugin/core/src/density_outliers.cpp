@@ -395,8 +395,9 @@ std::vector<std::uint32_t> uncontinuedByRays(const SightLines& sight, double ste
 /// DensityResult::veil by position, from what each point looks like from the scanner (\p seen) along its \p sight
 /// line and the cloud's angular \p step: a range gap over kVeilRatio steps (kVeilSheetRatio on a sheet along the
 /// line of sight), or over kVeilUncontinuedRatio steps where no neighbour continues the point and it and its \p k
-/// nearest neighbours lie nearly on a sheet or a line (kVeilUncontinuedFlatness), or, lying flatter
-/// (kVeilRayFlatness), where no adjacent ray continues it either (uncontinuedByRays).
+/// nearest neighbours lie nearly on a sheet or a line (kVeilUncontinuedFlatness) or few of them are continued
+/// (kVeilVolumeContinuedShare), or, lying flatter (kVeilRayFlatness), where no adjacent ray continues it either
+/// (uncontinuedByRays).
 std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<SeenFromScanner>& seen,
                                      const SightLines& sight, double step, int k, int threads) {
     const std::size_t n = seen.size();
@@ -415,9 +416,14 @@ std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<Se
     std::vector<std::uint32_t> by_flatness = uncontinuedByRays(sight, step, gapped, threads);
     for (std::size_t s = 0; s < n; ++s)
         if (by_neighbours[s]) by_flatness.push_back(static_cast<std::uint32_t>(s));
+    const auto fewContinued = [&](const std::uint32_t* found, int got) {
+        int continued = 0;
+        for (int j = 0; j < got; ++j) continued += seen[found[j]].continued_at <= step;
+        return continued < kVeilVolumeContinuedShare * got;
+    };
     withNearest(index, by_flatness, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
         const double bound = by_neighbours[s] ? kVeilUncontinuedFlatness : kVeilRayFlatness;
-        veil[s] = surfaceVariationAround(points, s, found, got) <= bound;
+        veil[s] = surfaceVariationAround(points, s, found, got) <= bound || (by_neighbours[s] && fewContinued(found, got));
     });
     return veil;
 }

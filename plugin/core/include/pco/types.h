@@ -140,6 +140,20 @@ constexpr double kVeilRatio = 3.0;
 constexpr double kVeilContinuationSteps = 1.5;
 constexpr double kVeilUncontinuedRatio = 1.0;
 constexpr double kVeilUncontinuedFlatness = 0.05;
+/// Behind a tree canopy nearly every pixel is a depth edge, and its mixed pixels fill the volume between the leaves
+/// and the surface behind them, as densely as the canopy fills its own: the flatness bound above spares them. But a
+/// leaf is hit by several adjacent rays, so most of a canopy's points are continued by a neighbour and a leaf hit
+/// once lies among them, while mixed pixels lie among mixed pixels. So a point no neighbour continues, over
+/// kVeilUncontinuedRatio steps of range gap, is also a veil point when fewer than kVeilVolumeContinuedShare of its
+/// k neighbours are continued so. Chosen on nine runs of the scanner benchmark already seen (the tuning runs' street
+/// three, objects fine 1, facade medium 1, fine 1, fine 4 and coarse 4, street medium 4; there the canopies' leaves
+/// are continued at 52–84 %, their neighbours' share at the 10th percentile 0.3–0.56, that of the mixed pixels kept
+/// behind a canopy 0.08–0.16 at the median) with a throwaway numpy model over the reference: F1 with the viewpoint
+/// on facade medium 1 0.735 → 0.816, fine 1 0.803 → 0.853, fine 4 0.787 → 0.851, street fine 1 0.914 → 0.929, for
+/// 4 more leaves removed over the nine (a share of 0.1: none and two thirds of the gain; 0.2: 13; 0.25: 35); the
+/// street's tree moved to 45 and 60 m lost no leaf at the medium and coarse settings. Core test
+/// WithAViewpointTheMixedPixelsFillingTheVolumeBehindACrownAreVeilPoints.
+constexpr double kVeilVolumeContinuedShare = 0.15;
 /// The test above reads a point's nearest neighbours in space, and a mixed pixel's are often mixed pixels on
 /// nearby rays at about its range, which continue it. Its adjacent rays do not: a point is also a veil point from
 /// kVeilUncontinuedRatio steps of mean range gap on when it and its k neighbours lie on a sheet or a line (surface
