@@ -134,7 +134,32 @@ def speed(n: int = 1_000_000) -> list[str]:
             cells.append(f"{min(times):.2f}")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
         print(lines[-1], file=sys.stderr, flush=True)
-    return lines
+    return lines + ["", *search_floor(points)]
+
+
+def search_floor(points: np.ndarray) -> list[str]:
+    """What the planes' neighbour searches alone cost: pco_core_bench's bare kNN pass over the Morton-ordered
+    points (floor_sorted) at 10 and 30 neighbours, against the core's projection at its defaults (best of 2 each)."""
+    import json
+    import os
+    import subprocess
+    import tempfile
+
+    bench = HERE.parent / "build" / "plugin" / "benchmarks" / "core" / "pco_core_bench"
+    threads = str(len(os.sched_getaffinity(0)))
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / "sphere.f64"
+        np.ascontiguousarray(points, dtype="<f8").tofile(path)
+        seconds = {}
+        for label, k, what in (("10 neighbours, the search alone", 10, "floor_sorted"),
+                               ("30 neighbours, the search alone", 30, "floor_sorted"),
+                               ("the core's projection (planes on 10, 20 and 30)", 10, "projection")):
+            runs = [json.loads(subprocess.run([str(bench), str(path), str(k), threads, what], capture_output=True,
+                                              text=True, check=True).stdout)["seconds"] for _ in range(2)]
+            seconds[label] = min(runs)
+    return ["The same points in the C++ core, without pymeshlab (`build/plugin/benchmarks/core/pco_core_bench`, "
+            f"{threads} threads, best of 2; the index built in each):", "", "| pass | seconds |", "|---|---|",
+            *(f"| {label} | {value:.2f} |" for label, value in seconds.items())]
 
 
 # Scanner-benchmark scans the second look's angle and footprint bounds were chosen on (pco::detail::kSheet…), and
