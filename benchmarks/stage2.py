@@ -35,7 +35,11 @@ Rewrites the stage2 section of benchmarks/RESULTS.md.
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
 import sys
+import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -47,6 +51,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 warnings.filterwarnings("ignore", message="the MeshLab plugin")
 import labelled_clouds as lc  # noqa: E402
+from perf_worker import CORE_BENCH  # noqa: E402
 from results import replace_section  # noqa: E402
 from scores import distance_to_surface, pymeshlab_samples, source_meshes  # noqa: E402
 
@@ -140,12 +145,6 @@ def speed(n: int = 1_000_000) -> list[str]:
 def search_floor(points: np.ndarray) -> list[str]:
     """What the planes' neighbour searches alone cost: pco_core_bench's bare kNN pass over the Morton-ordered
     points (floor_sorted) at 10 and 30 neighbours, against the core's projection at its defaults (best of 2 each)."""
-    import json
-    import os
-    import subprocess
-    import tempfile
-
-    bench = HERE.parent / "build" / "plugin" / "benchmarks" / "core" / "pco_core_bench"
     threads = str(len(os.sched_getaffinity(0)))
     with tempfile.TemporaryDirectory() as folder:
         path = Path(folder) / "sphere.f64"
@@ -154,8 +153,9 @@ def search_floor(points: np.ndarray) -> list[str]:
         for label, k, what in (("10 neighbours, the search alone", 10, "floor_sorted"),
                                ("30 neighbours, the search alone", 30, "floor_sorted"),
                                ("the core's projection (planes on 10, 20 and 30)", 10, "projection")):
-            runs = [json.loads(subprocess.run([str(bench), str(path), str(k), threads, what], capture_output=True,
-                                              text=True, check=True).stdout)["seconds"] for _ in range(2)]
+            runs = [json.loads(subprocess.run([str(CORE_BENCH), str(path), str(k), threads, what],
+                                              capture_output=True, text=True, check=True).stdout)["seconds"]
+                    for _ in range(2)]
             seconds[label] = min(runs)
     return ["The same points in the C++ core, without pymeshlab (`build/plugin/benchmarks/core/pco_core_bench`, "
             f"{threads} threads, best of 2; the index built in each):", "", "| pass | seconds |", "|---|---|",

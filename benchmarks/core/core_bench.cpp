@@ -55,7 +55,8 @@ long peakRssKb() { return statusKb("VmHWM"); }
 
 int main(int argc, char** argv) {
     if (argc < 5) {
-        std::fprintf(stderr, "usage: %s POINTS.f64 K THREADS floor|floor_sorted|core|projection [SCALE] [MIN_COMPONENT_SIZE]\n", argv[0]);
+        std::fprintf(stderr, "usage: %s POINTS.f64 K THREADS floor|floor_sorted|core|projection [SCALE] "
+                             "[MIN_COMPONENT_SIZE]\n", argv[0]);
         return 2;
     }
     Cloud cloud;
