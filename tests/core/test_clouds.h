@@ -76,6 +76,21 @@ inline std::vector<double> groundWithCrowns() {
     return xyz;
 }
 
+/// groundWithCrowns' ground (points 0–1599) and, 2 past its edge, a far scan row (40 × 2 points 0.4 apart from
+/// x = 6, 1600–1679; its own component), with a ball of 25 points 0.2 above its start (1680–1704): a far object
+/// over the ground it stands on, sampled more sparsely than the object by more than kAttachedSpacingRatio.
+inline std::vector<double> crownOverASparseRow() {
+    std::vector<double> xyz = groundWithCrowns();
+    xyz.resize(3 * 1600);
+    std::mt19937 rng(27);
+    std::normal_distribution<double> jitter(0.0, 0.01), g(0.0, 1.0);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int i = 0; i < 40; ++i)
+        for (int j = 0; j < 2; ++j) append(xyz, 6.0 + 0.4 * i + jitter(rng), 0.4 * j + jitter(rng), jitter(rng));
+    appendCrown(xyz, {6.4, 0.2, 0.45}, rng, g, u);
+    return xyz;
+}
+
 /// The angular step of stationScan, 0.2°.
 constexpr double kStationStep = 0.2 * 3.14159265358979 / 180;
 

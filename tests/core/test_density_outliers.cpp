@@ -621,6 +621,18 @@ TEST(DetachedComponents, SmallGroupsNearAKeptPartStay) {
     EXPECT_EQ(std::count(alone.begin() + 1600, alone.begin() + 1625, 1), 25);
 }
 
+TEST(DetachedComponents, AGroupAttachesToASparserPartOfAtLeastMinComponentSizePoints) {
+    // A far object over its ground's last scan row, much sparser than the object (street coarse 15's bunny at
+    // 55 m went so): the row's 80 points are a part kept anyway, and the object attaches to it.
+    auto xyz = pco_test::crownOverASparseRow();
+    const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
+    EXPECT_EQ(std::count(selection.reasons.begin() + 1680, selection.reasons.end(), OutlierReason::Kept), 25);
+    // Without the row, nothing holds the object.
+    xyz.erase(xyz.begin() + 3 * 1600, xyz.begin() + 3 * 1680);
+    const Stage1Selection alone = selectOutliers(view(xyz), DensityParams{}, 0.0);
+    EXPECT_EQ(std::count(alone.reasons.begin() + 1600, alone.reasons.end(), OutlierReason::SmallGroup), 25);
+}
+
 TEST(DetachedComponents, APairAFewSpacingsOffAKeptPartAttachesAndAPairInTheAirGoes) {
     // Two points 0.05 apart, 0.25 over a ground sampled 0.1 apart (as the tip of a far object's ear, a scan row
     // apart from the rest of it), and the same pair 2 up: each pair is its own group, dense for its density.

@@ -200,6 +200,30 @@ TEST(Window, AGroupAttachedToTheGroundIsExactThoughGroupsAttachedToItLeaveTheWin
     EXPECT_EQ(cut_exact, 0u) << "a crown cut by the edge cannot tell its group";
 }
 
+TEST(Window, AGroupAttachedToASparserPartIsExactWhereThatPartIsLargeInTheWindow) {
+    // The object over the sparser row attaches because the row has 80 points: a window holding 60 of them
+    // knows; one holding 26 cannot tell whether the rest lies beyond its edge. On 10 neighbours, so that the
+    // row's neighbourhoods do not span it.
+    const std::vector<double> whole = pco_test::crownOverASparseRow();
+    DensityParams params;
+    params.k_neighbors = 10;
+    const DensityResult full = localDensity(view(whole), params);
+    for (std::size_t i = 1680; i < full.detached.size(); ++i) ASSERT_FALSE(full.detached[i]) << i;
+    for (double edge : {18.0, 11.0}) {
+        const Window w = windowBelow(whole, edge);
+        const DensityResult part = localDensity(w.view(), params);
+        const double threshold = automaticThreshold(part.probability, DensityScale::Surroundings);
+        const std::vector<std::uint8_t> exact = exactReasons(part, outlierReasons(part, threshold));
+        std::size_t crown_exact = 0;
+        for (std::size_t i = 0; i < w.source.size(); ++i) {
+            if (w.source[i] < 1680) continue;
+            crown_exact += exact[i];
+            if (exact[i]) EXPECT_FALSE(part.detached[i]) << w.source[i];
+        }
+        EXPECT_EQ(crown_exact, edge > 15.0 ? 25u : 0u) << edge;
+    }
+}
+
 TEST(Window, ContextPointsServeAsNeighboursOnly) {
     const std::vector<double> whole = sceneWithStraysAndBlobs();
     const Window w = windowBelow(whole, 0.6);
