@@ -14,8 +14,7 @@ points, and only its own points are kept:
    but for a few strays far from everything (``LATE_SHARE``): those are judged late, in one window
    around them, scoring only the neighbours their decisions read.
 2. stage 2 (``apply_coord_point_cloud_plane_projection``) on the points every tile kept, the tile's
-   and its halo's, with the guard open, the same check on the planes' neighbours and halo doubling (from
-   the width their stage-1 windows grew to, for the points judged late).
+   and its halo's, with the guard open, the same check on the planes' neighbours and halo doubling.
 3. the guard: the whole cloud's median surface variation, and that of the planes under quadrics for the
    plane guard, selected exactly from all tiles (radix selection on the values' bits, 16 bits a round),
    then each tile's points move where their plane is flat enough, and the tile is written.
@@ -96,9 +95,6 @@ PLANE_VARIATION_ATTRIBUTE = "plane_guard_variation"
 SHEET_ATTRIBUTES = ("thin_part_x", "thin_part_y", "thin_part_z")
 """Where the filters' second look at thin parts sends each vertex whose plane fails the whole cloud's guard."""
 LOADED_INDEX = "loaded_index"
-WORK_LAYOUT = 2
-"""The work folder's files as this version writes them (2: tiles record their late points and their windows'
-width): a folder of another layout starts over."""
 
 
 @dataclass(frozen=True)
@@ -459,19 +455,15 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
             sheet_exact = mesh.vertex_custom_scalar_attribute_array(SHEET_EXACT_ATTRIBUTE)[mine] > 0
             sheet_pending[position] = (reason[position] == 0) & plane_exact & ~sheet_exact
     _free_attributes(ms)
-    late_radius = 0.0  # how wide the late points' windows grew: where their planes start (_planes_task)
     if len(late):
-        reason[late], late_radius = _late_stage1(grid, tile, load, own, late, LATE_WINDOW_REACHES * float(reach.max()),
-                                                 params)
+        reason[late] = _late_stage1(grid, tile, load, own, late, LATE_WINDOW_REACHES * float(reach.max()), params)
         moved[late], variation[late], plane_variation[late], sheet[late] = own["xyz"][late], np.nan, np.nan, \
             own["xyz"][late]
         pending[late] = params["project"] and reason[late] == 0
         sheet_pending[late] = False
-    judged_late = np.zeros(len(own["ids"]), bool)
-    judged_late[late] = True
     _save(work_path / "tiles" / f"{_tile_name(tile)}.npz", ids=own["ids"], duplicate=duplicate, reason=reason,
           moved=moved, variation=variation, plane_variation=plane_variation, sheet=sheet, pending=pending,
-          sheet_pending=sheet_pending, late=judged_late, late_radius=late_radius)
+          sheet_pending=sheet_pending)
     return {"tile": tile, "halo": halo, "band": band, "reruns": reruns,
             "pending": int(pending.sum()), "sheet_pending": int(sheet_pending.sum()), "late": len(late),
             "points": len(own["ids"]), "largest_group": int(result["largest_group_number"]), "peak_bytes": _peak_bytes(),
@@ -506,13 +498,12 @@ def _until_exact(grid: Grid, tile: int, centres: np.ndarray, ids: np.ndarray, ra
 
 
 def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, late: np.ndarray, reach: float,
-                 params: dict) -> tuple[np.ndarray, float]:
+                 params: dict) -> np.ndarray:
     """Stage 1's reasons for the tile's ``late`` points (indices into ``own``; ``load`` reads a tile's points),
     whose neighbourhoods reached beyond the tile's halo: judged with the points within ``reach`` of them (their
     duplicates removed once), neighbours only but for those whose pro a decision reads (the late points'
     neighbours and theirs, then those of the points left inexact, a layer at a time, each run loading only what
-    lies within ``reach`` of the points still inexact), and those left inexact in wider windows (_until_exact); and
-    the radius of the last window."""
+    lies within ``reach`` of the points still inexact), and those left inexact in wider windows (_until_exact)."""
     from scipy.spatial import cKDTree
 
     from ._plugin import SELECT_BY_DENSITY
@@ -568,8 +559,8 @@ def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, 
                 near = distance <= window["radius"] + half
                 part, margin = part[near], np.minimum(margin[near], window["radius"] - half - distance[near])
 
-    radius, _ = _until_exact(grid, tile, own["xyz"][late], ids, reach, load, judge)
-    return reasons, radius
+    _until_exact(grid, tile, own["xyz"][late], ids, reach, load, judge)
+    return reasons
 
 
 def _near_points(grid: Grid, tile: int, centres: np.ndarray, radius: float, load: Callable[[int], dict],
@@ -678,15 +669,10 @@ def _kept(work: Path, tile: int) -> dict[str, np.ndarray]:
 
 def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) -> dict:
     """The planes of a tile's pending points (kept points whose plane reached beyond the band its clean
-    scored), fitted once every tile's stage 1 is known (_refit): from ``halo`` on, those judged late from the
-    width their stage-1 windows reached (their neighbours are strays as sparse as they are: on the interior tile
-    55 of benchmarks/tiled.py's survey, from 1.4 m the halo doubled four times to 21.7 m, the last window holding
-    3 M points for 8 of them; from the late windows' 22.0 m one window judged them all, and the pass took 9.3 s, not
-    10.3–11.5 s)."""
+    scored), fitted once every tile's stage 1 is known (_refit)."""
     work_path = Path(work)
     result = np.load(work_path / "tiles" / f"{_tile_name(tile)}.npz")
-    start = np.where(result["late"], max(halo, float(result["late_radius"])), halo)
-    moved, variation, plane_variation, sheet, halo, reruns = _refit(tile, grid, work_path, params, start,
+    moved, variation, plane_variation, sheet, halo, reruns = _refit(tile, grid, work_path, params, halo,
                                                                     result["pending"], result["ids"])
     _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=moved, variation=variation,
           plane_variation=plane_variation, sheet=sheet)
@@ -702,18 +688,16 @@ def _sheets_task(tile: int, grid: Grid, work: str, params: dict, halo: float, gu
     rows = np.flatnonzero(result["sheet_pending"] & _fails_guard(result, guard))
     chosen = np.zeros(len(result["ids"]), bool)
     chosen[rows] = True
-    sheet = _refit(tile, grid, work_path, params, np.full(len(chosen), halo), chosen, result["ids"])[3] if len(rows) \
-        else np.zeros((0, 3))
+    sheet = _refit(tile, grid, work_path, params, halo, chosen, result["ids"])[3] if len(rows) else np.zeros((0, 3))
     _save(work_path / "sheets" / f"{_tile_name(tile)}.npz", rows=rows, sheet=sheet)
     return {"tile": tile, "sheets": len(rows), "peak_bytes": _peak_bytes()}
 
 
-def _refit(tile: int, grid: Grid, work_path: Path, params: dict, start: np.ndarray, chosen: np.ndarray,
+def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, chosen: np.ndarray,
            own_ids: np.ndarray):
     """``(moved, variation, plane_variation, sheet, halo, rounds)`` of the tile's ``chosen`` points (a mask over its
     own, whose ids are ``own_ids``): the standalone projection, guard open, on those points and the kept points
-    within ``start`` (by own point) of them (neighbours only), a window for each starting radius, and on those left
-    inexact in wider windows (_until_exact); the widest window's radius and all rounds."""
+    within ``halo`` of them (neighbours only), and on those left inexact in wider windows (_until_exact)."""
     from ._plugin import PLANE_PROJECTION
 
     memory.release_freed_memory()
@@ -742,13 +726,7 @@ def _refit(tile: int, grid: Grid, work_path: Path, params: dict, start: np.ndarr
         _free_attributes(ms)
         return exact
 
-    load = _remembered(lambda t: _kept(work_path, t))
-    halo, reruns = 0.0, 0
-    for radius in np.unique(start[chosen]):
-        group = np.flatnonzero(start[chosen] == radius)
-        last, rounds = _until_exact(grid, tile, xyz[group], ids[group], float(radius), load,
-                                    lambda window, whole, here: judge(window, whole, group[here]))
-        halo, reruns = max(halo, last), reruns + rounds
+    halo, reruns = _until_exact(grid, tile, xyz, ids, halo, _remembered(lambda t: _kept(work_path, t)), judge)
     return moved, variation, plane_variation, sheet, halo, reruns
 
 
@@ -883,7 +861,7 @@ def _on_dask(client) -> Callable:
 
 def _fingerprint(inputs: list[Path], tile_size: float, params: dict, project: bool) -> str:
     described = [(str(p.resolve()), p.stat().st_size, p.stat().st_mtime_ns) for p in inputs]
-    text = json.dumps([WORK_LAYOUT, described, tile_size, sorted(params.items()), project], default=str)
+    text = json.dumps([described, tile_size, sorted(params.items()), project], default=str)
     return hashlib.sha1(text.encode()).hexdigest()
 
 

@@ -4,7 +4,6 @@
 Dask's real scheduler and workers too, reruns that skip what is done, and what it refuses."""
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
@@ -172,42 +171,6 @@ def test_planes_beyond_the_band_are_fitted_after_the_tiles(scene_file, one_proce
     run = tiles.clean_tiled([scene_file], tmp_path / "out", 15.0, keep_work=True)
     assert run.late_planes > 50 and run.late_sheets > 0
     assert_same(run, one_process)
-
-
-def test_planes_of_late_points_start_as_wide_as_their_stage1_windows(scene_file, one_process, tmp_path, monkeypatch):
-    """A kept point judged late (over a survey, a stray as sparse as the strays around it) starts its plane's windows
-    as wide as its stage-1 windows grew, the other pending points at the band's, and the result is still exact. A
-    first halo a third as wide and up to 5 % of a tile's points judged late make late points that are kept."""
-    monkeypatch.setattr(tiles, "HALO_NEIGHBOR_DISTANCES", 1.0)
-    monkeypatch.setattr(tiles, "LATE_SHARE", 0.05)
-    until_exact, first = tiles._until_exact, {}  # by tile: the planes' first radius per point id
-
-    def recorded(grid, tile, centres, ids, radius, load, judge):
-        first.setdefault(tile, {}).update(dict.fromkeys(ids.tolist(), radius))
-        return until_exact(grid, tile, centres, ids, radius, load, judge)
-    planes = tiles._planes_task
-
-    def recording(*arguments):
-        monkeypatch.setattr(tiles, "_until_exact", recorded)
-        try:
-            return planes(*arguments)
-        finally:
-            monkeypatch.setattr(tiles, "_until_exact", until_exact)
-    monkeypatch.setattr(tiles, "_planes_task", recording)
-    run = tiles.clean_tiled([scene_file], tmp_path / "out", 15.0, keep_work=True)
-    assert_same(run, one_process)
-    summaries = json.loads((Path(run.work) / "tiles_summary.json").read_text())
-    late_starts = 0
-    for tile, radii in first.items():
-        result = np.load(Path(run.work) / "tiles" / f"{tiles._tile_name(tile)}.npz")
-        pending = result["pending"]
-        assert set(radii) == set(result["ids"][pending].tolist())
-        started = np.array([radii[i] for i in result["ids"][pending].tolist()])
-        late, band_start = result["late"][pending], 2.0 * summaries[str(tile)]["band"]
-        assert np.all(started[~late] == band_start)
-        assert np.all(started[late] == max(band_start, float(result["late_radius"])))
-        late_starts += int((started[late] > band_start).sum())
-    assert late_starts > 0, "some kept points judged late start wider than the band"
 
 
 def test_late_points_judged_with_too_short_a_reach_widen_until_exact(scene_file, one_process, tmp_path, monkeypatch):
