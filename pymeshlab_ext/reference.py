@@ -132,8 +132,8 @@ def local_density(points, k_neighbors: int = 50, density_scale: str = "surroundi
     its and an outside point's spacings of that point, the first of its ``ATTACH_OUTSIDE_CANDIDATES`` nearest
     outside points whose pro is below the δ ``prob_threshold`` (0: ``automatic_threshold``) and whose component
     has at least ``MIN_ATTACHED_GROUP`` points, within ``GROUP_ATTACH_FACTOR`` times its own spacing, when that
-    point's spacing is at most ``ATTACHED_SPACING_RATIO`` times its own or its component has at least
-    ``min_component_size`` points, is joined to that point's component,
+    point's spacing is at most ``ATTACHED_SPACING_RATIO`` times its own or its component is kept anyway (below),
+    is joined to that point's component,
     and a set so joined is kept when it holds a component of at least ``min_component_size`` points or the
     largest. The graph links two points below the δ that are each
     among the other's first ``GRAPH_NEIGHBORS`` neighbours and lie within ``GRAPH_LINK_FACTOR`` times the
@@ -462,8 +462,7 @@ def _detached_components(pts, dist, idx, min_component_size, dense) -> np.ndarra
         apart[c] = True
     kept_anyway = count >= min_component_size
     kept_anyway[largest] = True
-    detached = _unattached(pts, spacing, dense, component, count, order, bounds, apart, kept_anyway,
-                           min_component_size)
+    detached = _unattached(pts, spacing, dense, component, count, order, bounds, apart, kept_anyway)
     tree = cKDTree(pts)
     k = idx.shape[1]
     rank = max(1, k // SURROUNDINGS_RANK_DIVISOR)
@@ -482,8 +481,7 @@ def _detached_components(pts, dist, idx, min_component_size, dense) -> np.ndarra
     return detached[component]
 
 
-def _unattached(pts, spacing, dense, component, count, order, bounds, apart, kept_anyway,
-                min_component_size) -> np.ndarray:
+def _unattached(pts, spacing, dense, component, count, order, bounds, apart, kept_anyway) -> np.ndarray:
     """Per component: an apart group that no chain of attachments joins to a component kept anyway."""
     tree = cKDTree(pts)
     parent = np.arange(len(count))
@@ -508,7 +506,7 @@ def _unattached(pts, spacing, dense, component, count, order, bounds, apart, kep
             target = component[other]
             if (gap <= GROUP_ATTACH_FACTOR * min(spacing[member], spacing[other])
                     and (spacing[other] <= ATTACHED_SPACING_RATIO * spacing[member]
-                         or count[target] >= min_component_size)):
+                         or kept_anyway[target])):
                 a, b = find(c), find(target)
                 parent[max(a, b)] = min(a, b)
     roots = np.array([find(c) for c in range(len(count))])

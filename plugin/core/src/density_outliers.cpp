@@ -669,7 +669,6 @@ struct PointFacts {
 struct ComponentRoles {
     const std::vector<std::uint8_t>& kept_anyway;  ///< at least min_component_size points, or the largest
     const std::vector<std::uint8_t>& complete;     ///< in a window: all its links seen
-    std::size_t min_component_size;                ///< a part this large takes groups sparser than itself
 };
 
 /// Which small groups lie near a kept part (kGroupAttachFactor), by sets of component roots.
@@ -686,8 +685,8 @@ struct GroupAttachment {
 
 /// Joins each apart group of at least kMinSeekingGroup points (\p apart, roots) to the component of each of
 /// its points' nearest outside point when that point is dense, lies within kGroupAttachFactor times the
-/// smaller of the two spacings, is sampled about as densely (kAttachedSpacingRatio) or lies in a part of at least
-/// min_component_size points, and its component has at least kMinAttachedGroup points. A set so joined is kept
+/// smaller of the two spacings, is sampled about as densely (kAttachedSpacingRatio) or lies in a component kept
+/// anyway, and its component has at least kMinAttachedGroup points. A set so joined is kept
 /// when it holds a component kept anyway: the strays around a blob, or sparse outliers next to it, are no part of
 /// the scene to attach to. In a window a set is
 /// exact when each decision's search for outside points lay within the seeker's margin, what it read of them
@@ -772,19 +771,19 @@ GroupAttachment attachGroups(const KnnIndex& index, const std::vector<std::uint3
             }
             if (in.dense[o] && !roles.complete[root[o]]) seen = false;  // beyond the window, its part may be larger
         }
-        bool as_dense = false, large = false;
+        bool as_dense = false, kept_part = false;
         if (other != kNone) {
             as_dense = in.spacing[other] <= kAttachedSpacingRatio * in.spacing[s];
-            large = size(root[other]) >= roles.min_component_size;
-            // Beyond the window, a part smaller here may be large.
-            if (window && !as_dense && !large && !roles.complete[root[other]]) seen = false;
+            kept_part = roles.kept_anyway[root[other]];
+            // Beyond the window, a part smaller here may be kept anyway.
+            if (window && !as_dense && !kept_part && !roles.complete[root[other]]) seen = false;
         }
         const bool exact_here = window && seen && looked < in.margin[s] && roles.complete[group];
         if (window) {
             out.reach[s] = std::max(out.reach[s], looked);
             if (!seen || !(looked < in.margin[s])) attachment_seen[group] = 0;
         }
-        if (other != kNone && other_gap <= kGroupAttachFactor * in.spacing[other] && (as_dense || large)) {
+        if (other != kNone && other_gap <= kGroupAttachFactor * in.spacing[other] && (as_dense || kept_part)) {
             out.sets.unite(group, root[other]);
             if (exact_here) exact_sets.unite(group, root[other]);
         }
@@ -1085,8 +1084,7 @@ Components detachedComponents(const KnnIndex& index, const std::vector<std::uint
         kept_anyway[r] =
             start[r + 1] - start[r] >= static_cast<std::size_t>(min_component_size) || (r == largest && !window);
     GroupAttachment attachment =
-        attachGroups(index, apart, root, start, members, in,
-                     ComponentRoles{kept_anyway, group_complete, static_cast<std::size_t>(min_component_size)}, threads);
+        attachGroups(index, apart, root, start, members, in, ComponentRoles{kept_anyway, group_complete}, threads);
     std::vector<std::uint8_t> inside_exact;
     const std::vector<std::uint8_t> inside =
         groupsInsideVolume(index, apart, root, start, members, in, k, threads, inside_exact, attachment.reach);

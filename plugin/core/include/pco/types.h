@@ -366,8 +366,8 @@ constexpr int kMinSeekingGroup = 2;
 /// The part a group attaches to is sampled about as densely as the group, or more: the outside point's
 /// spacing is at most kAttachedSpacingRatio times the group point's. A crown's ground measured 0.3–1.3
 /// times the crown's spacing; the sparse outliers around a blob, which the blob makes look dense, 2–4 times
-/// the blob's (the labelled benchmark's boxes with density falling ×10 and ×30). A part of at least
-/// min_component_size points takes a group however much sparser it is: a far object stands on its ground's last
+/// the blob's (the labelled benchmark's boxes with density falling ×10 and ×30). A part kept anyway (at
+/// least min_component_size points, or the largest) takes a group however much sparser it is: a far object stands on its ground's last
 /// scan rows, each row its own part and 2–3 times sparser than the object across (street coarse 15's bunny at 55 m,
 /// 22 points, went; the row it stood on had 171 points and 2.6 times its spacing).
 constexpr double kAttachedSpacingRatio = 1.5;
