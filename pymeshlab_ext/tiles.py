@@ -12,7 +12,7 @@ points, and only its own points are kept:
    neighbours, their neighbours' neighbours and their small group all lie nearer). The halo starts at
    a few k-th neighbour distances of the tile's own points and doubles until every own point is exact,
    but for a few strays far from everything (``LATE_SHARE``): those are judged late, in one window
-   around them, scoring only the neighbours their decisions read.
+   around them, each run loading only their neighbourhoods and scoring the neighbours their decisions read.
 2. stage 2 (``apply_coord_point_cloud_plane_projection``) on the points every tile kept, the tile's
    and its halo's, with the guard open, the same check on the planes' neighbours and halo doubling.
 3. the guard: the whole cloud's median surface variation, and that of the planes under quadrics for the
@@ -67,21 +67,18 @@ judged in windows of their own rather than the tile again with a wider halo."""
 LATE_WINDOW_REACHES = 2.2
 """A late window holds the points within this many times the widest reach of its late points' searches: since a
 point inside a volume of kept points stays (pco::kInsideVolume…), a stray's decision reads its neighbours'
-verdicts, each of which reads as far again (two reaches and a tenth; with 1.1, a third of the late points of an
-interior tile of the benchmark's survey were left inexact and a second window twice as wide judged them: its 1 606
-late points took 29 s on one thread, and take 17–19 s with 2.2, benchmarks/tiled.py --profile-tile 55)."""
+verdicts, each of which reads as far again (two reaches and a tenth). On an interior tile of the benchmark's survey
+its 1 529 late points take 8.7 s on one thread with 2.2, 14.5 s with 1.6 and 18.8 s with 1.2, where more of them
+need a window twice as wide (a throwaway sweep over _late_stage1 on tile 55 of benchmarks/tiled.py's survey)."""
 LATE_FIRST_LAYERS = 2
-"""A late window's first run scores its late points' neighbours and theirs (this many layers): on the interior
-tile above, scoring one layer left 67 of its 1 529 late points inexact, and the run that judged them (over the
-4.2 M points within reach of them) took 8.3 s; scoring two left 1, for 1.2 s more (one thread; timed with a
-throwaway copy of benchmarks/tiled.py --profile-tile 55 that times each run, /tmp/s27/prof.py)."""
+"""A late window's first run scores its late points' neighbours and theirs (this many layers) and loads only their
+neighbourhoods (_Neighbourhoods.balls). On the interior tile above it judged 1 477 of the 1 529 late points over
+0.20 M of the window's 4.47 M points (1.2 s), and one more layer around the 52 left judged them (0.25 M points):
+8.7 s for all. Three layers from the start took 9.5 s; the whole window with two layers scored, 13.1 s."""
 LATE_LAYERS = 2
-"""After its first run (LATE_FIRST_LAYERS), a late window scores up to this many layers more around the points whose
-pro a decision read while each layer judges more points exactly, then all of it (or, short of the whole cloud, a
-wider window once a layer judged no more): the pro a stray's decision reads can spread through its whole window,
-and a layer at a time took one stage-1 run per layer (a generated survey of 4 × 50 000 points, measured with a
-throwaway script: 205 runs in 110 s of clean, 8.1 s with 2 layers; the interior tile above: 46 s for its late
-points with the layers alone, 29 s stopping where a layer judged no more)."""
+"""After its first run (LATE_FIRST_LAYERS), a late window scores one layer more around the late points left inexact,
+up to this many times, then, in the whole cloud, all of it (short of it, those left go to a wider window): the pro a
+stray's decision reads can spread through its whole window."""
 NEAR_CELLS = 32
 """Windows around scattered points measure distances from cells of their radius over this, not from each point:
 one search a cell, for margins at most two half diagonals (5 % of the radius) short of the exact ones, within
@@ -500,10 +497,10 @@ def _until_exact(grid: Grid, tile: int, centres: np.ndarray, ids: np.ndarray, ra
 def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, late: np.ndarray, reach: float,
                  params: dict) -> np.ndarray:
     """Stage 1's reasons for the tile's ``late`` points (indices into ``own``; ``load`` reads a tile's points),
-    whose neighbourhoods reached beyond the tile's halo: judged with the points within ``reach`` of them (their
-    duplicates removed once), neighbours only but for those whose pro a decision reads (the late points'
-    neighbours and theirs, then those of the points left inexact, a layer at a time, each run loading only what
-    lies within ``reach`` of the points still inexact), and those left inexact in wider windows (_until_exact)."""
+    whose neighbourhoods reached beyond the tile's halo: found among the points within ``reach`` of them (their
+    duplicates removed once), and judged in runs over their neighbourhoods alone (_Neighbourhoods), LATE_FIRST_LAYERS
+    layers of neighbours scored, a layer deeper each run for those left inexact (LATE_LAYERS); in the whole cloud,
+    the rest with all of it scored; short of it, the rest in wider windows (_until_exact)."""
     from scipy.spatial import cKDTree
 
     from ._plugin import SELECT_BY_DENSITY
@@ -517,50 +514,81 @@ def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, 
         window = _distinct(window)
         if not whole and len(window["ids"]) <= k:
             return done
-        # A late point is a stray whose decision reads whether its k neighbours are kept: they and theirs are
-        # scored from the first run. A tree built fast, not balanced: it answers some tens of thousands of queries.
-        tree = cKDTree(window["xyz"], balanced_tree=False, compact_nodes=False)
-        scored = window["own"].copy()
-        for _ in range(LATE_FIRST_LAYERS):
-            scored[tree.query(window["xyz"][scored], min(k + 1, len(window["ids"])))[1].ravel()] = True
-        part, margin = np.arange(len(window["ids"])), window["margin"]  # what a run loads (positions), margins
-        layers = 0
-        while True:
-            if len(part) <= k:
-                return done
-            mine = window["own"][part]
+        late_positions = np.flatnonzero(window["own"])  # in the order of here
+        assert np.array_equal(window["ids"][late_positions], ids[here])
+        waiting = late_positions  # those not yet judged
+        # A tree built fast, not balanced: it answers some tens of thousands of queries.
+        near = _Neighbourhoods(cKDTree(window["xyz"], balanced_tree=False, compact_nodes=False), window["margin"], k)
+
+        def run(part: np.ndarray, margin: np.ndarray, scored: np.ndarray, everything: bool = False) -> None:
+            nonlocal waiting
+            mine = np.isin(part, waiting, assume_unique=True)
             ms = _mesh_set({"xyz": window["xyz"][part], "margin": margin},
                            np.where(mine, OWN, np.where(scored[part], SCORED, NEIGHBOUR)))
             ms.apply_filter(SELECT_BY_DENSITY, **stage1)
             mesh = ms.current_mesh()
-            waiting = np.flatnonzero(~done)  # the late points this run judges, its own points
-            assert np.array_equal(window["ids"][part[mine]], ids[here[waiting]])
-            exact = (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0) | (whole and scored.all())
-            seen = mesh.vertex_custom_scalar_attribute_array(REACH_ATTRIBUTE)[mine][~exact]
-            reasons[here[waiting[exact]]] = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine][exact]
+            # The whole cloud, all of it scored (everything), decides as the whole cloud does.
+            exact = (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0) | everything
+            judged = np.searchsorted(late_positions, part[mine][exact])
+            reasons[here[judged]] = mesh.vertex_custom_scalar_attribute_array("outlier_reason")[mine][exact]
+            done[judged] = True
             _free_attributes(ms)
-            done[waiting[exact]] = True
-            if (done.all() or (seen >= margin[mine][~exact]).any() or scored[part].all()
-                    or (layers and not exact.any() and not whole)):
-                return done  # all judged, or stage 1 looked beyond the window, read all of it or no more
-            # A decision read the pro of neighbour-only points: score a layer of neighbours more, LATE_LAYERS
-            # times, or all once the layers stop growing.
-            before = scored.sum()
-            layers += 1
-            if layers <= LATE_LAYERS:
-                seeds = np.concatenate([part[mine][~exact], np.flatnonzero(scored)])
-                scored[tree.query(window["xyz"][seeds], k + 1)[1].ravel()] = True
-            if layers > LATE_LAYERS or scored.sum() == before:
-                scored[:] = True
-            if exact.any() and not whole:  # the next run loads what lies within reach of the rest only
-                window["own"][part[mine][exact]] = False  # scored points from now on
-                distance, half = _cell_distances(window["xyz"][part], window["xyz"][part[mine][~exact]],
-                                                 window["radius"])
-                near = distance <= window["radius"] + half
-                part, margin = part[near], np.minimum(margin[near], window["radius"] - half - distance[near])
+            waiting = part[mine][~exact]
+
+        for layers in range(LATE_FIRST_LAYERS, LATE_FIRST_LAYERS + LATE_LAYERS + 1):
+            scored = near.layers(waiting, layers)
+            run(*near.balls(np.flatnonzero(scored)), scored)
+            if not len(waiting):
+                return done
+        if whole:  # what a decision reads may spread through the whole cloud: all of it scored
+            run(np.arange(len(window["ids"])), window["margin"], np.ones(len(window["ids"]), bool), everything=True)
+        return done
 
     _until_exact(grid, tile, own["xyz"][late], ids, reach, load, judge)
     return reasons
+
+
+class _Neighbourhoods:
+    """The k + 1 nearest of a window's points (``tree``'s, with ``margin``s, each point first among its own), each
+    found once, and the runs that read them: layers of neighbours, and the balls that hold each point's."""
+
+    def __init__(self, tree, margin: np.ndarray, k: int):
+        self.tree, self.margin, self.k = tree, margin, k
+        self.count = min(k + 2, tree.n)  # the one after the k + 1 bounds the ball they lie in
+        self.row = np.full(tree.n, -1, np.int64)
+        self.index, self.distance = np.empty((0, self.count), np.int64), np.empty((0, self.count))
+
+    def of(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The nearest points of ``positions`` (rows of ``count``, nearest first) and their distances."""
+        new = np.unique(positions[self.row[positions] < 0])
+        if len(new):
+            distance, index = self.tree.query(self.tree.data[new], self.count)
+            self.row[new] = len(self.index) + np.arange(len(new))
+            self.index = np.concatenate([self.index, index.reshape(len(new), self.count)])
+            self.distance = np.concatenate([self.distance, distance.reshape(len(new), self.count)])
+        return self.index[self.row[positions]], self.distance[self.row[positions]]
+
+    def layers(self, seeds: np.ndarray, count: int) -> np.ndarray:
+        """A mask of ``seeds`` and their neighbours ``count`` layers deep (each point's k nearest)."""
+        scored = np.zeros(self.tree.n, bool)
+        scored[seeds] = True
+        front = seeds
+        for _ in range(count):
+            reached = np.unique(self.of(front)[0][:, : self.k + 1])
+            front = reached[~scored[reached]]
+            scored[front] = True
+        return scored
+
+    def balls(self, centres: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The positions (ascending) of the points in the balls around ``centres`` that hold their k + 1 nearest,
+        each ball as wide as the next point's distance (within its centre's margin, where the window is all there
+        is), and each point's margin among them: how far from it every point lies in one of the balls."""
+        index, distance = self.of(centres)
+        wide = np.minimum(distance[:, -1] if self.count == self.k + 2 else np.inf, self.margin[centres])
+        margin = np.full(self.tree.n, -np.inf)
+        np.maximum.at(margin, index.ravel(), (wide[:, None] - distance).ravel())
+        part = np.flatnonzero(margin > -np.inf)
+        return part, np.maximum(margin[part], 0.0)
 
 
 def _near_points(grid: Grid, tile: int, centres: np.ndarray, radius: float, load: Callable[[int], dict],

@@ -222,6 +222,41 @@ def test_windows_around_points_hold_all_within_their_margins(offset):
     assert not loaded.all()
 
 
+def test_neighbourhood_balls_hold_all_within_their_margins():
+    """A late run loads the balls around its scored points that hold their k + 1 nearest (_Neighbourhoods): every
+    point of the cloud within a loaded point's margin is loaded, each scored point's k nearest are, and a ball
+    that would reach past the window's own margins is cut there."""
+    from scipy.spatial import cKDTree
+
+    rng = np.random.default_rng(6)
+    ground = np.column_stack([rng.uniform(0, 40, (30000, 2)), rng.normal(0, 0.01, 30000)])
+    strays = rng.uniform(0, 40, (300, 3)) * [1, 1, 0.5]
+    cloud = np.vstack([ground, strays])
+    inside = (cloud[:, :2] > 5).all(axis=1) & (cloud[:, :2] < 35).all(axis=1)  # the window: a box of the cloud
+    xyz = cloud[inside]
+    margin = np.min(np.abs(np.column_stack([xyz[:, :2] - 5, 35 - xyz[:, :2]])), axis=1)
+    k = 20
+    near = tiles._Neighbourhoods(cKDTree(xyz), margin, k)
+    seeds = np.flatnonzero((xyz[:, 2] > 1) & (np.abs(xyz[:, :2] - 20) < 5).all(axis=1))
+    scored = near.layers(seeds, 2)
+    assert np.array_equal(np.flatnonzero(near.layers(seeds, 0)), np.sort(seeds))
+    part, part_margin = near.balls(np.flatnonzero(scored))
+    assert len(part) < 0.2 * len(xyz)
+    loaded = np.zeros(len(xyz), bool)
+    loaded[part] = True
+    window_tree = cKDTree(xyz)
+    assert loaded[window_tree.query(xyz[scored], k + 1)[1]].all()
+    assert scored[window_tree.query(xyz[seeds], k + 1)[1]].all()
+    whole = cKDTree(cloud)
+    in_window = np.flatnonzero(inside)
+    for point, reach in zip(xyz[part], part_margin):
+        within = whole.query_ball_point(point, reach * (1 - 1e-12))
+        assert inside[within].all() and loaded[np.searchsorted(in_window, within)].all()
+    edge = np.argmin(margin)  # a point on the window's edge: its ball is cut at its margin
+    _, cut = near.balls(np.array([edge]))
+    assert cut.max() <= margin[edge]
+
+
 def test_distinct_removes_the_duplicates_meshlab_removes():
     """A late window's duplicates are removed in numpy as MeshLab removes them (the first of equal points stays):
     pairs and triples, points sharing x alone or x and y, and -0.0 against 0.0."""
