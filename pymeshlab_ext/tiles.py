@@ -77,8 +77,10 @@ neighbourhoods (_Neighbourhoods.balls). On the interior tile above it judged 1 4
 8.7 s for all. Three layers from the start took 9.5 s; the whole window with two layers scored, 13.1 s."""
 LATE_LAYERS = 2
 """After its first run (LATE_FIRST_LAYERS), a late window scores one layer more around the late points left inexact,
-up to this many times, then, in the whole cloud, all of it (short of it, those left go to a wider window): the pro a
-stray's decision reads can spread through its whole window."""
+up to this many times; then it loads all it holds around those left, as many layers scored, then all of it scored
+(those left go to a wider window): a small group's search for a part to attach to can read beyond its neighbourhoods
+(2 of tile 1's 1 193 late points on the benchmark's survey, which widened their window to the whole survey when the
+runs stopped at the neighbourhoods), and the pro a stray's decision reads can spread through its whole window."""
 PLANE_BALLS_SHARE = 20
 """A late plane's window is fitted over the balls that hold what its points' planes read (_Neighbourhoods) when it
 holds this many times as many points as it has own ones, else over all of it."""
@@ -502,8 +504,9 @@ def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, 
     """Stage 1's reasons for the tile's ``late`` points (indices into ``own``; ``load`` reads a tile's points),
     whose neighbourhoods reached beyond the tile's halo: found among the points within ``reach`` of them (their
     duplicates removed once), and judged in runs over their neighbourhoods alone (_Neighbourhoods), LATE_FIRST_LAYERS
-    layers of neighbours scored, a layer deeper each run for those left inexact (LATE_LAYERS); in the whole cloud,
-    the rest with all of it scored; short of it, the rest in wider windows (_until_exact)."""
+    layers of neighbours scored, a layer deeper each run for those left inexact (LATE_LAYERS); the rest over all
+    that the window holds around them, with as many layers scored, then all of it; those left in wider windows
+    (_until_exact)."""
     from scipy.spatial import cKDTree
 
     from ._plugin import SELECT_BY_DENSITY
@@ -543,8 +546,12 @@ def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, 
             run(*near.balls(np.flatnonzero(scored)), scored)
             if not len(waiting):
                 return done
-        if whole:  # what a decision reads may spread through the whole cloud: all of it scored
-            run(np.arange(len(window["ids"])), window["margin"], np.ones(len(window["ids"]), bool), everything=True)
+        # A decision left looked beyond the neighbourhoods (a small group's search for a part to attach to): all that
+        # the window holds around it, its neighbours as deep scored, then all of that scored.
+        part, margin = near.around(waiting, np.flatnonzero(scored), whole)
+        run(part, margin, scored)
+        if len(waiting):
+            run(part, margin, np.ones(len(window["ids"]), bool), everything=whole)
         return done
 
     _until_exact(grid, tile, own["xyz"][late], ids, reach, load, judge)
@@ -593,6 +600,20 @@ class _Neighbourhoods:
         part = np.flatnonzero(margin > -np.inf)
         return part, np.maximum(margin[part], 0.0)
 
+    def around(self, centres: np.ndarray, scored: np.ndarray, whole: bool) -> tuple[np.ndarray, np.ndarray]:
+        """The balls around ``scored`` (balls) and all that the window holds within the narrowest margin of
+        ``centres`` around them (in the whole cloud, all of it), each point's margin the widest either gives it."""
+        if whole:
+            return np.arange(self.tree.n), self.margin
+        part, margin = self.balls(scored)
+        widest = np.full(self.tree.n, -np.inf)
+        widest[part] = margin
+        reach = float(self.margin[centres].min())
+        distance, half = _cell_distances(self.tree.data, self.tree.data[centres], reach)
+        np.maximum(widest, np.where(distance <= reach + half, reach - half - distance, -np.inf), out=widest)
+        part = np.flatnonzero(widest > -np.inf)
+        return part, np.maximum(widest[part], 0.0)
+
 
 def _near_points(grid: Grid, tile: int, centres: np.ndarray, radius: float, load: Callable[[int], dict],
                  own_ids: np.ndarray) -> dict[str, np.ndarray]:
@@ -620,8 +641,7 @@ def _near_points(grid: Grid, tile: int, centres: np.ndarray, radius: float, load
     whole = len(near_tiles) == grid.shape[0] * grid.shape[1] and len(ids) == total
     margin = np.full(len(ids), np.inf) if whole else (radius - half - distance[near])[order]
     at = np.minimum(np.searchsorted(own_ids, ids), len(own_ids) - 1)
-    return {"xyz": xyz[near][order], "ids": ids, "own": own_ids[at] == ids, "margin": margin, "whole": whole,
-            "radius": radius}
+    return {"xyz": xyz[near][order], "ids": ids, "own": own_ids[at] == ids, "margin": margin, "whole": whole}
 
 
 def _cells(centres: np.ndarray, radius: float) -> tuple[float, float, np.ndarray, np.ndarray]:
@@ -663,7 +683,7 @@ def _distinct(window: dict) -> dict:
         same = (xyz[by_position[1:]] == xyz[by_position[:-1]]).all(axis=1)
         keep[by_position[1:][same]] = False
     return {**{name: window[name][keep] for name in ("xyz", "ids", "own", "margin")},
-            "radius": window["radius"], "whole": window["whole"]}
+            "whole": window["whole"]}
 
 
 def _tile_result(work: Path, tile: int) -> dict[str, np.ndarray]:

@@ -265,7 +265,7 @@ def test_distinct_removes_the_duplicates_meshlab_removes():
     cloud[rng.random(len(cloud)) < 0.3, 0] = -0.0
     cloud = np.vstack([cloud, rng.uniform(0, 1, (2000, 3))])[rng.permutation(5000)]
     window = {"xyz": cloud, "ids": np.arange(len(cloud)), "own": np.zeros(len(cloud), bool),
-              "margin": np.zeros(len(cloud)), "radius": 1.0, "whole": False}
+              "margin": np.zeros(len(cloud)), "whole": False}
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=cloud))
     ms.current_mesh().add_vertex_custom_scalar_attribute(np.arange(len(cloud), dtype=np.float64), "index")
