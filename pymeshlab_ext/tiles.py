@@ -11,8 +11,9 @@ points, and only its own points are kept:
    attribute); the filter says which points' results are the whole cloud's (``tile_exact``: their
    neighbours, their neighbours' neighbours and their small group all lie nearer). The halo starts at
    a few k-th neighbour distances of the tile's own points and doubles until every own point is exact,
-   but for a few strays far from everything (``LATE_SHARE``): those are judged late, in one window
-   around them, each run loading only their neighbourhoods and scoring the neighbours their decisions read.
+   but for a few strays far from everything (``LATE_SHARE``): those are judged late, once every tile is
+   cleaned, in one window around those of a block of tiles (``LATE_BLOCK``), each run loading only their
+   neighbourhoods and scoring the neighbours their decisions read.
 2. stage 2 (``apply_coord_point_cloud_plane_projection``) on the points every tile kept, the tile's
    and its halo's, with the guard open, the same check on the planes' neighbours and halo doubling.
 3. the guard: the whole cloud's median surface variation, and that of the planes under quadrics for the
@@ -70,6 +71,9 @@ point inside a volume of kept points stays (pco::kInsideVolume…), a stray's de
 verdicts, each of which reads as far again (two reaches and a tenth). On an interior tile of the benchmark's survey
 its 1 529 late points take 8.7 s on one thread with 2.2, 14.5 s with 1.6 and 18.8 s with 1.2, where more of them
 need a window twice as wide (a throwaway sweep over _late_stage1 on tile 55 of benchmarks/tiled.py's survey)."""
+LATE_BLOCK = 2
+"""Late points are judged, once every tile is cleaned, for blocks of this many tiles by this many at a time: their
+window reaches as far around each block as around one tile, so that it loads fewer points per late point."""
 LATE_FIRST_LAYERS = 2
 """A late window's first run scores its late points' neighbours and theirs (this many layers) and loads only their
 neighbourhoods (_Neighbourhoods.balls). On the interior tile above it judged 1 477 of the 1 529 late points over
@@ -126,6 +130,11 @@ class Grid:
         x1 = self.high[0] if ix == nx - 1 else x0 + self.size
         y1 = self.high[1] if iy == ny - 1 else y0 + self.size
         return x0, x1, y0, y1
+
+    def block_of(self, tile: int, side: int) -> int:
+        """The block of ``side`` × ``side`` tiles that holds ``tile``, as one number."""
+        ix, iy = divmod(tile, self.shape[1])
+        return ix // side * math.ceil(self.shape[1] / side) + iy // side
 
     def tiles_near(self, tile: int, halo: float) -> list[int]:
         """The tiles that hold points within ``halo`` of ``tile`` (itself included)."""
@@ -457,19 +466,42 @@ def _clean_tile_task(tile: int, grid: Grid, work: str, params: dict) -> dict:
             sheet_exact = mesh.vertex_custom_scalar_attribute_array(SHEET_EXACT_ATTRIBUTE)[mine] > 0
             sheet_pending[position] = (reason[position] == 0) & plane_exact & ~sheet_exact
     _free_attributes(ms)
-    if len(late):
-        reason[late] = _late_stage1(grid, tile, load, own, late, LATE_WINDOW_REACHES * float(reach.max()), params)
-        moved[late], variation[late], plane_variation[late], sheet[late] = own["xyz"][late], np.nan, np.nan, \
-            own["xyz"][late]
-        pending[late] = params["project"] and reason[late] == 0
-        sheet_pending[late] = False
+    # The late points' reasons come from the late pass (_late_task), their planes from the planes pass.
+    reason[late], moved[late], variation[late], plane_variation[late], sheet[late] = 0, own["xyz"][late], np.nan, \
+        np.nan, own["xyz"][late]
+    pending[late], sheet_pending[late] = False, False
+    late_mask = np.zeros(len(own["ids"]), bool)
+    late_mask[late] = True
     _save(work_path / "tiles" / f"{_tile_name(tile)}.npz", ids=own["ids"], duplicate=duplicate, reason=reason,
           moved=moved, variation=variation, plane_variation=plane_variation, sheet=sheet, pending=pending,
-          sheet_pending=sheet_pending)
+          sheet_pending=sheet_pending, late=late_mask)
     return {"tile": tile, "halo": halo, "band": band, "reruns": reruns,
             "pending": int(pending.sum()), "sheet_pending": int(sheet_pending.sum()), "late": len(late),
+            "late_reach": LATE_WINDOW_REACHES * float(reach.max()) if len(late) else 0.0,
             "points": len(own["ids"]), "largest_group": int(result["largest_group_number"]), "peak_bytes": _peak_bytes(),
             "pid": os.getpid()}
+
+
+def _late_task(block: list[int], grid: Grid, work: str, params: dict, reach: float) -> dict:
+    """Stage 1's reasons for the late points of the tiles of ``block`` (_late_stage1, within ``reach`` of them),
+    written as each tile's late patch (its late rows, their reasons and which of them wait for a plane)."""
+    memory.release_freed_memory()
+    work_path = Path(work)
+    load = _remembered(lambda t: _own_points(work_path, t))
+    rows = {t: np.flatnonzero(np.load(work_path / "tiles" / f"{_tile_name(t)}.npz")["late"]) for t in block}
+    ids = np.concatenate([load(t)["ids"][rows[t]] for t in block])
+    order = np.argsort(ids, kind="stable")
+    late = {"xyz": np.concatenate([load(t)["xyz"][rows[t]] for t in block])[order], "ids": ids[order]}
+    reasons = np.empty(len(ids), np.int8)
+    reasons[order] = _late_stage1(grid, block, load, late, np.arange(len(ids)), reach, params)
+    summaries, start = [], 0
+    for t in block:
+        reason = reasons[start:start + len(rows[t])]
+        start += len(rows[t])
+        pending = (reason == 0) & bool(params["project"])
+        _save(work_path / "late" / f"{_tile_name(t)}.npz", rows=rows[t], reason=reason, pending=pending)
+        summaries.append({"tile": t, "pending": int(pending.sum())})
+    return {"tiles": summaries, "points": len(ids), "peak_bytes": _peak_bytes()}
 
 
 def _sheet_targets(mesh, params: dict) -> np.ndarray:
@@ -480,9 +512,9 @@ def _sheet_targets(mesh, params: dict) -> np.ndarray:
     return np.column_stack([mesh.vertex_custom_scalar_attribute_array(name) for name in SHEET_ATTRIBUTES])
 
 
-def _until_exact(grid: Grid, tile: int, centres: np.ndarray, ids: np.ndarray, radius: float,
+def _until_exact(grid: Grid, tiles: list[int], centres: np.ndarray, ids: np.ndarray, radius: float,
                  load: Callable[[int], dict], judge: Callable[[dict, bool, np.ndarray], np.ndarray]) -> tuple[float, int]:
-    """Judges points of ``tile`` (``centres``, ids ``ids`` ascending) in windows of the points within ``radius``
+    """Judges points of ``tiles`` (``centres``, ids ``ids`` ascending) in windows of the points within ``radius``
     of those not yet judged exactly (_near_points), twice as wide each round: ``judge(window, whole, here)``
     judges the window's own points (``here``: their indices into ``centres``) and says which are exact, whose
     results are then the whole cloud's whatever the others'. Returns the last radius and the rounds after the
@@ -491,7 +523,7 @@ def _until_exact(grid: Grid, tile: int, centres: np.ndarray, ids: np.ndarray, ra
     rounds = 0
     while True:
         here = np.flatnonzero(todo)
-        window = _near_points(grid, tile, centres[here], radius, load, ids[here])
+        window = _near_points(grid, tiles, centres[here], radius, load, ids[here])
         todo[here[judge(window, window["whole"], here)]] = False
         if not todo.any():
             return radius, rounds
@@ -499,14 +531,14 @@ def _until_exact(grid: Grid, tile: int, centres: np.ndarray, ids: np.ndarray, ra
         rounds += 1
 
 
-def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, late: np.ndarray, reach: float,
-                 params: dict) -> np.ndarray:
-    """Stage 1's reasons for the tile's ``late`` points (indices into ``own``; ``load`` reads a tile's points),
-    whose neighbourhoods reached beyond the tile's halo: found among the points within ``reach`` of them (their
-    duplicates removed once), and judged in runs over their neighbourhoods alone (_Neighbourhoods), LATE_FIRST_LAYERS
-    layers of neighbours scored, a layer deeper each run for those left inexact (LATE_LAYERS); the rest over all
-    that the window holds around them, with as many layers scored, then all of it; those left in wider windows
-    (_until_exact)."""
+def _late_stage1(grid: Grid, tiles: list[int], load: Callable[[int], dict], own: dict, late: np.ndarray,
+                 reach: float, params: dict) -> np.ndarray:
+    """Stage 1's reasons for the ``late`` points of ``tiles`` (indices into ``own``, their points, ids ascending;
+    ``load`` reads a tile's points), whose neighbourhoods reached beyond their tiles' halos: found among the points
+    within ``reach`` of them (their duplicates removed once), and judged in runs over their neighbourhoods alone
+    (_Neighbourhoods), LATE_FIRST_LAYERS layers of neighbours scored, a layer deeper each run for those left inexact
+    (LATE_LAYERS); the rest over all that the window holds around them, with as many layers scored, then all of it;
+    those left in wider windows (_until_exact)."""
     from scipy.spatial import cKDTree
 
     from ._plugin import SELECT_BY_DENSITY
@@ -554,7 +586,7 @@ def _late_stage1(grid: Grid, tile: int, load: Callable[[int], dict], own: dict, 
             run(part, margin, np.ones(len(window["ids"]), bool), everything=whole)
         return done
 
-    _until_exact(grid, tile, own["xyz"][late], ids, reach, load, judge)
+    _until_exact(grid, tiles, own["xyz"][late], ids, reach, load, judge)
     return reasons
 
 
@@ -615,16 +647,16 @@ class _Neighbourhoods:
         return part, np.maximum(widest[part], 0.0)
 
 
-def _near_points(grid: Grid, tile: int, centres: np.ndarray, radius: float, load: Callable[[int], dict],
+def _near_points(grid: Grid, tiles: list[int], centres: np.ndarray, radius: float, load: Callable[[int], dict],
                  own_ids: np.ndarray) -> dict[str, np.ndarray]:
-    """The points within ``radius`` of any of ``centres`` (points of ``tile``, whose ids, ascending, are
+    """The points within ``radius`` of any of ``centres`` (points of ``tiles``, whose ids, ascending, are
     ``own_ids``) and a few more: those of the cells (cubes of ``radius`` / NEAR_CELLS) whose centre lies within
     ``radius`` and a half diagonal of one. In the cloud's order, each with a margin, within which all is loaded:
     ``radius`` less its cell centre's distance to the nearest centre and a half diagonal (a point left out lies
     farther than ``radius`` from every centre); infinite, and ``whole`` true, when every point was loaded."""
     _, _, low, high = _cells(centres, radius)
     xyz, ids, total = [], [], 0
-    near_tiles = grid.tiles_near(tile, radius)
+    near_tiles = sorted(set().union(*(grid.tiles_near(tile, radius) for tile in tiles)))
     for other in near_tiles:
         points = load(other)
         if points["ids"] is None or len(points["ids"]) == 0:
@@ -686,10 +718,21 @@ def _distinct(window: dict) -> dict:
             "whole": window["whole"]}
 
 
+def _stage1_result(work: Path, tile: int) -> dict[str, np.ndarray]:
+    """A tile's clean result with its late points' reasons and pending planes (_late_task)."""
+    result = dict(np.load(work / "tiles" / f"{_tile_name(tile)}.npz"))
+    late = work / "late" / f"{_tile_name(tile)}.npz"
+    if late.exists():
+        patch = np.load(late)
+        result["reason"][patch["rows"]] = patch["reason"]
+        result["pending"][patch["rows"]] = patch["pending"]
+    return result
+
+
 def _tile_result(work: Path, tile: int) -> dict[str, np.ndarray]:
     """A tile's clean result, with the planes of its pending points (``_planes_task``) and the second looks of
     its points pending for that alone (``_sheets_task``) when done."""
-    result = dict(np.load(work / "tiles" / f"{_tile_name(tile)}.npz"))
+    result = _stage1_result(work, tile)
     planes = work / "planes" / f"{_tile_name(tile)}.npz"
     if planes.exists():
         patch = np.load(planes)
@@ -713,7 +756,7 @@ def _kept(work: Path, tile: int) -> dict[str, np.ndarray]:
     points = _own_points(work, tile)
     if len(points["ids"]) == 0:  # a tile of the grid that holds no points
         return points
-    result = np.load(work / "tiles" / f"{_tile_name(tile)}.npz")
+    result = _stage1_result(work, tile)
     kept = _kept_mask(result)
     return {"xyz": points["xyz"][kept], "ids": points["ids"][kept]}
 
@@ -722,7 +765,7 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
     """The planes of a tile's pending points (kept points whose plane reached beyond the band its clean
     scored), fitted once every tile's stage 1 is known (_refit)."""
     work_path = Path(work)
-    result = np.load(work_path / "tiles" / f"{_tile_name(tile)}.npz")
+    result = _stage1_result(work_path, tile)
     moved, variation, plane_variation, sheet, halo, reruns = _refit(tile, grid, work_path, params, halo,
                                                                     result["pending"], result["ids"])
     _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=moved, variation=variation,
@@ -796,7 +839,7 @@ def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, ch
             project(np.arange(len(window["ids"])), window["margin"], everything=whole)
         return done
 
-    halo, reruns = _until_exact(grid, tile, xyz, ids, halo, _remembered(lambda t: _kept(work_path, t)), judge)
+    halo, reruns = _until_exact(grid, [tile], xyz, ids, halo, _remembered(lambda t: _kept(work_path, t)), judge)
     return moved, variation, plane_variation, sheet, halo, reruns
 
 
@@ -1061,6 +1104,18 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
 
     results = timed("clean", _clean_tile_task, [(t, grid, str(work), filter_params) for t in pending("tiles")])
     summary = _add_summaries(work, "tiles", results)
+    # Late points are judged a block of tiles at a time: their windows around the block overlap less.
+    blocks: dict[int, list[int]] = {}
+    for t in tiles:
+        if summary[str(t)]["late"]:
+            blocks.setdefault(grid.block_of(t, LATE_BLOCK), []).append(t)
+    unjudged = set(pending("late"))
+    late_runs = timed("late", _late_task, [(block, grid, str(work), filter_params,
+                                            max(summary[str(t)]["late_reach"] for t in block))
+                                           for block in blocks.values() if unjudged & set(block)])
+    late_summary = _add_summaries(work, "late", [s for r in late_runs for s in r["tiles"]])
+    for t, late in late_summary.items():
+        summary[t] = {**summary[t], "pending": summary[t]["pending"] + late["pending"]}
     with_pending = [t for t in pending("planes") if summary[str(t)]["pending"]]
     timed("planes", _planes_task, [(t, grid, str(work), filter_params, 2.0 * summary[str(t)]["band"])
                                    for t in with_pending])
@@ -1106,7 +1161,8 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
         reruns=sum(s["reruns"] for s in summary.values()), late_points=sum(s["late"] for s in summary.values()),
         late_planes=sum(s["pending"] for s in summary.values()), late_sheets=late_sheets,
         seconds={**seconds, "total": time.perf_counter() - start},
-        peak_worker_bytes=max([s["peak_bytes"] for s in summary.values()] + [r["peak_bytes"] for r in finals]),
+        peak_worker_bytes=max([s["peak_bytes"] for s in summary.values()]
+                              + [r["peak_bytes"] for r in late_runs + finals]),
         worker_processes=len({s["pid"] for s in summary.values()}),
         outputs=[r["output"] for r in finals if r["output"]])
     run.seconds.pop("total")
@@ -1146,9 +1202,9 @@ def write_report(run: TiledRun) -> Path:
         f"- stage 2: {run.projected} points projected"
         + (f", guard {run.guard:.4f}, plane guard {run.plane_guard:.4f}" if run.guard is not None else ""),
         f"- halos {min(run.halos):.4g} to {max(run.halos):.4g}, of which stage 1 scored bands of {min(run.bands):.4g} to "
-        f"{max(run.bands):.4g}; reruns with a wider halo or more of it scored: {run.reruns}; points judged in "
-        f"windows of their own (they reached beyond the halo): {run.late_points}; planes fitted after the tiles "
-        f"(they reached beyond the band): {run.late_planes}; second looks at thin parts taken after the guard "
+        f"{max(run.bands):.4g}; reruns with a wider halo or more of it scored: {run.reruns}; points judged after the "
+        f"tiles, in windows of their own (they reached beyond the halo): {run.late_points}; planes fitted after the "
+        f"tiles (they reached beyond the band): {run.late_planes}; second looks at thin parts taken after the guard "
         f"(their nearest neighbour's plane lay beyond the band): {run.late_sheets}",
         "- time: " + ", ".join(f"{n} {s:.1f} s" for n, s in run.seconds.items())
         + f"; {run.points_per_second:,.0f} points/s on {run.worker_processes} worker process(es); peak memory of "

@@ -210,7 +210,7 @@ def test_windows_around_points_hold_all_within_their_margins(offset):
     ids = np.arange(len(cloud))
     load = {t: {"xyz": cloud[of_tile == t], "ids": ids[of_tile == t]} for t in range(9)}.__getitem__
     own_ids = np.sort(rng.choice(ids[of_tile == 4], 40, replace=False))
-    window = tiles._near_points(grid, 4, cloud[own_ids], 2.5, load, own_ids)
+    window = tiles._near_points(grid, [4], cloud[own_ids], 2.5, load, own_ids)
     loaded = np.zeros(len(cloud), bool)
     loaded[window["ids"]] = True
     tree = cKDTree(cloud)
@@ -287,14 +287,14 @@ def test_a_window_as_wide_as_the_cloud_is_whole_only_when_it_holds_every_point()
     ids = np.arange(len(cloud))
     load = {t: {"xyz": cloud[of_tile == t], "ids": ids[of_tile == t]} for t in range(9)}.__getitem__
     corner = np.array([int(np.argmin(cloud[:, :2].sum(axis=1)))])
-    window = tiles._near_points(grid, int(of_tile[corner[0]]), cloud[corner], 30.0, load, corner)
+    window = tiles._near_points(grid, [int(of_tile[corner[0]])], cloud[corner], 30.0, load, corner)
     loaded = np.zeros(len(cloud), bool)
     loaded[window["ids"]] = True
     assert not loaded.all() and not window["whole"]
     assert np.isfinite(window["margin"]).all()
     within = cKDTree(cloud).query_ball_point(window["xyz"], np.maximum(window["margin"], 0.0))
     assert all(loaded[near].all() for near in within)
-    everything = tiles._near_points(grid, int(of_tile[corner[0]]), cloud[corner], 50.0, load, corner)
+    everything = tiles._near_points(grid, [int(of_tile[corner[0]])], cloud[corner], 50.0, load, corner)
     assert everything["whole"] and len(everything["ids"]) == len(cloud) and np.isinf(everything["margin"]).all()
 
 
