@@ -85,9 +85,6 @@ up to this many times; then it loads all it holds around those left, as many lay
 (those left go to a wider window): a small group's search for a part to attach to can read beyond its neighbourhoods
 (2 of tile 1's 1 193 late points on the benchmark's survey, which widened their window to the whole survey when the
 runs stopped at the neighbourhoods), and the pro a stray's decision reads can spread through its whole window."""
-PLANE_BALLS_SHARE = 20
-"""A late plane's window is fitted over the balls that hold what its points' planes read (_Neighbourhoods) when it
-holds this many times as many points as it has own ones, else over all of it."""
 NEAR_CELLS = 32
 """Windows around scattered points measure distances from cells of their radius over this, not from each point:
 one search a cell, for margins at most two half diagonals (5 % of the radius) short of the exact ones, within
@@ -792,8 +789,6 @@ def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, ch
     """``(moved, variation, plane_variation, sheet, halo, rounds)`` of the tile's ``chosen`` points (a mask over its
     own, whose ids are ``own_ids``): the standalone projection, guard open, on those points and the kept points
     within ``halo`` of them (neighbours only), and on those left inexact in wider windows (_until_exact)."""
-    from scipy.spatial import cKDTree
-
     from ._plugin import PLANE_PROJECTION
 
     memory.release_freed_memory()
@@ -802,42 +797,25 @@ def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, ch
     moved, variation, plane_variation, sheet = np.empty_like(xyz), np.empty(len(ids)), np.empty(len(ids)), \
         np.empty_like(xyz)
 
-    neighbours = params["plane_k_neighbors"] * params["plane_scales"]
-
     def judge(window: dict, whole: bool, here: np.ndarray) -> np.ndarray:
         # Below this many points the filter would read fewer neighbours than the whole cloud gives.
-        if not whole and len(window["ids"]) <= neighbours:
+        if not whole and len(window["ids"]) <= params["plane_k_neighbors"] * params["plane_scales"]:
             return np.zeros(len(here), bool)
-        own = np.flatnonzero(window["own"])
-        assert np.array_equal(window["ids"][own], ids[here])
-        done = np.zeros(len(here), bool)
-
-        def project(part: np.ndarray, margin: np.ndarray, everything: bool = False) -> None:
-            mine = np.isin(part, own[~done], assume_unique=True)
-            ms = _mesh_set({"xyz": window["xyz"][part], "margin": margin}, np.where(mine, OWN, NEIGHBOUR))
-            ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
-                            noise_guard_factor=0.0, plane_guard_factor=0.0, plane_scales=params["plane_scales"],
-                            min_deviation_sigmas=params["min_deviation_sigmas"], fit_quadrics=params["fit_quadrics"],
-                            thin_parts=params["thin_parts"], neighbour_surfaces=params["neighbour_surfaces"])
-            mesh = ms.current_mesh()
-            exact = (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[mine] > 0) | everything
-            at = here[np.searchsorted(own, part[mine][exact])]
-            moved[at] = mesh.vertex_matrix()[mine][exact]
-            variation[at] = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[mine][exact]
-            plane_variation[at] = mesh.vertex_custom_scalar_attribute_array(PLANE_VARIATION_ATTRIBUTE)[mine][exact]
-            sheet[at] = _sheet_targets(mesh, params)[mine][exact]
-            done[np.searchsorted(own, part[mine][exact])] = True
-            _free_attributes(ms)
-
-        # A plane reads its point's neighbours, their surfaces and their nearest one's plane: the balls holding the
-        # neighbours of the points and of theirs, where those are a small part of the window.
-        if len(window["ids"]) > max(PLANE_BALLS_SHARE * len(own), neighbours + 1):
-            near = _Neighbourhoods(cKDTree(window["xyz"], balanced_tree=False, compact_nodes=False),
-                                   window["margin"], neighbours)
-            project(*near.balls(np.flatnonzero(near.layers(own, 1))))
-        if not done.all():
-            project(np.arange(len(window["ids"])), window["margin"], everything=whole)
-        return done
+        ms = _mesh_set(window, np.where(window["own"], OWN, NEIGHBOUR))
+        ms.apply_filter(PLANE_PROJECTION, k_neighbors=params["plane_k_neighbors"], max_surface_variation=1.0,
+                        noise_guard_factor=0.0, plane_guard_factor=0.0, plane_scales=params["plane_scales"],
+                        min_deviation_sigmas=params["min_deviation_sigmas"], fit_quadrics=params["fit_quadrics"],
+                        thin_parts=params["thin_parts"], neighbour_surfaces=params["neighbour_surfaces"])
+        mesh = ms.current_mesh()
+        assert np.array_equal(window["ids"][window["own"]], ids[here])
+        exact = (mesh.vertex_custom_scalar_attribute_array(EXACT_ATTRIBUTE)[window["own"]] > 0) | whole
+        moved[here[exact]] = mesh.vertex_matrix()[window["own"]][exact]
+        variation[here[exact]] = mesh.vertex_custom_scalar_attribute_array(VARIATION_ATTRIBUTE)[window["own"]][exact]
+        plane_variation[here[exact]] = \
+            mesh.vertex_custom_scalar_attribute_array(PLANE_VARIATION_ATTRIBUTE)[window["own"]][exact]
+        sheet[here[exact]] = _sheet_targets(mesh, params)[window["own"]][exact]
+        _free_attributes(ms)
+        return exact
 
     halo, reruns = _until_exact(grid, [tile], xyz, ids, halo, _remembered(lambda t: _kept(work_path, t)), judge)
     return moved, variation, plane_variation, sheet, halo, reruns
