@@ -715,14 +715,16 @@ def _distinct(window: dict) -> dict:
             "whole": window["whole"]}
 
 
-def _stage1_result(work: Path, tile: int) -> dict[str, np.ndarray]:
-    """A tile's clean result with its late points' reasons and pending planes (_late_task)."""
-    result = dict(np.load(work / "tiles" / f"{_tile_name(tile)}.npz"))
+def _stage1_result(work: Path, tile: int, fields: Iterable[str] | None = None) -> dict[str, np.ndarray]:
+    """A tile's clean result (only ``fields`` of it read, when given) with its late points' reasons and pending planes
+    (_late_task)."""
+    stored = np.load(work / "tiles" / f"{_tile_name(tile)}.npz")
+    result = {name: stored[name] for name in (stored.files if fields is None else fields)}
     late = work / "late" / f"{_tile_name(tile)}.npz"
     if late.exists():
         patch = np.load(late)
-        result["reason"][patch["rows"]] = patch["reason"]
-        result["pending"][patch["rows"]] = patch["pending"]
+        for name in {"reason", "pending"} & set(result):
+            result[name][patch["rows"]] = patch[name]
     return result
 
 
@@ -753,7 +755,7 @@ def _kept(work: Path, tile: int) -> dict[str, np.ndarray]:
     points = _own_points(work, tile)
     if len(points["ids"]) == 0:  # a tile of the grid that holds no points
         return points
-    result = _stage1_result(work, tile)
+    result = _stage1_result(work, tile, ("duplicate", "reason"))
     kept = _kept_mask(result)
     return {"xyz": points["xyz"][kept], "ids": points["ids"][kept]}
 
@@ -762,7 +764,7 @@ def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) ->
     """The planes of a tile's pending points (kept points whose plane reached beyond the band its clean
     scored), fitted once every tile's stage 1 is known (_refit)."""
     work_path = Path(work)
-    result = _stage1_result(work_path, tile)
+    result = _stage1_result(work_path, tile, ("ids", "pending"))
     moved, variation, plane_variation, sheet, halo, reruns = _refit(tile, grid, work_path, params, halo,
                                                                     result["pending"], result["ids"])
     _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=moved, variation=variation,
