@@ -1200,4 +1200,5 @@ def print_progress(stage: str, done: int, total: int, seconds: float, points: in
     if done != total and done % max(1, total // 10):
         return
     rate = f", {points / max(seconds, 1e-9):,.0f} points/s" if points else ""
-    print(f"  {stage}: {done}/{total} tiles, {seconds:.1f} s{rate}", file=sys.stderr, flush=True)
+    tasks = "blocks of tiles" if stage == "late" else "tiles"  # the late pass runs a block of LATE_BLOCK² tiles a task
+    print(f"  {stage}: {done}/{total} {tasks}, {seconds:.1f} s{rate}", file=sys.stderr, flush=True)
