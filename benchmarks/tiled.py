@@ -107,7 +107,7 @@ def one_process(paths: list[Path]) -> tuple[int, float]:
 def profile_tile(paths: list[Path], folder: Path, tile_size: float, tile: int, repeat: int = 1,
                  reuse_memory: bool = False, in_thread: bool = False) -> None:
     """Splits the survey into tiles of ``tile_size`` (in this process) and cleans ``tile`` alone ``repeat`` times,
-    timing its late windows: where the clean pass's time goes. ``reuse_memory`` sets the command line's allocation
+    then judges its late points (the late pass for that tile alone), timing them: where those passes' time goes. ``reuse_memory`` sets the command line's allocation
     policy first (pymeshlab_ext.memory); ``in_thread`` cleans in a thread other than the main one, as Dask runs
     tasks."""
     import json
@@ -140,6 +140,8 @@ def profile_tile(paths: list[Path], folder: Path, tile_size: float, tile: int, r
             late_seconds.clear()
             began = time.perf_counter()
             result = tiles._clean_tile_task(tile, grid, str(work), params)
+            if result["late"]:  # the late pass, for this tile alone
+                tiles._late_task([tile], grid, str(work), params, result["late_reach"])
             seconds = time.perf_counter() - began
             print(json.dumps({"tile": tile, "own_points": result["points"], "late_points": result["late"],
                               "pending_planes": result["pending"], "clean_seconds": round(seconds, 1),

@@ -98,6 +98,9 @@ PLANE_VARIATION_ATTRIBUTE = "plane_guard_variation"
 SHEET_ATTRIBUTES = ("thin_part_x", "thin_part_y", "thin_part_z")
 """Where the filters' second look at thin parts sends each vertex whose plane fails the whole cloud's guard."""
 LOADED_INDEX = "loaded_index"
+WORK_LAYOUT = 2
+"""The work folder's files as this version writes them (2: the late points' reasons in late patches of their own, a
+pass after the clean): a folder of another layout starts over."""
 
 
 @dataclass(frozen=True)
@@ -954,7 +957,7 @@ def _on_dask(client) -> Callable:
 
 def _fingerprint(inputs: list[Path], tile_size: float, params: dict, project: bool) -> str:
     described = [(str(p.resolve()), p.stat().st_size, p.stat().st_mtime_ns) for p in inputs]
-    text = json.dumps([described, tile_size, sorted(params.items()), project], default=str)
+    text = json.dumps([WORK_LAYOUT, described, tile_size, sorted(params.items()), project], default=str)
     return hashlib.sha1(text.encode()).hexdigest()
 
 

@@ -298,7 +298,7 @@ def test_a_window_as_wide_as_the_cloud_is_whole_only_when_it_holds_every_point()
     assert everything["whole"] and len(everything["ids"]) == len(cloud) and np.isinf(everything["margin"]).all()
 
 
-def test_rerun_skips_done_tiles_and_redoes_lost_ones(scene_file, one_process, tmp_path):
+def test_rerun_skips_done_tiles_and_redoes_lost_ones(scene_file, one_process, tmp_path, monkeypatch):
     out = tmp_path / "out"
     first = tiles.clean_tiled([scene_file], out, 15.0, keep_work=True)
     cleaned = sorted((Path(first.work) / "tiles").glob("*.npz"))
@@ -310,6 +310,10 @@ def test_rerun_skips_done_tiles_and_redoes_lost_ones(scene_file, one_process, tm
     assert lost.exists()
     assert {p: p.stat().st_mtime_ns for p in before} == before
     assert_same(second, one_process)
+    # A work folder of another layout (an earlier version's) starts over.
+    monkeypatch.setattr(tiles, "WORK_LAYOUT", tiles.WORK_LAYOUT + 1)
+    tiles.clean_tiled([scene_file], out, 15.0, keep_work=True)
+    assert all(p.stat().st_mtime_ns != before[p] for p in before)
     # Other parameters start over.
     third = tiles.clean_tiled([scene_file], out, 15.0, project=False)
     assert third.projected == 0 and third.kept == second.kept
