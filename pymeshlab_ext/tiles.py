@@ -487,11 +487,16 @@ def _late_task(block: list[int], grid: Grid, work: str, params: dict, reach: flo
     written as each tile's late patch (its late rows, their reasons and which of them wait for a plane)."""
     memory.release_freed_memory()
     work_path = Path(work)
-    load = _remembered(lambda t: _own_points(work_path, t))
-    rows = {t: np.flatnonzero(np.load(work_path / "tiles" / f"{_tile_name(t)}.npz")["late"]) for t in block}
-    ids = np.concatenate([load(t)["ids"][rows[t]] for t in block])
+    load = _remembered(lambda t: _distinct_points(work_path, t))
+    rows, ids, xyz = {}, [], []
+    for t in block:
+        stored = _stage1_result(work_path, t, ("ids", "late"))
+        rows[t] = np.flatnonzero(stored["late"])
+        ids.append(stored["ids"][rows[t]])  # late points are no duplicates: they are among the tile's distinct points
+        xyz.append(load(t)["xyz"][np.searchsorted(load(t)["ids"], ids[-1])])
+    ids = np.concatenate(ids)
     order = np.argsort(ids, kind="stable")
-    late = {"xyz": np.concatenate([load(t)["xyz"][rows[t]] for t in block])[order], "ids": ids[order]}
+    late = {"xyz": np.concatenate(xyz)[order], "ids": ids[order]}
     reasons = np.empty(len(ids), np.int8)
     reasons[order] = _late_stage1(grid, block, load, late, np.arange(len(ids)), reach, params)
     summaries, start = [], 0
@@ -534,8 +539,8 @@ def _until_exact(grid: Grid, tiles: list[int], centres: np.ndarray, ids: np.ndar
 def _late_stage1(grid: Grid, tiles: list[int], load: Callable[[int], dict], own: dict, late: np.ndarray,
                  reach: float, params: dict) -> np.ndarray:
     """Stage 1's reasons for the ``late`` points of ``tiles`` (indices into ``own``, their points, ids ascending;
-    ``load`` reads a tile's points), whose neighbourhoods reached beyond their tiles' halos: found among the points
-    within ``reach`` of them (their duplicates removed once), and judged in runs over their neighbourhoods alone
+    ``load`` reads a tile's distinct points), whose neighbourhoods reached beyond their tiles' halos: found among the
+    points within ``reach`` of them, and judged in runs over their neighbourhoods alone
     (_Neighbourhoods), LATE_FIRST_LAYERS layers of neighbours scored, a layer deeper each run for those left inexact
     (LATE_LAYERS); the rest over all that the window holds around them, with as many layers scored, then all of it;
     those left in wider windows (_until_exact)."""
@@ -549,7 +554,6 @@ def _late_stage1(grid: Grid, tiles: list[int], load: Callable[[int], dict], own:
 
     def judge(window: dict, whole: bool, here: np.ndarray) -> np.ndarray:
         done = np.zeros(len(here), bool)
-        window = _distinct(window)
         if not whole and len(window["ids"]) <= k:
             return done
         late_positions = np.flatnonzero(window["own"])  # in the order of here
@@ -702,22 +706,6 @@ def _cell_distances(xyz: np.ndarray, centres: np.ndarray, radius: float) -> tupl
     return distance, half
 
 
-def _distinct(window: dict) -> dict:
-    """``window`` without the points at the position of one before them (what meshing_remove_duplicate_vertices
-    removes: it keeps the first)."""
-    xyz = window["xyz"]
-    order = np.argsort(xyz[:, 0], kind="stable")
-    tied = np.flatnonzero(xyz[order[1:], 0] == xyz[order[:-1], 0])
-    keep = np.ones(len(xyz), bool)
-    if len(tied):
-        members = np.unique(np.concatenate([order[tied], order[tied + 1]]))  # ascending
-        by_position = members[np.lexsort(xyz[members].T[::-1])]  # stable: equal points stay in their order
-        same = (xyz[by_position[1:]] == xyz[by_position[:-1]]).all(axis=1)
-        keep[by_position[1:][same]] = False
-    return {**{name: window[name][keep] for name in ("xyz", "ids", "own", "margin")},
-            "whole": window["whole"]}
-
-
 def _stage1_result(work: Path, tile: int, fields: Iterable[str] | None = None) -> dict[str, np.ndarray]:
     """A tile's clean result (only ``fields`` of it read, when given) with its late points' reasons and pending planes
     (_late_task)."""
@@ -755,12 +743,22 @@ def _kept_mask(result) -> np.ndarray:
 
 
 def _kept(work: Path, tile: int) -> dict[str, np.ndarray]:
+    """A tile's points that the clean keeps."""
     points = _own_points(work, tile)
     if len(points["ids"]) == 0:  # a tile of the grid that holds no points
         return points
-    result = _stage1_result(work, tile, ("duplicate", "reason"))
-    kept = _kept_mask(result)
+    kept = _kept_mask(_stage1_result(work, tile, ("duplicate", "reason")))
     return {"xyz": points["xyz"][kept], "ids": points["ids"][kept]}
+
+
+def _distinct_points(work: Path, tile: int) -> dict[str, np.ndarray]:
+    """A tile's points less the duplicates its clean found (MeshLab's meshing_remove_duplicate_vertices over the
+    tile and its halo, in the cloud's order: equal points share a tile, and the first of them stays)."""
+    points = _own_points(work, tile)
+    if len(points["ids"]) == 0:
+        return points
+    distinct = ~_stage1_result(work, tile, ("duplicate",))["duplicate"]
+    return {"xyz": points["xyz"][distinct], "ids": points["ids"][distinct]}
 
 
 def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) -> dict:

@@ -257,24 +257,6 @@ def test_neighbourhood_balls_hold_all_within_their_margins():
     assert cut.max() <= margin[edge]
 
 
-def test_distinct_removes_the_duplicates_meshlab_removes():
-    """A late window's duplicates are removed in numpy as MeshLab removes them (the first of equal points stays):
-    pairs and triples, points sharing x alone or x and y, and -0.0 against 0.0."""
-    rng = np.random.default_rng(5)
-    cloud = rng.integers(0, 4, (3000, 3)).astype(float) * 0.5  # few distinct values: many ties and duplicates
-    cloud[rng.random(len(cloud)) < 0.3, 0] = -0.0
-    cloud = np.vstack([cloud, rng.uniform(0, 1, (2000, 3))])[rng.permutation(5000)]
-    window = {"xyz": cloud, "ids": np.arange(len(cloud)), "own": np.zeros(len(cloud), bool),
-              "margin": np.zeros(len(cloud)), "whole": False}
-    ms = pymeshlab.MeshSet()
-    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=cloud))
-    ms.current_mesh().add_vertex_custom_scalar_attribute(np.arange(len(cloud), dtype=np.float64), "index")
-    ms.apply_filter("meshing_remove_duplicate_vertices")
-    kept = ms.current_mesh().vertex_custom_scalar_attribute_array("index").astype(np.int64)
-    assert 2000 < len(kept) < 2100
-    assert np.array_equal(tiles._distinct(window)["ids"], kept)
-
-
 def test_a_window_as_wide_as_the_cloud_is_whole_only_when_it_holds_every_point():
     """A ball as wide as the cloud's side around a corner point misses the far corner: its window is not the
     whole cloud, and its margins stay finite."""
