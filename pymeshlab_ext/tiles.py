@@ -12,10 +12,11 @@ points, and only its own points are kept:
    neighbours, their neighbours' neighbours and their small group all lie nearer). The halo starts at
    a few k-th neighbour distances of the tile's own points and doubles until every own point is exact,
    but for a few strays far from everything (``LATE_SHARE``): those are judged late, once every tile is
-   cleaned, in one window around those of a block of tiles (``LATE_BLOCK``), each run loading only their
+   cleaned, in one window around those of a block of tiles (``BLOCK``), each run loading only their
    neighbourhoods and scoring the neighbours their decisions read.
 2. stage 2 (``apply_coord_point_cloud_plane_projection``) on the points every tile kept, the tile's
-   and its halo's, with the guard open, the same check on the planes' neighbours and halo doubling.
+   and its halo's, with the guard open, the same check on the planes' neighbours and halo doubling;
+   the planes that read beyond the halo are fitted late, a block of tiles at a time.
 3. the guard: the whole cloud's median surface variation, and that of the planes under quadrics for the
    plane guard, selected exactly from all tiles (radix selection on the values' bits, 16 bits a round),
    then each tile's points move where their plane is flat enough, and the tile is written.
@@ -71,9 +72,15 @@ point inside a volume of kept points stays (pco::kInsideVolume…), a stray's de
 verdicts, each of which reads as far again (two reaches and a tenth). On an interior tile of the benchmark's survey
 its 1 529 late points take 8.7 s on one thread with 2.2, 14.5 s with 1.6 and 18.8 s with 1.2, where more of them
 need a window twice as wide (a throwaway sweep over _late_stage1 on tile 55 of benchmarks/tiled.py's survey)."""
-LATE_BLOCK = 2
-"""Late points are judged, once every tile is cleaned, for blocks of this many tiles by this many at a time: their
-window reaches as far around each block as around one tile, so that it loads fewer points per late point."""
+BLOCK = 2
+"""The passes after the clean (BLOCK_PASSES: late points, late planes, second looks) run for blocks of this many
+tiles by this many at a time: a window reaches as far around each block as around one tile, so that it loads fewer
+points per point it is for."""
+BLOCK_PASSES = ("late", "planes", "second looks")
+REFIT_WINDOW_POINTS = 3_000_000
+"""A late planes' window of more points than this is cut into one per tile of the planes: the projection keeps some
+400 bytes per point of its window (planes of tiles 54, 55, 66 and 67 of benchmarks/tiled.py's survey in one window
+of 6.0 M points: a 3.69 GB peak, against 1.95 GB for tile 55's widest, of 3.1 M points)."""
 LATE_FIRST_LAYERS = 2
 """A late window's first run scores its late points' neighbours and theirs (this many layers) and loads only their
 neighbourhoods (_Neighbourhoods.balls). On the interior tile above it judged 1 477 of the 1 529 late points over
@@ -518,18 +525,24 @@ def _sheet_targets(mesh, params: dict) -> np.ndarray:
 
 
 def _until_exact(grid: Grid, tiles: list[int], centres: np.ndarray, ids: np.ndarray, radius: float,
-                 load: Callable[[int], dict], judge: Callable[[dict, bool, np.ndarray], np.ndarray]) -> tuple[float, int]:
+                 load: Callable[[int], dict], judge: Callable[[dict, bool, np.ndarray], np.ndarray],
+                 most_points: float = math.inf) -> tuple[float, int]:
     """Judges points of ``tiles`` (``centres``, ids ``ids`` ascending) in windows of the points within ``radius``
     of those not yet judged exactly (_near_points), twice as wide each round: ``judge(window, whole, here)``
     judges the window's own points (``here``: their indices into ``centres``) and says which are exact, whose
-    results are then the whole cloud's whatever the others'. Returns the last radius and the rounds after the
-    first."""
+    results are then the whole cloud's whatever the others'. Where the box around the points holds more than
+    ``most_points``, they are judged a tile at a time. Returns the last radius and the rounds after the first."""
     todo = np.ones(len(ids), bool)
     rounds = 0
     while True:
         here = np.flatnonzero(todo)
-        window = _near_points(grid, tiles, centres[here], radius, load, ids[here])
-        todo[here[judge(window, window["whole"], here)]] = False
+        groups = [(tiles, here)]
+        if len(tiles) > 1 and _boxed_count(grid, tiles, centres[here], radius, load) > most_points:
+            of_tile = grid.tile_of(centres[here])
+            groups = [([int(tile)], here[of_tile == tile]) for tile in np.unique(of_tile)]
+        for near_tiles, part in groups:
+            window = _near_points(grid, near_tiles, centres[part], radius, load, ids[part])
+            todo[part[judge(window, window["whole"], part)]] = False
         if not todo.any():
             return radius, rounds
         radius *= 2.0
@@ -680,6 +693,17 @@ def _near_points(grid: Grid, tiles: list[int], centres: np.ndarray, radius: floa
     return {"xyz": xyz[near][order], "ids": ids, "own": own_ids[at] == ids, "margin": margin, "whole": whole}
 
 
+def _boxed_count(grid: Grid, tiles: list[int], centres: np.ndarray, radius: float, load: Callable[[int], dict]) -> int:
+    """How many points lie in the box _near_points reads (at least as many as it returns)."""
+    _, _, low, high = _cells(centres, radius)
+    count = 0
+    for other in sorted(set().union(*(grid.tiles_near(tile, radius) for tile in tiles))):
+        points = load(other)
+        if points["ids"] is not None and len(points["ids"]):
+            count += int(((points["xyz"] >= low) & (points["xyz"] <= high)).all(axis=1).sum())
+    return count
+
+
 def _cells(centres: np.ndarray, radius: float) -> tuple[float, float, np.ndarray, np.ndarray]:
     """The cells _cell_distances measures from: their side (``radius`` / NEAR_CELLS), half diagonal and the corners
     of the box they cover, which holds every point within ``radius`` and two half diagonals of ``centres``."""
@@ -761,42 +785,45 @@ def _distinct_points(work: Path, tile: int) -> dict[str, np.ndarray]:
     return {"xyz": points["xyz"][distinct], "ids": points["ids"][distinct]}
 
 
-def _planes_task(tile: int, grid: Grid, work: str, params: dict, halo: float) -> dict:
-    """The planes of a tile's pending points (kept points whose plane reached beyond the band its clean
-    scored), fitted once every tile's stage 1 is known (_refit)."""
+def _planes_task(block: list[int], grid: Grid, work: str, params: dict, halo: float) -> dict:
+    """The planes of the pending points of the tiles of ``block`` (kept points whose plane reached beyond the band
+    their clean scored), fitted once every tile's stage 1 is known (_refit), written as each tile's planes patch."""
     work_path = Path(work)
-    result = _stage1_result(work_path, tile, ("ids", "pending"))
-    moved, variation, plane_variation, sheet, halo, reruns = _refit(tile, grid, work_path, params, halo,
-                                                                    result["pending"], result["ids"])
-    _save(work_path / "planes" / f"{_tile_name(tile)}.npz", moved=moved, variation=variation,
-          plane_variation=plane_variation, sheet=sheet)
-    return {"tile": tile, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes()}
+    chosen = {t: _stage1_result(work_path, t, ("pending",))["pending"] for t in block}
+    fits, halo, reruns = _refit(block, grid, work_path, params, halo, chosen)
+    for t, (moved, variation, plane_variation, sheet) in fits.items():
+        _save(work_path / "planes" / f"{_tile_name(t)}.npz", moved=moved, variation=variation,
+              plane_variation=plane_variation, sheet=sheet)
+    return {"tiles": block, "halo": halo, "reruns": reruns, "peak_bytes": _peak_bytes()}
 
 
-def _sheets_task(tile: int, grid: Grid, work: str, params: dict, halo: float, guard: tuple[float, float]) -> dict:
-    """The second look at thin parts of a tile's points whose own plane its clean fitted exactly but whose
-    nearest kept neighbour's plane lay beyond the band, where the plane fails the whole cloud's ``guard``
-    (elsewhere the look is not used): once the guard is known (_refit)."""
+def _sheets_task(block: list[int], grid: Grid, work: str, params: dict, halo: float, guard: tuple[float, float]) -> dict:
+    """The second look at thin parts of the points of the tiles of ``block`` whose own plane their clean fitted
+    exactly but whose nearest kept neighbour's plane lay beyond the band, where the plane fails the whole cloud's
+    ``guard`` (elsewhere the look is not used): once the guard is known (_refit)."""
     work_path = Path(work)
-    result = _tile_result(work_path, tile)
-    rows = np.flatnonzero(result["sheet_pending"] & _fails_guard(result, guard))
-    chosen = np.zeros(len(result["ids"]), bool)
-    chosen[rows] = True
-    sheet = _refit(tile, grid, work_path, params, halo, chosen, result["ids"])[3] if len(rows) else np.zeros((0, 3))
-    _save(work_path / "sheets" / f"{_tile_name(tile)}.npz", rows=rows, sheet=sheet)
-    return {"tile": tile, "sheets": len(rows), "peak_bytes": _peak_bytes()}
+    chosen = {}
+    for t in block:
+        result = _tile_result(work_path, t)
+        chosen[t] = result["sheet_pending"] & _fails_guard(result, guard)
+    fits = _refit(block, grid, work_path, params, halo, chosen)[0] if any(c.any() for c in chosen.values()) else \
+        {t: (None, None, None, np.zeros((0, 3))) for t in block}
+    for t in block:
+        _save(work_path / "sheets" / f"{_tile_name(t)}.npz", rows=np.flatnonzero(chosen[t]), sheet=fits[t][3])
+    return {"tiles": [{"tile": t, "sheets": int(chosen[t].sum())} for t in block], "peak_bytes": _peak_bytes()}
 
 
-def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, chosen: np.ndarray,
-           own_ids: np.ndarray):
-    """``(moved, variation, plane_variation, sheet, halo, rounds)`` of the tile's ``chosen`` points (a mask over its
-    own, whose ids are ``own_ids``): the standalone projection, guard open, on those points and the kept points
+def _refit(tiles: list[int], grid: Grid, work_path: Path, params: dict, halo: float, chosen: dict[int, np.ndarray]):
+    """``({tile: (moved, variation, plane_variation, sheet)}, halo, rounds)`` of the ``chosen`` points of ``tiles``
+    (a mask over each tile's own points): the standalone projection, guard open, on those points and the kept points
     within ``halo`` of them (neighbours only), and on those left inexact in wider windows (_until_exact)."""
     from ._plugin import PLANE_PROJECTION
 
     memory.release_freed_memory()
-    ids = own_ids[chosen]
-    xyz = _own_points(work_path, tile)["xyz"][chosen]
+    own = {t: _own_points(work_path, t) for t in tiles}
+    ids = np.concatenate([own[t]["ids"][chosen[t]] for t in tiles])
+    order = np.argsort(ids, kind="stable")  # the tiles' points interleave in the cloud's order
+    ids, xyz = ids[order], np.concatenate([own[t]["xyz"][chosen[t]] for t in tiles])[order]
     moved, variation, plane_variation, sheet = np.empty_like(xyz), np.empty(len(ids)), np.empty(len(ids)), \
         np.empty_like(xyz)
 
@@ -820,8 +847,16 @@ def _refit(tile: int, grid: Grid, work_path: Path, params: dict, halo: float, ch
         _free_attributes(ms)
         return exact
 
-    halo, reruns = _until_exact(grid, [tile], xyz, ids, halo, _remembered(lambda t: _kept(work_path, t)), judge)
-    return moved, variation, plane_variation, sheet, halo, reruns
+    halo, rounds = _until_exact(grid, tiles, xyz, ids, halo, _remembered(lambda t: _kept(work_path, t)), judge,
+                                REFIT_WINDOW_POINTS)
+    in_order = np.empty_like(order)
+    in_order[order] = np.arange(len(order))  # where each tile's chosen points came in the cloud's order
+    fits, start = {}, 0
+    for t in tiles:
+        rows = in_order[start:start + int(chosen[t].sum())]
+        start += len(rows)
+        fits[t] = (moved[rows], variation[rows], plane_variation[rows], sheet[rows])
+    return fits, halo, rounds
 
 
 def _sortable(values: np.ndarray) -> np.ndarray:
@@ -1085,21 +1120,18 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
 
     results = timed("clean", _clean_tile_task, [(t, grid, str(work), filter_params) for t in pending("tiles")])
     summary = _add_summaries(work, "tiles", results)
-    # Late points are judged a block of tiles at a time: their windows around the block overlap less.
-    blocks: dict[int, list[int]] = {}
-    for t in tiles:
-        if summary[str(t)]["late"]:
-            blocks.setdefault(grid.block_of(t, LATE_BLOCK), []).append(t)
     unjudged = set(pending("late"))
     late_runs = timed("late", _late_task, [(block, grid, str(work), filter_params,
                                             max(summary[str(t)]["late_reach"] for t in block))
-                                           for block in blocks.values() if unjudged & set(block)])
+                                           for block in _blocks(grid, [t for t in tiles if summary[str(t)]["late"]])
+                                           if unjudged & set(block)])
     late_summary = _add_summaries(work, "late", [s for r in late_runs for s in r["tiles"]])
     for t, late in late_summary.items():
         summary[t] = {**summary[t], "pending": summary[t]["pending"] + late["pending"]}
     with_pending = [t for t in pending("planes") if summary[str(t)]["pending"]]
-    timed("planes", _planes_task, [(t, grid, str(work), filter_params, 2.0 * summary[str(t)]["band"])
-                                   for t in with_pending])
+    timed("planes", _planes_task, [(block, grid, str(work), filter_params,
+                                    max(2.0 * summary[str(t)]["band"] for t in block))
+                                   for block in _blocks(grid, with_pending)])
     size = values["min_component_size"]
     if size > 0 and max(s["largest_group"] for s in summary.values()) < size:
         raise ValueError(f"no group of the cloud reaches min_component_size = {size}; the whole cloud would keep "
@@ -1122,10 +1154,12 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
 
     late_sheets = 0
     if guard is not None and values["thin_parts"]:
-        looks = timed("second looks", _sheets_task, [(t, grid, str(work), filter_params, 2.0 * summary[str(t)]["band"],
-                                                     guard) for t in pending("sheets")
-                                                    if summary[str(t)].get("sheet_pending")])
-        late_sheets = sum(s["sheets"] for s in _add_summaries(work, "sheets", looks).values())
+        looking = [t for t in pending("sheets") if summary[str(t)].get("sheet_pending")]
+        looks = timed("second looks", _sheets_task, [(block, grid, str(work), filter_params,
+                                                      max(2.0 * summary[str(t)]["band"] for t in block), guard)
+                                                     for block in _blocks(grid, looking)])
+        looked = _add_summaries(work, "sheets", [s for r in looks for s in r["tiles"]])
+        late_sheets = sum(s["sheets"] for s in looked.values())
 
     suffix = inputs[0].suffix.lower() if all(las) else ".ply"
     finals = timed("write", _final_task, [(t, str(work), guard, str(output), str(inputs[0]) if all(las) else None,
@@ -1151,6 +1185,14 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     if not keep_work:
         shutil.rmtree(work)
     return run
+
+
+def _blocks(grid: Grid, tiles: list[int]) -> list[list[int]]:
+    """``tiles`` by their block of BLOCK × BLOCK tiles (BLOCK_PASSES run a block a task)."""
+    blocks: dict[int, list[int]] = {}
+    for t in tiles:
+        blocks.setdefault(grid.block_of(t, BLOCK), []).append(t)
+    return list(blocks.values())
 
 
 def _defined_count_task(tile: int, work: str, fields: list[str]) -> np.ndarray:
@@ -1201,5 +1243,5 @@ def print_progress(stage: str, done: int, total: int, seconds: float, points: in
     if done != total and done % max(1, total // 10):
         return
     rate = f", {points / max(seconds, 1e-9):,.0f} points/s" if points else ""
-    tasks = "blocks of tiles" if stage == "late" else "tiles"  # the late pass runs a block of LATE_BLOCK² tiles a task
+    tasks = "blocks of tiles" if stage in BLOCK_PASSES else "tiles"
     print(f"  {stage}: {done}/{total} {tasks}, {seconds:.1f} s{rate}", file=sys.stderr, flush=True)

@@ -173,6 +173,19 @@ def test_planes_beyond_the_band_are_fitted_after_the_tiles(scene_file, one_proce
     assert_same(run, one_process)
 
 
+def test_late_planes_of_a_block_in_wide_windows_are_fitted_a_tile_at_a_time(scene_file, one_process, tmp_path,
+                                                                           monkeypatch):
+    """Late planes whose block's window would hold more than REFIT_WINDOW_POINTS are fitted in a window for each
+    tile, and the result is still exact."""
+    estimate, boxed, counts = tiles._first_halos, tiles._boxed_count, []
+    monkeypatch.setattr(tiles, "_first_halos", lambda *a: (estimate(*a)[0], estimate(*a)[1] / 20))
+    monkeypatch.setattr(tiles, "REFIT_WINDOW_POINTS", 2000)
+    monkeypatch.setattr(tiles, "_boxed_count", lambda *a: counts.append(boxed(*a)) or counts[-1])
+    run = tiles.clean_tiled([scene_file], tmp_path / "out", 15.0, keep_work=True)
+    assert run.late_planes > 50 and max(counts) > 2000, "some block's window was cut into tiles"
+    assert_same(run, one_process)
+
+
 def test_late_points_judged_with_too_short_a_reach_widen_until_exact(scene_file, one_process, tmp_path, monkeypatch):
     """Late windows a twentieth as wide as the tile measured: they widen round after round, each round
     for the points left inexact only, and the result is still exact."""
