@@ -1129,9 +1129,9 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
     for t, late in late_summary.items():
         summary[t] = {**summary[t], "pending": summary[t]["pending"] + late["pending"]}
     with_pending = [t for t in pending("planes") if summary[str(t)]["pending"]]
-    timed("planes", _planes_task, [(block, grid, str(work), filter_params,
-                                    max(2.0 * summary[str(t)]["band"] for t in block))
-                                   for block in _blocks(grid, with_pending)])
+    plane_runs = timed("planes", _planes_task, [(block, grid, str(work), filter_params,
+                                                max(2.0 * summary[str(t)]["band"] for t in block))
+                                               for block in _blocks(grid, with_pending)])
     size = values["min_component_size"]
     if size > 0 and max(s["largest_group"] for s in summary.values()) < size:
         raise ValueError(f"no group of the cloud reaches min_component_size = {size}; the whole cloud would keep "
@@ -1152,7 +1152,7 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
             plane = max(values["max_surface_variation"], factors["plane_variation"] * medians["plane_variation"])
         guard = (float(np.float32(surface)), float(np.float32(plane)))
 
-    late_sheets = 0
+    late_sheets, looks = 0, []
     if guard is not None and values["thin_parts"]:
         looking = [t for t in pending("sheets") if summary[str(t)].get("sheet_pending")]
         looks = timed("second looks", _sheets_task, [(block, grid, str(work), filter_params,
@@ -1177,7 +1177,7 @@ def clean_tiled(inputs: list[str | os.PathLike], output: str | os.PathLike, tile
         late_planes=sum(s["pending"] for s in summary.values()), late_sheets=late_sheets,
         seconds={**seconds, "total": time.perf_counter() - start},
         peak_worker_bytes=max([s["peak_bytes"] for s in summary.values()]
-                              + [r["peak_bytes"] for r in late_runs + finals]),
+                              + [r["peak_bytes"] for r in late_runs + plane_runs + looks + finals]),
         worker_processes=len({s["pid"] for s in summary.values()}),
         outputs=[r["output"] for r in finals if r["output"]])
     run.seconds.pop("total")
