@@ -10,7 +10,7 @@ canopy volume, 0.2 % strays in the air, scanner noise), cleans ``--tiles`` of th
 of ``--tile-size`` (35 m: about 1 M points) on a LocalCluster of ``--workers`` single-threaded workers, and
 ``--one-process-tiles`` of them merged in one process (the two-stage filter on every core). Prints a
 Markdown table. Needs the disk for about 170 bytes per point. With ``--profile-tile N``, cleans tile N alone
-in this process instead (OMP_NUM_THREADS=1 .venv/bin/python benchmarks/tiled.py --folder F --profile-tile 55;
+and judges its late points in this process instead (OMP_NUM_THREADS=1 .venv/bin/python benchmarks/tiled.py --folder F --profile-tile 55;
 ``--repeat``, ``--reuse-freed-memory`` and ``--in-thread`` time it again, with the command line's allocation policy,
 in a thread as Dask runs tasks).
 """
@@ -107,9 +107,9 @@ def one_process(paths: list[Path]) -> tuple[int, float]:
 def profile_tile(paths: list[Path], folder: Path, tile_size: float, tile: int, repeat: int = 1,
                  reuse_memory: bool = False, in_thread: bool = False) -> None:
     """Splits the survey into tiles of ``tile_size`` (in this process) and cleans ``tile`` alone ``repeat`` times,
-    then judges its late points (the late pass for that tile alone), timing them: where those passes' time goes. ``reuse_memory`` sets the command line's allocation
-    policy first (pymeshlab_ext.memory); ``in_thread`` cleans in a thread other than the main one, as Dask runs
-    tasks."""
+    then judges its late points (the late pass for that tile alone, once the tiles its window reads are cleaned too,
+    untimed), timing them: where those passes' time goes. ``reuse_memory`` sets the command line's allocation policy
+    first (pymeshlab_ext.memory); ``in_thread`` cleans in a thread other than the main one, as Dask runs tasks."""
     import json
     import threading
 
@@ -137,15 +137,19 @@ def profile_tile(paths: list[Path], folder: Path, tile_size: float, tile: int, r
         if reuse_memory:
             memory.reuse_freed_memory()
         for _ in range(repeat):
-            late_seconds.clear()
             began = time.perf_counter()
             result = tiles._clean_tile_task(tile, grid, str(work), params)
-            if result["late"]:  # the late pass, for this tile alone
-                tiles._late_task([tile], grid, str(work), params, result["late_reach"])
-            seconds = time.perf_counter() - began
             print(json.dumps({"tile": tile, "own_points": result["points"], "late_points": result["late"],
-                              "pending_planes": result["pending"], "clean_seconds": round(seconds, 1),
-                              "late_seconds": round(sum(late_seconds), 1)}), flush=True)
+                              "pending_planes": result["pending"],
+                              "clean_seconds": round(time.perf_counter() - began, 1)}), flush=True)
+        if result["late"]:  # the late pass, for this tile alone: its window reads the neighbours' clean results
+            for other in grid.tiles_near(tile, result["late_reach"]):
+                if other != tile and (work / "points" / tiles._tile_name(other)).exists():
+                    tiles._clean_tile_task(other, grid, str(work), params)
+            began = time.perf_counter()
+            tiles._late_task([tile], grid, str(work), params, result["late_reach"])
+            print(json.dumps({"tile": tile, "late_task_seconds": round(time.perf_counter() - began, 1),
+                              "late_stage1_seconds": round(sum(late_seconds), 1)}), flush=True)
 
     if in_thread:
         cleaner = threading.Thread(target=clean)
