@@ -10,9 +10,10 @@ canopy volume, 0.2 % strays in the air, scanner noise), cleans ``--tiles`` of th
 of ``--tile-size`` (35 m: about 1 M points) on a LocalCluster of ``--workers`` single-threaded workers, and
 ``--one-process-tiles`` of them merged in one process (the two-stage filter on every core). Prints a
 Markdown table. Needs the disk for about 170 bytes per point. With ``--profile-tile N``, cleans tile N alone
-and judges its late points in this process instead (OMP_NUM_THREADS=1 .venv/bin/python benchmarks/tiled.py --folder F --profile-tile 55;
-``--repeat``, ``--reuse-freed-memory`` and ``--in-thread`` time it again, with the command line's allocation policy,
-in a thread as Dask runs tasks).
+and judges its late points in this process instead
+(OMP_NUM_THREADS=1 .venv/bin/python benchmarks/tiled.py --folder F --profile-tile 55; ``--repeat``,
+``--reuse-freed-memory`` and ``--in-thread`` time its clean again, with the command line's allocation policy, in a
+thread as Dask runs tasks).
 """
 from __future__ import annotations
 
