@@ -284,7 +284,8 @@ TwoStageResult removeOutliersTwoStage(PointsView points, const DensityParams& de
             again.throwIfCancelled();
             if (!window) result.projected += moved;
             if (window) {
-                for (std::size_t s = 0; s < n; ++s) nearest_exact[s] = plane_exact[s] && nearest_exact[s];
+                for (std::size_t s = 0; s < n; ++s)  // the point's own plane as its neighbours' surfaces leave it
+                    nearest_exact[s] = plane_exact[s] && surfaces_exact[s] && nearest_exact[s];
                 result.sheet_exact = detail::toCallerOrder(nearest_exact, index);
             }
         }
