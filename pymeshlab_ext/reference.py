@@ -46,7 +46,6 @@ INSIDE_VOLUME_REMOVED_SHARE, INSIDE_VOLUME_SIGMAS, INSIDE_VOLUME_GAP_RATIO = 0.2
 NEAR_SIDE_STEPS, NEAR_SIDE_SIGMAS = 3.0, 2.0  # kNearSide… in pco/types.h
 NEAR_SIDE_REMOVED_SHARE, NEAR_SIDE_KEPT_GAP_RATIO = 0.4, 3.0
 STRAY_COMPANY_SHARE, STRAY_COMPANY_VARIATION, STRAY_COMPANY_ROUNDS = 0.3, 0.05, 2  # kStrayCompany…
-STRAY_REGION_REACH, STRAY_REGION_DENSER = 2.0, 10.0  # kStrayRegion…
 DENSE_SURFACE_CANDIDATE = 1.0 - np.exp(-2.0)  # see kDenseSurfaceCandidate and the rest in pco/types.h
 DENSE_SURFACE_FLATNESS = 0.02
 DENSE_SURFACE_SIGMAS = 3.0
@@ -269,9 +268,8 @@ def among_strays(points, pro, prob_threshold: float, structure, k_neighbors: int
     lies among strays: it and its
     ``GRAPH_NEIGHBORS`` nearest fill a volume (surface variation at least ``STRAY_COMPANY_VARIATION``), at least
     ``STRAY_COMPANY_SHARE`` of its k nearest are removed by their density (pro ≥ δ and not kept by
-    ``structure``, structure_points') or it lies in a region of denser points (:func:`_in_denser_region`), and it lies
-    on no line itself; in up to ``STRAY_COMPANY_ROUNDS`` rounds, each counting the previous round's strays as removed.
-    None with ``min_component_size=0`` (no graph)."""
+    ``structure``, structure_points') and it lies on no line itself; in up to ``STRAY_COMPANY_ROUNDS`` rounds, each
+    counting the previous round's strays as removed. None with ``min_component_size=0`` (no graph)."""
     pts = _as_points(points)
     pro = np.asarray(pro, dtype=np.float64)
     out = np.zeros(len(pts), dtype=bool)
@@ -285,31 +283,14 @@ def among_strays(points, pro, prob_threshold: float, structure, k_neighbors: int
         return out
     m = min(idx.shape[1], GRAPH_NEIGHBORS)
     chosen = chosen[_surface_variation(pts, chosen, idx[chosen, :m]) >= STRAY_COMPANY_VARIATION]
-    in_region = np.zeros(len(pts), dtype=bool)
-    in_region[chosen] = _in_denser_region(pts, idx, _spacing(dist, idx), chosen)
     for _ in range(STRAY_COMPANY_ROUNDS):
         judged = chosen[~out[chosen]]
-        company = (~dense | out)[idx[judged]].sum(axis=1) >= STRAY_COMPANY_SHARE * idx.shape[1]
-        judged = judged[company | in_region[judged]]
+        judged = judged[(~dense | out)[idx[judged]].sum(axis=1) >= STRAY_COMPANY_SHARE * idx.shape[1]]
         judged = judged[~_on_line(pts, idx[judged, :min(idx.shape[1], LINE_NEIGHBORS)], judged, viewpoint)]
         if len(judged) == 0:
             break
         out[judged] = True
     return out
-
-
-def _in_denser_region(pts, idx, spacing, chosen) -> np.ndarray:
-    """Per ``chosen`` point: whether the points nearer to it than ``STRAY_REGION_REACH`` times its k-th neighbour
-    distance (``idx``'s last) include k whose ``spacing`` is ``STRAY_REGION_DENSER`` times smaller than its own."""
-    k = idx.shape[1]
-    radius = STRAY_REGION_REACH * np.sqrt(((pts[idx[chosen, -1]] - pts[chosen]) ** 2).sum(axis=1))
-    tree = cKDTree(pts)
-    found = np.zeros(len(chosen), dtype=bool)
-    for c, (s, r) in enumerate(zip(chosen, radius)):
-        ball = np.asarray(tree.query_ball_point(pts[s], r * (1.0 + 1e-9)), dtype=np.int64)
-        ball = ball[((pts[ball] - pts[s]) ** 2).sum(axis=1) < r * r]
-        found[c] = np.count_nonzero(spacing[ball] < spacing[s] / STRAY_REGION_DENSER) >= k
-    return found
 
 
 def _surface_variation(pts, chosen, around) -> np.ndarray:

@@ -933,35 +933,6 @@ TEST(LocalDensity, StraysAboveTheSurfaceGoRoundByRound) {
     for (std::size_t i = 0; i < strays_begin; ++i) ASSERT_EQ(selection.reasons[i], OutlierReason::Kept) << i;
 }
 
-TEST(LocalDensity, StraysBeyondTheRoundsGoWhereADenserSurfaceLiesWithinReachAndASparseVolumeAloneStays) {
-    // The plane sampled 0.01 apart, 200 strays over a column 2 high above it (about 0.23 apart as the graph measures
-    // spacing, 14 times the plane's), and far away a ball of 300 points as sparse as the strays, with nothing denser
-    // near it (a tree seen from far away).
-    std::mt19937 rng(7);
-    std::vector<double> xyz = flatSquare(rng);
-    const std::size_t strays_begin = xyz.size() / 3;
-    appendStraysAbove(xyz, rng, 200, 2.0);
-    const std::size_t ball_begin = xyz.size() / 3;
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
-    while (xyz.size() / 3 < ball_begin + 300) {
-        const double x = u(rng), y = u(rng), z = u(rng);
-        if (x * x + y * y + z * z <= 1.0) pco_test::append(xyz, 20.0 + 0.8 * x, 20.0 + 0.8 * y, 20.0 + 0.8 * z);
-    }
-    const std::size_t n = xyz.size() / 3;
-
-    const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
-    std::size_t band = 0, removed = 0;
-    for (std::size_t i = strays_begin; i < ball_begin; ++i) {
-        if (xyz[3 * i + 2] < 0.6 || xyz[3 * i + 2] >= 0.9) continue;
-        ++band;
-        removed += selection.reasons[i] == OutlierReason::AmongStrays;
-    }
-    EXPECT_GT(band, 20u);
-    EXPECT_GE(10 * removed, 8 * band) << removed << " of the " << band << " strays 0.6–0.9 above the plane";
-    for (std::size_t i = 0; i < strays_begin; ++i) ASSERT_EQ(selection.reasons[i], OutlierReason::Kept) << i;
-    for (std::size_t i = ball_begin; i < n; ++i) ASSERT_EQ(selection.reasons[i], OutlierReason::Kept) << i;
-}
-
 TEST(LocalDensity, LonePointsInsideAVolumeOfKeptPointsStayAndDustInFrontOfASurfaceGoes) {
     // A canopy of 2000 leaves (clusters of 4 points 0.004 apart) filling a ball of radius 1, a leaf hit only
     // once at 40 random places well inside it (sparse for the leaves' sampling), and a plane sampled 0.02 apart

@@ -121,10 +121,7 @@ def test_strays_above_a_surface_go_with_their_company_round_by_round(monkeypatch
     reasons = ref.select_outliers(points)["reasons"]
     assert (reasons[~strays] == 0).all()
     assert (reasons[band] != 0).sum() >= 30  # 35
-    high = strays & (points[:, 2] >= 0.6)  # 153 strays
-    assert (reasons[high] == 4).sum() >= 25  # 33: the plane, far denser, lies within their region
-    monkeypatch.setattr(ref, "STRAY_REGION_DENSER", np.inf)  # their company alone
-    assert (ref.select_outliers(points)["reasons"][high] == 0).all()  # the rounds reach so far and no farther
+    assert (reasons[strays & (points[:, 2] >= 0.6)] == 0).all()  # the rounds reach so far and no farther (tiled runs)
     monkeypatch.setattr(ref, "STRAY_COMPANY_ROUNDS", 1)
     assert (ref.select_outliers(points)["reasons"][band] != 0).sum() <= 22  # 19
 

@@ -563,25 +563,20 @@ std::vector<std::uint8_t> onNearSideOfKept(const KnnIndex& index, const SightLin
 /// DensityResult::among_strays by position: which of the \p scored points (empty: all) that their density keeps
 /// (pro below \p threshold) and that lie in no \p flat_group fill a volume with their \p m nearest (rows of \p neighbors, stride
 /// \p stored) and have at least kStrayCompanyShare of their k neighbours removed by their density (\p dense 0
-/// where scored) or lie in a region of points kStrayRegionDenser times denser (kStrayRegionReach; \p spacing by position,
-/// \p measured: whether a point has one, empty for all), on no line; in up to kStrayCompanyRounds rounds, each counting
-/// the previous round's strays as removed. In a window (\p dense_exact set: whether each
+/// where scored), on no line; in up to kStrayCompanyRounds rounds, each counting the previous round's strays as
+/// removed. In a window (\p dense_exact set: whether each
 /// point's \p dense is the whole cloud's; \p group_exact: its group's, empty for all), \p exact (by position, resized)
 /// is 0 for the points it decides whose verdict the \p dense or verdicts not known exactly could change, and \p unseen
 /// marks those of them that read, directly or through a neighbour's verdict, a point without pro (a neighbour-only
-/// point); a region is known where it lies within the point's \p margin and holds no point whose spacing is not exact
-/// (\p spacing_exact) or, once enough denser points are found, where the point's own spacing is exact; \p reach grows
-/// to cover the regions not known.
+/// point).
 std::vector<std::uint8_t> amongStrays(const KnnIndex& index, const std::vector<std::uint32_t>& neighbors, int stored,
                                       int m, const std::vector<std::uint8_t>& dense,
                                       const std::vector<std::uint8_t>& scored,
                                       const std::vector<std::uint8_t>& flat_group, const std::vector<double>& pro,
                                       double threshold, const std::array<double, 3>* viewpoint, int k, int threads,
                                       const std::vector<std::uint8_t>& dense_exact,
-                                      const std::vector<std::uint8_t>& group_exact, const std::vector<double>& spacing,
-                                      const std::vector<std::uint8_t>& measured, const std::vector<double>& margin,
-                                      const std::vector<std::uint8_t>& spacing_exact, std::vector<double>& reach,
-                                      std::vector<std::uint8_t>& exact, std::vector<std::uint8_t>& unseen) {
+                                      const std::vector<std::uint8_t>& group_exact, std::vector<std::uint8_t>& exact,
+                                      std::vector<std::uint8_t>& unseen) {
     exact.assign(dense_exact.empty() ? 0 : pro.size(), 1);
     unseen.assign(exact.size(), 0);
     const PointsView points = index.orderedPoints();
@@ -603,7 +598,6 @@ std::vector<std::uint8_t> amongStrays(const KnnIndex& index, const std::vector<s
         if (strays[s]) candidates.push_back(static_cast<std::uint32_t>(s));
     const bool window = !dense_exact.empty();
     const int line = std::min(k, kLineNeighbors);
-    std::vector<std::uint8_t> in_region(n), region_known(window ? n : 0);
     const auto hasPro = [&](std::uint32_t q) { return scored.empty() || scored[q]; };
     // A candidate's verdict in a round: strays (the last round's, with the removed by density) among its neighbours.
     // In a window it is exact when the neighbours whose verdicts are not known exactly (\p known) could not change
@@ -625,47 +619,21 @@ std::vector<std::uint8_t> amongStrays(const KnnIndex& index, const std::vector<s
             }
         }
         const double needed = kStrayCompanyShare * got;
-        const bool company = removed >= needed;
         if (window) {
-            const bool company_known = removed_known >= needed || removed_known + unknown < needed;
-            exact[s] = (region_known[s] && in_region[s]) || (company_known && (company || region_known[s]));
+            exact[s] = removed_known >= needed || removed_known + unknown < needed;
             unseen[s] = !exact[s] && via_unseen;
         }
-        return (company || in_region[s]) && !onLine(points, s, found, std::min(got, line), viewpoint);
-    };
-    // Whether s lies in a region of denser points (kStrayRegion…), and whether that is the whole cloud's answer.
-    const auto region = [&](std::uint32_t s, double kth_dist_sq) {
-        const double radius = kStrayRegionReach * std::sqrt(kth_dist_sq);
-        const double denser_than = spacing[s] / kStrayRegionDenser;
-        int denser = 0;
-        bool known = true;
-        double widest = 0.0;  // the largest spacing read: how far beyond the region its points looked
-        index.visitWithin(s, radius * radius, [&](std::uint32_t q) {
-            if (!(measured.empty() || measured[q])) {
-                known = false;
-                return true;
-            }
-            if (spacing[q] < denser_than) return ++denser < k;
-            if (window && !spacing_exact[q]) known = false;
-            widest = std::max(widest, spacing[q]);
-            return true;
-        });
-        in_region[s] = denser >= k;
-        if (!window) return;
-        const bool own_known = spacing_exact[s] && reach[s] < margin[s];
-        region_known[s] = own_known && (in_region[s] || (known && radius < margin[s]));
-        if (!region_known[s]) reach[s] = std::max(reach[s], radius + widest);
+        return removed >= needed && !onLine(points, s, found, std::min(got, line), viewpoint);
     };
     std::fill(strays.begin(), strays.end(), 0);
     // The first round, keeping each candidate's neighbours for the later ones.
     std::vector<std::uint32_t> rows(candidates.size() * static_cast<std::size_t>(k));
     std::vector<int> counts(candidates.size());
     std::vector<std::uint8_t> now(candidates.size());
-    withNearest(index, candidates, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double* dist_sq, int got) {
+    withNearest(index, candidates, k, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
         const std::size_t c = std::lower_bound(candidates.begin(), candidates.end(), s) - candidates.begin();
         std::copy_n(found, got, &rows[c * k]);
         counts[c] = got;
-        if (got > 0) region(s, dist_sq[got - 1]);
         now[c] = judge(s, found, got, dense_exact, {});
     });
     std::vector<std::uint8_t> known(window ? n : 0), through(window ? n : 0);
@@ -1330,9 +1298,7 @@ Stage1Output runStage1(const DensityParams& requested, const KnnIndex& index, in
         out.density.among_strays = amongStrays(index, out.neighbors, out.stored, m, dense, scored,
                                                components.flat_group, pro, out.threshold,
                                                params.use_viewpoint ? &params.viewpoint : nullptr, k, threads,
-                                               dense_exact, components.exact, visitor.spacing, has_row,
-                                               margin_by_position, visitor.spacing_exact, visitor.reach, company_exact,
-                                               company_unseen);
+                                               dense_exact, components.exact, company_exact, company_unseen);
     out.density.detached = params.min_component_size > 0 ? std::move(components.detached) : std::vector<std::uint8_t>(n, 0);
     out.density.largest_component = components.largest;
     if (sight && !out.density.structure.empty()) {

@@ -81,20 +81,6 @@ private:
     double bound_sq_;
 };
 
-/// A result set that hands each point within a squared radius to a visitor, which may stop the search.
-class VisitingResult {
-public:
-    VisitingResult(double radius_sq, const std::function<bool(std::uint32_t)>& visit)
-        : radius_sq_(radius_sq), visit_(visit) {}
-    bool full() const { return true; }
-    double worstDist() const { return radius_sq_; }
-    bool addPoint(double, std::uint32_t position) { return visit_(position); }
-
-private:
-    double radius_sq_;
-    const std::function<bool(std::uint32_t)>& visit_;
-};
-
 }  // namespace
 
 struct KnnIndex::Tree {
@@ -167,12 +153,6 @@ int KnnIndex::neighborsOfPosition(std::size_t position, int k, std::uint32_t* po
         ++out;
     }
     return out;
-}
-
-void KnnIndex::visitWithin(std::size_t position, double radius_sq,
-                           const std::function<bool(std::uint32_t)>& visit) const {
-    VisitingResult result(radius_sq, visit);
-    tree_->index->findNeighbors(result, &tree_->store.xyz[3 * position], nanoflann::SearchParams());
 }
 
 double kNearestBoundSq(const double* p, const double* q, double q_kth_dist_sq) {

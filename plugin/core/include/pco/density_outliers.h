@@ -31,8 +31,7 @@ struct DensityResult {
     /// for points another δ would remove. Under DensityScale::Surroundings only (the others read the paper's
     /// Eq 4 alone): empty under the others.
     std::vector<std::uint8_t> structure;
-    /// 1 where a point that its density keeps lies among strays (kStrayCompanyShare) or in a region of points far
-    /// denser than itself (kStrayRegionDenser); under
+    /// 1 where a point that its density keeps lies among strays (kStrayCompanyShare); under
     /// DensityScale::Surroundings with min_component_size above 0 only: empty otherwise.
     std::vector<std::uint8_t> among_strays;
     /// Points in the largest component of the neighbour graph; 0 when min_component_size is 0.
@@ -79,7 +78,7 @@ enum class OutlierReason : std::uint8_t {
     Sparse = 1,      ///< pro ≥ δ: far from its neighbours for the sampling around it
     SmallGroup = 2,  ///< in a detached component with fewer than min_component_size points
     Veil = 3,        ///< far from its neighbours for the scanner's angular step at its range
-    AmongStrays = 4, ///< dense enough, but what lies around it is sparse outliers (kStrayCompanyShare) or far denser (kStrayRegionDenser)
+    AmongStrays = 4, ///< dense enough, but most of what lies around it is sparse outliers (kStrayCompanyShare)
 };
 
 /// The reason of each point: Kept on a structure, else Sparse, else Veil, else AmongStrays, else SmallGroup.

@@ -3,7 +3,6 @@
 #pragma once
 
 #include <cstdint>
-#include <functional>
 #include <limits>
 #include <memory>
 #include <vector>
@@ -50,10 +49,6 @@ public:
     int neighborsOfPosition(std::size_t position, int k, std::uint32_t* positions, double* dist_sq,
                             std::uint32_t* scratch_positions, double* scratch_dist_sq,
                             double bound_sq = std::numeric_limits<double>::infinity()) const;
-
-    /// Calls \p visit with the position of each point nearer than sqrt(\p radius_sq) to the point at \p position (itself
-    /// included), in no particular order, until \p visit returns false.
-    void visitWithin(std::size_t position, double radius_sq, const std::function<bool(std::uint32_t)>& visit) const;
 
     /// The \p k nearest dataset points to an arbitrary query \p xyz; returns the count written.
     int query(const double* xyz, int k, std::uint32_t* indices, double* dist_sq) const;

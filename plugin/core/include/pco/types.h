@@ -308,20 +308,6 @@ constexpr double kStrayCompanyVariation = 0.05;
 /// 254 s with three and 527 s with eight, which removed 68–74 % of the survey's strays 20 m or more up, not 1–2 % (two rounds)
 /// (benchmarks/survey_strays.py; chosen on a quarter-density sample of that survey and scanner runs already seen).
 constexpr int kStrayCompanyRounds = 2;
-/// A point the test above would judge (kept by its density, filling a volume, on no line) also lies among strays
-/// when the ball of kStrayRegionReach times its k-th neighbour distance around it holds at least k points whose spacing
-/// (as the neighbour graph measures it) is kStrayRegionDenser times smaller than its own: strays far above a surface,
-/// each other's only neighbours, lie within a few neighbourhoods of a surface that much denser, which the rounds above
-/// do not reach, where a canopy, a far wall or a tree seen from far away has no such surface within its own small
-/// reach (a far object's surroundings are as sparse as itself). One region, read once: no verdict of a neighbour.
-/// Chosen on the tiled benchmark's survey at a quarter of its density (seed 0), on every run of seed 1 of the scanner
-/// benchmark and on the real scans, first with a throwaway probe over every point in a volume, lines not spared
-/// (reaches 2, 3 and 4, ratios 5, 10 and 20: at 5 canopy leaves went, at reaches 3 and 4 wire points), then with the
-/// reference; checked with the reference on the survey's seed 1 and the scanner's seeds 2 and 3, where it removed no
-/// surface point. Each point in a volume that its density keeps (a canopy's) counts its region, about 8 k points:
-/// stage 1 on the survey's 4 M points took 16 s against 13.5 s without (benchmarks/survey_strays.md).
-constexpr double kStrayRegionReach = 2.0;
-constexpr double kStrayRegionDenser = 10.0;
 /// Under DensityScale::Surroundings the automatic δ is fixed: 1 − exp(−kSurroundingsRatio), reached by
 /// a point whose nearest neighbours lie this many surrounding spacings away.
 constexpr double kSurroundingsRatio = 4.0;
