@@ -671,15 +671,9 @@ def _near_points(grid: Grid, tiles: list[int], centres: np.ndarray, radius: floa
     ``radius`` and a half diagonal of one. In the cloud's order, each with a margin, within which all is loaded:
     ``radius`` less its cell centre's distance to the nearest centre and a half diagonal (a point left out lies
     farther than ``radius`` from every centre); infinite, and ``whole`` true, when every point was loaded."""
-    _, _, low, high = _cells(centres, radius)
     xyz, ids, total = [], [], 0
-    near_tiles = sorted(set().union(*(grid.tiles_near(tile, radius) for tile in tiles)))
-    for other in near_tiles:
-        points = load(other)
-        if points["ids"] is None or len(points["ids"]) == 0:
-            continue
+    for points, boxed in _in_box(grid, tiles, centres, radius, load):
         total += len(points["ids"])
-        boxed = ((points["xyz"] >= low) & (points["xyz"] <= high)).all(axis=1)
         xyz.append(points["xyz"][boxed])
         ids.append(points["ids"][boxed])
     xyz, ids = np.concatenate(xyz), np.concatenate(ids)
@@ -687,21 +681,31 @@ def _near_points(grid: Grid, tiles: list[int], centres: np.ndarray, radius: floa
     near = distance <= radius + half
     order = np.argsort(ids[near], kind="stable")
     ids = ids[near][order]
-    whole = len(near_tiles) == grid.shape[0] * grid.shape[1] and len(ids) == total
+    whole = len(_tiles_around(grid, tiles, radius)) == grid.shape[0] * grid.shape[1] and len(ids) == total
     margin = np.full(len(ids), np.inf) if whole else (radius - half - distance[near])[order]
     at = np.minimum(np.searchsorted(own_ids, ids), len(own_ids) - 1)
     return {"xyz": xyz[near][order], "ids": ids, "own": own_ids[at] == ids, "margin": margin, "whole": whole}
 
 
-def _boxed_count(grid: Grid, tiles: list[int], centres: np.ndarray, radius: float, load: Callable[[int], dict]) -> int:
-    """How many points lie in the box _near_points reads (at least as many as it returns)."""
+def _tiles_around(grid: Grid, tiles: list[int], radius: float) -> list[int]:
+    """The tiles within ``radius`` of any of ``tiles`` (theirs included), ascending."""
+    return sorted(set().union(*(grid.tiles_near(tile, radius) for tile in tiles)))
+
+
+def _in_box(grid: Grid, tiles: list[int], centres: np.ndarray, radius: float, load: Callable[[int], dict]
+            ) -> Iterator[tuple[dict, np.ndarray]]:
+    """Each tile near ``tiles`` within ``radius`` that holds points (``load``ed), with a mask of those in the box
+    around ``centres`` that _cells covers."""
     _, _, low, high = _cells(centres, radius)
-    count = 0
-    for other in sorted(set().union(*(grid.tiles_near(tile, radius) for tile in tiles))):
+    for other in _tiles_around(grid, tiles, radius):
         points = load(other)
         if points["ids"] is not None and len(points["ids"]):
-            count += int(((points["xyz"] >= low) & (points["xyz"] <= high)).all(axis=1).sum())
-    return count
+            yield points, ((points["xyz"] >= low) & (points["xyz"] <= high)).all(axis=1)
+
+
+def _boxed_count(grid: Grid, tiles: list[int], centres: np.ndarray, radius: float, load: Callable[[int], dict]) -> int:
+    """How many points lie in the box _near_points reads (at least as many as it returns)."""
+    return sum(int(boxed.sum()) for _, boxed in _in_box(grid, tiles, centres, radius, load))
 
 
 def _cells(centres: np.ndarray, radius: float) -> tuple[float, float, np.ndarray, np.ndarray]:
