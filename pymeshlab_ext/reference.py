@@ -41,6 +41,7 @@ VEIL_PAIR_STEPS = 4.0  # kVeilPairSteps
 VEIL_VOLUME_CONTINUED_SHARE = 0.15  # kVeilVolumeContinuedShare
 _RAY_CHUNK = 20000  # points per chunk of the first-order test (its arrays hold 8 × 8 rays per point)
 LINE_NEIGHBORS, LINE_DEGREES, LINE_SIDE_MEMBERS, LINE_SIGHT_DEGREES = 10, 5.0, 2, 20.0  # kLine… in pco/types.h
+LINE_END_MEMBERS = 3  # kLineEndMembers
 VOLUME_VARIATION, VOLUME_REMOVED_SHARE = 0.1, 0.1  # kVolume…
 INSIDE_VOLUME_REMOVED_SHARE, INSIDE_VOLUME_SIGMAS, INSIDE_VOLUME_GAP_RATIO = 0.2, 1.0, 1.25  # kInsideVolume…
 NEAR_SIDE_STEPS, NEAR_SIDE_SIGMAS = 3.0, 2.0  # kNearSide… in pco/types.h
@@ -212,8 +213,9 @@ def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, 
     a structure: it lies on a line through at least ``LINE_SIDE_MEMBERS`` of its ``LINE_NEIGHBORS`` nearest
     neighbours on each side of it, each within ``LINE_DEGREES`` of the line seen from it (the line
     through one of them, more than ``LINE_SIGHT_DEGREES`` from the line of sight from ``viewpoint`` when
-    given); or it ends one (one of those neighbours has it among its own and lies on such a line along the
-    direction to it); or it is a veil point below the δ whose k nearest neighbours and itself fill a volume (surface
+    given); or it ends one (:func:`_ends_line`: one of those neighbours has it among its own and lies on such a
+    line along the direction to it, or one of its k nearest, kept, has ``LINE_END_MEMBERS`` kept points behind it on
+    that line); or it is a veil point below the δ whose k nearest neighbours and itself fill a volume (surface
     variation above ``VOLUME_VARIATION``) in which fewer than ``VOLUME_REMOVED_SHARE`` of them are removed; or it lies
     inside a volume of kept points (:func:`_inside_volume_of_kept`, its k nearest)."""
     pts = _as_points(points)
@@ -235,7 +237,7 @@ def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, 
     inside = chosen[~structure[chosen]]
     structure[inside] = _inside_volume_of_kept(pts, idx[inside, :k_neighbors], inside, removed, _spacing(dist, idx))
     ends = chosen[~structure[chosen]]
-    structure[ends] = _ends_line(pts, idx[:, :line], ends, viewpoint)
+    structure[ends] = _ends_line(pts, idx, line, ends, viewpoint, ~removed | structure)
     return structure
 
 
@@ -313,21 +315,34 @@ def _on_line(pts, idx, chosen, viewpoint) -> np.ndarray:
     return found
 
 
-def _ends_line(pts, idx, chosen, viewpoint) -> np.ndarray:
-    """Per ``chosen`` point: whether one of its neighbours (rows of ``idx``) has it among its own and lies on a
-    line along the direction to it (as :func:`_on_line` counts the members)."""
+def _ends_line(pts, idx, line, chosen, viewpoint, kept) -> np.ndarray:
+    """Per ``chosen`` point: whether one of its nearest neighbours (rows of ``idx``), with it among its own ``line``
+    nearest, either, one of its ``line`` nearest, lies on a line along the direction to it (as :func:`_on_line` counts
+    the members), or, ``kept`` itself, has ``LINE_END_MEMBERS`` ``kept`` points behind it on that line."""
     found = np.zeros(len(chosen), dtype=bool)
+    nearest = idx[:, :line]
     for j in range(idx.shape[1]):
         near = idx[chosen, j]
-        mutual = (idx[near] == chosen[:, None]).any(axis=1)
-        offsets = pts[idx[near]] - pts[near][:, None, :]
-        found |= mutual & _line_along(offsets, pts[chosen] - pts[near], pts[near], viewpoint)
+        mutual = (nearest[near] == chosen[:, None]).any(axis=1)
+        offsets = pts[nearest[near]] - pts[near][:, None, :]
+        usable, ahead, behind = _members_along(offsets, pts[chosen] - pts[near], pts[near], viewpoint)
+        if j < line:
+            found |= mutual & usable & (np.minimum(ahead.sum(axis=1), behind.sum(axis=1)) >= LINE_SIDE_MEMBERS)
+        found |= mutual & usable & kept[near] & ((behind & kept[nearest[near]]).sum(axis=1) >= LINE_END_MEMBERS)
     return found
 
 
 def _line_along(offsets, direction, at, viewpoint) -> np.ndarray:
     """Per row: whether the line from ``at`` along ``direction`` holds ``LINE_SIDE_MEMBERS`` of the ``offsets``
-    (from ``at``) on each side within ``LINE_DEGREES``, more than ``LINE_SIGHT_DEGREES`` from the line of sight."""
+    (from ``at``) on each side (:func:`_members_along`)."""
+    usable, ahead, behind = _members_along(offsets, direction, at, viewpoint)
+    return usable & (np.minimum(ahead.sum(axis=1), behind.sum(axis=1)) >= LINE_SIDE_MEMBERS)
+
+
+def _members_along(offsets, direction, at, viewpoint):
+    """Per row: whether the line from ``at`` along ``direction`` is one (not zero, more than ``LINE_SIGHT_DEGREES``
+    from the line of sight), and which of the ``offsets`` (from ``at``) lie within ``LINE_DEGREES`` of it ahead and
+    behind."""
     tan_sq = np.tan(np.deg2rad(LINE_DEGREES)) ** 2
     length = np.linalg.norm(direction, axis=1)
     usable = length > 0
@@ -339,8 +354,7 @@ def _line_along(offsets, direction, at, viewpoint) -> np.ndarray:
             usable &= np.abs(np.einsum("ni,ni->n", u, sight)) <= np.cos(np.deg2rad(LINE_SIGHT_DEGREES))
     along = np.einsum("nki,ni->nk", offsets, u)
     member = (offsets ** 2).sum(axis=2) - along ** 2 <= tan_sq * along ** 2
-    return usable & (np.minimum((member & (along > 0)).sum(axis=1), (member & (along < 0)).sum(axis=1))
-                     >= LINE_SIDE_MEMBERS)
+    return usable, member & (along > 0), member & (along < 0)
 
 
 def _eq2(dist, scale) -> np.ndarray:

@@ -727,6 +727,22 @@ TEST(LocalDensity, ADashedWireStaysToItsEndsThoughItsDensityAloneWouldRemoveIt) 
     EXPECT_EQ(selection.density.structure[stray], 0);
 }
 
+TEST(LocalDensity, AWiresLastPointStaysWhereAPostCrowdsItsLineOutOfItsNearest) {
+    // The dashed wire over its plane, and a short post of 10 points just past its last point and beside it, nearer to
+    // that point than the wire's third from last: the last point's kLineNeighbors nearest hold one wire point only.
+    std::mt19937 rng(5);
+    std::vector<double> xyz = flatSquare(rng);
+    const std::size_t wire_begin = xyz.size() / 3;
+    std::normal_distribution<double> noise(0.0, 0.001);
+    for (int d = 0; d < 12; ++d) pco_test::append(xyz, 0.07 + 0.06 * d, 0.4 + noise(rng), 0.3 + noise(rng));
+    const std::size_t last = xyz.size() / 3 - 1;
+    const double end_x = xyz[3 * last], end_y = xyz[3 * last + 1], end_z = xyz[3 * last + 2];
+    for (int d = 0; d < 10; ++d) pco_test::append(xyz, end_x + 0.09, end_y + 0.05, end_z + 0.01 * (d - 4.5));
+    const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
+    EXPECT_GE(selection.density.probability[last], selection.threshold) << "sparse for the plane under it";
+    for (std::size_t i = wire_begin; i <= last; ++i) EXPECT_EQ(selection.reasons[i], OutlierReason::Kept) << i - wire_begin;
+}
+
 TEST(LocalDensity, WithAViewpointACanopysLeavesStay) {
     // A station 0.2° apart in azimuth and elevation: a wall 15 ahead, and before it a crown of 3000 small
     // leaves (discs of radius 0.04, randomly turned) filling a ball of radius 1 at 10: a volume, some of

@@ -65,6 +65,23 @@ def strays_over_plane() -> np.ndarray:
     return np.vstack([plane, strays])
 
 
+def dashed_wire_over_a_plane(pole: bool = False) -> np.ndarray:
+    """A plane sampled 0.01 apart, a wire 0.3 above it hit every 0.06 (indices 6400–6411) and a stray at the
+    wire's height off its line (6412); with ``pole``, then a short post of 10 points just past the wire's last point
+    and beside it (the last indices), nearer to that point than the wire's third from last."""
+    rng = np.random.default_rng(5)
+    grid = np.stack(np.meshgrid(np.arange(80), np.arange(80), indexing="ij"), axis=-1).reshape(-1, 2) * 0.01
+    plane = np.column_stack([grid, rng.normal(scale=0.0005, size=len(grid))])
+    wire = np.column_stack([0.07 + 0.06 * np.arange(12), 0.4 + rng.normal(scale=0.001, size=12),
+                            0.3 + rng.normal(scale=0.001, size=12)])
+    points = [plane, wire, [[0.4, 0.1, 0.3]]]
+    if pole:
+        end = wire[-1]
+        points.append(np.column_stack([np.full(10, end[0] + 0.09), np.full(10, end[1] + 0.05),
+                                       end[2] + 0.01 * (np.arange(10) - 4.5)]))
+    return np.vstack(points)
+
+
 def sphere_with_dense_cap() -> np.ndarray:
     """A unit sphere, noise-free (a Fibonacci lattice of 40 000), sampled fully above z = 0.5 and at a sixteenth
     elsewhere, then 20 strays 0.15 outside its sparse part (the last 20 points): a density gradient on a curved

@@ -11,7 +11,7 @@ import pytest
 from pymeshlab_ext import pipelines, reference as ref
 from pymeshlab_ext.pipelines import DENSITY_SCALE_NAMES
 
-from conftest import (SAMPLE_NAMES, canopy_before_wall, ground_with_crowns, load_sample, mesh_set,
+from conftest import (SAMPLE_NAMES, canopy_before_wall, dashed_wire_over_a_plane, ground_with_crowns, load_sample, mesh_set,
                       random_plane_with_strays, scan_with_lone_pairs, scan_with_veil, sphere_with_dense_cap, station_scan,
                       strays_over_plane, wall_through_a_slot)
 
@@ -33,7 +33,8 @@ def random_clouds():
             "ground_with_crowns": ground_with_crowns(), "scan_with_veil": scan_with_veil()[0],
             "strays_over_plane": strays_over_plane(), "sphere_with_dense_cap": sphere_with_dense_cap(),
             "random_plane_with_strays": random_plane_with_strays(), "canopy_before_wall": canopy_before_wall()[0],
-            "scan_with_lone_pairs": scan_with_lone_pairs()[0], "wall_through_a_slot": wall_through_a_slot()}
+            "scan_with_lone_pairs": scan_with_lone_pairs()[0], "wall_through_a_slot": wall_through_a_slot(),
+            "wire_ending_by_a_post": dashed_wire_over_a_plane(pole=True)}
 
 
 CLOUDS = random_clouds()

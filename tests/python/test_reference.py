@@ -6,9 +6,9 @@ import pytest
 
 from pymeshlab_ext import pipelines, reference as ref
 
-from conftest import (canopy_before_wall, ground_with_crowns, random_plane_with_strays, scan_with_lone_pairs,
-                      scan_with_veil, wall_through_a_slot,
-                      sphere_with_dense_cap, station_scan, strays_over_plane)
+from conftest import (canopy_before_wall, dashed_wire_over_a_plane, ground_with_crowns, random_plane_with_strays,
+                      scan_with_lone_pairs, scan_with_veil, sphere_with_dense_cap, station_scan, strays_over_plane,
+                      wall_through_a_slot)
 
 
 def noisy_sphere(n, sigma, seed):
@@ -240,17 +240,6 @@ def test_the_station_of_a_scan_is_estimated_and_evenly_sampled_clouds_have_none(
     assert not far["found"] and far["range_ratio"] < ref.VIEWPOINT_MIN_RANGE_RATIO
 
 
-def dashed_wire_over_a_plane():
-    """A plane sampled 0.01 apart, a wire 0.3 above it hit every 0.06 (indices 6400–6411) and a stray at the
-    wire's height off its line (6412)."""
-    rng = np.random.default_rng(5)
-    grid = np.stack(np.meshgrid(np.arange(80), np.arange(80), indexing="ij"), axis=-1).reshape(-1, 2) * 0.01
-    plane = np.column_stack([grid, rng.normal(scale=0.0005, size=len(grid))])
-    wire = np.column_stack([0.07 + 0.06 * np.arange(12), 0.4 + rng.normal(scale=0.001, size=12),
-                            0.3 + rng.normal(scale=0.001, size=12)])
-    return np.vstack([plane, wire, [[0.4, 0.1, 0.3]]])
-
-
 def test_a_dashed_wire_is_a_structure_to_its_ends_and_a_stray_is_not():
     points = dashed_wire_over_a_plane()
     chosen = ref.select_outliers(points)
@@ -264,3 +253,15 @@ def test_a_dashed_wire_is_a_structure_to_its_ends_and_a_stray_is_not():
     # Seen along the wire, its line is a line of sight: no structure (mixed pixels line up along their rays).
     along = ref.select_outliers(points, viewpoint=[-3.0, 0.4, 0.3])
     assert not along["structure"][wire].any()
+
+
+def test_a_wires_last_point_stays_where_a_post_crowds_its_line_out_of_its_nearest():
+    points = dashed_wire_over_a_plane(pole=True)
+    last, line = 6411, ref.neighbors(points, ref.LINE_NEIGHBORS)[1]
+    assert np.intersect1d(line[last], np.arange(6400, 6411)).tolist() == [6410]  # the post's points crowd the rest out
+    kept = np.ones(len(points), dtype=bool)
+    assert not ref._ends_line(points, line, ref.LINE_NEIGHBORS, np.array([last]), None, kept)[0]  # what its nearest see
+    chosen = ref.select_outliers(points)
+    assert chosen["pro"][last] >= chosen["threshold"] and chosen["structure"][last]  # the third from last sees it
+    assert (chosen["reasons"][6400:6412] == 0).all()
+    assert chosen["reasons"][6412] == 1

@@ -21,6 +21,7 @@ namespace pco {
 
 namespace {
 
+constexpr double kRadiansPerDegree = 3.14159265358979323846 / 180.0;
 // Share of a small component's neighbour entries that must lie inside it for it to be detached.
 constexpr double kClosedGroupShare = 0.9;
 // Surface variation λ0 / (λ0 + λ1 + λ2) below which a small component is what a scanner sees of a
@@ -71,7 +72,7 @@ struct SeenFromScanner {
 /// nearly square to the line of sight \p along (unit), the two nearest not on opposite sides of \p s.
 bool onSheetAlongSight(PointsView points, std::size_t s, const std::uint32_t* nearest, int count,
                        const Eigen::Vector3d& along) {
-    static const double opposite = std::cos(kVeilLineDegrees * 3.14159265358979323846 / 180.0);
+    static const double opposite = std::cos(kVeilLineDegrees * kRadiansPerDegree);
     const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
     const Eigen::Vector3d first = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[0])) - p;
     const Eigen::Vector3d second = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[1])) - p;
@@ -155,24 +156,41 @@ double surfaceVariation(PointsView points, const std::uint32_t* members, std::si
     return sum > 0.0 ? eigenvalues(0) / sum : 1.0 / 3.0;
 }
 
-/// Whether, seen from \p s, the line along the unit \p u holds kLineSideMembers or more of its \p count nearest
-/// neighbours on each side, each within kLineDegrees of it, and runs more than kLineSightDegrees from the line
-/// of sight \p sight (unit; zero: none).
-bool lineAlong(PointsView points, const Eigen::Vector3d& p, const std::uint32_t* nearest, int count,
-               const Eigen::Vector3d& u, const Eigen::Vector3d& sight) {
-    constexpr double degree = 3.14159265358979323846 / 180.0;
-    static const double tan_sq = std::pow(std::tan(kLineDegrees * degree), 2);
-    static const double sight_cosine = std::cos(kLineSightDegrees * degree);
-    if (std::abs(u.dot(sight)) > sight_cosine) return false;
-    int ahead = 0, behind = 0;
+/// Of the \p count \p nearest neighbours of \p p (those \p counted, by position, where not null), how many lie
+/// ahead of it and behind it within kLineDegrees of the line along the unit \p u.
+struct LineSides {
+    int ahead = 0;
+    int behind = 0;
+};
+LineSides membersAlong(PointsView points, const Eigen::Vector3d& p, const std::uint32_t* nearest, int count,
+                       const Eigen::Vector3d& u, const std::uint8_t* counted = nullptr) {
+    static const double tan_sq = std::pow(std::tan(kLineDegrees * kRadiansPerDegree), 2);
+    LineSides sides;
     for (int j = 0; j < count; ++j) {
+        if (counted && !counted[nearest[j]]) continue;
         const Eigen::Vector3d offset = Eigen::Map<const Eigen::Vector3d>(points.point(nearest[j])) - p;
         const double along = offset.dot(u);
         if (offset.squaredNorm() - along * along > tan_sq * along * along) continue;
-        ahead += along > 0.0;
-        behind += along < 0.0;
+        sides.ahead += along > 0.0;
+        sides.behind += along < 0.0;
     }
-    return std::min(ahead, behind) >= kLineSideMembers;
+    return sides;
+}
+
+/// Whether the line along the unit \p u runs more than kLineSightDegrees from the line of sight \p sight (unit;
+/// zero: none).
+bool acrossSight(const Eigen::Vector3d& u, const Eigen::Vector3d& sight) {
+    static const double sight_cosine = std::cos(kLineSightDegrees * kRadiansPerDegree);
+    return std::abs(u.dot(sight)) <= sight_cosine;
+}
+
+/// Whether, seen from \p p, the line along the unit \p u holds kLineSideMembers or more of its \p count nearest
+/// neighbours on each side (membersAlong) and runs across the line of \p sight (acrossSight).
+bool lineAlong(PointsView points, const Eigen::Vector3d& p, const std::uint32_t* nearest, int count,
+               const Eigen::Vector3d& u, const Eigen::Vector3d& sight) {
+    if (!acrossSight(u, sight)) return false;
+    const LineSides sides = membersAlong(points, p, nearest, count, u);
+    return std::min(sides.ahead, sides.behind) >= kLineSideMembers;
 }
 
 Eigen::Vector3d sightTo(const Eigen::Vector3d& p, const std::array<double, 3>* viewpoint) {
@@ -428,27 +446,51 @@ std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<Se
     return veil;
 }
 
-/// Whether \p s, on no line itself, ends one: one of its \p count nearest neighbours (\p found, squared distances
-/// \p dist_sq) has \p s among its own count nearest and lies on a line along the direction to \p s (lineAlong,
-/// seen from \p viewpoint when not null). In a window (\p exact not null), \p *exact is cleared unless each
-/// neighbour's own nearest lay within its \p margin (by position).
-bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found, int count,
-              const std::array<double, 3>* viewpoint, const std::vector<double>& margin, std::uint8_t* exact) {
+/// What the line ends' test reads besides the points: the neighbours a \p line holds (kLineNeighbors, at most k), the
+/// \p viewpoint (null: none), which points are \p kept by their density or a structure found before it, and in a
+/// window each point's \p margin and whether its kept flag is the whole cloud's (\p kept_exact; both empty outside a
+/// window). All by position.
+struct LineEndInputs {
+    int line;
+    const std::array<double, 3>* viewpoint;
+    const std::vector<std::uint8_t>& kept;
+    const std::vector<double>& margin;
+    const std::vector<std::uint8_t>& kept_exact;
+};
+
+/// Whether \p s, on no line itself, ends one: one of its \p count nearest neighbours (\p found), with \p s among
+/// its own line nearest, either lies on a line along the direction to \p s (lineAlong; one of s's line nearest), or is kept itself and has kLineEndMembers kept points behind it on that line, across the
+/// line of sight (the last point of a wire whose other points are not among its nearest). In a window (\p exact not
+/// null), \p *exact is cleared unless each neighbour read had its own nearest within its margin and, where the kept
+/// line behind it holds enough points by position alone, its kept flags are the whole cloud's.
+bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found, int count, const LineEndInputs& in,
+              std::uint8_t* exact) {
     const PointsView points = index.orderedPoints();
     std::array<std::uint32_t, kLineNeighbors + 1> around, scratch;
     std::array<double, kLineNeighbors + 1> around_sq, scratch_sq;
     const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
     for (int j = 0; j < count; ++j) {
         const std::uint32_t q = found[j];
-        const int got = index.neighborsOfPosition(q, count, around.data(), around_sq.data(), scratch.data(),
+        const bool may_be_kept = in.kept[q] || (exact && !in.kept_exact[q]);
+        if (j >= in.line && !may_be_kept) continue;
+        const int got = index.neighborsOfPosition(q, in.line, around.data(), around_sq.data(), scratch.data(),
                                                   scratch_sq.data());
         if (got == 0) continue;
-        if (exact && !(std::sqrt(around_sq[got - 1]) < margin[q])) *exact = 0;
+        if (exact && !(std::sqrt(around_sq[got - 1]) < in.margin[q])) *exact = 0;
         if (std::find(around.begin(), around.begin() + got, s) == around.begin() + got) continue;
         const Eigen::Map<const Eigen::Vector3d> from(points.point(q));
         const Eigen::Vector3d to = p - from;
-        if (to.squaredNorm() > 0.0 &&
-            lineAlong(points, from, around.data(), got, to.normalized(), sightTo(from, viewpoint)))
+        if (to.squaredNorm() == 0.0) continue;
+        const Eigen::Vector3d u = to.normalized(), sight = sightTo(from, in.viewpoint);
+        if (j < in.line && lineAlong(points, from, around.data(), got, u, sight)) return true;
+        if (!may_be_kept || !acrossSight(u, sight)) continue;
+        if (membersAlong(points, from, around.data(), got, u).behind < kLineEndMembers) continue;
+        if (exact) {
+            bool known = in.kept_exact[q];
+            for (int a = 0; a < got; ++a) known = known && in.kept_exact[around[a]];
+            if (!known) *exact = 0;
+        }
+        if (in.kept[q] && membersAlong(points, from, around.data(), got, u, in.kept.data()).behind >= kLineEndMembers)
             return true;
     }
     return false;
@@ -490,8 +532,16 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
     std::vector<std::uint32_t> ends;
     for (std::uint32_t s : candidates)
         if (!structure[s]) ends.push_back(s);
-    withNearest(index, ends, line, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
-        structure[s] = endsLine(index, s, found, got, viewpoint, margin, margin.empty() ? nullptr : &exact[s]);
+    // What the line ends read: kept by density or a structure above, and in a window whether that is exact (the
+    // whole cloud's pro and volume verdict).
+    std::vector<std::uint8_t> kept(n), kept_exact(margin.empty() ? 0 : n);
+    for (std::size_t s = 0; s < n; ++s) kept[s] = !removed[s] || structure[s];
+    for (std::size_t s = 0; s < kept_exact.size(); ++s)
+        kept_exact[s] = (scored.empty() || scored[s]) && pro_exact[s] && exact[s];
+    const LineEndInputs inputs{line, viewpoint, kept, margin, kept_exact};
+    withNearest(index, ends, std::max(line, k), threads,
+                [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
+        structure[s] = endsLine(index, s, found, got, inputs, margin.empty() ? nullptr : &exact[s]);
     });
     return structure;
 }
