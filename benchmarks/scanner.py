@@ -14,7 +14,8 @@ of seeds 1-6 once in per-scene means (for the structure rules); of the FRESH see
 their first run and SEEN_FRESH, and after the among-strays rule's first full run SEEN_STRAYS, and the list of
 their objects losing more than 2 % that chose pco::kMinSeekingGroup; SEEN_GRAPH (seeds 1 and 2, facade fine 3)
 with the reference only, trying neighbour graphs that were not kept. The NEWEST seeds 10-12 were first run after
-that choice.
+that choice; the list of their objects losing more than 2 % (and of seeds 7-9's) chose pco::kLineEndMembers, and
+the LATEST seeds 13-15 were first run after that.
 Needs the benchmark extras: pip install -r benchmarks/requirements.txt, and Debian's pcl-tools.
 """
 from __future__ import annotations
@@ -41,6 +42,9 @@ FRESH = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTING
 # Seeds 10-12, added when pairs and triples were let attach (pco::kMinSeekingGroup, chosen on the list of seeds
 # 7-9's objects losing more than 2 %): never run before that change.
 NEWEST = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (10, 11, 12)]
+# Seeds 13-15, added with the kept line behind a line's last point (pco::kLineEndMembers, chosen on runs of seeds 1,
+# 2 and 4 after the list of seeds 7-12's objects losing more than 2 %): never run before it.
+LATEST = [(scene, setting, seed) for scene in ss.SCENES for setting in ss.SETTINGS for seed in (13, 14, 15)]
 # Runs looked at besides TUNING, left out of the held-out and fresh summaries: while choosing the veil-sheet test
 # (pco::kVeilSheet…), and while building the scanner position's estimate (F1 with it against the true position).
 SEEN_VEIL = [("facade", "medium", 1), ("facade", "fine", 4), ("facade", "medium", 5), ("facade", "coarse", 4),
@@ -178,6 +182,7 @@ def run(runs, names=None):
             rows.append({"scene": scene, "setting": setting, "seed": seed, "method": name, "n": len(scan.points),
                          "seconds": seconds, "held_out": (scene, setting, seed) not in TUNING + SEEN,
                          "fresh": (scene, setting, seed) in FRESH, "newest": (scene, setting, seed) in NEWEST,
+                         "latest": (scene, setting, seed) in LATEST,
                          **s, **estimate(result, scan), **ceiling(scan, leaf_mixed)})
             print(f"{scene:9s} {setting:7s} {seed} {name:24s} n={len(scan.points):7d} F1={s['f1']:.3f} "
                   f"surface loss={100 * s['surface_loss']:.2f}% max object={100 * s['max_object_loss']:.1f}% "
@@ -235,12 +240,12 @@ def per_scene(rows) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", choices=["all", "tuning", "fresh", "newest"], default="all",
-                        help="all: seeds 1-6, the fresh seeds 7-9 and the newest seeds 10-12")
+    parser.add_argument("--runs", choices=["all", "tuning", "fresh", "newest", "latest"], default="all",
+                        help="all: seeds 1-6, the fresh seeds 7-9, the newest seeds 10-12 and the latest 13-15")
     parser.add_argument("--method", action="append", help="only these methods (repeatable)")
     args = parser.parse_args()
-    rows = run({"all": ALL + SEEDS_4_TO_6 + FRESH + NEWEST, "tuning": TUNING, "fresh": FRESH,
-                "newest": NEWEST}[args.runs], args.method)
+    rows = run({"all": ALL + SEEDS_4_TO_6 + FRESH + NEWEST + LATEST, "tuning": TUNING, "fresh": FRESH,
+                "newest": NEWEST, "latest": LATEST}[args.runs], args.method)
     if args.runs != "all" or args.method:
         return
     seeds_1_to_3 = [r for r in rows if r["seed"] <= 3]
@@ -267,7 +272,10 @@ def main() -> None:
             "(kGroupAttachFactor), chosen looking at all of them; seeds 4–6 were added then, and looked at only as "
             "follows; seeds 7–9 were added with the structure rules, and looked at only as follows; seeds 10–12 "
             "were added when pairs and triples were let attach to a kept part (pco::kMinSeekingGroup, chosen on "
-            "the list of seeds 7–9's objects losing more than 2 %), and never run before it.\n\n"
+            "the list of seeds 7–9's objects losing more than 2 %), and never run before it; seeds 13–15 were added when "
+            "a line's last point was let stay on the kept line behind a neighbour (pco::kLineEndMembers, chosen "
+            "after the list of seeds 7–12's objects losing more than 2 %, on runs already named), and never run "
+            "before it.\n\n"
             "The veil-sheet test (with the viewpoint) was chosen on the tuning runs and on "
             + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_VEIL) + "; the scanner position's estimate was checked "
             "on " + ", ".join(f"{a} {b} {c}" for a, b, c in SEEN_ESTIMATE) + " (F1; its error on every run); "
@@ -305,21 +313,26 @@ def main() -> None:
             "which are continued, is a veil point in a volume too) was chosen with a numpy model over the reference "
             "on runs already named (the tuning runs, street coarse 1, facade medium 1, facade fine 1, facade fine 4, "
             "facade coarse 4, street medium 4), and the street's tree moved to 45 and 60 m (medium and coarse, seed "
-            "1). "
+            "1). The kept line behind a line's last point (pco::kLineEndMembers) was chosen on street coarse 1 and street "
+            "medium 4 (the wire's last point went) and checked with a numpy model over the reference on every street "
+            "and objects run of seeds 1 and 2 and on facade fine 1 and 2 and medium 1, runs already named. "
             "Neighbour graphs over the dense points "
             "(not kept) were tried with the reference's stage 1 on every run of seeds 1 and 2 and on facade fine 3. "
             "The runs named are left out of the held-out summaries that follow.\n\n"
-            "### Newest seeds 10–12, first run with the rule they hold out (pairs and triples attach)\n\n"
+            "### Latest seeds 13–15, first run with the rule they hold out (the kept line behind a line's last "
+            "point)\n\n" + table(rows, lambda r: r["latest"])
+            + "\n\n### Newest seeds 10–12, held out but for the list of their objects losing more than 2 % (which "
+            "chose pco::kLineEndMembers)\n\n"
             + table(rows, lambda r: r["newest"])
             + "\n\n### Fresh seeds 7–9, never looked at but in the summaries of their first run and of the "
-            "among-strays rule's first run, and in two lists of their objects losing more than 2 % (the second "
-            "chose pco::kMinSeekingGroup)\n\n"
+            "among-strays rule's first run, and in three lists of their objects losing more than 2 % (the second "
+            "chose pco::kMinSeekingGroup, the third pco::kLineEndMembers)\n\n"
             + table(rows, lambda r: r["fresh"] and r["held_out"])
             + "\n\n### Held-out runs of seeds 1–6 (seen in per-scene means once; the groups' attachment was "
             "chosen on seeds 1–3; the near side of kept volumes and the lone pairs checked on their terrestrial "
-            "runs)\n\n" + table(rows, lambda r: r["held_out"] and not r["fresh"] and not r["newest"])
+            "runs)\n\n" + table(rows, lambda r: r["held_out"] and not (r["fresh"] or r["newest"] or r["latest"]))
             + "\n\n### All runs of seeds 1–3\n\n" + table(seeds_1_to_3, lambda r: True)
-            + "\n\n### The scanner position estimated, all runs of seeds 1–12\n\n" + estimates(rows)
+            + "\n\n### The scanner position estimated, all runs of seeds 1–15\n\n" + estimates(rows)
             + "\n\n### Per run of seeds 1–3: F1 / surface loss / worst object's loss\n\n" + per_scene(seeds_1_to_3))
     replace_section(HERE / "RESULTS.md", "scanner", body, "`.venv/bin/python benchmarks/scanner.py`.")
 

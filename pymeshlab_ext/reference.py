@@ -214,10 +214,11 @@ def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, 
     neighbours on each side of it, each within ``LINE_DEGREES`` of the line seen from it (the line
     through one of them, more than ``LINE_SIGHT_DEGREES`` from the line of sight from ``viewpoint`` when
     given); or it ends one (:func:`_ends_line`: one of those neighbours has it among its own and lies on such a
-    line along the direction to it, or one of its k nearest, kept, has ``LINE_END_MEMBERS`` kept points behind it on
-    that line); or it is a veil point below the δ whose k nearest neighbours and itself fill a volume (surface
-    variation above ``VOLUME_VARIATION``) in which fewer than ``VOLUME_REMOVED_SHARE`` of them are removed; or it lies
-    inside a volume of kept points (:func:`_inside_volume_of_kept`, its k nearest)."""
+    line along the direction to it; else :func:`_continues_kept_line`: one of its k nearest, kept, has
+    ``LINE_END_MEMBERS`` kept points behind it on the line towards it); or it is a veil point below the δ whose k
+    nearest neighbours and itself fill a volume (surface variation above ``VOLUME_VARIATION``) in which fewer than
+    ``VOLUME_REMOVED_SHARE`` of them are removed; or it lies inside a volume of kept points
+    (:func:`_inside_volume_of_kept`, its k nearest)."""
     pts = _as_points(points)
     pro = np.asarray(pro, dtype=np.float64)
     veil = np.zeros(len(pts), dtype=bool) if veil is None else np.asarray(veil, dtype=bool)
@@ -237,7 +238,9 @@ def structure_points(points, pro, prob_threshold: float, k_neighbors: int = 50, 
     inside = chosen[~structure[chosen]]
     structure[inside] = _inside_volume_of_kept(pts, idx[inside, :k_neighbors], inside, removed, _spacing(dist, idx))
     ends = chosen[~structure[chosen]]
-    structure[ends] = _ends_line(pts, idx, line, ends, viewpoint, ~removed | structure)
+    structure[ends] = _ends_line(pts, idx[:, :line], ends, viewpoint)
+    rest = ends[~structure[ends]]
+    structure[rest] = _continues_kept_line(pts, idx, line, rest, viewpoint, ~removed | structure)
     return structure
 
 
@@ -315,19 +318,29 @@ def _on_line(pts, idx, chosen, viewpoint) -> np.ndarray:
     return found
 
 
-def _ends_line(pts, idx, line, chosen, viewpoint, kept) -> np.ndarray:
-    """Per ``chosen`` point: whether one of its nearest neighbours (rows of ``idx``), with it among its own ``line``
-    nearest, either, one of its ``line`` nearest, lies on a line along the direction to it (as :func:`_on_line` counts
-    the members), or, ``kept`` itself, has ``LINE_END_MEMBERS`` ``kept`` points behind it on that line."""
+def _ends_line(pts, idx, chosen, viewpoint) -> np.ndarray:
+    """Per ``chosen`` point: whether one of its neighbours (rows of ``idx``) has it among its own and lies on a
+    line along the direction to it (as :func:`_on_line` counts the members)."""
+    found = np.zeros(len(chosen), dtype=bool)
+    for j in range(idx.shape[1]):
+        near = idx[chosen, j]
+        mutual = (idx[near] == chosen[:, None]).any(axis=1)
+        offsets = pts[idx[near]] - pts[near][:, None, :]
+        found |= mutual & _line_along(offsets, pts[chosen] - pts[near], pts[near], viewpoint)
+    return found
+
+
+def _continues_kept_line(pts, idx, line, chosen, viewpoint, kept) -> np.ndarray:
+    """Per ``chosen`` point: whether one of its nearest neighbours (rows of ``idx``), ``kept``, with it among its own
+    ``line`` nearest, has ``LINE_END_MEMBERS`` ``kept`` points behind it on the line towards it
+    (:func:`_members_along`)."""
     found = np.zeros(len(chosen), dtype=bool)
     nearest = idx[:, :line]
     for j in range(idx.shape[1]):
         near = idx[chosen, j]
         mutual = (nearest[near] == chosen[:, None]).any(axis=1)
         offsets = pts[nearest[near]] - pts[near][:, None, :]
-        usable, ahead, behind = _members_along(offsets, pts[chosen] - pts[near], pts[near], viewpoint)
-        if j < line:
-            found |= mutual & usable & (np.minimum(ahead.sum(axis=1), behind.sum(axis=1)) >= LINE_SIDE_MEMBERS)
+        usable, _, behind = _members_along(offsets, pts[chosen] - pts[near], pts[near], viewpoint)
         found |= mutual & usable & kept[near] & ((behind & kept[nearest[near]]).sum(axis=1) >= LINE_END_MEMBERS)
     return found
 

@@ -259,8 +259,7 @@ def test_a_wires_last_point_stays_where_a_post_crowds_its_line_out_of_its_neares
     points = dashed_wire_over_a_plane(pole=True)
     last, line = 6411, ref.neighbors(points, ref.LINE_NEIGHBORS)[1]
     assert np.intersect1d(line[last], np.arange(6400, 6411)).tolist() == [6410]  # the post's points crowd the rest out
-    kept = np.ones(len(points), dtype=bool)
-    assert not ref._ends_line(points, line, ref.LINE_NEIGHBORS, np.array([last]), None, kept)[0]  # what its nearest see
+    assert not ref._ends_line(points, line, np.array([last]), None)[0]  # no line of its nearest runs through it
     chosen = ref.select_outliers(points)
     assert chosen["pro"][last] >= chosen["threshold"] and chosen["structure"][last]  # the third from last sees it
     assert (chosen["reasons"][6400:6412] == 0).all()

@@ -446,11 +446,37 @@ std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<Se
     return veil;
 }
 
-/// What the line ends' test reads besides the points: the neighbours a \p line holds (kLineNeighbors, at most k), the
-/// \p viewpoint (null: none), which points are \p kept by their density or a structure found before it, and in a
-/// window each point's \p margin and whether its kept flag is the whole cloud's (\p kept_exact; both empty outside a
-/// window). All by position.
-struct LineEndInputs {
+/// Whether \p s, on no line itself, ends one: one of its \p count nearest neighbours (\p found) has \p s among its
+/// own count nearest and lies on a line along the direction to \p s (lineAlong, seen from \p viewpoint when not
+/// null). In a window (\p exact not null), \p *exact is cleared unless each neighbour's own nearest lay within its
+/// \p margin (by position).
+bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found, int count,
+              const std::array<double, 3>* viewpoint, const std::vector<double>& margin, std::uint8_t* exact) {
+    const PointsView points = index.orderedPoints();
+    std::array<std::uint32_t, kLineNeighbors + 1> around, scratch;
+    std::array<double, kLineNeighbors + 1> around_sq, scratch_sq;
+    const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
+    for (int j = 0; j < count; ++j) {
+        const std::uint32_t q = found[j];
+        const int got = index.neighborsOfPosition(q, count, around.data(), around_sq.data(), scratch.data(),
+                                                  scratch_sq.data());
+        if (got == 0) continue;
+        if (exact && !(std::sqrt(around_sq[got - 1]) < margin[q])) *exact = 0;
+        if (std::find(around.begin(), around.begin() + got, s) == around.begin() + got) continue;
+        const Eigen::Map<const Eigen::Vector3d> from(points.point(q));
+        const Eigen::Vector3d to = p - from;
+        if (to.squaredNorm() > 0.0 &&
+            lineAlong(points, from, around.data(), got, to.normalized(), sightTo(from, viewpoint)))
+            return true;
+    }
+    return false;
+}
+
+/// What continuesKeptLine reads besides the points: the neighbours a \p line holds (kLineNeighbors, at most k), the
+/// \p viewpoint (null: none), which points are \p kept by their density or a structure found before, and in a
+/// window each point's \p margin and whether its kept flag is the whole cloud's (\p kept_exact; both empty outside
+/// a window). All by position.
+struct KeptLines {
     int line;
     const std::array<double, 3>* viewpoint;
     const std::vector<std::uint8_t>& kept;
@@ -458,21 +484,21 @@ struct LineEndInputs {
     const std::vector<std::uint8_t>& kept_exact;
 };
 
-/// Whether \p s, on no line itself, ends one: one of its \p count nearest neighbours (\p found), with \p s among
-/// its own line nearest, either lies on a line along the direction to \p s (lineAlong; one of s's line nearest), or is kept itself and has kLineEndMembers kept points behind it on that line, across the
-/// line of sight (the last point of a wire whose other points are not among its nearest). In a window (\p exact not
-/// null), \p *exact is cleared unless each neighbour read had its own nearest within its margin and, where the kept
-/// line behind it holds enough points by position alone, its kept flags are the whole cloud's.
-bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found, int count, const LineEndInputs& in,
-              std::uint8_t* exact) {
+/// Whether \p s, on no line and ending none by its nearest (endsLine), continues a kept line: one of its \p count
+/// nearest neighbours (\p found), kept, with \p s among its own line nearest, has kLineEndMembers kept points behind
+/// it on the line towards \p s, across the line of sight (a wire's last point whose other points are not among its
+/// nearest). In a window (\p exact not null), \p *exact is cleared unless each neighbour read had its own nearest
+/// within its margin and, where the line behind it holds enough points by position alone, its kept flags are the
+/// whole cloud's.
+bool continuesKeptLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found, int count,
+                       const KeptLines& in, std::uint8_t* exact) {
     const PointsView points = index.orderedPoints();
     std::array<std::uint32_t, kLineNeighbors + 1> around, scratch;
     std::array<double, kLineNeighbors + 1> around_sq, scratch_sq;
     const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
     for (int j = 0; j < count; ++j) {
         const std::uint32_t q = found[j];
-        const bool may_be_kept = in.kept[q] || (exact && !in.kept_exact[q]);
-        if (j >= in.line && !may_be_kept) continue;
+        if (!in.kept[q] && !(exact && !in.kept_exact[q])) continue;  // removed, and known to be
         const int got = index.neighborsOfPosition(q, in.line, around.data(), around_sq.data(), scratch.data(),
                                                   scratch_sq.data());
         if (got == 0) continue;
@@ -481,9 +507,8 @@ bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found
         const Eigen::Map<const Eigen::Vector3d> from(points.point(q));
         const Eigen::Vector3d to = p - from;
         if (to.squaredNorm() == 0.0) continue;
-        const Eigen::Vector3d u = to.normalized(), sight = sightTo(from, in.viewpoint);
-        if (j < in.line && lineAlong(points, from, around.data(), got, u, sight)) return true;
-        if (!may_be_kept || !acrossSight(u, sight)) continue;
+        const Eigen::Vector3d u = to.normalized();
+        if (!acrossSight(u, sightTo(from, in.viewpoint))) continue;
         if (membersAlong(points, from, around.data(), got, u).behind < kLineEndMembers) continue;
         if (exact) {
             bool known = in.kept_exact[q];
@@ -532,16 +557,22 @@ std::vector<std::uint8_t> keptStructure(const KnnIndex& index, const std::vector
     std::vector<std::uint32_t> ends;
     for (std::uint32_t s : candidates)
         if (!structure[s]) ends.push_back(s);
-    // What the line ends read: kept by density or a structure above, and in a window whether that is exact (the
-    // whole cloud's pro and volume verdict).
+    withNearest(index, ends, line, threads, [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
+        structure[s] = endsLine(index, s, found, got, viewpoint, margin, margin.empty() ? nullptr : &exact[s]);
+    });
+    // What the kept lines' test reads: kept by density or a structure above, and in a window whether that is exact
+    // (the whole cloud's pro and verdicts above).
+    std::vector<std::uint32_t> rest;
+    for (std::uint32_t s : ends)
+        if (!structure[s]) rest.push_back(s);
     std::vector<std::uint8_t> kept(n), kept_exact(margin.empty() ? 0 : n);
     for (std::size_t s = 0; s < n; ++s) kept[s] = !removed[s] || structure[s];
     for (std::size_t s = 0; s < kept_exact.size(); ++s)
         kept_exact[s] = (scored.empty() || scored[s]) && pro_exact[s] && exact[s];
-    const LineEndInputs inputs{line, viewpoint, kept, margin, kept_exact};
-    withNearest(index, ends, std::max(line, k), threads,
+    const KeptLines lines{line, viewpoint, kept, margin, kept_exact};
+    withNearest(index, rest, std::max(line, k), threads,
                 [&](std::uint32_t s, std::uint32_t* found, const double*, int got) {
-        structure[s] = endsLine(index, s, found, got, inputs, margin.empty() ? nullptr : &exact[s]);
+        structure[s] = continuesKeptLine(index, s, found, got, lines, margin.empty() ? nullptr : &exact[s]);
     });
     return structure;
 }
