@@ -230,13 +230,13 @@ constexpr int kViewpointMinFitPoints = 100;
 /// it across, not along, and is none of its points' nearest.
 /// Where the line's other points are not among the last point's kLineNeighbors nearest (crowded out by a pole beside
 /// the wire's end) or the dash before it is too short for kLineDegrees, it stays when one of its k nearest, kept
-/// itself and with it among its own kLineNeighbors nearest, has kLineEndMembers kept points behind it on the line
-/// towards it: on the street runs already seen (coarse 1, medium 4) the wire's last point went. A numpy model over
-/// the reference kept it there, and a rail point on objects fine 2, on every street and objects run of seeds 1 and 2
-/// (with the true viewpoint and without) and facade fine 1 and 2 and medium 1 (without), at the cost of 0–3 more
-/// mixed pixels or sky returns kept a run. With 2 points behind it kept up to 36 more (street fine 1 and 2 without a
-/// viewpoint: mixed pixels that continue the far ground's scan rows); counting points behind whether kept or not, 7
-/// on street medium 4.
+/// itself (by its density or as a structure, a line's end above included) and with it among its own kLineNeighbors
+/// nearest, has kLineEndMembers kept points behind it on the line towards it. On the street runs already seen
+/// (coarse 1, medium 4) the wire's last point went. A numpy model over the reference kept it there, and a rail point
+/// on objects fine 2, on every street and objects run of seeds 1 and 2 (with the true viewpoint and without) and
+/// facade fine 1 and 2 and medium 1 (without), at the cost of 0–3 more mixed pixels or sky returns kept a run. With
+/// 2 points behind it kept up to 36 more (street fine 1 and 2 without a viewpoint: mixed pixels that continue the far
+/// ground's scan rows); counting points behind whether kept or not, 7 on street medium 4.
 constexpr int kLineEndMembers = 3;
 constexpr int kLineNeighbors = 10;
 constexpr double kLineDegrees = 5.0;
