@@ -60,6 +60,30 @@ def block_scene(n: int = 12000, seed: int = 3, noise: float = 0.01) -> np.ndarra
     return np.vstack(parts)
 
 
+def wires_by_posts_scene(seed: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """A plane 2.4 wide sampled 0.02 apart, and four wires 0.5 above it hit every 0.1, each ending by a short post of
+    10 points just past its last point and beside it, across a border of 0.8-wide tiles: the wires' last points stay
+    only on the kept line behind them (pco::kLineEndMembers), read across the border. Also the wires' indices."""
+    rng = np.random.default_rng(seed)
+    g = np.arange(120) * 0.02
+    plane = np.array(np.meshgrid(g, g, [0.0])).reshape(3, -1).T
+    plane[:, 2] += rng.normal(0, 0.001, len(plane))
+    parts, wires = [plane], []
+    for axis, sign, end, across in ((0, 1, 1.58, 0.4), (0, -1, 0.81, 2.0), (1, 1, 1.61, 1.2), (1, -1, 0.79, 1.9)):
+        wire = np.zeros((12, 3))
+        wire[:, axis] = end - sign * 0.1 * np.arange(11, -1, -1)
+        wire[:, 1 - axis] = across + rng.normal(0, 0.001, 12)
+        wire[:, 2] = 0.5 + rng.normal(0, 0.001, 12)
+        post = np.repeat(wire[-1:], 10, axis=0)
+        post[:, axis] += sign * 0.15
+        post[:, 1 - axis] += 0.083
+        post[:, 2] += 0.0167 * (np.arange(10) - 4.5)
+        start = sum(len(p) for p in parts)
+        wires.append(np.arange(start, start + 12))
+        parts += [wire, post]
+    return np.vstack(parts), np.concatenate(wires)
+
+
 def saved(tmp_path_factory, name: str, xyz: np.ndarray) -> Path:
     path = tmp_path_factory.mktemp(name) / f"{name}.ply"
     ms = pymeshlab.MeshSet()
@@ -131,6 +155,16 @@ def test_the_plane_guard_is_combined_across_tiles(tmp_path_factory, tmp_path, pl
     whole = ms.meshing_remove_point_cloud_outliers_two_stage(estimate_viewpoint=False)
     run = tiles.clean_tiled([block_file], tmp_path / "out", 15.0, keep_work=True)
     assert (run.guard, run.plane_guard) == (whole["surface_variation_guard"], whole["plane_variation_guard"])
+    assert_same(run, one)
+
+
+def test_a_wires_last_point_is_kept_across_a_tile_border(tmp_path_factory, tmp_path, plugin):
+    xyz, wires = wires_by_posts_scene()
+    wires_file = saved(tmp_path_factory, "wires", xyz)
+    one = cleaned_in_one_process(wires_file)
+    assert np.isin(wires, one[0]).all(), "every wire point stays, the last ones on the kept line behind them"
+    run = tiles.clean_tiled([wires_file], tmp_path / "out", 0.8, keep_work=True)
+    assert run.tiles == 9
     assert_same(run, one)
 
 
