@@ -145,6 +145,15 @@ bool nearerLeaf(const std::vector<Leaf>& leaves, double radius, const Eigen::Vec
     return hit;
 }
 
+/// flatSquare (a plane sampled 0.01 apart) and a wire 0.3 above it hit every 0.06 (a scanner's rows crossing a thin
+/// wire), its 12 points last.
+std::vector<double> dashedWireOverAPlane(std::mt19937& rng) {
+    std::vector<double> xyz = flatSquare(rng);
+    std::normal_distribution<double> noise(0.0, 0.001);
+    for (int d = 0; d < 12; ++d) pco_test::append(xyz, 0.07 + 0.06 * d, 0.4 + noise(rng), 0.3 + noise(rng));
+    return xyz;
+}
+
 }  // namespace
 
 TEST(LocalDensity, FarPointsScoreHighestAndAreFlaggedWithTheNeighborhoodScale) {
@@ -705,14 +714,10 @@ TEST(DetachedComponents, RejectsNegativeMinimumSize) {
 }
 
 TEST(LocalDensity, ADashedWireStaysToItsEndsThoughItsDensityAloneWouldRemoveIt) {
-    // A plane sampled 0.01 apart, a wire 0.3 above it hit every 0.06 (a scanner's rows crossing a thin
-    // wire), and a lone stray at the wire's height off its line.
+    // The dashed wire over its plane, and a lone stray at the wire's height off its line.
     std::mt19937 rng(5);
-    std::vector<double> xyz = flatSquare(rng);
-    const std::size_t wire_begin = xyz.size() / 3;
-    std::normal_distribution<double> noise(0.0, 0.001);
-    for (int d = 0; d < 12; ++d) pco_test::append(xyz, 0.07 + 0.06 * d, 0.4 + noise(rng), 0.3 + noise(rng));
-    const std::size_t stray = xyz.size() / 3;
+    std::vector<double> xyz = dashedWireOverAPlane(rng);
+    const std::size_t stray = xyz.size() / 3, wire_begin = stray - 12;
     pco_test::append(xyz, 0.4, 0.1, 0.3);
     const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
     int sparse_by_density = 0;
@@ -731,16 +736,14 @@ TEST(LocalDensity, AWiresLastPointStaysWhereAPostCrowdsItsLineOutOfItsNearest) {
     // The dashed wire over its plane, and a short post of 10 points just past its last point and beside it, nearer to
     // that point than the wire's third from last: the last point's kLineNeighbors nearest hold one wire point only.
     std::mt19937 rng(5);
-    std::vector<double> xyz = flatSquare(rng);
-    const std::size_t wire_begin = xyz.size() / 3;
-    std::normal_distribution<double> noise(0.0, 0.001);
-    for (int d = 0; d < 12; ++d) pco_test::append(xyz, 0.07 + 0.06 * d, 0.4 + noise(rng), 0.3 + noise(rng));
-    const std::size_t last = xyz.size() / 3 - 1;
+    std::vector<double> xyz = dashedWireOverAPlane(rng);
+    const std::size_t last = xyz.size() / 3 - 1, wire_begin = last - 11;
     const double end_x = xyz[3 * last], end_y = xyz[3 * last + 1], end_z = xyz[3 * last + 2];
     for (int d = 0; d < 10; ++d) pco_test::append(xyz, end_x + 0.09, end_y + 0.05, end_z + 0.01 * (d - 4.5));
     const Stage1Selection selection = selectOutliers(view(xyz), DensityParams{}, 0.0);
     EXPECT_GE(selection.density.probability[last], selection.threshold) << "sparse for the plane under it";
-    for (std::size_t i = wire_begin; i <= last; ++i) EXPECT_EQ(selection.reasons[i], OutlierReason::Kept) << i - wire_begin;
+    for (std::size_t i = wire_begin; i <= last; ++i)
+        EXPECT_EQ(selection.reasons[i], OutlierReason::Kept) << i - wire_begin;
 }
 
 TEST(LocalDensity, WithAViewpointACanopysLeavesStay) {

@@ -446,6 +446,23 @@ std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<Se
     return veil;
 }
 
+/// A neighbour's own nearest, as the line ends' tests read them, in one thread's buffers.
+struct NeighbourLine {
+    std::array<std::uint32_t, kLineNeighbors + 1> around, scratch;
+    std::array<double, kLineNeighbors + 1> around_sq, scratch_sq;
+    int got = 0;
+
+    /// Finds the \p count nearest of \p q; in a window (\p exact not null) clears \p *exact unless they lie within
+    /// q's \p margin (by position). Whether \p s is among them.
+    bool holds(const KnnIndex& index, std::uint32_t q, int count, std::uint32_t s, const std::vector<double>& margin,
+               std::uint8_t* exact) {
+        got = index.neighborsOfPosition(q, count, around.data(), around_sq.data(), scratch.data(), scratch_sq.data());
+        if (got == 0) return false;
+        if (exact && !(std::sqrt(around_sq[got - 1]) < margin[q])) *exact = 0;
+        return std::find(around.begin(), around.begin() + got, s) != around.begin() + got;
+    }
+};
+
 /// Whether \p s, on no line itself, ends one: one of its \p count nearest neighbours (\p found) has \p s among its
 /// own count nearest and lies on a line along the direction to \p s (lineAlong, seen from \p viewpoint when not
 /// null). In a window (\p exact not null), \p *exact is cleared unless each neighbour's own nearest lay within its
@@ -453,20 +470,15 @@ std::vector<std::uint8_t> veilPoints(const KnnIndex& index, const std::vector<Se
 bool endsLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found, int count,
               const std::array<double, 3>* viewpoint, const std::vector<double>& margin, std::uint8_t* exact) {
     const PointsView points = index.orderedPoints();
-    std::array<std::uint32_t, kLineNeighbors + 1> around, scratch;
-    std::array<double, kLineNeighbors + 1> around_sq, scratch_sq;
     const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
+    NeighbourLine line;
     for (int j = 0; j < count; ++j) {
         const std::uint32_t q = found[j];
-        const int got = index.neighborsOfPosition(q, count, around.data(), around_sq.data(), scratch.data(),
-                                                  scratch_sq.data());
-        if (got == 0) continue;
-        if (exact && !(std::sqrt(around_sq[got - 1]) < margin[q])) *exact = 0;
-        if (std::find(around.begin(), around.begin() + got, s) == around.begin() + got) continue;
+        if (!line.holds(index, q, count, s, margin, exact)) continue;
         const Eigen::Map<const Eigen::Vector3d> from(points.point(q));
         const Eigen::Vector3d to = p - from;
         if (to.squaredNorm() > 0.0 &&
-            lineAlong(points, from, around.data(), got, to.normalized(), sightTo(from, viewpoint)))
+            lineAlong(points, from, line.around.data(), line.got, to.normalized(), sightTo(from, viewpoint)))
             return true;
     }
     return false;
@@ -493,29 +505,25 @@ struct KeptLines {
 bool continuesKeptLine(const KnnIndex& index, std::uint32_t s, const std::uint32_t* found, int count,
                        const KeptLines& in, std::uint8_t* exact) {
     const PointsView points = index.orderedPoints();
-    std::array<std::uint32_t, kLineNeighbors + 1> around, scratch;
-    std::array<double, kLineNeighbors + 1> around_sq, scratch_sq;
     const Eigen::Map<const Eigen::Vector3d> p(points.point(s));
+    NeighbourLine line;
     for (int j = 0; j < count; ++j) {
         const std::uint32_t q = found[j];
-        if (!in.kept[q] && !(exact && !in.kept_exact[q])) continue;  // removed, and known to be
-        const int got = index.neighborsOfPosition(q, in.line, around.data(), around_sq.data(), scratch.data(),
-                                                  scratch_sq.data());
-        if (got == 0) continue;
-        if (exact && !(std::sqrt(around_sq[got - 1]) < in.margin[q])) *exact = 0;
-        if (std::find(around.begin(), around.begin() + got, s) == around.begin() + got) continue;
+        const bool may_be_kept = in.kept[q] || (exact && !in.kept_exact[q]);
+        if (!may_be_kept || !line.holds(index, q, in.line, s, in.margin, exact)) continue;
         const Eigen::Map<const Eigen::Vector3d> from(points.point(q));
         const Eigen::Vector3d to = p - from;
         if (to.squaredNorm() == 0.0) continue;
         const Eigen::Vector3d u = to.normalized();
         if (!acrossSight(u, sightTo(from, in.viewpoint))) continue;
-        if (membersAlong(points, from, around.data(), got, u).behind < kLineEndMembers) continue;
+        const std::uint32_t* around = line.around.data();
+        if (membersAlong(points, from, around, line.got, u).behind < kLineEndMembers) continue;
         if (exact) {
             bool known = in.kept_exact[q];
-            for (int a = 0; a < got; ++a) known = known && in.kept_exact[around[a]];
+            for (int a = 0; a < line.got; ++a) known = known && in.kept_exact[around[a]];
             if (!known) *exact = 0;
         }
-        if (in.kept[q] && membersAlong(points, from, around.data(), got, u, in.kept.data()).behind >= kLineEndMembers)
+        if (in.kept[q] && membersAlong(points, from, around, line.got, u, in.kept.data()).behind >= kLineEndMembers)
             return true;
     }
     return false;
